@@ -1,0 +1,1 @@
+//! Pure functions over results: fragments, statistics, breakage measures.

@@ -1,0 +1,254 @@
+//! The seams a researcher swaps: five law traits, the mixed-mode rule, and the registry
+//! that picks them by name from a config.
+//!
+//! | trait | in | out |
+//! | --- | --- | --- |
+//! | [`SolidLaw`] | deformation gradient F | first Piola-Kirchhoff stress P [Pa], strain energy density [J/m^3] |
+//! | [`CohesiveLaw`] | separation (n, s, t) [m] + history | traction [Pa], damage, recoverable energy [J/m^2], mode mix |
+//! | [`InitiationCriterion`] | traction [Pa] (+ separation) | failure index, onset fraction, mode mix |
+//! | [`MixedModeRule`] | mode I/II energies and the mode mix | critical energy G_C [J/m^2] |
+//! | [`ContactLaw`] | gap, slip increment, area + history | force [N], dissipated and stored energy [J] |
+//! | [`BreakageCriterion`] | a run's history | broken or not, when, and the critical value |
+//!
+//! Laws are immutable after construction (`&self` everywhere); per-point history lives in
+//! flat `f64` arrays the solver owns, sized by `n_state()`, so that hot loops stay flat and
+//! a run-time plugin can be handed the same arrays.
+//!
+//! Every law is serde-serializable through `typetag` (the `type = "name"` key), so the
+//! run directory records the laws exactly as run, with defaults filled in. Deserialization
+//! goes through the [`Registry`], which knows built-ins and run-time plugins alike.
+
+mod registry;
+
+pub use registry::{
+    deserialize_law, Builder, LawInfo, LawKind, ParamDoc, Registered, Registry, Table,
+};
+
+use crate::error::ParamError;
+use nalgebra::Matrix3;
+use std::fmt::Debug;
+
+/// Elastic response of the solid, per unit reference volume.
+#[typetag::serde(tag = "type")]
+pub trait SolidLaw: Send + Sync + Debug {
+    /// Check every parameter; the error names the field and the value.
+    fn validate(&self) -> Result<(), ParamError>;
+    /// Young's modulus [Pa] (small-strain), used for default penalties.
+    fn youngs_modulus(&self) -> f64;
+    /// Upper bound of the P-wave modulus lambda + 2 mu [Pa] over the strains a run reaches;
+    /// it bounds the stable time step.
+    fn wave_modulus(&self) -> f64;
+    /// First Piola-Kirchhoff stress P [Pa] and strain energy density W [J/m^3] for the
+    /// deformation gradient `f`.
+    fn stress(&self, f: &Matrix3<f64>) -> (Matrix3<f64>, f64);
+    /// Batch form over many points; the default calls [`SolidLaw::stress`] per point.
+    fn stress_batch(&self, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
+        for ((fi, pi), wi) in f.iter().zip(p.iter_mut()).zip(w.iter_mut()) {
+            let (s, e) = self.stress(fi);
+            *pi = s;
+            *wi = e;
+        }
+    }
+}
+
+/// What a cohesive law returns at one integration point.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CohesiveResponse {
+    /// Traction (n, s, t) in the interface frame [Pa], acting to close the separation.
+    pub traction: [f64; 3],
+    /// Damage D in [0, 1]; 1 means the point carries no tension or shear any more.
+    pub damage: f64,
+    /// Energy that unloading would give back now [J/m^2].
+    pub recoverable: f64,
+    /// Mode-mix indicator chi = 1 - G_n / G_T at initiation: 0 pure tension, 1 pure shear,
+    /// -1 before initiation.
+    pub mode_mix: f64,
+}
+
+/// Traction-separation law of a zero-thickness cohesive interface.
+#[typetag::serde(tag = "type")]
+pub trait CohesiveLaw: Send + Sync + Debug {
+    /// Check every parameter.
+    fn validate(&self) -> Result<(), ParamError>;
+    /// Number of history values per integration point.
+    fn n_state(&self) -> usize;
+    /// Initialise the history of integration point `point` (a stable global index, so a
+    /// law can draw per-point properties from a seed).
+    fn init_state(&self, point: usize, state: &mut [f64]);
+    /// Largest tangent stiffness per unit area along (n, s, t) [Pa/m], for the stable step.
+    fn max_stiffness(&self) -> [f64; 3];
+    /// Advance one point to separation `delta` = (n, s, t) [m], updating its history.
+    fn update(&self, delta: &[f64; 3], state: &mut [f64]) -> CohesiveResponse;
+    /// Batch form; `state` holds `n_state()` values per point, back to back.
+    fn update_batch(&self, delta: &[[f64; 3]], state: &mut [f64], out: &mut [CohesiveResponse]) {
+        let n = self.n_state();
+        for (i, (d, o)) in delta.iter().zip(out.iter_mut()).enumerate() {
+            *o = self.update(d, &mut state[i * n..(i + 1) * n]);
+        }
+    }
+}
+
+/// Outcome of an initiation check.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Onset {
+    /// Failure index f(t): below 1 intact, 1 or above initiated.
+    pub index: f64,
+    /// The fraction s in (0, 1] of the trial traction at which f(s t) = 1 along the
+    /// proportional path (1 when not initiated).
+    pub fraction: f64,
+    /// Shear share of the energy at onset, G_shear / G_T in [0, 1].
+    pub shear_ratio: f64,
+}
+
+/// Decides when an undamaged interface point starts to soften.
+#[typetag::serde(tag = "type")]
+pub trait InitiationCriterion: Send + Sync + Debug {
+    /// Check every parameter.
+    fn validate(&self) -> Result<(), ParamError>;
+    /// History values per point (0 unless the criterion has per-point properties).
+    fn n_state(&self) -> usize {
+        0
+    }
+    /// Initialise per-point properties of point `point`.
+    fn init_state(&self, _point: usize, _state: &mut [f64]) {}
+    /// Failure index of traction `t` = (n, s, t) [Pa]; compression never initiates.
+    fn index(&self, t: &[f64; 3], state: &[f64]) -> f64;
+    /// Full check: index, onset fraction along the proportional path and mode mix.
+    ///
+    /// The default finds the fraction by bisection (valid for any index that grows
+    /// monotonically along a ray) and the mode mix from the energy split
+    /// G_i = t_i delta_i / 2; built-ins override the fraction with their closed form.
+    fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
+        let index = self.index(t, state);
+        let fraction = if index >= 1.0 {
+            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                let tm = [t[0] * mid, t[1] * mid, t[2] * mid];
+                if self.index(&tm, state) >= 1.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            hi
+        } else {
+            1.0
+        };
+        Onset {
+            index,
+            fraction,
+            shear_ratio: shear_ratio(t, delta),
+        }
+    }
+}
+
+/// Shear share G_shear / G_T of the energy split G_n = <t_n> <delta_n> / 2,
+/// G_s + G_t = (t_s delta_s + t_t delta_t) / 2. Zero when no energy is stored.
+pub fn shear_ratio(t: &[f64; 3], delta: &[f64; 3]) -> f64 {
+    let gn = 0.5 * t[0].max(0.0) * delta[0].max(0.0);
+    let gs = 0.5 * (t[1] * delta[1] + t[2] * delta[2]).abs();
+    let total = gn + gs;
+    if total > 0.0 {
+        gs / total
+    } else {
+        0.0
+    }
+}
+
+/// Mixed-mode critical energy: the smaller seam used by cohesive laws.
+#[typetag::serde(tag = "type")]
+pub trait MixedModeRule: Send + Sync + Debug {
+    /// Check every parameter.
+    fn validate(&self) -> Result<(), ParamError>;
+    /// Critical energy [J/m^2] from the pure-mode energies `g_nc`, `g_sc` [J/m^2] and the
+    /// shear share `shear_ratio` = G_shear / G_T in [0, 1].
+    fn critical_energy(&self, g_nc: f64, g_sc: f64, shear_ratio: f64) -> f64;
+}
+
+/// Kinematics of one contact point (a surface node against an obstacle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactKinematics {
+    /// Signed gap [m]; negative means penetration.
+    pub gap: f64,
+    /// Unit normal of the obstacle at the contact, pointing towards the node.
+    pub normal: [f64; 3],
+    /// Relative tangential displacement increment of the node against the obstacle this
+    /// step [m] (already projected onto the tangent plane).
+    pub slip: [f64; 3],
+    /// Tributary area of the node [m^2].
+    pub area: f64,
+    /// The solver's default normal penalty per unit area [Pa/m] for this contact
+    /// (from the neighbouring element stiffness); a law may use its own instead.
+    pub default_penalty: f64,
+}
+
+/// What a contact law returns.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactResponse {
+    /// Force on the node [N] (the obstacle gets the opposite).
+    pub force: [f64; 3],
+    /// Normal force magnitude [N].
+    pub normal_force: f64,
+    /// Energy dissipated by friction during this increment [J].
+    pub dissipated: f64,
+    /// Elastic energy stored in the penalty springs now [J].
+    pub stored: f64,
+}
+
+/// Penalty contact between a grain surface and an obstacle (tool or fragment).
+#[typetag::serde(tag = "type")]
+pub trait ContactLaw: Send + Sync + Debug {
+    /// Check every parameter.
+    fn validate(&self) -> Result<(), ParamError>;
+    /// History values per contact point (e.g. the elastic tangential force).
+    fn n_state(&self) -> usize;
+    /// Normal and tangential penalty per unit area [Pa/m] given the solver's default;
+    /// bounds the stable step.
+    fn stiffness(&self, default_penalty: f64) -> (f64, f64);
+    /// Evaluate a point in contact (`gap < 0`), updating its history.
+    fn evaluate(&self, k: &ContactKinematics, state: &mut [f64]) -> ContactResponse;
+    /// The point left contact: reset its history.
+    fn release(&self, state: &mut [f64]) {
+        state.iter_mut().for_each(|s| *s = 0.0);
+    }
+}
+
+/// The history a breakage criterion sees: one entry per output row.
+#[derive(Debug, Clone, Copy)]
+pub struct HistoryView<'a> {
+    /// Time [s].
+    pub time: &'a [f64],
+    /// Tool approach (closing of the loading distance) [m].
+    pub travel: &'a [f64],
+    /// Loading force [N] (mean of the two tools' reactions).
+    pub force: &'a [f64],
+    /// Stored elastic energy E_S + E_E [J].
+    pub stored_elastic: &'a [f64],
+    /// Distance between the two contact points before loading, d [m].
+    pub loading_distance: f64,
+}
+
+/// Verdict of a breakage criterion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Breakage {
+    /// Has the grain broken according to this criterion?
+    pub broken: bool,
+    /// Row at which the critical value was reached (the peak), if any.
+    pub row: Option<usize>,
+    /// Row at which the criterion declared breakage (after the peak).
+    pub detected_row: Option<usize>,
+    /// The critical value (e.g. sigma_f [Pa] or maximum stored energy [J]).
+    pub critical_value: f64,
+    /// Name and unit of the critical value, e.g. `"sigma_f [Pa]"`.
+    pub quantity: String,
+}
+
+/// Decides from a run's history whether, when and at what value the grain broke.
+#[typetag::serde(tag = "type")]
+pub trait BreakageCriterion: Send + Sync + Debug {
+    /// Check every parameter.
+    fn validate(&self) -> Result<(), ParamError>;
+    /// Evaluate the history so far.
+    fn evaluate(&self, h: &HistoryView) -> Breakage;
+}
