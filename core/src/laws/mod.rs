@@ -21,7 +21,7 @@
 mod registry;
 
 pub use registry::{
-    deserialize_law, Builder, LawInfo, LawKind, ParamDoc, Registered, Registry, Table,
+    deserialize_law, Builder, BuiltinLaw, LawInfo, LawKind, ParamDoc, Registered, Registry, Table,
 };
 
 use crate::error::ParamError;

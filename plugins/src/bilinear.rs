@@ -1,0 +1,257 @@
+//! The bilinear traction-separation law with linear softening (PHYSICS.md section 4).
+//!
+//! * elastic: t = K delta, K = diag(k_n, k_s, k_t);
+//! * initiation by a pluggable [`InitiationCriterion`] (default: maximum nominal stress),
+//!   found exactly on the proportional path of the current increment, so the peak
+//!   traction equals the strength even when an increment overshoots it;
+//! * linear softening on the effective separation delta_m = sqrt(<d_n>^2 + d_s^2 + d_t^2):
+//!   D = d_sep (d_max - d_0) / (d_max (d_sep - d_0)), d_sep = 2 G_C / sigma_eff0,
+//!   irreversible, secant unloading;
+//! * G_C from a pluggable [`MixedModeRule`] (default BK, eta = 2) with the mode mix of
+//!   the energy split at initiation; chi = G_shear / G_T recorded per point;
+//! * compression: the normal penalty stays undamaged, so closed cracks do not
+//!   interpenetrate.
+
+use crate::initiation::MaxNominalStress;
+use crate::mixed_mode::Bk;
+use fdem_core::error::{require_positive, ParamError};
+use fdem_core::laws::{
+    deserialize_law, BuiltinLaw, CohesiveLaw, CohesiveResponse, InitiationCriterion, MixedModeRule,
+    ParamDoc,
+};
+use serde::{Deserialize, Serialize};
+
+/// Reference normal stiffness k_n [Pa/m] (E / 1 mm).
+pub const QUARTZ_KN: f64 = 9.44e13;
+/// Reference shear stiffness k_s = k_t [Pa/m].
+pub const QUARTZ_KS: f64 = 4.22e13;
+
+/// Slots of the per-point history.
+pub mod slot {
+    /// 1 once initiated, else 0.
+    pub const INITIATED: usize = 0;
+    /// Effective separation at initiation d_0 [m].
+    pub const DELTA_0: usize = 1;
+    /// Effective separation at full failure d_sep [m].
+    pub const DELTA_SEP: usize = 2;
+    /// Largest effective separation so far d_max [m].
+    pub const DELTA_MAX: usize = 3;
+    /// Damage D.
+    pub const DAMAGE: usize = 4;
+    /// Mode mix chi (-1 before initiation).
+    pub const CHI: usize = 5;
+    /// Critical energy G_C from the mixed-mode rule [J/m^2].
+    pub const G_C: usize = 6;
+    /// Number of slots of the law itself (the criterion's follow).
+    pub const COUNT: usize = 7;
+}
+
+fn default_initiation() -> Box<dyn InitiationCriterion> {
+    Box::new(MaxNominalStress::default())
+}
+
+fn default_mixed_mode() -> Box<dyn MixedModeRule> {
+    Box::new(Bk::default())
+}
+
+/// Bilinear cohesive law.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bilinear {
+    /// Normal penalty stiffness k_n [Pa/m].
+    #[serde(default = "kn")]
+    pub k_n: f64,
+    /// Shear penalty stiffness k_s [Pa/m].
+    #[serde(default = "ks")]
+    pub k_s: f64,
+    /// Shear penalty stiffness k_t [Pa/m].
+    #[serde(default = "ks")]
+    pub k_t: f64,
+    /// Mode I fracture energy G_nC [J/m^2].
+    #[serde(default = "gnc")]
+    pub g_nc: f64,
+    /// Mode II/III fracture energy G_sC = G_tC [J/m^2].
+    #[serde(default = "gsc")]
+    pub g_sc: f64,
+    /// Initiation criterion (a nested law table).
+    #[serde(default = "default_initiation", deserialize_with = "deserialize_law")]
+    pub initiation: Box<dyn InitiationCriterion>,
+    /// Mixed-mode rule (a nested law table).
+    #[serde(default = "default_mixed_mode", deserialize_with = "deserialize_law")]
+    pub mixed_mode: Box<dyn MixedModeRule>,
+}
+
+fn kn() -> f64 {
+    QUARTZ_KN
+}
+fn ks() -> f64 {
+    QUARTZ_KS
+}
+fn gnc() -> f64 {
+    100.0
+}
+fn gsc() -> f64 {
+    200.0
+}
+
+impl Default for Bilinear {
+    fn default() -> Self {
+        Bilinear {
+            k_n: kn(),
+            k_s: ks(),
+            k_t: ks(),
+            g_nc: gnc(),
+            g_sc: gsc(),
+            initiation: default_initiation(),
+            mixed_mode: default_mixed_mode(),
+        }
+    }
+}
+
+impl BuiltinLaw for Bilinear {
+    const NAME: &'static str = "bilinear";
+    const SUMMARY: &'static str =
+        "bilinear traction-separation, linear softening on the effective separation";
+    const PARAMS: &'static [ParamDoc] = &[
+        ParamDoc {
+            name: "k_n",
+            unit: "Pa/m",
+            doc: "normal penalty stiffness",
+        },
+        ParamDoc {
+            name: "k_s",
+            unit: "Pa/m",
+            doc: "shear penalty stiffness, s direction",
+        },
+        ParamDoc {
+            name: "k_t",
+            unit: "Pa/m",
+            doc: "shear penalty stiffness, t direction",
+        },
+        ParamDoc {
+            name: "g_nc",
+            unit: "J/m^2",
+            doc: "mode I fracture energy",
+        },
+        ParamDoc {
+            name: "g_sc",
+            unit: "J/m^2",
+            doc: "mode II/III fracture energy",
+        },
+        ParamDoc {
+            name: "initiation",
+            unit: "table",
+            doc: "initiation criterion, e.g. { type = \"max_nominal_stress\", n_max = 25.3e6, s_max = 12.6e6 }",
+        },
+        ParamDoc {
+            name: "mixed_mode",
+            unit: "table",
+            doc: "mixed-mode rule, e.g. { type = \"bk\", eta = 2.0 }",
+        },
+    ];
+}
+
+impl Bilinear {
+    #[inline]
+    fn elastic_energy(&self, d: &[f64; 3], damage: f64) -> f64 {
+        let normal = if d[0] >= 0.0 {
+            (1.0 - damage) * self.k_n * d[0] * d[0]
+        } else {
+            self.k_n * d[0] * d[0]
+        };
+        0.5 * (normal + (1.0 - damage) * (self.k_s * d[1] * d[1] + self.k_t * d[2] * d[2]))
+    }
+}
+
+#[typetag::serde(name = "bilinear")]
+impl CohesiveLaw for Bilinear {
+    fn validate(&self) -> Result<(), ParamError> {
+        require_positive("k_n", self.k_n)?;
+        require_positive("k_s", self.k_s)?;
+        require_positive("k_t", self.k_t)?;
+        require_positive("g_nc", self.g_nc)?;
+        require_positive("g_sc", self.g_sc)?;
+        self.initiation.validate().map_err(|e| {
+            ParamError::new(&format!("initiation.{}", e.field), e.value, &e.expected)
+        })?;
+        self.mixed_mode
+            .validate()
+            .map_err(|e| ParamError::new(&format!("mixed_mode.{}", e.field), e.value, &e.expected))
+    }
+
+    fn n_state(&self) -> usize {
+        slot::COUNT + self.initiation.n_state()
+    }
+
+    fn init_state(&self, point: usize, state: &mut [f64]) {
+        state[..slot::COUNT].fill(0.0);
+        state[slot::CHI] = -1.0;
+        self.initiation.init_state(point, &mut state[slot::COUNT..]);
+    }
+
+    fn max_stiffness(&self) -> [f64; 3] {
+        [self.k_n, self.k_s, self.k_t]
+    }
+
+    #[inline]
+    fn update(&self, d: &[f64; 3], state: &mut [f64]) -> CohesiveResponse {
+        let (own, crit) = state.split_at_mut(slot::COUNT);
+        if own[slot::INITIATED] == 0.0 {
+            let t = [self.k_n * d[0], self.k_s * d[1], self.k_t * d[2]];
+            let onset = self.initiation.check(&t, d, crit);
+            if onset.index < 1.0 {
+                return CohesiveResponse {
+                    traction: t,
+                    damage: 0.0,
+                    recoverable: self.elastic_energy(d, 0.0),
+                    mode_mix: -1.0,
+                };
+            }
+            // Initiate exactly where the criterion reached 1 on this increment's ray.
+            let s = onset.fraction;
+            let d0 = (sq(d[0].max(0.0)) + sq(d[1]) + sq(d[2])).sqrt() * s;
+            let sigma0 = (sq(t[0].max(0.0)) + sq(t[1]) + sq(t[2])).sqrt() * s;
+            let g_c = self
+                .mixed_mode
+                .critical_energy(self.g_nc, self.g_sc, onset.shear_ratio);
+            own[slot::INITIATED] = 1.0;
+            own[slot::DELTA_0] = d0;
+            own[slot::DELTA_SEP] = 2.0 * g_c / sigma0;
+            own[slot::DELTA_MAX] = d0;
+            own[slot::CHI] = onset.shear_ratio;
+            own[slot::G_C] = g_c;
+        }
+        let dm = (sq(d[0].max(0.0)) + sq(d[1]) + sq(d[2])).sqrt();
+        let d0 = own[slot::DELTA_0];
+        let dsep = own[slot::DELTA_SEP];
+        let dmax = own[slot::DELTA_MAX].max(dm);
+        own[slot::DELTA_MAX] = dmax;
+        let damage_now = if dsep <= d0 {
+            // G_C too small to soften at all: brittle snap.
+            1.0
+        } else if dmax > 0.0 {
+            (dsep * (dmax - d0) / (dmax * (dsep - d0))).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let damage = own[slot::DAMAGE].max(damage_now);
+        own[slot::DAMAGE] = damage;
+        let keep = 1.0 - damage;
+        let tn = if d[0] >= 0.0 {
+            keep * self.k_n * d[0]
+        } else {
+            self.k_n * d[0]
+        };
+        CohesiveResponse {
+            traction: [tn, keep * self.k_s * d[1], keep * self.k_t * d[2]],
+            damage,
+            recoverable: self.elastic_energy(d, damage),
+            mode_mix: own[slot::CHI],
+        }
+    }
+}
+
+#[inline]
+fn sq(x: f64) -> f64 {
+    x * x
+}

@@ -1,0 +1,192 @@
+//! Damage-initiation criteria on the nominal tractions (n, s, t) of an interface.
+//!
+//! Both criteria are homogeneous along a proportional path (degree 1 for the maximum,
+//! degree 2 for the quadratic form), so the onset fraction is exact in closed form: a
+//! cohesive law can start softening exactly at the strength even when a time step
+//! overshoots it.
+
+use fdem_core::error::{require_positive, ParamError};
+use fdem_core::laws::{shear_ratio, BuiltinLaw, InitiationCriterion, Onset, ParamDoc};
+use serde::{Deserialize, Serialize};
+
+/// Reference quartz tensile strength N_max [Pa].
+pub const QUARTZ_N_MAX: f64 = 25.3e6;
+/// Reference quartz shear strength S_max = T_max [Pa].
+pub const QUARTZ_S_MAX: f64 = 12.6e6;
+
+const PARAMS: &[ParamDoc] = &[
+    ParamDoc {
+        name: "n_max",
+        unit: "Pa",
+        doc: "normal (tensile) strength N_max",
+    },
+    ParamDoc {
+        name: "s_max",
+        unit: "Pa",
+        doc: "shear strength S_max in the first in-plane direction",
+    },
+    ParamDoc {
+        name: "t_max",
+        unit: "Pa",
+        doc: "shear strength T_max in the second in-plane direction",
+    },
+];
+
+/// Strengths shared by the nominal-stress criteria.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Strengths {
+    /// Tensile strength [Pa].
+    pub n_max: f64,
+    /// Shear strength, s direction [Pa].
+    pub s_max: f64,
+    /// Shear strength, t direction [Pa].
+    pub t_max: f64,
+}
+
+impl Default for Strengths {
+    fn default() -> Self {
+        Strengths {
+            n_max: QUARTZ_N_MAX,
+            s_max: QUARTZ_S_MAX,
+            t_max: QUARTZ_S_MAX,
+        }
+    }
+}
+
+impl Strengths {
+    fn validate(&self) -> Result<(), ParamError> {
+        require_positive("n_max", self.n_max)?;
+        require_positive("s_max", self.s_max)?;
+        require_positive("t_max", self.t_max)
+    }
+    #[inline]
+    fn ratios(&self, t: &[f64; 3]) -> [f64; 3] {
+        [
+            t[0].max(0.0) / self.n_max,
+            t[1].abs() / self.s_max,
+            t[2].abs() / self.t_max,
+        ]
+    }
+}
+
+/// Maximum nominal stress: f = max(<t_n>/N_max, |t_s|/S_max, |t_t|/T_max).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct MaxNominalStress(pub Strengths);
+
+impl BuiltinLaw for MaxNominalStress {
+    const NAME: &'static str = "max_nominal_stress";
+    const SUMMARY: &'static str =
+        "initiates when max(<t_n>/N_max, |t_s|/S_max, |t_t|/T_max) reaches 1";
+    const PARAMS: &'static [ParamDoc] = PARAMS;
+}
+
+#[typetag::serde(name = "max_nominal_stress")]
+impl InitiationCriterion for MaxNominalStress {
+    fn validate(&self) -> Result<(), ParamError> {
+        self.0.validate()
+    }
+    #[inline]
+    fn index(&self, t: &[f64; 3], _state: &[f64]) -> f64 {
+        let r = self.0.ratios(t);
+        r[0].max(r[1]).max(r[2])
+    }
+    #[inline]
+    fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
+        let index = self.index(t, state);
+        Onset {
+            index,
+            fraction: if index >= 1.0 { 1.0 / index } else { 1.0 },
+            shear_ratio: shear_ratio(t, delta),
+        }
+    }
+}
+
+/// Quadratic nominal stress: f = (<t_n>/N_max)^2 + (t_s/S_max)^2 + (t_t/T_max)^2.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct QuadraticNominalStress(pub Strengths);
+
+impl BuiltinLaw for QuadraticNominalStress {
+    const NAME: &'static str = "quadratic_nominal_stress";
+    const SUMMARY: &'static str =
+        "initiates when (<t_n>/N_max)^2 + (t_s/S_max)^2 + (t_t/T_max)^2 reaches 1";
+    const PARAMS: &'static [ParamDoc] = PARAMS;
+}
+
+#[typetag::serde(name = "quadratic_nominal_stress")]
+impl InitiationCriterion for QuadraticNominalStress {
+    fn validate(&self) -> Result<(), ParamError> {
+        self.0.validate()
+    }
+    #[inline]
+    fn index(&self, t: &[f64; 3], _state: &[f64]) -> f64 {
+        let r = self.0.ratios(t);
+        r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    }
+    #[inline]
+    fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
+        let index = self.index(t, state);
+        Onset {
+            index,
+            fraction: if index >= 1.0 {
+                1.0 / index.sqrt()
+            } else {
+                1.0
+            },
+            shear_ratio: shear_ratio(t, delta),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed-form onset fractions agree with the trait's generic bisection (60
+    /// halvings: 1e-18 resolution, so 1e-12 relative is a safe bound).
+    #[test]
+    fn closed_form_fraction_matches_bisection() {
+        struct Generic<'a>(&'a dyn InitiationCriterion);
+        let t = [30e6, 9e6, -4e6];
+        let d = [1e-7, 2e-7, -1e-7];
+        for c in [
+            &MaxNominalStress::default() as &dyn InitiationCriterion,
+            &QuadraticNominalStress::default(),
+        ] {
+            let exact = c.check(&t, &d, &[]).fraction;
+            // Bisection of the trait default, re-run by hand.
+            let g = Generic(c);
+            let (mut lo, mut hi) = (0.0, 1.0);
+            for _ in 0..60 {
+                let m = 0.5 * (lo + hi);
+                if g.0.index(&[t[0] * m, t[1] * m, t[2] * m], &[]) >= 1.0 {
+                    hi = m
+                } else {
+                    lo = m
+                }
+            }
+            assert!((exact - hi).abs() < 1e-12, "{exact} vs {hi}");
+            let ts = [t[0] * exact, t[1] * exact, t[2] * exact];
+            assert!((c.index(&ts, &[]) - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn compression_never_initiates() {
+        let c = MaxNominalStress::default();
+        assert_eq!(c.index(&[-1e12, 0.0, 0.0], &[]), 0.0);
+        let q = QuadraticNominalStress::default();
+        assert_eq!(q.index(&[-1e12, 0.0, 0.0], &[]), 0.0);
+    }
+
+    /// Where the criteria differ: t_n/N = t_s/S = 0.8 is intact for the maximum (0.8)
+    /// and initiated for the quadratic form (1.28).
+    #[test]
+    fn criteria_differ_in_mixed_mode() {
+        let t = [0.8 * QUARTZ_N_MAX, 0.8 * QUARTZ_S_MAX, 0.0];
+        assert!((MaxNominalStress::default().index(&t, &[]) - 0.8).abs() < 1e-12);
+        assert!((QuadraticNominalStress::default().index(&t, &[]) - 1.28).abs() < 1e-12);
+    }
+}
