@@ -6,3 +6,15 @@
 mod atomic;
 
 pub use atomic::{atomic_write, atomic_write_with};
+
+/// Placeholder until the format readers land (replaced by the io branch).
+pub fn read_mesh(
+    path: &std::path::Path,
+    _scale: f64,
+) -> crate::Result<(crate::mesh::TetMesh, Vec<String>)> {
+    Err(crate::Error::mesh(
+        path,
+        None,
+        "no mesh reader in this build",
+    ))
+}

@@ -1,1 +1,735 @@
-//! Solver.
+//! The explicit solver: stable step, force terms, central-difference integration, the
+//! energy ledger and stopping rules.
+//!
+//! One step (read top to bottom in [`Simulation::step`]):
+//! 1. half-step velocities v_{n+1/2} = v_{n-1/2} + dt a_n; prescribed components set;
+//! 2. positions x_{n+1} = x_n + dt v_{n+1/2}; tools moved to t_{n+1};
+//! 3. forces at x_{n+1}: tets, CIEs, tool contact (each its own module), gathered per
+//!    node in a fixed order; gravity;
+//! 4. accelerations a = f / m; the ledger's work terms integrated (trapezoidal rule).
+//!
+//! No allocation happens in the step loop: every buffer lives in [`Workspace`].
+
+pub mod cohesive;
+mod ledger;
+pub mod solid;
+pub mod timestep;
+pub mod tool_contact;
+
+pub use ledger::{Energies, FailureShares};
+pub use timestep::{stable_time_step, TimeStepReport};
+
+use crate::error::{Error, Result};
+use crate::laws::{Breakage, HistoryView};
+use crate::model::{tools, BuildReport, Model};
+use crate::scene::{Motion, Scene};
+use cohesive::CieSlot;
+use rayon::prelude::*;
+use tool_contact::ContactSlot;
+
+/// Buffers the step loop writes into.
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    /// Tet element forces.
+    pub tet_force: Vec<[[f64; 3]; 4]>,
+    /// Tet strain energies [J].
+    pub tet_energy: Vec<f64>,
+    /// CIE element forces.
+    pub cie_force: Vec<[[f64; 3]; 6]>,
+    /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
+    pub cie_state: Vec<f64>,
+    /// CIE running data.
+    pub cie_slots: Vec<CieSlot>,
+    /// Contact history per (surface node, tool).
+    pub contact_state: Vec<f64>,
+    /// Contact running data per (surface node, tool).
+    pub contact_slots: Vec<ContactSlot>,
+    /// Force on each node from tool contact.
+    pub contact_node_force: Vec<[f64; 3]>,
+    /// Positions at the previous step.
+    pub x_prev: Vec<[f64; 3]>,
+    /// Tool displacement increments of the step.
+    pub dx_tool: Vec<[f64; 3]>,
+    /// Tool forces at the previous step.
+    pub tool_force_prev: Vec<[f64; 3]>,
+    /// Map node -> surface index (or u32::MAX).
+    pub surface_index: Vec<u32>,
+    /// Reaction of each prescribed node at the current step [N].
+    pub reaction: Vec<[f64; 3]>,
+    /// ... and at the previous step.
+    pub reaction_prev: Vec<[f64; 3]>,
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Tool travel reached.
+    Travel,
+    /// Simulated time reached.
+    Time,
+    /// Step count reached.
+    Steps,
+    /// A breakage criterion declared the grain broken (plus any post-breakage travel).
+    Breakage,
+    /// The user interrupted the run.
+    Interrupted,
+}
+
+/// Receives what the run produces; the loop does not know what is written.
+pub trait Observer: Send {
+    /// A history row was added (see [`Simulation::history_header`]).
+    fn row(&mut self, _sim: &Simulation, _row: &[f64]) -> Result<()> {
+        Ok(())
+    }
+    /// Time for a mesh snapshot.
+    fn snapshot(&mut self, _sim: &Simulation) -> Result<()> {
+        Ok(())
+    }
+    /// Progress in [0, 1].
+    fn progress(&mut self, _fraction: f64) {}
+    /// Polled every output row: stop cleanly when true.
+    fn interrupted(&self) -> bool {
+        false
+    }
+}
+
+/// An observer that does nothing.
+pub struct NoObserver;
+impl Observer for NoObserver {}
+
+/// A scene under simulation.
+pub struct Simulation<'s> {
+    /// The scene (owns the laws).
+    pub scene: &'s Scene,
+    /// Flat arrays.
+    pub model: Model,
+    /// Buffers.
+    pub ws: Workspace,
+    /// Build facts.
+    pub build: BuildReport,
+    /// Time step facts.
+    pub dt_report: TimeStepReport,
+    /// Time step [s].
+    pub dt: f64,
+    /// Simulated time [s].
+    pub time: f64,
+    /// Steps done.
+    pub step: u64,
+    /// Work-type energy terms integrated so far.
+    pub work: ledger::WorkTerms,
+    /// History columns kept for breakage criteria and the summary.
+    pub hist: ledger::HistoryColumns,
+    /// Loading axis (tool 0 into the grain).
+    pub axis: [f64; 3],
+    /// Loading distance d [m].
+    pub loading_distance: f64,
+    pool: std::sync::Arc<rayon::ThreadPool>,
+}
+
+impl<'s> Simulation<'s> {
+    /// Prepare a simulation: buffers, time step, initial forces.
+    pub fn new(scene: &'s Scene, model: Model, build: BuildReport) -> Result<Self> {
+        let pool = std::sync::Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(scene.solver.threads)
+                .build()
+                .map_err(|e| Error::Other(format!("cannot start worker threads: {e}")))?,
+        );
+        let law = scene.cohesive.law.as_deref();
+        let contact = scene.contact.as_ref().map(|c| c.law.as_ref());
+        let dt_report = pool.install(|| {
+            stable_time_step(
+                &model,
+                scene.material.solid.as_ref(),
+                scene.material.density,
+                law,
+                contact,
+                scene.solver.safety_factor,
+                scene.solver.time_step,
+            )
+        });
+        if !(dt_report.used.is_finite() && dt_report.used > 0.0) {
+            return Err(Error::Model(format!(
+                "the stable time step is {} s: check the material and the mesh",
+                dt_report.used
+            )));
+        }
+        let nc = model.cie_nodes.len();
+        let ns = law.map(|l| l.n_state()).unwrap_or(0).max(1);
+        let mut cie_state = vec![0.0; nc * 3 * ns];
+        if let Some(l) = law {
+            let n = l.n_state();
+            for p in 0..nc * 3 {
+                l.init_state(p, &mut cie_state[p * ns..p * ns + n]);
+            }
+        }
+        let cie_slots = vec![
+            CieSlot {
+                chi: [-1.0; 3],
+                ..Default::default()
+            };
+            nc
+        ];
+        let nt = model.tools.len();
+        let cns = contact.map(|l| l.n_state()).unwrap_or(0).max(1);
+        let nsurf = model.surface_nodes.len();
+        let mut surface_index = vec![u32::MAX; model.n_nodes()];
+        for (i, &v) in model.surface_nodes.iter().enumerate() {
+            surface_index[v as usize] = i as u32;
+        }
+        let ws = Workspace {
+            tet_force: vec![[[0.0; 3]; 4]; model.tets.len()],
+            tet_energy: vec![0.0; model.tets.len()],
+            cie_force: vec![[[0.0; 3]; 6]; nc],
+            cie_state,
+            cie_slots,
+            contact_state: vec![0.0; nsurf * nt * cns],
+            contact_slots: vec![ContactSlot::default(); nsurf * nt],
+            contact_node_force: vec![[0.0; 3]; model.n_nodes()],
+            x_prev: model.x.clone(),
+            dx_tool: vec![[0.0; 3]; nt],
+            tool_force_prev: vec![[0.0; 3]; nt],
+            surface_index,
+            reaction: vec![[0.0; 3]; model.constraints.len()],
+            reaction_prev: vec![[0.0; 3]; model.constraints.len()],
+        };
+        let axis = build.loading_axis.unwrap_or([0.0, 0.0, 1.0]);
+        let loading_distance = scene
+            .breakage
+            .loading_distance
+            .or(build.loading_distance)
+            .unwrap_or_else(|| {
+                let (lo, hi) = bbox(&model.x0);
+                (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
+            });
+        let mut sim = Simulation {
+            scene,
+            model,
+            ws,
+            build,
+            dt: dt_report.used,
+            dt_report,
+            time: 0.0,
+            step: 0,
+            work: ledger::WorkTerms {
+                tools: vec![0.0; nt],
+                ..Default::default()
+            },
+            hist: Default::default(),
+            axis,
+            loading_distance,
+            pool,
+        };
+        let pool = sim.pool.clone();
+        pool.install(|| sim.compute_forces());
+        // Start central differences: v_{-1/2} = v_0 - dt/2 a_0 (v_0 = 0).
+        let half = 0.5 * sim.dt;
+        for i in 0..sim.model.n_nodes() {
+            for k in 0..3 {
+                sim.model.v[i][k] = -half * sim.model.a[i][k];
+            }
+        }
+        sim.reactions_into(0.0);
+        for t in 0..sim.model.tools.len() {
+            sim.ws.tool_force_prev[t] = sim.model.tools[t].force;
+        }
+        Ok(sim)
+    }
+
+    /// Forces and accelerations at the current positions.
+    fn compute_forces(&mut self) {
+        let scene = self.scene;
+        let m = &mut self.model;
+        let ws = &mut self.ws;
+        solid::tet_forces(
+            scene.material.solid.as_ref(),
+            m,
+            &m.x,
+            &mut ws.tet_force,
+            &mut ws.tet_energy,
+        );
+        if let Some(law) = scene.cohesive.law.as_deref() {
+            cohesive::cie_forces(
+                law,
+                m,
+                &m.x,
+                &mut ws.cie_state,
+                &mut ws.cie_slots,
+                &mut ws.cie_force,
+            );
+        }
+        let nt = m.tools.len();
+        if let Some(c) = &scene.contact {
+            if nt > 0 {
+                tool_contact::tool_contact(
+                    c.law.as_ref(),
+                    m,
+                    &m.x,
+                    &ws.x_prev,
+                    &ws.dx_tool,
+                    &mut ws.contact_state,
+                    &mut ws.contact_slots,
+                );
+            }
+        }
+        // Tool reactions, summed in a fixed order.
+        for t in 0..nt {
+            let mut f = [0.0; 3];
+            for i in 0..m.surface_nodes.len() {
+                let s = &ws.contact_slots[i * nt + t];
+                for k in 0..3 {
+                    f[k] += s.force[k];
+                }
+            }
+            m.tools[t].force = f;
+        }
+        let g = scene.solver.gravity;
+        let (tf, cf, slots, sidx) = (
+            &ws.tet_force,
+            &ws.cie_force,
+            &ws.contact_slots,
+            &ws.surface_index,
+        );
+        let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
+        m.f.par_iter_mut()
+            .zip(m.a.par_iter_mut())
+            .enumerate()
+            .for_each(|(v, (f, a))| {
+                let mut s = [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]];
+                for &e in node_tets.of(v) {
+                    let fe = tf[(e / 4) as usize][(e % 4) as usize];
+                    s[0] += fe[0];
+                    s[1] += fe[1];
+                    s[2] += fe[2];
+                }
+                for &e in node_cies.of(v) {
+                    let fe = cf[(e / 6) as usize][(e % 6) as usize];
+                    s[0] += fe[0];
+                    s[1] += fe[1];
+                    s[2] += fe[2];
+                }
+                let si = sidx[v];
+                if si != u32::MAX {
+                    for t in 0..nt {
+                        let fc = slots[si as usize * nt + t].force;
+                        s[0] += fc[0];
+                        s[1] += fc[1];
+                        s[2] += fc[2];
+                    }
+                }
+                *f = s;
+                let im = 1.0 / mass[v];
+                *a = [s[0] * im, s[1] * im, s[2] * im];
+            });
+    }
+
+    /// Advance one step.
+    pub fn step(&mut self) {
+        let dt = self.dt;
+        let t0 = self.time;
+        let t1 = t0 + dt;
+        {
+            let m = &mut self.model;
+            // 1. Velocities, then prescribed components (exact displacement increments).
+            m.v.par_iter_mut().zip(m.a.par_iter()).for_each(|(v, a)| {
+                v[0] += dt * a[0];
+                v[1] += dt * a[1];
+                v[2] += dt * a[2];
+            });
+            for c in &m.constraints {
+                let mo = &m.constraint_motions[c.motion];
+                let u0 = tools::displacement(mo, t0);
+                let u1 = tools::displacement(mo, t1);
+                let i = c.node as usize;
+                for k in 0..3 {
+                    if c.components[k] {
+                        m.v[i][k] = (u1[k] - u0[k]) / dt;
+                    }
+                }
+            }
+            // 2. Positions and tools.
+            self.ws.x_prev.copy_from_slice(&m.x);
+            m.x.par_iter_mut().zip(m.v.par_iter()).for_each(|(x, v)| {
+                x[0] += dt * v[0];
+                x[1] += dt * v[1];
+                x[2] += dt * v[2];
+            });
+            for (t, tool) in m.tools.iter_mut().enumerate() {
+                let u1 = tools::displacement(&tool.motion, t1);
+                let du = [0, 1, 2].map(|k| u1[k] - tool.displacement[k]);
+                self.ws.dx_tool[t] = du;
+                self.ws.tool_force_prev[t] = tool.force;
+                tool.displacement = u1;
+            }
+        }
+        // 3.-4. Forces and accelerations at t1.
+        self.compute_forces();
+        self.constraint_work(t0, t1);
+        // Work of the tools and of gravity over the step.
+        for (t, tool) in self.model.tools.iter().enumerate() {
+            let f0 = self.ws.tool_force_prev[t];
+            let du = self.ws.dx_tool[t];
+            self.work.tools[t] += 0.5
+                * ((f0[0] + tool.force[0]) * du[0]
+                    + (f0[1] + tool.force[1]) * du[1]
+                    + (f0[2] + tool.force[2]) * du[2]);
+        }
+        let g = self.scene.solver.gravity;
+        if g != [0.0; 3] {
+            let m = &self.model;
+            let mut w = 0.0;
+            for i in 0..m.n_nodes() {
+                for k in 0..3 {
+                    w += m.mass[i] * g[k] * (m.x[i][k] - self.ws.x_prev[i][k]);
+                }
+            }
+            self.work.gravity += w;
+        }
+        self.time = t1;
+        self.step += 1;
+    }
+
+    /// Reactions of the prescribed components at time `t` (forces at `t` must be current):
+    /// R = m a_prescribed - f, with a_prescribed from the exact displacement increments.
+    fn reactions_into(&mut self, t: f64) {
+        let dt = self.dt;
+        let m = &self.model;
+        for (j, c) in m.constraints.iter().enumerate() {
+            let mo = &m.constraint_motions[c.motion];
+            let u_prev = tools::displacement(mo, t - dt);
+            let u_now = tools::displacement(mo, t);
+            let u_next = tools::displacement(mo, t + dt);
+            let i = c.node as usize;
+            for k in 0..3 {
+                self.ws.reaction[j][k] = if c.components[k] {
+                    let a = (u_next[k] - 2.0 * u_now[k] + u_prev[k]) / (dt * dt);
+                    m.mass[i] * a - m.f[i][k]
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+
+    /// Trapezoidal work of the constraint reactions over [t0, t1].
+    fn constraint_work(&mut self, t0: f64, t1: f64) {
+        if self.model.constraints.is_empty() {
+            return;
+        }
+        std::mem::swap(&mut self.ws.reaction, &mut self.ws.reaction_prev);
+        self.reactions_into(t1);
+        let m = &self.model;
+        let mut w = 0.0;
+        for (j, c) in m.constraints.iter().enumerate() {
+            let mo = &m.constraint_motions[c.motion];
+            let u0 = tools::displacement(mo, t0);
+            let u1 = tools::displacement(mo, t1);
+            for k in 0..3 {
+                w += 0.5 * (self.ws.reaction_prev[j][k] + self.ws.reaction[j][k]) * (u1[k] - u0[k]);
+            }
+        }
+        self.work.constraints += w;
+    }
+
+    /// Header of the history rows, with units.
+    pub fn history_header(&self) -> Vec<String> {
+        let mut h: Vec<String> = [
+            "step",
+            "time [s]",
+            "travel [m]",
+            "force [N]",
+            "E_W [J]",
+            "E_K [J]",
+            "E_S [J]",
+            "E_E [J]",
+            "E_D [J]",
+            "E_F [J]",
+            "E_contact [J]",
+            "E_stored [J]",
+            "balance_error [J]",
+            "quasi_static_ratio [-]",
+            "cies_damaged [-]",
+            "cies_failed [-]",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        for t in &self.model.tools {
+            h.push(format!("{}_force_axial [N]", t.name));
+            h.push(format!("{}_displacement_axial [m]", t.name));
+            h.push(format!("{}_work [J]", t.name));
+        }
+        h
+    }
+
+    /// Tool approach along the loading axis [m].
+    pub fn travel(&self) -> f64 {
+        let a = &self.axis;
+        let t = &self.model.tools;
+        let d = |i: usize| {
+            let u = t[i].displacement;
+            u[0] * a[0] + u[1] * a[1] + u[2] * a[2]
+        };
+        match t.len() {
+            0 => 0.0,
+            1 => d(0),
+            _ => d(0) - d(1),
+        }
+    }
+
+    /// Loading force: mean of the two tools' axial forces on the grain [N].
+    pub fn loading_force(&self) -> f64 {
+        let a = &self.axis;
+        let t = &self.model.tools;
+        let p = |i: usize| {
+            let f = t[i].force;
+            f[0] * a[0] + f[1] * a[1] + f[2] * a[2]
+        };
+        match t.len() {
+            0 => 0.0,
+            1 => p(0),
+            _ => 0.5 * (p(0) - p(1)),
+        }
+    }
+
+    /// The energy ledger at the current step.
+    pub fn energies(&self) -> Energies {
+        ledger::energies(self)
+    }
+
+    /// One history row (in [`Simulation::history_header`] order).
+    pub fn history_row(&self) -> Vec<f64> {
+        let e = self.energies();
+        let (damaged, failed) = ledger::cie_counts(&self.ws.cie_slots);
+        let mut r = vec![
+            self.step as f64,
+            self.time,
+            self.travel(),
+            self.loading_force(),
+            e.external_work,
+            e.kinetic,
+            e.strain,
+            e.cie_recoverable,
+            e.cie_dissipated,
+            e.friction,
+            e.contact,
+            e.strain + e.cie_recoverable,
+            e.balance_error,
+            e.quasi_static_ratio(),
+            damaged as f64,
+            failed as f64,
+        ];
+        let a = self.axis;
+        for (i, t) in self.model.tools.iter().enumerate() {
+            let f = t.force;
+            let u = t.displacement;
+            r.push(f[0] * a[0] + f[1] * a[1] + f[2] * a[2]);
+            r.push(u[0] * a[0] + u[1] * a[1] + u[2] * a[2]);
+            r.push(self.work.tools[i]);
+        }
+        r
+    }
+
+    /// Evaluate every breakage criterion on the history so far.
+    pub fn breakage(&self) -> Vec<Breakage> {
+        let h = &self.hist;
+        let view = HistoryView {
+            time: &h.time,
+            travel: &h.travel,
+            force: &h.force,
+            stored_elastic: &h.stored,
+            loading_distance: self.loading_distance,
+        };
+        self.scene
+            .breakage
+            .criteria
+            .iter()
+            .map(|c| c.evaluate(&view))
+            .collect()
+    }
+
+    fn output_interval(&self) -> u64 {
+        if let Some(n) = self.scene.output.history_every {
+            return n;
+        }
+        let est = self.estimated_steps().unwrap_or(100_000);
+        (est / 1000).max(1)
+    }
+
+    /// Estimated step count from the end condition, when it can be known.
+    pub fn estimated_steps(&self) -> Option<u64> {
+        let e = &self.scene.solver.end;
+        let mut best: Option<f64> = e.steps.map(|s| s as f64);
+        let mut consider = |t: f64| {
+            let n = t / self.dt;
+            best = Some(best.map_or(n, |b| b.min(n)));
+        };
+        if let Some(t) = e.time {
+            consider(t);
+        }
+        if let Some(travel) = e.travel {
+            if let Some(t) = self.time_for_travel(travel) {
+                consider(t);
+            }
+        }
+        best.map(|b| b.ceil() as u64)
+    }
+
+    /// Time at which the tools' approach reaches `travel`, from their motion programs.
+    fn time_for_travel(&self, travel: f64) -> Option<f64> {
+        let speed: f64 = self
+            .model
+            .tools
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let sign = if i == 0 { 1.0 } else { -1.0 };
+                match &t.motion {
+                    Motion::Ramp { velocity, .. } => {
+                        sign * (velocity[0] * self.axis[0]
+                            + velocity[1] * self.axis[1]
+                            + velocity[2] * self.axis[2])
+                    }
+                    _ => 0.0,
+                }
+            })
+            .take(2)
+            .sum();
+        if speed <= 0.0 {
+            return None;
+        }
+        let ramp = self
+            .model
+            .tools
+            .iter()
+            .map(|t| match &t.motion {
+                Motion::Ramp { ramp_time, .. } => *ramp_time,
+                _ => 0.0,
+            })
+            .fold(0.0, f64::max);
+        Some(travel / speed + 0.5 * ramp)
+    }
+
+    fn check_state(&self, e: &Energies) -> Result<()> {
+        let bad_node = self
+            .model
+            .x
+            .iter()
+            .position(|x| !(x[0].is_finite() && x[1].is_finite() && x[2].is_finite()));
+        if let Some(i) = bad_node {
+            return Err(self.stop_error(format!(
+                "node {i} has a non-finite position: the run is unstable (time step {:.3e} s against a computed limit of {:.3e} s; limited by {})",
+                self.dt, self.dt_report.critical, self.dt_report.limited_by
+            )));
+        }
+        let scale = e.external_work.abs().max(e.strain + e.kinetic);
+        if scale > self.scene.solver.energy_check_floor
+            && e.balance_error.abs() > self.scene.solver.energy_tolerance * scale
+        {
+            return Err(self.stop_error(format!(
+                "energy balance error {:.3e} J exceeds {} of the external work ({:.3e} J): likely an unstable time step ({:.3e} s, computed limit {:.3e} s) or too stiff a penalty",
+                e.balance_error,
+                self.scene.solver.energy_tolerance,
+                e.external_work,
+                self.dt,
+                self.dt_report.critical
+            )));
+        }
+        Ok(())
+    }
+
+    fn stop_error(&self, message: String) -> Error {
+        Error::Solver {
+            step: self.step,
+            time: self.time,
+            message,
+        }
+    }
+
+    fn record(&mut self, obs: &mut dyn Observer) -> Result<Energies> {
+        let row = self.history_row();
+        let e = self.energies();
+        self.check_state(&e)?;
+        self.hist.push(&row, e.strain + e.cie_recoverable);
+        obs.row(self, &row)?;
+        Ok(e)
+    }
+
+    /// Run to the end condition, reporting rows to `obs`; returns why it stopped.
+    pub fn run(&mut self, obs: &mut dyn Observer) -> Result<StopReason> {
+        let pool = self.pool.clone();
+        pool.install(|| self.run_inner(obs))
+    }
+
+    fn run_inner(&mut self, obs: &mut dyn Observer) -> Result<StopReason> {
+        let every = self.output_interval();
+        let snap_every = self.scene.output.snapshot_every;
+        let end = self.scene.solver.end.clone();
+        let est = self.estimated_steps();
+        self.record(obs)?;
+        if self.scene.output.snapshots {
+            obs.snapshot(self)?;
+        }
+        let mut broken_at_travel: Option<f64> = None;
+        loop {
+            self.step();
+            let at_row = self.step % every == 0;
+            let travel = self.travel();
+            let mut reason = None;
+            if end.travel.is_some_and(|t| travel >= t) {
+                reason = Some(StopReason::Travel);
+            }
+            if end.time.is_some_and(|t| self.time >= t) {
+                reason = Some(StopReason::Time);
+            }
+            if end.steps.is_some_and(|s| self.step >= s) {
+                reason = Some(StopReason::Steps);
+            }
+            if at_row || reason.is_some() {
+                self.record(obs)?;
+                if let Some(est) = est {
+                    obs.progress(self.step as f64 / est.max(1) as f64);
+                }
+                if end.breakage && broken_at_travel.is_none() {
+                    if let Some(b) = self.breakage().first() {
+                        if b.broken {
+                            broken_at_travel = Some(travel);
+                        }
+                    }
+                }
+                if let Some(t0) = broken_at_travel {
+                    if travel - t0 >= self.scene.breakage.post_breakage_travel {
+                        reason = reason.or(Some(StopReason::Breakage));
+                    }
+                }
+                if obs.interrupted() {
+                    reason = Some(StopReason::Interrupted);
+                }
+            }
+            if let Some(n) = snap_every {
+                if self.scene.output.snapshots && self.step % n == 0 {
+                    obs.snapshot(self)?;
+                }
+            }
+            if let Some(r) = reason {
+                if self.scene.output.snapshots {
+                    obs.snapshot(self)?;
+                }
+                return Ok(r);
+            }
+        }
+    }
+}
+
+fn bbox(x: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in x {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
+}

@@ -1,0 +1,284 @@
+//! Checks across fields that serde alone cannot express; every error names the field,
+//! the value and, where it can be found, the line.
+
+use super::load::{line_of_header, line_of_key};
+use super::{Generator, Motion, Scene, ToolShape};
+use crate::error::{Error, Result};
+use std::path::Path;
+
+struct Ctx<'a> {
+    text: &'a str,
+    path: &'a Path,
+}
+
+impl Ctx<'_> {
+    fn err(&self, line: Option<usize>, message: String) -> Error {
+        Error::Config {
+            file: self.path.to_path_buf(),
+            line,
+            message,
+        }
+    }
+    fn key(&self, key: &str, from: Option<usize>) -> Option<usize> {
+        line_of_key(self.text, key, from.unwrap_or(1)).or(from)
+    }
+}
+
+fn finite3(v: &[f64; 3]) -> bool {
+    v.iter().all(|c| c.is_finite())
+}
+
+fn check_motion(ctx: &Ctx, m: &Motion, what: &str, at: Option<usize>) -> Result<()> {
+    match m {
+        Motion::Fixed => Ok(()),
+        Motion::Ramp {
+            velocity,
+            ramp_time,
+        } => {
+            if !finite3(velocity) || velocity.iter().all(|&c| c == 0.0) {
+                return Err(ctx.err(
+                    ctx.key("motion", at),
+                    format!(
+                        "{what}: motion velocity = {velocity:?} must be finite and non-zero (use type = \"fixed\" for no motion)"
+                    ),
+                ));
+            }
+            if !(ramp_time.is_finite() && *ramp_time >= 0.0) {
+                return Err(ctx.err(
+                    ctx.key("motion", at),
+                    format!("{what}: motion ramp_time = {ramp_time} must be finite and >= 0"),
+                ));
+            }
+            Ok(())
+        }
+        Motion::Displacement { times, values } => {
+            let bad = |msg: String| Err(ctx.err(ctx.key("motion", at), format!("{what}: {msg}")));
+            if times.is_empty() || times.len() != values.len() {
+                return bad(format!(
+                    "motion needs as many times as values and at least one, got {} times and {} values",
+                    times.len(),
+                    values.len()
+                ));
+            }
+            if times.iter().any(|t| !t.is_finite()) || values.iter().any(|v| !finite3(v)) {
+                return bad("motion times and values must be finite".into());
+            }
+            if times[0] < 0.0 || times.windows(2).any(|w| w[1] <= w[0]) {
+                return bad(format!(
+                    "motion times {times:?} must start at >= 0 and increase strictly"
+                ));
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Validate a parsed scene.
+pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
+    let ctx = Ctx { text, path };
+    let grain_line = line_of_header(text, "[grain]", 0);
+    match (&s.grain.mesh, &s.grain.generator) {
+        (None, None) => {
+            return Err(ctx.err(
+                grain_line,
+                "[grain] needs either `mesh = \"file\"` or a `generator` table".into(),
+            ))
+        }
+        (Some(m), Some(_)) => {
+            return Err(ctx.err(
+                grain_line,
+                format!(
+                    "[grain] has both `mesh = {:?}` and a `generator`: choose one",
+                    m.display()
+                ),
+            ))
+        }
+        _ => {}
+    }
+    if let Some(Generator::Box { min, max, cells }) = &s.grain.generator {
+        if !finite3(min) || !finite3(max) || (0..3).any(|k| max[k] <= min[k]) {
+            return Err(ctx.err(
+                ctx.key("generator", grain_line),
+                format!(
+                    "grain.generator box: max = {max:?} must exceed min = {min:?} on every axis"
+                ),
+            ));
+        }
+        if cells.iter().any(|&c| c == 0) {
+            return Err(ctx.err(
+                ctx.key("generator", grain_line),
+                format!("grain.generator box: cells = {cells:?} must all be >= 1"),
+            ));
+        }
+    }
+    if s.cohesive.region != super::Region::None && s.cohesive.law.is_none() {
+        return Err(ctx.err(
+            line_of_header(text, "[cohesive]", 0),
+            format!(
+                "cohesive.region = {:?} needs a cohesive `law` table (e.g. [cohesive.law] type = \"bilinear\")",
+                s.cohesive.region
+            ),
+        ));
+    }
+    if let super::Region::Sphere { radius, .. } = s.cohesive.region {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(ctx.err(
+                ctx.key("region", None),
+                format!("cohesive.region sphere radius = {radius} must be > 0"),
+            ));
+        }
+    }
+    let mut names = std::collections::BTreeSet::new();
+    for (i, t) in s.tools.iter().enumerate() {
+        let at = line_of_header(text, "[[tools]]", i);
+        if t.name.trim().is_empty() || !names.insert(t.name.clone()) {
+            return Err(ctx.err(
+                ctx.key("name", at),
+                format!(
+                    "tools[{i}].name = {:?} must be non-empty and unique",
+                    t.name
+                ),
+            ));
+        }
+        let what = format!("tool `{}`", t.name);
+        match &t.shape {
+            ToolShape::Platen { point, normal } => {
+                let n2: f64 = normal.iter().map(|c| c * c).sum();
+                if !finite3(normal) || n2 == 0.0 {
+                    return Err(ctx.err(
+                        ctx.key("shape", at),
+                        format!("{what}: platen normal = {normal:?} must be finite and non-zero"),
+                    ));
+                }
+                if let Some(p) = point {
+                    if !finite3(p) {
+                        return Err(ctx.err(
+                            ctx.key("shape", at),
+                            format!("{what}: platen point = {p:?} must be finite"),
+                        ));
+                    }
+                }
+            }
+            ToolShape::Sphere {
+                radius,
+                centre,
+                axis,
+            } => {
+                if !(radius.is_finite() && *radius > 0.0) {
+                    return Err(ctx.err(
+                        ctx.key("shape", at),
+                        format!("{what}: sphere radius = {radius} must be a finite number > 0"),
+                    ));
+                }
+                match (centre, axis) {
+                    (Some(c), _) if !finite3(c) => {
+                        return Err(ctx.err(
+                            ctx.key("shape", at),
+                            format!("{what}: sphere centre = {c:?} must be finite"),
+                        ))
+                    }
+                    (None, None) => {
+                        return Err(ctx.err(
+                            ctx.key("shape", at),
+                            format!("{what}: a sphere needs `centre` or `axis`"),
+                        ))
+                    }
+                    (None, Some(a)) if !finite3(a) || a.iter().all(|&c| c == 0.0) => {
+                        return Err(ctx.err(
+                            ctx.key("shape", at),
+                            format!("{what}: sphere axis = {a:?} must be finite and non-zero"),
+                        ))
+                    }
+                    _ => {}
+                }
+            }
+        }
+        check_motion(&ctx, &t.motion, &what, at)?;
+    }
+    if !s.tools.is_empty() && s.contact.is_none() {
+        return Err(ctx.err(
+            line_of_header(text, "[[tools]]", 0),
+            "tools need a contact law: add [contact.law] with e.g. type = \"penalty_coulomb\""
+                .into(),
+        ));
+    }
+    for (i, c) in s.constraints.iter().enumerate() {
+        let at = line_of_header(text, "[[constraints]]", i);
+        let what = format!("constraint {i} `{}`", c.name);
+        check_motion(&ctx, &c.motion, &what, at)?;
+        if !c.components.iter().any(|&b| b) {
+            return Err(ctx.err(
+                ctx.key("components", at),
+                format!(
+                    "{what}: components = {:?} selects no component",
+                    c.components
+                ),
+            ));
+        }
+    }
+    let solver_line = line_of_header(text, "[solver]", 0);
+    let e = &s.solver.end;
+    if e.travel.is_none() && e.time.is_none() && e.steps.is_none() && !e.breakage {
+        return Err(ctx.err(
+            line_of_header(text, "[solver.end]", 0).or(solver_line),
+            "solver.end needs at least one of travel, time, steps or breakage = true".into(),
+        ));
+    }
+    for (key, v) in [("travel", e.travel), ("time", e.time)] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ctx.err(
+                    ctx.key(key, solver_line),
+                    format!("solver.end.{key} = {v} must be a finite number > 0"),
+                ));
+            }
+        }
+    }
+    if e.steps == Some(0) {
+        return Err(ctx.err(
+            ctx.key("steps", solver_line),
+            "solver.end.steps = 0 must be >= 1".into(),
+        ));
+    }
+    if e.breakage && s.breakage.criteria.is_empty() {
+        return Err(ctx.err(
+            ctx.key("breakage", solver_line),
+            "solver.end.breakage = true needs at least one [[breakage.criteria]]".into(),
+        ));
+    }
+    if let Some(dt) = s.solver.time_step {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ctx.err(
+                ctx.key("time_step", solver_line),
+                format!("solver.time_step = {dt} must be a finite number > 0"),
+            ));
+        }
+    }
+    if !finite3(&s.solver.gravity) {
+        return Err(ctx.err(
+            ctx.key("gravity", solver_line),
+            format!("solver.gravity = {:?} must be finite", s.solver.gravity),
+        ));
+    }
+    if let Some(d) = s.breakage.loading_distance {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(ctx.err(
+                ctx.key("loading_distance", None),
+                format!("breakage.loading_distance = {d} must be a finite number > 0"),
+            ));
+        }
+    }
+    let out_line = line_of_header(text, "[output]", 0);
+    for (key, v) in [
+        ("history_every", s.output.history_every),
+        ("snapshot_every", s.output.snapshot_every),
+    ] {
+        if v == Some(0) {
+            return Err(ctx.err(
+                ctx.key(key, out_line),
+                format!("output.{key} = 0: the interval must be at least 1 step (omit it for the default)"),
+            ));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,89 @@
+//! Contact between the grain's outer surface nodes and the rigid tools: node-to-analytic
+//! surface, penalty normal force and the contact law's friction, per (node, tool) history.
+
+use crate::laws::{ContactKinematics, ContactLaw};
+use crate::model::Model;
+use rayon::prelude::*;
+
+/// Per (surface node, tool) running data.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactSlot {
+    /// Force on the node [N].
+    pub force: [f64; 3],
+    /// Friction dissipated so far [J].
+    pub dissipated: f64,
+    /// Penalty energy stored now [J].
+    pub stored: f64,
+    /// In contact at the last evaluation.
+    pub active: bool,
+}
+
+/// Evaluate contact of every surface node against every tool at positions `x`, given
+/// each node's displacement increment `dx_node` and each tool's displacement increment
+/// `dx_tool` over the step. `state` holds `n_state` values per (node, tool), node-major.
+#[allow(clippy::too_many_arguments)]
+pub fn tool_contact(
+    law: &dyn ContactLaw,
+    m: &Model,
+    x: &[[f64; 3]],
+    x_prev: &[[f64; 3]],
+    dx_tool: &[[f64; 3]],
+    state: &mut [f64],
+    slots: &mut [ContactSlot],
+) {
+    let nt = m.tools.len();
+    if nt == 0 {
+        return;
+    }
+    let ns = law.n_state().max(1);
+    state
+        .par_chunks_mut(nt * ns)
+        .zip(slots.par_chunks_mut(nt))
+        .enumerate()
+        .for_each(|(i, (st, sl))| {
+            let v = m.surface_nodes[i] as usize;
+            let p = x[v];
+            let dn = [
+                p[0] - x_prev[v][0],
+                p[1] - x_prev[v][1],
+                p[2] - x_prev[v][2],
+            ];
+            for (t, tool) in m.tools.iter().enumerate() {
+                let (gap, normal) = tool.gap(&p);
+                let s = &mut sl[t];
+                let hist = &mut st[t * ns..t * ns + law.n_state()];
+                if gap >= 0.0 {
+                    if s.active {
+                        law.release(hist);
+                        s.active = false;
+                    }
+                    s.force = [0.0; 3];
+                    s.stored = 0.0;
+                    continue;
+                }
+                let rel = [
+                    dn[0] - dx_tool[t][0],
+                    dn[1] - dx_tool[t][1],
+                    dn[2] - dx_tool[t][2],
+                ];
+                let rn = rel[0] * normal[0] + rel[1] * normal[1] + rel[2] * normal[2];
+                let slip = [
+                    rel[0] - rn * normal[0],
+                    rel[1] - rn * normal[1],
+                    rel[2] - rn * normal[2],
+                ];
+                let k = ContactKinematics {
+                    gap,
+                    normal,
+                    slip,
+                    area: m.surface_area[i],
+                    default_penalty: m.surface_penalty[i],
+                };
+                let r = law.evaluate(&k, hist);
+                s.active = true;
+                s.force = r.force;
+                s.dissipated += r.dissipated;
+                s.stored = r.stored;
+            }
+        });
+}

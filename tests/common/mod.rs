@@ -1,0 +1,73 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use fdem_core::laws::Registry;
+use fdem_core::mesh::TetMesh;
+use fdem_core::model::build_model;
+use fdem_core::scene::{load_str, Scene};
+use fdem_core::solver::Simulation;
+use std::path::Path;
+use std::sync::Arc;
+
+/// The built-in registry.
+pub fn registry() -> Arc<Registry> {
+    Arc::new(fdem_plugins::builtin_registry())
+}
+
+/// Parse a scene from TOML text (named `test.toml` in errors).
+pub fn scene(text: &str) -> Scene {
+    load_str(text, Path::new("test.toml"), &registry()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Build a simulation of `scene` on `mesh`.
+pub fn simulation<'a>(scene: &'a Scene, mesh: &TetMesh) -> Simulation<'a> {
+    let (model, report) = build_model(scene, mesh).unwrap_or_else(|e| panic!("{e}"));
+    Simulation::new(scene, model, report).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Two tets mirrored about z = 0 sharing an equilateral face (0, 1, 2) of edge `a` [m],
+/// apexes at height `a` above and below its centroid (3-fold symmetric about z).
+pub fn two_tets(a: f64) -> TetMesh {
+    let c = [0.5 * a, a * 3f64.sqrt() / 6.0];
+    TetMesh {
+        points: vec![
+            [0.0, 0.0, 0.0],
+            [a, 0.0, 0.0],
+            [0.5 * a, 0.5 * a * 3f64.sqrt(), 0.0],
+            [c[0], c[1], a],
+            [c[0], c[1], -a],
+        ],
+        tets: vec![[0, 1, 2, 3], [0, 2, 1, 4]],
+        ..Default::default()
+    }
+}
+
+/// Reference material block.
+pub const QUARTZ: &str = r#"
+[material]
+density = 2650.0
+[material.solid]
+type = "linear_elastic"
+youngs_modulus = 94.4e9
+poisson_ratio = 0.118
+"#;
+
+/// A box split at z = 0 into element sets "bottom" (tag 1) and "top" (tag 2).
+pub fn split_box(lo: [f64; 3], hi: [f64; 3], cells: [usize; 3]) -> TetMesh {
+    let mut m = fdem_core::mesh::structured::box_mesh(lo, hi, cells);
+    let mut top = Vec::new();
+    let mut bottom = Vec::new();
+    for t in 0..m.tets.len() {
+        let zc: f64 = m.tets[t].iter().map(|&v| m.points[v][2]).sum::<f64>() / 4.0;
+        if zc > 0.0 {
+            top.push(t);
+            m.tet_tags.push(2);
+        } else {
+            bottom.push(t);
+            m.tet_tags.push(1);
+        }
+    }
+    m.element_sets.insert("top".into(), top);
+    m.element_sets.insert("bottom".into(), bottom);
+    m
+}
