@@ -1,1 +1,77 @@
-fn main() {}
+//! The `fdem` command: subcommands only, no physics.
+//!
+//! Exit codes (stable, for scripts):
+//! * 0: success;
+//! * 2: bad input (usage, config, mesh, plugin);
+//! * 3: the solver stopped a run (instability, energy balance, non-finite values);
+//! * 4: an I/O error while writing results;
+//! * 130: interrupted (SIGINT) after writing what was computed.
+
+mod commands;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Combined finite-discrete element simulation of brittle grain breakage.
+#[derive(Parser)]
+#[command(name = "fdem", version, about, long_about = None)]
+struct Cli {
+    /// Print nothing but errors.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run an experiment from a TOML config.
+    Run {
+        /// The config file.
+        config: PathBuf,
+        /// Run directory (default: the config's `output.dir`, else runs/<config name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: the config's `solver.threads`, else all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Validate a config and print the model, the stable time step and the cost estimate.
+    Check {
+        /// The config file.
+        config: PathBuf,
+    },
+    /// List every law (built-in and from the config's plugins) with its parameters.
+    Plugins {
+        /// Also load the plugins named in this config.
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(if cli.quiet {
+        "error"
+    } else {
+        "warn"
+    }))
+    .init();
+    let result = match cli.command {
+        Command::Run {
+            config,
+            out,
+            threads,
+        } => commands::run(&config, out, threads, cli.quiet),
+        Command::Check { config } => commands::check(&config),
+        Command::Plugins { config } => commands::plugins(config.as_deref()),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(commands::exit_code(&e))
+        }
+    }
+}

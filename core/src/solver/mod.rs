@@ -74,6 +74,8 @@ pub enum StopReason {
     Breakage,
     /// The user interrupted the run.
     Interrupted,
+    /// The solver stopped the run with an error (see the message printed and logged).
+    Failed,
 }
 
 /// Receives what the run produces; the loop does not know what is written.
@@ -120,6 +122,8 @@ pub struct Simulation<'s> {
     pub work: ledger::WorkTerms,
     /// History columns kept for breakage criteria and the summary.
     pub hist: ledger::HistoryColumns,
+    /// Every history row so far.
+    pub rows: Vec<Vec<f64>>,
     /// Loading axis (tool 0 into the grain).
     pub axis: [f64; 3],
     /// Loading distance d [m].
@@ -217,6 +221,7 @@ impl<'s> Simulation<'s> {
                 ..Default::default()
             },
             hist: Default::default(),
+            rows: Vec::new(),
             axis,
             loading_distance,
             pool,
@@ -653,6 +658,7 @@ impl<'s> Simulation<'s> {
         self.check_state(&e)?;
         self.hist.push(&row, e.strain + e.cie_recoverable);
         obs.row(self, &row)?;
+        self.rows.push(row);
         Ok(e)
     }
 

@@ -1,0 +1,124 @@
+//! The summary of a run: breakage measures, energies, time step and model facts.
+
+use crate::model::BuildReport;
+use crate::solver::{Energies, FailureShares, Simulation, StopReason, TimeStepReport};
+use serde::Serialize;
+
+/// One breakage criterion's verdict.
+#[derive(Debug, Clone, Serialize)]
+pub struct BreakageRecord {
+    /// The criterion as configured (its `type` and parameters).
+    pub criterion: serde_json::Value,
+    /// Broken according to it.
+    pub broken: bool,
+    /// Critical value.
+    pub critical_value: f64,
+    /// Its name and unit.
+    pub quantity: String,
+    /// Time at the critical value [s].
+    pub time: Option<f64>,
+    /// Travel at the critical value [m].
+    pub travel: Option<f64>,
+}
+
+/// What `summary.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Scene title.
+    pub title: String,
+    /// Why the run stopped.
+    pub stop_reason: StopReason,
+    /// Steps run.
+    pub steps: u64,
+    /// Simulated time [s].
+    pub time: f64,
+    /// Wall time [s].
+    pub wall_seconds: f64,
+    /// Peak loading force F_max [N].
+    pub f_max: f64,
+    /// Tool approach at F_max [m].
+    pub travel_at_f_max: f64,
+    /// Time at F_max [s].
+    pub time_at_f_max: f64,
+    /// Loading distance d [m].
+    pub loading_distance: f64,
+    /// Breakage stress sigma_f = F_max / d^2 [Pa].
+    pub sigma_f: f64,
+    /// Maximum stored elastic energy E_S + E_E [J].
+    pub max_stored_elastic: f64,
+    /// Energies at the end.
+    pub energies: Energies,
+    /// Largest |balance error| / E_W seen over the history.
+    pub max_balance_ratio: f64,
+    /// Largest E_K / internal energy before the peak.
+    pub max_quasi_static_ratio_before_peak: f64,
+    /// Breakage criteria.
+    pub breakage: Vec<BreakageRecord>,
+    /// Failure modes of the failed CIEs.
+    pub failures: FailureShares,
+    /// The time step and what limits it.
+    pub time_step: TimeStepReport,
+    /// Model facts.
+    pub model: BuildReport,
+}
+
+/// Summarize a finished (or stopped) simulation from its kept history.
+pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Summary {
+    let rows = &sim.rows;
+    let h = &sim.hist;
+    let peak = h
+        .force
+        .iter()
+        .enumerate()
+        .fold(None, |best: Option<(usize, f64)>, (i, &f)| match best {
+            Some((_, b)) if b >= f => best,
+            _ => Some((i, f)),
+        });
+    let (ip, f_max) = peak.unwrap_or((0, 0.0));
+    let d = sim.loading_distance;
+    let max_stored = h.stored.iter().cloned().fold(0.0, f64::max);
+    // Column indices follow Simulation::history_header.
+    let (mut max_bal, mut max_qs) = (0.0f64, 0.0f64);
+    for (i, r) in rows.iter().enumerate() {
+        let ew = r[4].abs();
+        if ew > sim.scene.solver.energy_check_floor {
+            max_bal = max_bal.max(r[12].abs() / ew);
+        }
+        if i <= ip {
+            max_qs = max_qs.max(r[13]);
+        }
+    }
+    let breakage = sim
+        .breakage()
+        .into_iter()
+        .zip(&sim.scene.breakage.criteria)
+        .map(|(b, c)| BreakageRecord {
+            criterion: serde_json::to_value(c).unwrap_or(serde_json::Value::Null),
+            broken: b.broken,
+            critical_value: b.critical_value,
+            quantity: b.quantity,
+            time: b.row.map(|r| h.time[r]),
+            travel: b.row.map(|r| h.travel[r]),
+        })
+        .collect();
+    Summary {
+        title: sim.scene.title.clone(),
+        stop_reason: reason,
+        steps: sim.step,
+        time: sim.time,
+        wall_seconds,
+        f_max,
+        travel_at_f_max: h.travel.get(ip).copied().unwrap_or(0.0),
+        time_at_f_max: h.time.get(ip).copied().unwrap_or(0.0),
+        loading_distance: d,
+        sigma_f: f_max / (d * d),
+        max_stored_elastic: max_stored,
+        energies: sim.energies(),
+        max_balance_ratio: max_bal,
+        max_quasi_static_ratio_before_peak: max_qs,
+        breakage,
+        failures: FailureShares::of(&sim.ws.cie_slots),
+        time_step: sim.dt_report.clone(),
+        model: sim.build.clone(),
+    }
+}

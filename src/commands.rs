@@ -1,0 +1,266 @@
+//! The subcommands.
+
+use fdem_core::error::{Error, Result};
+use fdem_core::laws::Registry;
+use fdem_core::model::{build_model, grain_mesh};
+use fdem_core::output::{summarize, RunWriter};
+use fdem_core::scene::Scene;
+use fdem_core::solver::{Simulation, StopReason};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Map an error to the documented exit code.
+pub fn exit_code(e: &Error) -> u8 {
+    match e {
+        Error::Config { .. } | Error::Mesh { .. } | Error::Model(_) | Error::Plugin { .. } => 2,
+        Error::Solver { .. } => 3,
+        Error::Io { .. } => 4,
+        Error::Other(_) => 2,
+    }
+}
+
+fn registry() -> Arc<Registry> {
+    Arc::new(fdem_plugins::builtin_registry())
+}
+
+fn load(config: &Path) -> Result<(Arc<Registry>, Scene)> {
+    let reg = registry();
+    let scene = fdem_core::scene::load(config, &reg)?;
+    Ok((reg, scene))
+}
+
+fn fmt_count(n: usize) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// `fdem check`.
+pub fn check(config: &Path) -> Result<ExitCode> {
+    let (_reg, scene) = load(config)?;
+    let (mesh, warnings) = grain_mesh(&scene)?;
+    let (model, report) = build_model(&scene, &mesh)?;
+    let t0 = Instant::now();
+    let sim = Simulation::new(&scene, model, report)?;
+    let setup = t0.elapsed().as_secs_f64();
+    let r = &sim.build;
+    let dt = &sim.dt_report;
+    println!("config        {}", config.display());
+    if !scene.title.is_empty() {
+        println!("title         {}", scene.title);
+    }
+    for w in warnings.iter().chain(&r.warnings) {
+        println!("warning       {w}");
+    }
+    println!(
+        "mesh          {} nodes, {} tets, {} interior facets, {} surface triangles",
+        fmt_count(r.mesh_nodes),
+        fmt_count(r.tets),
+        fmt_count(r.interior_facets),
+        fmt_count(r.surface_faces)
+    );
+    println!(
+        "model         {} nodes, {} tets, {} CIEs; volume {:.4e} m^3, mass {:.4e} kg, smallest tet height {:.3e} m",
+        fmt_count(r.nodes),
+        fmt_count(r.tets),
+        fmt_count(r.cies),
+        r.volume,
+        r.mass,
+        r.min_height
+    );
+    for t in &sim.model.tools {
+        println!(
+            "tool          {}: {:?}, motion {:?}",
+            t.name, t.geometry, t.motion
+        );
+    }
+    if let Some(d) = r.loading_distance {
+        println!(
+            "loading       distance d = {:.4e} m along {:?}",
+            d,
+            r.loading_axis.unwrap_or_default()
+        );
+    }
+    println!(
+        "time step     {:.4e} s used = {} x critical {:.4e} s, limited by {} (solids {:.3e} s, CIE springs {:.3e} s, contact {:.3e} s; textbook h sqrt(rho/M) = {:.3e} s)",
+        dt.used, dt.safety_factor, dt.critical, dt.limited_by, dt.solids, dt.cohesive, dt.contact, dt.textbook_estimate
+    );
+    if dt.used > dt.critical {
+        println!(
+            "warning       the explicit time step {:.4e} s exceeds the computed limit {:.4e} s: the run will be unstable",
+            dt.used, dt.critical
+        );
+    }
+    match sim.estimated_steps() {
+        Some(n) => {
+            let per_step = estimate_step_seconds(&sim);
+            println!(
+                "steps         about {} (end condition {:?}); estimated wall time {:.1} s at {:.3} ms per step",
+                fmt_count(n as usize),
+                scene.solver.end,
+                n as f64 * per_step,
+                per_step * 1e3
+            );
+            if n > 10_000_000 {
+                println!(
+                    "warning       {} steps is very many: driven by the time step {:.3e} s (limited by {}) and the end condition {:?}",
+                    fmt_count(n as usize), dt.used, dt.limited_by, scene.solver.end
+                );
+            }
+        }
+        None => println!(
+            "steps         unknown in advance (end condition {:?})",
+            scene.solver.end
+        ),
+    }
+    println!("setup         {:.2} s (mesh, model, stable step)", setup);
+    println!("ok");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Time a few steps of a clone of the simulation to estimate the wall time per step.
+fn estimate_step_seconds(sim: &Simulation) -> f64 {
+    let mut probe = Simulation::new(sim.scene, sim.model.clone(), sim.build.clone());
+    let Ok(p) = probe.as_mut() else {
+        return f64::NAN;
+    };
+    let n = 20;
+    let t0 = Instant::now();
+    for _ in 0..n {
+        p.step();
+    }
+    t0.elapsed().as_secs_f64() / n as f64
+}
+
+/// `fdem run`.
+pub fn run(
+    config: &Path,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<ExitCode> {
+    let (_reg, mut scene) = load(config)?;
+    if let Some(t) = threads {
+        scene.solver.threads = t;
+    }
+    let dir = out.or_else(|| scene.output.dir.clone()).unwrap_or_else(|| {
+        let stem = config
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "run".into());
+        PathBuf::from("runs").join(stem)
+    });
+    let (mesh, warnings) = grain_mesh(&scene)?;
+    for w in &warnings {
+        log::warn!("{w}");
+    }
+    let (model, report) = build_model(&scene, &mesh)?;
+    let mut sim = Simulation::new(&scene, model, report)?;
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // A second handler cannot be installed (tests call run twice): ignore that case.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    }
+    let mut writer = RunWriter::create(&dir, &scene)?.with_interrupt(interrupt.clone());
+    let est = sim.estimated_steps();
+    let bar = if quiet {
+        None
+    } else {
+        let pb = indicatif::ProgressBar::new(1000);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {percent:>3}% ETA {eta}",
+            )
+            .expect("valid template"),
+        );
+        // Only draw for runs that take longer than a second.
+        pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+        Some(pb)
+    };
+    if let Some(pb) = bar.clone() {
+        let start = Instant::now();
+        writer = writer.with_progress(Box::new(move |f| {
+            if start.elapsed().as_secs_f64() > 1.0 && pb.is_hidden() {
+                pb.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            }
+            pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+        }));
+    }
+    if !quiet {
+        eprintln!(
+            "fdem: {} tets, {} CIEs, dt = {:.3e} s ({}), {} steps expected -> {}",
+            sim.build.tets,
+            sim.build.cies,
+            sim.dt,
+            sim.dt_report.limited_by,
+            est.map(|n| n.to_string()).unwrap_or_else(|| "?".into()),
+            dir.display()
+        );
+    }
+    let t0 = Instant::now();
+    let result = sim.run(&mut writer);
+    if let Some(pb) = &bar {
+        pb.finish_and_clear();
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let (reason, failure) = match result {
+        Ok(r) => (r, None),
+        Err(e) => (StopReason::Failed, Some(e)),
+    };
+    let summary = summarize(&sim, reason.clone(), wall);
+    writer.write_summary(&summary)?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    if !quiet {
+        println!(
+            "stopped by {:?} after {} steps ({:.2} s wall, {:.3} ms/step): F_max = {:.4e} N at travel {:.4e} m, sigma_f = {:.4e} Pa, max stored elastic energy {:.4e} J, |balance| <= {:.2} % of E_W",
+            reason,
+            sim.step,
+            wall,
+            1e3 * wall / sim.step.max(1) as f64,
+            summary.f_max,
+            summary.travel_at_f_max,
+            summary.sigma_f,
+            summary.max_stored_elastic,
+            100.0 * summary.max_balance_ratio
+        );
+        println!("results in {}", dir.display());
+    }
+    Ok(if reason == StopReason::Interrupted {
+        ExitCode::from(130)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// `fdem plugins`.
+pub fn plugins(config: Option<&Path>) -> Result<ExitCode> {
+    let reg = registry();
+    if let Some(c) = config {
+        // Validates the config (and, with run-time plugins, loads them).
+        fdem_core::scene::load(c, &reg)?;
+    }
+    let mut last_kind = None;
+    for info in reg.all_infos() {
+        if last_kind != Some(info.kind) {
+            println!("\n== {}s ==", info.kind.label());
+            last_kind = Some(info.kind);
+        }
+        println!("\n{}  [{}]\n  {}", info.name, info.origin, info.summary);
+        for (name, unit, default, doc) in &info.params {
+            println!("    {name:<18} {unit:<7} default {default:<24} {doc}");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
