@@ -111,17 +111,32 @@ fn scale_multiplies_coordinates() {
     assert!(io::read_mesh(&data("cube_22_ascii.msh"), -1.0).is_err());
 }
 
-/// Volume deficit bound for a sphere mesh whose boundary nodes lie on the sphere and whose
-/// boundary triangles have edge length <= h: each flat triangle (circumradius a <= h/sqrt 3)
-/// cuts a cap of depth at most a^2 / (2 r), so the missing volume is at most
-/// area * h^2 / (6 r), i.e. a relative deficit of at most 3 h^2 / (6 r^2) = h^2 / (2 r^2).
-/// Gmsh's element size is a target, so we allow 1.5 h.
-fn check_sphere(m: &TetMesh, h: f64) {
+/// Volume of the polyhedral sphere mesh against 4/3 pi r^3. With every boundary node on
+/// the sphere, the mesh is inscribed: the deficit is positive. Per boundary triangle i
+/// (area A, circumradius a, plane at distance d = sqrt(r^2 - a^2) from the centre), the
+/// sphere sector over it has volume Omega r^3 / 3 with Omega <= A / d^2 (central projection
+/// of a plane triangle at distance >= d onto the unit sphere), and the mesh holds the
+/// pyramid A d / 3; so the deficit is at most sum A (r^3 - d^3) / (3 d^2), a rigorous bound
+/// computed from the mesh itself (here about 1.35 times the actual deficit).
+fn check_sphere(m: &TetMesh) {
+    use fdem_core::mesh::{cross, norm, sub};
     let r = 0.5e-3;
     let exact = 4.0 / 3.0 * PI * r * r * r;
-    let deficit = (exact - m.volume()) / exact;
-    let bound = (1.5 * h) * (1.5 * h) / (2.0 * r * r);
-    assert!(deficit > 0.0 && deficit < bound, "relative deficit {deficit}, bound {bound}");
+    let deficit = exact - m.volume();
+    let mut bound = 0.0;
+    for t in &m.triangles {
+        let [p, q, s] = t.map(|i| m.points[i]);
+        for v in [p, q, s] {
+            // Boundary nodes on the sphere to the file's 16 significant digits.
+            assert!((norm(&v) - r).abs() < 1e-12 * r);
+        }
+        let area = 0.5 * norm(&cross(&sub(&q, &p), &sub(&s, &p)));
+        let a = norm(&sub(&q, &p)) * norm(&sub(&s, &q)) * norm(&sub(&p, &s)) / (4.0 * area);
+        let d = (r * r - a * a).sqrt();
+        bound += area * (r * r * r - d * d * d) / (3.0 * d * d);
+    }
+    assert!(deficit > 0.0 && deficit < bound, "deficit {deficit}, bound {bound}");
+    eprintln!("sphere volume deficit {:.4} %, bound {:.4} %", 100.0 * deficit / exact, 100.0 * bound / exact);
     // Every node inside the sphere (1e-12 relative: the file's 16 digits).
     for p in &m.points {
         assert!(fdem_core::mesh::norm(p) <= r * (1.0 + 1e-12));
@@ -145,7 +160,7 @@ fn reference_sphere_h150() {
     let (m, w) = io::read_mesh(&sphere("sphere_h150um.msh"), 1.0).unwrap();
     assert_eq!((m.points.len(), m.tets.len(), m.triangles.len()), (258, 898, 380));
     assert!(w.is_empty(), "{w:?}");
-    check_sphere(&m, 150e-6);
+    check_sphere(&m);
     // $PhysicalNames: 3 "body" (tag 1) holds every tet, 2 "surface" the boundary nodes.
     assert_eq!(m.element_sets["body"].len(), 898);
     let used: std::collections::BTreeSet<usize> = m.triangles.iter().flatten().copied().collect();
@@ -155,7 +170,7 @@ fn reference_sphere_h150() {
 #[test]
 fn reference_sphere_h75() {
     let (m, _) = io::read_mesh(&sphere("sphere_h75um.msh"), 1.0).unwrap();
-    check_sphere(&m, 75e-6);
+    check_sphere(&m);
     // Halving h should roughly multiply the tet count by 8; at least by 4.
     assert!(m.tets.len() > 4 * 898);
 }

@@ -403,21 +403,36 @@ fn elements22(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
         }
     } else {
         for _ in 0..n {
+            // One element per line: id type ntags tag... node...
             let id: i64 = c.parse("element id")?;
-            let ty: i32 = c.parse("element type")?;
-            let ntags = c.count("number of element tags")?;
-            let (nn, _, _) = element_info(ty)
+            let line = c.rest_of_line()?;
+            let mut f = line.split_ascii_whitespace();
+            let mut int = |what: &str| -> Result<i64> {
+                let t = f.next().ok_or_else(|| c.err(format!("element {id}: line ends, expected {what}")))?;
+                t.parse().map_err(|_| c.err(format!("element {id}: expected {what}, found `{}`", clip(t))))
+            };
+            let ty = int("element type")?;
+            let ntags = int("number of tags")?;
+            let ty = i32::try_from(ty).map_err(|_| c.err(format!("unknown Gmsh element type {ty} (element {id})")))?;
+            let (nn, dim, name) = element_info(ty)
                 .ok_or_else(|| c.err(format!("unknown Gmsh element type {ty} (element {id})")))?;
+            if !(0..=64).contains(&ntags) {
+                return Err(c.err(format!("element {id}: {ntags} tags, expected 0..=64")));
+            }
             let mut phys = 0;
             for k in 0..ntags {
-                let t: i64 = c.parse("element tag")?;
+                let t = int("element tag")?;
                 if k == 0 {
                     phys = t;
                 }
             }
             nt.clear();
-            for _ in 0..nn {
-                nt.push(c.parse("element node tag")?);
+            for t in f {
+                nt.push(t.parse().map_err(|_| c.err(format!("element {id}: expected a node tag, found `{}`", clip(t))))?);
+            }
+            // Other volume types are rejected by add_element whatever their node count.
+            if (dim < 3 || ty == 4) && nt.len() != nn {
+                return Err(c.err(format!("element {id} ({name}) has {} nodes, expected {nn}", nt.len())));
             }
             b.any_tag |= ntags > 0;
             b.add_element(c, ty, id, &nt, phys)?;
