@@ -6,6 +6,8 @@ Commands (all print JSON on stdout):
   read FILE [FORMAT]            read FILE with meshio; print points, cells, cell data
   write SPEC.json FILE FORMAT [ascii|binary]
                                 write the mesh described in SPEC.json with meshio
+  write-many SPEC.json OUTDIR FORMAT:MODE:NAME...
+                                several `write`s of one spec in one process
   vtk-read FILE.vtu             read FILE.vtu with VTK's vtkXMLUnstructuredGridReader
   vtk-write SRC.vtu DST.vtu MODE  re-write SRC with VTK's writer (appended-raw,
                                 appended-base64, appended-zlib, binary-zlib, ascii)
@@ -29,7 +31,12 @@ import numpy as np
 
 
 def tolist(a):
-    return np.asarray(a).tolist()
+    """Nested lists; floats as repr strings so the reader recovers every bit (JSON number
+    parsers need not round-trip f64 exactly)."""
+    a = np.asarray(a)
+    if a.dtype.kind == "f":
+        return np.vectorize(lambda x: repr(float(x)), otypes=[object])(a).tolist() if a.size else a.tolist()
+    return a.tolist()
 
 
 def cmd_read(path, fmt=None):
@@ -112,6 +119,13 @@ def vtk_grid(path):
 
 def cmd_vtk_read(path):
     print(json.dumps(vtk_grid(path)))
+
+
+def cmd_write_many(spec_path, outdir, *jobs):
+    """Write SPEC.json once per job `format:mode:file_name` into OUTDIR."""
+    for job in jobs:
+        fmt, mode, name = job.split(":", 2)
+        cmd_write(spec_path, os.path.join(outdir, name), fmt, mode)
 
 
 def cmd_vtk_write(src, dst, mode):
@@ -231,7 +245,7 @@ def main(argv):
         raise SystemExit(__doc__)
     cmd, args = argv[1], argv[2:]
     {"read": cmd_read, "write": cmd_write, "vtk-read": cmd_vtk_read, "vtk-write": cmd_vtk_write, "vtk-pvd": cmd_vtk_pvd,
-     "fixtures": cmd_fixtures}[cmd](*args)
+     "fixtures": cmd_fixtures, "write-many": cmd_write_many}[cmd](*args)
 
 
 if __name__ == "__main__":
