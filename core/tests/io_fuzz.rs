@@ -11,7 +11,9 @@ use std::path::{Path, PathBuf};
 const CASES: u32 = 1500;
 
 fn fixture(name: &str) -> Vec<u8> {
-    let p: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name);
+    let p: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name);
     std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
@@ -27,8 +29,20 @@ enum Op {
 }
 
 const TOKENS: [&str; 14] = [
-    "-1", "0", "NaN", "inf", "1e308", "99999999999999999999", "4294967297", "\n", " ", ",",
-    "$EndNodes", "<DataArray", "=", "\"",
+    "-1",
+    "0",
+    "NaN",
+    "inf",
+    "1e308",
+    "99999999999999999999",
+    "4294967297",
+    "\n",
+    " ",
+    ",",
+    "$EndNodes",
+    "<DataArray",
+    "=",
+    "\"",
 ];
 
 fn op() -> impl Strategy<Value = Op> {
@@ -82,7 +96,9 @@ fn apply(mut b: Vec<u8>, ops: &[Op]) -> Vec<u8> {
     b
 }
 
-fn check_mesh(r: fdem_core::Result<(fdem_core::mesh::TetMesh, Vec<String>)>) -> Result<bool, TestCaseError> {
+fn check_mesh(
+    r: fdem_core::Result<(fdem_core::mesh::TetMesh, Vec<String>)>,
+) -> Result<bool, TestCaseError> {
     let parsed = r.is_ok();
     if let Ok((m, _)) = r {
         prop_assert!(!m.tets.is_empty());
@@ -95,7 +111,9 @@ fn check_mesh(r: fdem_core::Result<(fdem_core::mesh::TetMesh, Vec<String>)>) -> 
     Ok(parsed)
 }
 
-fn check_surface(r: fdem_core::Result<fdem_core::mesh::SurfaceMesh>) -> Result<bool, TestCaseError> {
+fn check_surface(
+    r: fdem_core::Result<fdem_core::mesh::SurfaceMesh>,
+) -> Result<bool, TestCaseError> {
     let parsed = r.is_ok();
     if let Ok(s) = r {
         let n = s.points.len();
@@ -134,7 +152,9 @@ fn fuzz(seeds: Vec<Vec<u8>>, f: impl Fn(usize, &[u8]) -> Result<bool, TestCaseEr
 
 fn mesh_fuzz(name: &str, files: &[&str]) {
     let p = PathBuf::from(name);
-    fuzz(files.iter().map(|f| fixture(f)).collect(), |_, b| check_mesh(io::parse_mesh(&p, b, 1.0)));
+    fuzz(files.iter().map(|f| fixture(f)).collect(), |_, b| {
+        check_mesh(io::parse_mesh(&p, b, 1.0))
+    });
 }
 
 fn surface_fuzz(name: &str, seeds: Vec<Vec<u8>>) {
@@ -144,7 +164,15 @@ fn surface_fuzz(name: &str, seeds: Vec<Vec<u8>>) {
 
 #[test]
 fn fuzz_gmsh() {
-    mesh_fuzz("f.msh", &["cube_22_ascii.msh", "cube_22_bin.msh", "cube_41_ascii.msh", "cube_41_bin.msh"]);
+    mesh_fuzz(
+        "f.msh",
+        &[
+            "cube_22_ascii.msh",
+            "cube_22_bin.msh",
+            "cube_41_ascii.msh",
+            "cube_41_bin.msh",
+        ],
+    );
 }
 
 #[test]
@@ -167,9 +195,13 @@ fn fuzz_vtu() {
 #[test]
 fn fuzz_abaqus() {
     let mut generate = fixture("cube.inp");
-    generate.extend_from_slice(b"*NSET, NSET=all, GENERATE\n1, 8, 1\n*ELSET, ELSET=e\n1, 2, 3\n*NSET, NSET=b\nall, 1\n");
+    generate.extend_from_slice(
+        b"*NSET, NSET=all, GENERATE\n1, 8, 1\n*ELSET, ELSET=e\n1, 2, 3\n*NSET, NSET=b\nall, 1\n",
+    );
     let p = PathBuf::from("f.inp");
-    fuzz(vec![fixture("cube.inp"), generate], |_, b| check_mesh(io::parse_mesh(&p, b, 1.0)));
+    fuzz(vec![fixture("cube.inp"), generate], |_, b| {
+        check_mesh(io::parse_mesh(&p, b, 1.0))
+    });
 }
 
 #[test]

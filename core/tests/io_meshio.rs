@@ -28,8 +28,16 @@ fn python() -> Option<PathBuf> {
 
 fn script(py: &Path, args: &[&str]) -> Value {
     let s = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/meshio_check.py");
-    let out = Command::new(py).arg(&s).args(args).output().unwrap_or_else(|e| panic!("{}: {e}", py.display()));
-    assert!(out.status.success(), "meshio_check.py {args:?} failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(py)
+        .arg(&s)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{}: {e}", py.display()));
+    assert!(
+        out.status.success(),
+        "meshio_check.py {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     let last = text.lines().last().unwrap_or("{}");
     serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {last}"))
@@ -42,7 +50,9 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn sphere(name: &str) -> TetMesh {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/meshes").join(name);
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data/meshes")
+        .join(name);
     io::read_mesh(&p, 1.0).unwrap().0
 }
 
@@ -77,7 +87,10 @@ fn ints(v: &Value) -> Vec<usize> {
 /// The cell block of `ty` in a `read` answer.
 fn block<'a>(r: &'a Value, ty: &str) -> (usize, &'a Value) {
     let cells = r["cells"].as_array().unwrap();
-    let i = cells.iter().position(|c| c["type"] == ty).unwrap_or_else(|| panic!("no {ty} block in {cells:?}"));
+    let i = cells
+        .iter()
+        .position(|c| c["type"] == ty)
+        .unwrap_or_else(|| panic!("no {ty} block in {cells:?}"));
     (i, &cells[i]["data"])
 }
 
@@ -85,11 +98,31 @@ fn sample_data(m: &TetMesh) -> VtuData {
     let mut d = VtuData::from_mesh(m);
     let n = m.points.len();
     let c = d.num_cells();
-    d.point_array("displacement", 3, Values::F64((0..3 * n).map(|i| (i as f64 * 0.37).cos() * 1e-6).collect()));
-    d.point_array("node_id", 1, Values::I64((0..n as i64).map(|i| i * 1_000_000_007).collect()));
-    d.cell_array("damage", 1, Values::F64((0..c).map(|i| (i % 7) as f64 / 7.0).collect()));
-    d.cell_array("stress_diag", 3, Values::F64((0..3 * c).map(|i| -(i as f64) * 1.5e6).collect()));
-    d.cell_array("grain", 1, Values::I32((0..c as i32).map(|i| i % 5 - 2).collect()));
+    d.point_array(
+        "displacement",
+        3,
+        Values::F64((0..3 * n).map(|i| (i as f64 * 0.37).cos() * 1e-6).collect()),
+    );
+    d.point_array(
+        "node_id",
+        1,
+        Values::I64((0..n as i64).map(|i| i * 1_000_000_007).collect()),
+    );
+    d.cell_array(
+        "damage",
+        1,
+        Values::F64((0..c).map(|i| (i % 7) as f64 / 7.0).collect()),
+    );
+    d.cell_array(
+        "stress_diag",
+        3,
+        Values::F64((0..3 * c).map(|i| -(i as f64) * 1.5e6).collect()),
+    );
+    d.cell_array(
+        "grain",
+        1,
+        Values::I32((0..c as i32).map(|i| i % 5 - 2).collect()),
+    );
     d
 }
 
@@ -107,33 +140,65 @@ fn fdem_vtu_is_read_by_meshio_and_vtk() {
         io::write_vtu(&p, &d, fmt).unwrap();
         let ps = p.to_str().unwrap();
         let r = script(&py, &["read", ps]);
-        same(&floats(&r["points"]), &d.points.iter().flatten().copied().collect::<Vec<_>>(), "floats &r[points]");
+        same(
+            &floats(&r["points"]),
+            &d.points.iter().flatten().copied().collect::<Vec<_>>(),
+            "floats &r[points]",
+        );
         let (it, tets) = block(&r, "tetra");
-        same(&ints(tets), &d.tets.iter().flatten().copied().collect::<Vec<_>>(), "ints tets");
+        same(
+            &ints(tets),
+            &d.tets.iter().flatten().copied().collect::<Vec<_>>(),
+            "ints tets",
+        );
         let (itri, tris) = block(&r, "triangle");
-        same(&ints(tris), &d.triangles.iter().flatten().copied().collect::<Vec<_>>(), "ints tris");
+        same(
+            &ints(tris),
+            &d.triangles.iter().flatten().copied().collect::<Vec<_>>(),
+            "ints tris",
+        );
         let nt = d.tets.len();
         for a in &d.cell_data {
             let v = values(&a.values);
             let c = a.components;
-            same(&floats(&r["cell_data"][&a.name][it]), &v[..c * nt].to_vec(), &a.name);
-            same(&floats(&r["cell_data"][&a.name][itri]), &v[c * nt..].to_vec(), &a.name);
+            same(&floats(&r["cell_data"][&a.name][it]), &v[..c * nt], &a.name);
+            same(
+                &floats(&r["cell_data"][&a.name][itri]),
+                &v[c * nt..],
+                &a.name,
+            );
         }
         for a in &d.point_data {
-            same(&floats(&r["point_data"][&a.name]), &values(&a.values), &a.name);
+            same(
+                &floats(&r["point_data"][&a.name]),
+                &values(&a.values),
+                &a.name,
+            );
         }
         // VTK's own reader: same points, cells in file order, arrays with their types.
         let v = script(&py, &["vtk-read", ps]);
-        same(&floats(&v["points"]), &floats(&r["points"]), "floats &v[points]");
+        same(
+            &floats(&v["points"]),
+            &floats(&r["points"]),
+            "floats &v[points]",
+        );
         let cells = v["cells"].as_array().unwrap();
         assert_eq!(cells.len(), d.num_cells());
         for (k, t) in d.tets.iter().enumerate() {
             assert_eq!(cells[k]["type"], 10);
-            same(&ints(&cells[k]["points"]), &t.to_vec(), "ints &cells[k][points]");
+            same(
+                &ints(&cells[k]["points"]),
+                t.as_ref(),
+                "ints &cells[k][points]",
+            );
         }
         for (k, t) in d.triangles.iter().enumerate() {
             assert_eq!(cells[nt + k]["type"], 5);
-            same(&ints(&cells[nt + k]["points"]), &t.to_vec(), "ints &cells[nt + k][points]");
+            same(
+                &ints(&cells[nt + k]["points"]),
+                t.as_ref(),
+                "ints &cells[nt + k][points]",
+            );
         }
         for (arrays, key) in [(&d.point_data, "point_data"), (&d.cell_data, "cell_data")] {
             for a in arrays.iter() {
@@ -189,7 +254,11 @@ fn fdem_msh41_and_inp_are_read_by_meshio() {
     let p = tmp("fdem.msh");
     io::write_msh41(&p, &m).unwrap();
     let r = script(&py, &["read", p.to_str().unwrap()]);
-    same(&floats(&r["points"]), &m.points.iter().flatten().copied().collect::<Vec<_>>(), "floats &r[points]");
+    same(
+        &floats(&r["points"]),
+        &m.points.iter().flatten().copied().collect::<Vec<_>>(),
+        "floats &r[points]",
+    );
     // meshio returns one tetra block per entity (tag 1, then tag 2), in the file's order.
     let cells = r["cells"].as_array().unwrap();
     let mut got_tets = Vec::new();
@@ -197,15 +266,28 @@ fn fdem_msh41_and_inp_are_read_by_meshio() {
     for (i, c) in cells.iter().enumerate() {
         if c["type"] == "tetra" {
             got_tets.extend(ints(&c["data"]));
-            got_tags.extend(floats(&r["cell_data"]["gmsh:physical"][i]).into_iter().map(|x| x as i64));
+            got_tags.extend(
+                floats(&r["cell_data"]["gmsh:physical"][i])
+                    .into_iter()
+                    .map(|x| x as i64),
+            );
         }
     }
-    let mut want: Vec<(i64, [usize; 4])> = m.tet_tags.iter().copied().zip(m.tets.iter().copied()).collect();
+    let mut want: Vec<(i64, [usize; 4])> = m
+        .tet_tags
+        .iter()
+        .copied()
+        .zip(m.tets.iter().copied())
+        .collect();
     want.sort_by_key(|w| w.0);
     assert_eq!(got_tets, want.iter().flat_map(|w| w.1).collect::<Vec<_>>());
     assert_eq!(got_tags, want.iter().map(|w| w.0).collect::<Vec<_>>());
     let (_, tris) = block(&r, "triangle");
-    same(&ints(tris), &m.triangles.iter().flatten().copied().collect::<Vec<_>>(), "ints tris");
+    same(
+        &ints(tris),
+        &m.triangles.iter().flatten().copied().collect::<Vec<_>>(),
+        "ints tris",
+    );
 
     // Abaqus FDEM model: a cohesive element on each of the first 20 interior facets of
     // the mesh, between its nodes and fresh duplicates (indices only matter here).
@@ -214,7 +296,12 @@ fn fdem_msh41_and_inp_are_read_by_meshio() {
     let mut coh = Vec::new();
     for (k, t) in m.tets.iter().take(20).enumerate() {
         let _ = k;
-        let top: Vec<usize> = (0..3).map(|j| { pts.push(m.points[t[j]]); pts.len() - 1 }).collect();
+        let top: Vec<usize> = (0..3)
+            .map(|j| {
+                pts.push(m.points[t[j]]);
+                pts.len() - 1
+            })
+            .collect();
         coh.push([t[0], t[1], t[2], top[0], top[1], top[2]]);
     }
     let mut sets = std::collections::BTreeMap::new();
@@ -222,13 +309,33 @@ fn fdem_msh41_and_inp_are_read_by_meshio() {
     let p = tmp("fdem.inp");
     io::write_inp_fdem(&p, &pts, &m.tets, &coh, &sets).unwrap();
     let r = script(&py, &["read", p.to_str().unwrap()]);
-    same(&floats(&r["points"]), &pts.iter().flatten().copied().collect::<Vec<_>>(), "floats &r[points]");
+    same(
+        &floats(&r["points"]),
+        &pts.iter().flatten().copied().collect::<Vec<_>>(),
+        "floats &r[points]",
+    );
     let (_, tets) = block(&r, "tetra");
-    same(&ints(tets), &m.tets.iter().flatten().copied().collect::<Vec<_>>(), "ints tets");
+    same(
+        &ints(tets),
+        &m.tets.iter().flatten().copied().collect::<Vec<_>>(),
+        "ints tets",
+    );
     let (iw, wedges) = block(&r, "wedge");
-    same(&ints(wedges), &coh.iter().flatten().copied().collect::<Vec<_>>(), "ints wedges");
-    same(&ints(&r["cell_sets"]["COHESIVE"][iw]), &(0..coh.len()).collect::<Vec<_>>(), "ints &r[cell_sets][COHESIVE][iw]");
-    same(&ints(&r["point_sets"]["SURF"]), &m.node_sets["surface"], "ints &r[point_sets][SURF]");
+    same(
+        &ints(wedges),
+        &coh.iter().flatten().copied().collect::<Vec<_>>(),
+        "ints wedges",
+    );
+    same(
+        &ints(&r["cell_sets"]["COHESIVE"][iw]),
+        &(0..coh.len()).collect::<Vec<_>>(),
+        "ints &r[cell_sets][COHESIVE][iw]",
+    );
+    same(
+        &ints(&r["point_sets"]["SURF"]),
+        &m.node_sets["surface"],
+        "ints &r[point_sets][SURF]",
+    );
     assert!(n < pts.len());
 }
 
@@ -278,9 +385,24 @@ fn meshio_files_are_read_by_fdem() {
                 true,
             ),
             // meshio's 4.1 writer needs one cell type unless nodes carry entity tags.
-            (spec(&m, false, "gmsh:physical"), vec!["gmsh:ascii:a41.msh", "gmsh:binary:b41.msh"], false, false),
-            (spec(&m, true, "medit:ref"), vec!["medit:ascii:m.mesh"], true, true),
-            (spec(&m, false, ""), vec!["abaqus:ascii:a.inp", "tetgen:ascii:t.node"], false, false),
+            (
+                spec(&m, false, "gmsh:physical"),
+                vec!["gmsh:ascii:a41.msh", "gmsh:binary:b41.msh"],
+                false,
+                false,
+            ),
+            (
+                spec(&m, true, "medit:ref"),
+                vec!["medit:ascii:m.mesh"],
+                true,
+                true,
+            ),
+            (
+                spec(&m, false, ""),
+                vec!["abaqus:ascii:a.inp", "tetgen:ascii:t.node"],
+                false,
+                false,
+            ),
         ];
         for (k, (sp, jobs, tris, tagged)) in groups.iter().enumerate() {
             let sp_path = dir.join(format!("spec{k}.json"));
@@ -290,7 +412,11 @@ fn meshio_files_are_read_by_fdem() {
             script(&py, &args);
             for job in jobs {
                 let file = dir.join(job.rsplit(':').next().unwrap());
-                let file = if file.extension().unwrap() == "node" { file.with_extension("ele") } else { file };
+                let file = if file.extension().unwrap() == "node" {
+                    file.with_extension("ele")
+                } else {
+                    file
+                };
                 let (r, w) = io::read_mesh(&file, 1.0).unwrap_or_else(|e| panic!("{job}: {e}"));
                 assert!(w.is_empty(), "{job}: {w:?}");
                 if job.starts_with("vtu:ascii") {
@@ -303,7 +429,11 @@ fn meshio_files_are_read_by_fdem() {
                     assert_eq!(r.points, m.points, "{name} {job}");
                 }
                 assert_eq!(r.tets, m.tets, "{name} {job}");
-                assert_eq!(r.triangles.len(), if *tris { m.triangles.len() } else { 0 }, "{job}");
+                assert_eq!(
+                    r.triangles.len(),
+                    if *tris { m.triangles.len() } else { 0 },
+                    "{job}"
+                );
                 if *tris {
                     assert_eq!(r.triangles, m.triangles, "{job}");
                 }

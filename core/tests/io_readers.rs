@@ -8,11 +8,15 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 fn sphere(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/meshes").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data/meshes")
+        .join(name)
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -37,17 +41,32 @@ fn cube() -> Cube {
         v.as_array()
             .unwrap()
             .iter()
-            .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+            .map(|r| {
+                r.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect()
+            })
             .collect()
     };
-    let points = arr(&v["points"]).into_iter().map(|p| [p[0], p[1], p[2]]).collect();
+    let points = arr(&v["points"])
+        .into_iter()
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
     let tris = arr(&v["cells"][0]["data"]);
     let tets = arr(&v["cells"][1]["data"]);
     let tags = arr(&v["cell_data"]["gmsh:physical"]);
     Cube {
         points,
-        tets: tets.iter().map(|t| [t[0] as usize, t[1] as usize, t[2] as usize, t[3] as usize]).collect(),
-        triangles: tris.iter().map(|t| [t[0] as usize, t[1] as usize, t[2] as usize]).collect(),
+        tets: tets
+            .iter()
+            .map(|t| [t[0] as usize, t[1] as usize, t[2] as usize, t[3] as usize])
+            .collect(),
+        triangles: tris
+            .iter()
+            .map(|t| [t[0] as usize, t[1] as usize, t[2] as usize])
+            .collect(),
         tri_tags: tags[0].iter().map(|&x| x as i64).collect(),
         tet_tags: tags[1].iter().map(|&x| x as i64).collect(),
     }
@@ -61,22 +80,78 @@ fn read(name: &str) -> (TetMesh, Vec<String>) {
 fn every_fixture_reads_as_the_cube() {
     let c = cube();
     // (file, has triangles, tet tags expected, triangle tags expected)
-    let cases: &[(&str, bool, Option<Vec<i64>>, Option<Vec<i64>>)] = &[
-        ("cube_22_ascii.msh", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
-        ("cube_22_bin.msh", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
+    type Case = (&'static str, bool, Option<Vec<i64>>, Option<Vec<i64>>);
+    let cases: &[Case] = &[
+        (
+            "cube_22_ascii.msh",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
+        (
+            "cube_22_bin.msh",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
         // meshio's 4.1 writer puts every tet on one volume entity with physical tag 1 (its
         // $Entities lists only that volume), so that is what the file says.
         ("cube_41_ascii.msh", true, Some(vec![1; 6]), None),
         ("cube_41_bin.msh", true, Some(vec![1; 6]), None),
-        ("cube_ascii.vtu", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
-        ("cube_zlib.vtu", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
-        ("cube_raw32.vtu", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
-        ("cube_raw64.vtu", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
-        ("cube_vtk_appended-raw.vtu", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
-        ("cube_vtk_appended-base64.vtu", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
-        ("cube_vtk_appended-zlib.vtu", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
-        ("cube_vtk_binary-zlib.vtu", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
-        ("cube.mesh", true, Some(c.tet_tags.clone()), Some(c.tri_tags.clone())),
+        (
+            "cube_ascii.vtu",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
+        (
+            "cube_zlib.vtu",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
+        (
+            "cube_raw32.vtu",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
+        (
+            "cube_raw64.vtu",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
+        (
+            "cube_vtk_appended-raw.vtu",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
+        (
+            "cube_vtk_appended-base64.vtu",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
+        (
+            "cube_vtk_appended-zlib.vtu",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
+        (
+            "cube_vtk_binary-zlib.vtu",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
+        (
+            "cube.mesh",
+            true,
+            Some(c.tet_tags.clone()),
+            Some(c.tri_tags.clone()),
+        ),
         ("cube.inp", false, None, None),
         ("cube.node", false, None, None),
         ("cube.ele", false, None, None),
@@ -87,7 +162,11 @@ fn every_fixture_reads_as_the_cube() {
         assert_eq!(m.tets, c.tets, "{name}: tets");
         assert!(warnings.is_empty(), "{name}: {warnings:?}");
         // Six Kuhn tets tile the unit cube: total volume 1 (exact up to rounding).
-        assert!((m.volume() - 1.0).abs() < 1e-14, "{name}: volume {}", m.volume());
+        assert!(
+            (m.volume() - 1.0).abs() < 1e-14,
+            "{name}: volume {}",
+            m.volume()
+        );
         if *tris {
             assert_eq!(m.triangles, c.triangles, "{name}: triangles");
         } else {
@@ -135,8 +214,15 @@ fn check_sphere(m: &TetMesh) {
         let d = (r * r - a * a).sqrt();
         bound += area * (r * r * r - d * d * d) / (3.0 * d * d);
     }
-    assert!(deficit > 0.0 && deficit < bound, "deficit {deficit}, bound {bound}");
-    eprintln!("sphere volume deficit {:.4} %, bound {:.4} %", 100.0 * deficit / exact, 100.0 * bound / exact);
+    assert!(
+        deficit > 0.0 && deficit < bound,
+        "deficit {deficit}, bound {bound}"
+    );
+    eprintln!(
+        "sphere volume deficit {:.4} %, bound {:.4} %",
+        100.0 * deficit / exact,
+        100.0 * bound / exact
+    );
     // Every node inside the sphere (1e-12 relative: the file's 16 digits).
     for p in &m.points {
         assert!(fdem_core::mesh::norm(p) <= r * (1.0 + 1e-12));
@@ -152,13 +238,19 @@ fn check_sphere(m: &TetMesh) {
 }
 
 fn boundary(m: &TetMesh) -> SurfaceMesh {
-    SurfaceMesh { points: m.points.clone(), triangles: m.triangles.clone() }
+    SurfaceMesh {
+        points: m.points.clone(),
+        triangles: m.triangles.clone(),
+    }
 }
 
 #[test]
 fn reference_sphere_h150() {
     let (m, w) = io::read_mesh(&sphere("sphere_h150um.msh"), 1.0).unwrap();
-    assert_eq!((m.points.len(), m.tets.len(), m.triangles.len()), (258, 898, 380));
+    assert_eq!(
+        (m.points.len(), m.tets.len(), m.triangles.len()),
+        (258, 898, 380)
+    );
     assert!(w.is_empty(), "{w:?}");
     check_sphere(&m);
     // $PhysicalNames: 3 "body" (tag 1) holds every tet, 2 "surface" the boundary nodes.
@@ -191,16 +283,27 @@ fn sphere_round_trips_through_fdem_writers() {
     // VTU binary and ascii, with point and cell arrays of each kind.
     let mut d = VtuData::from_mesh(&m);
     let n = m.points.len();
-    d.point_array("u", 3, Values::F64((0..3 * n).map(|i| i as f64 * 1e-7 - 3e-5).collect()));
+    d.point_array(
+        "u",
+        3,
+        Values::F64((0..3 * n).map(|i| i as f64 * 1e-7 - 3e-5).collect()),
+    );
     d.point_array("id", 1, Values::I64((0..n as i64).collect()));
-    d.cell_array("damage", 1, Values::F64((0..d.num_cells()).map(|i| (i as f64).sin()).collect()));
+    d.cell_array(
+        "damage",
+        1,
+        Values::F64((0..d.num_cells()).map(|i| (i as f64).sin()).collect()),
+    );
     d.cell_array("grain", 1, Values::I32((0..d.num_cells() as i32).collect()));
     for fmt in [VtuFormat::Binary, VtuFormat::Ascii] {
         let p = tmp(&format!("sphere_{fmt:?}.vtu"));
         io::write_vtu(&p, &d, fmt).unwrap();
         assert_eq!(io::read_vtu(&p).unwrap(), d, "{fmt:?}");
         let (m3, _) = io::read_mesh(&p, 1.0).unwrap();
-        assert_eq!((m3.points, m3.tets, m3.tet_tags), (m.points.clone(), m.tets.clone(), m.tet_tags.clone()));
+        assert_eq!(
+            (m3.points, m3.tets, m3.tet_tags),
+            (m.points.clone(), m.tets.clone(), m.tet_tags.clone())
+        );
     }
     // Abaqus: solids and node sets come back.
     let p = tmp("sphere.inp");
@@ -247,14 +350,19 @@ fn cohesive_elements_written_after_solids() {
     let p = tmp("coh.inp");
     io::write_inp_fdem(&p, &pts, &tets, &coh, &Default::default()).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
-    assert!(text.contains("*ELEMENT, TYPE=COH3D6, ELSET=COHESIVE\n3, 2, 3, 4, 6, 7, 8\n"), "{text}");
+    assert!(
+        text.contains("*ELEMENT, TYPE=COH3D6, ELSET=COHESIVE\n3, 2, 3, 4, 6, 7, 8\n"),
+        "{text}"
+    );
     // Our reader keeps the solids and reports the skipped cohesive block.
     let (m, w) = io::read_mesh(&p, 1.0).unwrap();
     assert_eq!(m.tets.len(), 2);
     assert!(w.iter().any(|w| w.contains("COH3D6")), "{w:?}");
     // Volume: two tets of 1/6 each (closed form).
     assert!((m.volume() - 1.0 / 3.0).abs() < 1e-15);
-    assert!(io::write_inp_fdem(&p, &pts, &tets, &[[1, 2, 3, 5, 6, 99]], &Default::default()).is_err());
+    assert!(
+        io::write_inp_fdem(&p, &pts, &tets, &[[1, 2, 3, 5, 6, 99]], &Default::default()).is_err()
+    );
 }
 
 /// Signed volume enclosed by a closed surface (divergence theorem).
@@ -276,7 +384,11 @@ fn surface_fixtures_are_the_unit_cube() {
         let r = io::surface_report(&s);
         assert!(r.is_watertight(), "{name}: {r:?}");
         // Outward orientation and scale 2: volume 2^3 = 8 exactly.
-        assert!((enclosed_volume(&s) - 8.0).abs() < 1e-12, "{name}: {}", enclosed_volume(&s));
+        assert!(
+            (enclosed_volume(&s) - 8.0).abs() < 1e-12,
+            "{name}: {}",
+            enclosed_volume(&s)
+        );
     }
 }
 
@@ -289,7 +401,8 @@ fn binary_ply_and_stl_match_ascii() {
     }
     for t in &s.triangles {
         b.push(3);
-        t.iter().for_each(|&v| b.extend_from_slice(&(v as u32).to_le_bytes()));
+        t.iter()
+            .for_each(|&v| b.extend_from_slice(&(v as u32).to_le_bytes()));
     }
     let s2 = io::parse_surface(Path::new("bin.ply"), &b, 1.0).unwrap();
     assert_eq!(s2, s);
@@ -324,7 +437,8 @@ fn pvd_lists_every_snapshot_after_each_add() {
     let dir = tmp("pvd");
     let mut w = io::PvdWriter::new(dir.join("run.pvd"));
     for k in 0..3 {
-        w.add(k as f64 * 1e-6, &dir.join(format!("snap_{k}.vtu"))).unwrap();
+        w.add(k as f64 * 1e-6, &dir.join(format!("snap_{k}.vtu")))
+            .unwrap();
         let text = std::fs::read_to_string(dir.join("run.pvd")).unwrap();
         assert_eq!(text.matches("<DataSet").count(), k + 1);
         assert!(text.contains(&format!("file=\"snap_{k}.vtu\"")));

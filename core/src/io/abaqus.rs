@@ -31,8 +31,16 @@ fn element_kind(ty: &str) -> Option<Kind> {
 enum Mode {
     None,
     Node,
-    Element { kind: Kind, tag: i64, name: String },
-    Set { node: bool, name: String, generate: bool },
+    Element {
+        kind: Kind,
+        tag: i64,
+        name: String,
+    },
+    Set {
+        node: bool,
+        name: String,
+        generate: bool,
+    },
 }
 
 /// Keyword line split into upper-case name and `KEY=value` parameters (keys upper-case).
@@ -62,7 +70,11 @@ struct Elem {
 /// Parse `.inp` bytes (`path` only names the file in messages).
 pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
     let text = std::str::from_utf8(data).map_err(|e| {
-        Error::mesh(path, Some(Location::Byte(e.valid_up_to())), "expected text, found non-UTF-8 bytes")
+        Error::mesh(
+            path,
+            Some(Location::Byte(e.valid_up_to())),
+            "expected text, found non-UTF-8 bytes",
+        )
     })?;
     let err = |line: usize, m: String| Error::mesh(path, Some(Location::Line(line)), m);
     let mut raw = RawMesh::new();
@@ -84,13 +96,23 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
         }
         if line.starts_with('*') {
             if let Some(e) = open.take() {
-                return Err(err(e.line, format!("element {} has {} nodes, the line ends with `,` but no more follow", e.id, e.nodes.len())));
+                return Err(err(
+                    e.line,
+                    format!(
+                        "element {} has {} nodes, the line ends with `,` but no more follow",
+                        e.id,
+                        e.nodes.len()
+                    ),
+                ));
             }
             let (name, params) = keyword(line);
             mode = match name.as_str() {
                 "NODE" => Mode::Node,
                 "ELEMENT" => {
-                    let ty = params.get("TYPE").map(|t| t.to_ascii_uppercase()).unwrap_or_default();
+                    let ty = params
+                        .get("TYPE")
+                        .map(|t| t.to_ascii_uppercase())
+                        .unwrap_or_default();
                     let kind = element_kind(&ty).ok_or_else(|| err(ln, format!("element TYPE=`{}` is not supported; expected C3D4 (tets) or a 3-node surface type (S3, M3D3, R3D3, ...)", clip(&ty))))?;
                     if let Kind::Skip(_) = kind {
                         *skipped.entry(ty).or_insert(0) += 1;
@@ -112,11 +134,24 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
                 }
                 "NSET" | "ELSET" => {
                     let node = name == "NSET";
-                    let set = params.get(if node { "NSET" } else { "ELSET" }).cloned().filter(|s| !s.is_empty());
-                    let set = set.ok_or_else(|| err(ln, format!("*{name} without a {name}= name")))?;
-                    Mode::Set { node, name: set, generate: params.contains_key("GENERATE") }
+                    let set = params
+                        .get(if node { "NSET" } else { "ELSET" })
+                        .cloned()
+                        .filter(|s| !s.is_empty());
+                    let set =
+                        set.ok_or_else(|| err(ln, format!("*{name} without a {name}= name")))?;
+                    Mode::Set {
+                        node,
+                        name: set,
+                        generate: params.contains_key("GENERATE"),
+                    }
                 }
-                "INCLUDE" => return Err(err(ln, "*INCLUDE is not supported; merge the included file first".into())),
+                "INCLUDE" => {
+                    return Err(err(
+                        ln,
+                        "*INCLUDE is not supported; merge the included file first".into(),
+                    ))
+                }
                 _ => Mode::None,
             };
             continue;
@@ -126,14 +161,37 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
             Mode::None => {}
             Mode::Node => {
                 if fields.len() < 4 {
-                    return Err(err(ln, format!("node line has {} field(s), expected `id, x, y, z`", fields.len())));
+                    return Err(err(
+                        ln,
+                        format!(
+                            "node line has {} field(s), expected `id, x, y, z`",
+                            fields.len()
+                        ),
+                    ));
                 }
-                let id: i64 = fields[0].parse().map_err(|_| err(ln, format!("expected a node id, found `{}`", clip(fields[0]))))?;
+                let id: i64 = fields[0].parse().map_err(|_| {
+                    err(
+                        ln,
+                        format!("expected a node id, found `{}`", clip(fields[0])),
+                    )
+                })?;
                 let mut p = [0.0; 3];
                 for k in 0..3 {
-                    let v: f64 = fields[k + 1].parse().map_err(|_| err(ln, format!("expected coordinate {} of node {id}, found `{}`", k + 1, clip(fields[k + 1]))))?;
+                    let v: f64 = fields[k + 1].parse().map_err(|_| {
+                        err(
+                            ln,
+                            format!(
+                                "expected coordinate {} of node {id}, found `{}`",
+                                k + 1,
+                                clip(fields[k + 1])
+                            ),
+                        )
+                    })?;
                     if !v.is_finite() {
-                        return Err(err(ln, format!("node {id} has a non-finite coordinate {v}")));
+                        return Err(err(
+                            ln,
+                            format!("node {id} has a non-finite coordinate {v}"),
+                        ));
                     }
                     p[k] = v;
                 }
@@ -151,46 +209,107 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
                 let mut e = match open.take() {
                     Some(e) => e,
                     None => {
-                        let id: i64 = fields[0].parse().map_err(|_| err(ln, format!("expected an element id, found `{}`", clip(fields[0]))))?;
-                        Elem { id, line: ln, kind: *kind, tag: *tag, nodes: Vec::with_capacity(need) }
+                        let id: i64 = fields[0].parse().map_err(|_| {
+                            err(
+                                ln,
+                                format!("expected an element id, found `{}`", clip(fields[0])),
+                            )
+                        })?;
+                        Elem {
+                            id,
+                            line: ln,
+                            kind: *kind,
+                            tag: *tag,
+                            nodes: Vec::with_capacity(need),
+                        }
                     }
                 };
-                let start = if e.nodes.is_empty() && e.line == ln { 1 } else { 0 };
+                let start = if e.nodes.is_empty() && e.line == ln {
+                    1
+                } else {
+                    0
+                };
                 for f in &fields[start..] {
                     if f.is_empty() {
                         continue;
                     }
-                    let v: i64 = f.parse().map_err(|_| err(ln, format!("expected a node id in element {}, found `{}`", e.id, clip(f))))?;
+                    let v: i64 = f.parse().map_err(|_| {
+                        err(
+                            ln,
+                            format!(
+                                "expected a node id in element {}, found `{}`",
+                                e.id,
+                                clip(f)
+                            ),
+                        )
+                    })?;
                     e.nodes.push(v);
                 }
                 if e.nodes.len() > need {
-                    return Err(err(ln, format!("element {} has {} nodes, expected {need}", e.id, e.nodes.len())));
+                    return Err(err(
+                        ln,
+                        format!(
+                            "element {} has {} nodes, expected {need}",
+                            e.id,
+                            e.nodes.len()
+                        ),
+                    ));
                 }
                 if e.nodes.len() < need {
                     if line.ends_with(',') {
                         open = Some(e);
                         continue;
                     }
-                    return Err(err(ln, format!("element {} has {} nodes, expected {need}", e.id, e.nodes.len())));
+                    return Err(err(
+                        ln,
+                        format!(
+                            "element {} has {} nodes, expected {need}",
+                            e.id,
+                            e.nodes.len()
+                        ),
+                    ));
                 }
                 if !name.is_empty() && e.kind == Kind::Tet {
                     elsets.entry(name.clone()).or_default().push((e.id, ln));
                 }
                 elems.push(e);
             }
-            Mode::Set { node, name, generate } => {
-                let set = if *node { nsets.entry(name.clone()).or_default() } else { elsets.entry(name.clone()).or_default() };
+            Mode::Set {
+                node,
+                name,
+                generate,
+            } => {
+                let set = if *node {
+                    nsets.entry(name.clone()).or_default()
+                } else {
+                    elsets.entry(name.clone()).or_default()
+                };
                 let vals: Vec<&str> = fields.into_iter().filter(|f| !f.is_empty()).collect();
                 if *generate {
-                    let nums: std::result::Result<Vec<i64>, _> = vals.iter().map(|v| v.parse::<i64>()).collect();
-                    let nums = nums.map_err(|_| err(ln, "GENERATE expects `first, last[, step]` integers".into()))?;
+                    let nums: std::result::Result<Vec<i64>, _> =
+                        vals.iter().map(|v| v.parse::<i64>()).collect();
+                    let nums = nums.map_err(|_| {
+                        err(ln, "GENERATE expects `first, last[, step]` integers".into())
+                    })?;
                     let (a, b, s) = match nums.as_slice() {
                         [a, b] => (*a, *b, 1),
                         [a, b, s] => (*a, *b, *s),
-                        _ => return Err(err(ln, format!("GENERATE expects `first, last[, step]`, found {} values", nums.len()))),
+                        _ => {
+                            return Err(err(
+                                ln,
+                                format!(
+                                    "GENERATE expects `first, last[, step]`, found {} values",
+                                    nums.len()
+                                ),
+                            ))
+                        }
                     };
-                    if s <= 0 || b < a || b.saturating_sub(a) / s > 100_000_000 {
+                    if s <= 0 || b < a {
                         return Err(err(ln, format!("GENERATE range {a}, {b}, {s} is invalid (need first <= last, step > 0)")));
+                    }
+                    // Each id needs a definition of at least one byte elsewhere in the file.
+                    if (b.saturating_sub(a) / s) as u64 > data.len() as u64 {
+                        return Err(err(ln, format!("GENERATE range {a}, {b}, {s} holds more ids than the file can define")));
                     }
                     let mut v = a;
                     while v <= b {
@@ -207,8 +326,17 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
                     }
                     for r in refs {
                         let src = if *node { nsets.get(&r) } else { elsets.get(&r) };
-                        let src = src.cloned().ok_or_else(|| err(ln, format!("`{}` is neither an id nor a defined set", clip(&r))))?;
-                        let set = if *node { nsets.entry(name.clone()).or_default() } else { elsets.entry(name.clone()).or_default() };
+                        let src = src.cloned().ok_or_else(|| {
+                            err(
+                                ln,
+                                format!("`{}` is neither an id nor a defined set", clip(&r)),
+                            )
+                        })?;
+                        let set = if *node {
+                            nsets.entry(name.clone()).or_default()
+                        } else {
+                            elsets.entry(name.clone()).or_default()
+                        };
                         set.extend(src);
                     }
                 }
@@ -225,7 +353,15 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
             continue;
         }
         for (k, &v) in e.nodes.iter().enumerate() {
-            idx[k] = *node_ids.get(&v).ok_or_else(|| err(e.line, format!("element {} refers to node {v}, which no *NODE defines", e.id)))?;
+            idx[k] = *node_ids.get(&v).ok_or_else(|| {
+                err(
+                    e.line,
+                    format!(
+                        "element {} refers to node {v}, which no *NODE defines",
+                        e.id
+                    ),
+                )
+            })?;
         }
         match e.kind {
             Kind::Tet => {
@@ -251,7 +387,12 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
     for (name, members) in nsets {
         let mut ids = Vec::with_capacity(members.len());
         for (v, ln) in members {
-            ids.push(*node_ids.get(&v).ok_or_else(|| err(ln, format!("node set `{name}` refers to node {v}, which no *NODE defines")))?);
+            ids.push(*node_ids.get(&v).ok_or_else(|| {
+                err(
+                    ln,
+                    format!("node set `{name}` refers to node {v}, which no *NODE defines"),
+                )
+            })?);
         }
         ids.sort_unstable();
         ids.dedup();
@@ -263,7 +404,14 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
             match tet_index.get(&v) {
                 Some(&i) => ids.push(i),
                 None if elem_ids.contains(&v) => {}
-                None => return Err(err(ln, format!("element set `{name}` refers to element {v}, which no *ELEMENT defines"))),
+                None => {
+                    return Err(err(
+                        ln,
+                        format!(
+                            "element set `{name}` refers to element {v}, which no *ELEMENT defines"
+                        ),
+                    ))
+                }
             }
         }
         ids.sort_unstable();
@@ -271,7 +419,8 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
         raw.mesh.element_sets.insert(name, ids);
     }
     for (ty, n) in skipped {
-        raw.warnings.push(format!("skipped {n} *ELEMENT block(s) of type {ty}"));
+        raw.warnings
+            .push(format!("skipped {n} *ELEMENT block(s) of type {ty}"));
     }
     Ok(raw)
 }
@@ -293,21 +442,43 @@ pub fn write_inp_fdem(
     let n = points.len();
     let bad = |m: String| Error::mesh(path, None, m);
     if let Some(i) = points.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-        return Err(bad(format!("node {i} has a non-finite coordinate {:?}", points[i])));
+        return Err(bad(format!(
+            "node {i} has a non-finite coordinate {:?}",
+            points[i]
+        )));
     }
-    let idx = tets.iter().flatten().chain(cohesive.iter().flatten()).chain(node_sets.values().flatten());
+    let idx = tets
+        .iter()
+        .flatten()
+        .chain(cohesive.iter().flatten())
+        .chain(node_sets.values().flatten());
     if let Some(v) = idx.copied().find(|&v| v >= n) {
-        return Err(bad(format!("an element or node set refers to node {v}, but there are {n} nodes")));
+        return Err(bad(format!(
+            "an element or node set refers to node {v}, but there are {n} nodes"
+        )));
     }
     let mut s = String::with_capacity(48 * (n + tets.len() + cohesive.len()) + 256);
-    let _ = writeln!(s, "*HEADING\nfdem FDEM model: {n} nodes, {} C3D4, {} COH3D6", tets.len(), cohesive.len());
+    let _ = writeln!(
+        s,
+        "*HEADING\nfdem FDEM model: {n} nodes, {} C3D4, {} COH3D6",
+        tets.len(),
+        cohesive.len()
+    );
     s.push_str("*NODE\n");
     for (i, p) in points.iter().enumerate() {
         let _ = writeln!(s, "{}, {:e}, {:e}, {:e}", i + 1, p[0], p[1], p[2]);
     }
     s.push_str("*ELEMENT, TYPE=C3D4, ELSET=SOLIDS\n");
     for (i, t) in tets.iter().enumerate() {
-        let _ = writeln!(s, "{}, {}, {}, {}, {}", i + 1, t[0] + 1, t[1] + 1, t[2] + 1, t[3] + 1);
+        let _ = writeln!(
+            s,
+            "{}, {}, {}, {}, {}",
+            i + 1,
+            t[0] + 1,
+            t[1] + 1,
+            t[2] + 1,
+            t[3] + 1
+        );
     }
     if !cohesive.is_empty() {
         s.push_str("*ELEMENT, TYPE=COH3D6, ELSET=COHESIVE\n");

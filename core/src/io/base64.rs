@@ -84,7 +84,10 @@ pub fn decode(text: &[u8]) -> Result<Vec<u8>, (usize, String)> {
                 None => {
                     return Err((
                         quad_start + k,
-                        format!("invalid base64 character `{}`", char::from(q).escape_default()),
+                        format!(
+                            "invalid base64 character `{}`",
+                            char::from(q).escape_default()
+                        ),
                     ))
                 }
             }
@@ -98,7 +101,10 @@ pub fn decode(text: &[u8]) -> Result<Vec<u8>, (usize, String)> {
         }
     }
     if n != 0 {
-        return Err((quad_start, "base64 text ends inside a 4-character group".into()));
+        return Err((
+            quad_start,
+            "base64 text ends inside a 4-character group".into(),
+        ));
     }
     Ok(out)
 }

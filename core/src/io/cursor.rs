@@ -124,7 +124,9 @@ impl<'a> Cursor<'a> {
     pub fn count(&mut self, what: &str) -> Result<usize> {
         let t = self.expect(what)?;
         match t.parse::<i64>() {
-            Ok(v) if v >= 0 => usize::try_from(v).map_err(|_| self.err(format!("{what} = {v} is too large"))),
+            Ok(v) if v >= 0 => {
+                usize::try_from(v).map_err(|_| self.err(format!("{what} = {v} is too large")))
+            }
             Ok(v) => Err(self.err(format!("{what} = {v}, expected a non-negative integer"))),
             Err(_) => Err(self.err(format!("expected {what} (an integer), found `{}`", clip(t)))),
         }
@@ -215,7 +217,11 @@ macro_rules! binary_reader {
                 let b = self.take($n, what)?;
                 let mut a = [0u8; $n];
                 a.copy_from_slice(b);
-                Ok(if big { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) })
+                Ok(if big {
+                    <$t>::from_be_bytes(a)
+                } else {
+                    <$t>::from_le_bytes(a)
+                })
             }
         }
     };

@@ -114,7 +114,9 @@ impl Builder {
         for (dim, tag, name) in &self.names {
             match dim {
                 3 => {
-                    let ids: Vec<usize> = (0..m.tet_tags.len()).filter(|&i| m.tet_tags[i] == *tag).collect();
+                    let ids: Vec<usize> = (0..m.tet_tags.len())
+                        .filter(|&i| m.tet_tags[i] == *tag)
+                        .collect();
                     m.element_sets.insert(name.clone(), ids);
                 }
                 2 => {
@@ -122,13 +124,16 @@ impl Builder {
                         .filter(|&i| m.triangle_tags[i] == *tag)
                         .flat_map(|i| m.triangles[i])
                         .collect();
-                    m.node_sets.insert(name.clone(), nodes.into_iter().collect());
+                    m.node_sets
+                        .insert(name.clone(), nodes.into_iter().collect());
                 }
                 _ => {}
             }
         }
         for (name, n) in &self.skipped {
-            self.raw.warnings.push(format!("skipped {n} element(s) of type {name}"));
+            self.raw
+                .warnings
+                .push(format!("skipped {n} element(s) of type {name}"));
         }
         self.raw
     }
@@ -142,7 +147,12 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
     let v4 = match version {
         "2.2" | "2.1" | "2" => false,
         "4.1" => true,
-        v => return Err(c.err(format!("MSH version `{}` is not supported; expected 2.2 or 4.1", clip(v)))),
+        v => {
+            return Err(c.err(format!(
+                "MSH version `{}` is not supported; expected 2.2 or 4.1",
+                clip(v)
+            )))
+        }
     };
     let binary = match c.count("file type (0 ascii, 1 binary)")? {
         0 => false,
@@ -199,7 +209,12 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
                 }
             }
             s if s.starts_with('$') && !s.starts_with("$End") => skip_section(&mut c, &s[1..])?,
-            s => return Err(c.err(format!("expected a section such as `$Nodes`, found `{}`", clip(s)))),
+            s => {
+                return Err(c.err(format!(
+                    "expected a section such as `$Nodes`, found `{}`",
+                    clip(s)
+                )))
+            }
         }
     }
     if !saw_nodes || !saw_elements {
@@ -265,7 +280,10 @@ fn physical_names(c: &mut Cursor, b: &mut Builder) -> Result<()> {
         let dim: i64 = c.parse("physical dimension")?;
         let tag: i64 = c.parse("physical tag")?;
         let name = c.rest_of_line()?.trim();
-        let name = name.strip_prefix('"').and_then(|s| s.strip_suffix('"')).unwrap_or(name);
+        let name = name
+            .strip_prefix('"')
+            .and_then(|s| s.strip_suffix('"'))
+            .unwrap_or(name);
         b.names.push((dim, tag, name.to_string()));
     }
     end(c, "PhysicalNames")
@@ -345,7 +363,7 @@ fn nodes22(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
             b.add_node(c, tag, p).map_err(|e| rebyte(e, c, at))?;
         }
     } else {
-        b.raw.mesh.points.reserve(n.min(1 << 24));
+        b.raw.mesh.points.reserve(n.min(c.rest().len() / 8));
         for _ in 0..n {
             let tag: i64 = c.parse("node tag")?;
             let p = [c.float("x")?, c.float("y")?, c.float("z")?];
@@ -397,7 +415,8 @@ fn elements22(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
                     nt.push(i64::from(bin.int(c, "element node")?));
                 }
                 b.any_tag |= ntags > 0;
-                b.add_element(c, ty, id, &nt, phys).map_err(|e| rebyte(e, c, at))?;
+                b.add_element(c, ty, id, &nt, phys)
+                    .map_err(|e| rebyte(e, c, at))?;
             }
             done += follow as usize;
         }
@@ -408,12 +427,20 @@ fn elements22(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
             let line = c.rest_of_line()?;
             let mut f = line.split_ascii_whitespace();
             let mut int = |what: &str| -> Result<i64> {
-                let t = f.next().ok_or_else(|| c.err(format!("element {id}: line ends, expected {what}")))?;
-                t.parse().map_err(|_| c.err(format!("element {id}: expected {what}, found `{}`", clip(t))))
+                let t = f
+                    .next()
+                    .ok_or_else(|| c.err(format!("element {id}: line ends, expected {what}")))?;
+                t.parse().map_err(|_| {
+                    c.err(format!(
+                        "element {id}: expected {what}, found `{}`",
+                        clip(t)
+                    ))
+                })
             };
             let ty = int("element type")?;
             let ntags = int("number of tags")?;
-            let ty = i32::try_from(ty).map_err(|_| c.err(format!("unknown Gmsh element type {ty} (element {id})")))?;
+            let ty = i32::try_from(ty)
+                .map_err(|_| c.err(format!("unknown Gmsh element type {ty} (element {id})")))?;
             let (nn, dim, name) = element_info(ty)
                 .ok_or_else(|| c.err(format!("unknown Gmsh element type {ty} (element {id})")))?;
             if !(0..=64).contains(&ntags) {
@@ -428,11 +455,19 @@ fn elements22(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
             }
             nt.clear();
             for t in f {
-                nt.push(t.parse().map_err(|_| c.err(format!("element {id}: expected a node tag, found `{}`", clip(t))))?);
+                nt.push(t.parse().map_err(|_| {
+                    c.err(format!(
+                        "element {id}: expected a node tag, found `{}`",
+                        clip(t)
+                    ))
+                })?);
             }
             // Other volume types are rejected by add_element whatever their node count.
             if (dim < 3 || ty == 4) && nt.len() != nn {
-                return Err(c.err(format!("element {id} ({name}) has {} nodes, expected {nn}", nt.len())));
+                return Err(c.err(format!(
+                    "element {id} ({name}) has {} nodes, expected {nn}",
+                    nt.len()
+                )));
             }
             b.any_tag |= ntags > 0;
             b.add_element(c, ty, id, &nt, phys)?;
@@ -448,7 +483,10 @@ fn nodes41(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
         let nn = bin.size(c, "number of nodes")?;
         bin.size(c, "min node tag")?;
         bin.size(c, "max node tag")?;
-        (bounded(c, nb, 20, "number of node blocks")?, bounded(c, nn, 32, "number of nodes")?)
+        (
+            bounded(c, nb, 20, "number of node blocks")?,
+            bounded(c, nn, 32, "number of nodes")?,
+        )
     } else {
         let nb = c.count("number of node blocks")?;
         let nn = c.count("number of nodes")?;
@@ -456,7 +494,7 @@ fn nodes41(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
         c.count("max node tag")?;
         (nb, nn)
     };
-    b.raw.mesh.points.reserve(total.min(1 << 24));
+    b.raw.mesh.points.reserve(total.min(c.rest().len() / 8));
     let mut tags: Vec<i64> = Vec::new();
     let mut read = 0usize;
     for _ in 0..blocks {
@@ -472,7 +510,11 @@ fn nodes41(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
             let param: i32 = c.parse("parametric flag")?;
             (dim, param, c.count("nodes in block")?)
         };
-        let extra = if param != 0 { dim.clamp(0, 3) as usize } else { 0 };
+        let extra = if param != 0 {
+            dim.clamp(0, 3) as usize
+        } else {
+            0
+        };
         tags.clear();
         for _ in 0..n {
             let t = if bin.binary {
@@ -501,7 +543,9 @@ fn nodes41(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
         read += n;
     }
     if read != total {
-        return Err(c.err(format!("$Nodes announces {total} nodes, the blocks hold {read}")));
+        return Err(c.err(format!(
+            "$Nodes announces {total} nodes, the blocks hold {read}"
+        )));
     }
     end(c, "Nodes")
 }
@@ -513,7 +557,10 @@ fn elements41(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
         let ne = bin.size(c, "number of elements")?;
         bin.size(c, "min element tag")?;
         bin.size(c, "max element tag")?;
-        (bounded(c, nb, 20, "number of element blocks")?, bounded(c, ne, 16, "number of elements")?)
+        (
+            bounded(c, nb, 20, "number of element blocks")?,
+            bounded(c, ne, 16, "number of elements")?,
+        )
     } else {
         let nb = c.count("number of element blocks")?;
         let ne = c.count("number of elements")?;
@@ -536,8 +583,11 @@ fn elements41(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
             let ty: i32 = c.parse("element type")?;
             (dim, etag, ty, c.count("elements in block")?)
         };
-        let (nn, _, _) = element_info(ty)
-            .ok_or_else(|| c.err(format!("unknown Gmsh element type {ty} in an element block")))?;
+        let (nn, _, _) = element_info(ty).ok_or_else(|| {
+            c.err(format!(
+                "unknown Gmsh element type {ty} in an element block"
+            ))
+        })?;
         let phys = b.entities.get(&(dim, etag)).copied();
         b.any_tag |= phys.is_some();
         let phys = phys.unwrap_or(0);
@@ -567,7 +617,9 @@ fn elements41(c: &mut Cursor, b: &mut Builder, bin: &Bin) -> Result<()> {
         read += n;
     }
     if read != total {
-        return Err(c.err(format!("$Elements announces {total} elements, the blocks hold {read}")));
+        return Err(c.err(format!(
+            "$Elements announces {total} elements, the blocks hold {read}"
+        )));
     }
     end(c, "Elements")
 }
@@ -582,7 +634,10 @@ pub fn write_msh41(path: &Path, mesh: &TetMesh) -> Result<()> {
     s.push_str("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n");
     let _ = writeln!(s, "0 0 {} {}", surf_tags.len(), vol_tags.len());
     let (lo, hi) = mesh.bounding_box();
-    let bbox = format!("{:e} {:e} {:e} {:e} {:e} {:e}", lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]);
+    let bbox = format!(
+        "{:e} {:e} {:e} {:e} {:e} {:e}",
+        lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
+    );
     for (dim_tags, _) in [(&surf_tags, 2), (&vol_tags, 3)] {
         for (e, &t) in dim_tags.iter().enumerate() {
             let phys = if t != 0 { format!("1 {t}") } else { "0".into() };

@@ -22,7 +22,11 @@ fn skip_width(section: &str) -> Option<usize> {
 }
 
 /// Read `count` elements of `N` 1-based vertex ids plus a reference.
-fn elements<const N: usize>(c: &mut Cursor, what: &str, n_vert: usize) -> Result<(Vec<[usize; N]>, Vec<i64>)> {
+fn elements<const N: usize>(
+    c: &mut Cursor,
+    what: &str,
+    n_vert: usize,
+) -> Result<(Vec<[usize; N]>, Vec<i64>)> {
     let count = c.count(&format!("number of {what}"))?;
     let mut out = Vec::with_capacity(count.min(c.rest().len() / 2));
     let mut refs = Vec::with_capacity(out.capacity());
@@ -31,7 +35,10 @@ fn elements<const N: usize>(c: &mut Cursor, what: &str, n_vert: usize) -> Result
         for v in t.iter_mut() {
             let i = c.count(&format!("vertex index of {what} {}", e + 1))?;
             if i == 0 || i > n_vert {
-                return Err(c.err(format!("{what} {} refers to vertex {i}, expected 1..={n_vert}", e + 1)));
+                return Err(c.err(format!(
+                    "{what} {} refers to vertex {i}, expected 1..={n_vert}",
+                    e + 1
+                )));
             }
             *v = i - 1;
         }
@@ -71,7 +78,8 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
             "Tetrahedra" => {
                 let (t, r) = elements::<4>(&mut c, "tetrahedron", raw.mesh.points.len())?;
                 let start = raw.mesh.tets.len() as i64;
-                raw.tet_ids.extend((0..t.len() as i64).map(|i| start + i + 1));
+                raw.tet_ids
+                    .extend((0..t.len() as i64).map(|i| start + i + 1));
                 any_ref |= r.iter().any(|&x| x != 0);
                 raw.mesh.tets.extend(t);
                 raw.mesh.tet_tags.extend(r);
@@ -86,7 +94,9 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
                 Some(w) => {
                     let n = c.count(&format!("number of {s}"))?;
                     if n.saturating_mul(w) > c.rest().len() {
-                        return Err(c.err(format!("{s}: {n} entries cannot fit in the rest of the file")));
+                        return Err(c.err(format!(
+                            "{s}: {n} entries cannot fit in the rest of the file"
+                        )));
                     }
                     for _ in 0..n * w {
                         c.expect(&format!("a value of {s}"))?;

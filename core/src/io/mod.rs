@@ -40,7 +40,9 @@ use crate::mesh::{SurfaceMesh, TetMesh};
 use std::path::{Path, PathBuf};
 
 fn extension(path: &Path) -> String {
-    path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
+    path.extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default()
 }
 
 fn read_bytes(path: &Path) -> Result<Vec<u8>> {
@@ -80,7 +82,11 @@ pub fn parse_mesh(name: &Path, data: &[u8], scale: f64) -> Result<(TetMesh, Vec<
 
 /// Parse a TetGen `.node` / `.ele` pair given as bytes (paths name them in messages);
 /// `scale` as in [`read_mesh`].
-pub fn parse_tetgen(node: (&Path, &[u8]), ele: (&Path, &[u8]), scale: f64) -> Result<(TetMesh, Vec<String>)> {
+pub fn parse_tetgen(
+    node: (&Path, &[u8]),
+    ele: (&Path, &[u8]),
+    scale: f64,
+) -> Result<(TetMesh, Vec<String>)> {
     let raw = tetgen::parse(node.0, node.1, ele.0, ele.1)?;
     validate::finish(ele.0, raw, scale)
 }

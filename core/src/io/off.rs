@@ -16,9 +16,15 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
     let nf = c.count("number of faces")?;
     c.count("number of edges")?;
     if nv.saturating_add(nf).saturating_mul(2) > data.len() {
-        return Err(c.err(format!("{nv} vertices and {nf} faces cannot fit in {} bytes", data.len())));
+        return Err(c.err(format!(
+            "{nv} vertices and {nf} faces cannot fit in {} bytes",
+            data.len()
+        )));
     }
-    let mut s = SurfaceMesh { points: Vec::with_capacity(nv), triangles: Vec::with_capacity(nf) };
+    let mut s = SurfaceMesh {
+        points: Vec::with_capacity(nv),
+        triangles: Vec::with_capacity(nf),
+    };
     for _ in 0..nv {
         s.points.push([c.float("x")?, c.float("y")?, c.float("z")?]);
     }

@@ -78,7 +78,9 @@ fn read_value(c: &mut Cursor, f: Format, ty: Ty) -> Result<f64> {
 
 fn index(c: &Cursor, v: f64, nv: usize, face: usize) -> Result<usize> {
     if v.fract() != 0.0 || v < 0.0 || v >= nv as f64 {
-        return Err(c.err(format!("face {face} refers to vertex {v}, expected 0..{nv}")));
+        return Err(c.err(format!(
+            "face {face} refers to vertex {v}, expected 0..{nv}"
+        )));
     }
     Ok(v as usize)
 }
@@ -93,7 +95,9 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
     let mut format = None;
     let mut elements: Vec<Element> = Vec::new();
     loop {
-        let line = c.next_line()?.ok_or_else(|| c.err("header ends without `end_header`"))?;
+        let line = c
+            .next_line()?
+            .ok_or_else(|| c.err("header ends without `end_header`"))?;
         let w: Vec<&str> = line.split_ascii_whitespace().collect();
         match w.as_slice() {
             ["end_header"] => break,
@@ -107,20 +111,41 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
             }
             ["comment", ..] | ["obj_info", ..] | [] => {}
             ["element", name, n] => {
-                let count = n.parse().map_err(|_| c.err(format!("element count `{}` is not a non-negative integer", clip(n))))?;
-                elements.push(Element { name: name.to_string(), count, props: Vec::new() });
+                let count = n.parse().map_err(|_| {
+                    c.err(format!(
+                        "element count `{}` is not a non-negative integer",
+                        clip(n)
+                    ))
+                })?;
+                elements.push(Element {
+                    name: name.to_string(),
+                    count,
+                    props: Vec::new(),
+                });
             }
             ["property", "list", ct, it, name] => {
                 let (Some(count), Some(item)) = (Ty::parse(ct), Ty::parse(it)) else {
                     return Err(c.err(format!("unknown list property types `{ct}` `{it}`")));
                 };
-                let e = elements.last_mut().ok_or_else(|| c.err("property before any element"))?;
-                e.props.push(Prop::List { name: name.to_string(), count, item });
+                let e = elements
+                    .last_mut()
+                    .ok_or_else(|| c.err("property before any element"))?;
+                e.props.push(Prop::List {
+                    name: name.to_string(),
+                    count,
+                    item,
+                });
             }
             ["property", ty, name] => {
-                let ty = Ty::parse(ty).ok_or_else(|| c.err(format!("unknown property type `{}`", clip(ty))))?;
-                let e = elements.last_mut().ok_or_else(|| c.err("property before any element"))?;
-                e.props.push(Prop::Scalar { name: name.to_string(), ty });
+                let ty = Ty::parse(ty)
+                    .ok_or_else(|| c.err(format!("unknown property type `{}`", clip(ty))))?;
+                let e = elements
+                    .last_mut()
+                    .ok_or_else(|| c.err("property before any element"))?;
+                e.props.push(Prop::Scalar {
+                    name: name.to_string(),
+                    ty,
+                });
             }
             _ => return Err(c.err(format!("unexpected PLY header line `{}`", clip(line)))),
         }
@@ -132,7 +157,13 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
     for e in &elements {
         // Every element needs at least one byte per property per item.
         if e.count.saturating_mul(e.props.len().max(1)) > c.rest().len() {
-            return Err(c.err_at_byte(c.pos(), format!("element `{}`: {} entries cannot fit in the rest of the file", e.name, e.count)));
+            return Err(c.err_at_byte(
+                c.pos(),
+                format!(
+                    "element `{}`: {} entries cannot fit in the rest of the file",
+                    e.name, e.count
+                ),
+            ));
         }
         let is_vertex = e.name == "vertex";
         let is_face = e.name == "face";
@@ -157,7 +188,9 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
                     Prop::List { name, count, item } => {
                         let n = read_value(&mut c, f, *count)?;
                         if n.fract() != 0.0 || n < 0.0 || n > c.rest().len() as f64 {
-                            return Err(c.err(format!("list length {n} in element `{}` {i}", e.name)));
+                            return Err(
+                                c.err(format!("list length {n} in element `{}` {i}", e.name))
+                            );
                         }
                         poly.clear();
                         for _ in 0..n as usize {
@@ -165,7 +198,10 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
                         }
                         if is_face && (name == "vertex_indices" || name == "vertex_index") {
                             if poly.len() < 3 {
-                                return Err(c.err(format!("face {i} has {} vertices, expected at least 3", poly.len())));
+                                return Err(c.err(format!(
+                                    "face {i} has {} vertices, expected at least 3",
+                                    poly.len()
+                                )));
                             }
                             let a = index(&c, poly[0], nv, i)?;
                             for k in 1..poly.len() - 1 {
@@ -179,7 +215,9 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
             }
             if is_vertex {
                 if p.iter().any(|v| !v.is_finite()) {
-                    return Err(c.err(format!("vertex {i} has a missing or non-finite coordinate {p:?}")));
+                    return Err(c.err(format!(
+                        "vertex {i} has a missing or non-finite coordinate {p:?}"
+                    )));
                 }
                 s.points.push(p);
             }

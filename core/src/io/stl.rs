@@ -49,10 +49,14 @@ fn parse_binary(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
     let n = c.u32_bin(false, "triangle count")? as usize;
     let need = 84 + 50 * n;
     if data.len() < need {
-        return Err(Error::mesh(path, Some(crate::error::Location::Byte(80)), format!(
-            "binary STL announces {n} triangles ({need} bytes), the file has {} bytes",
-            data.len()
-        )));
+        return Err(Error::mesh(
+            path,
+            Some(crate::error::Location::Byte(80)),
+            format!(
+                "binary STL announces {n} triangles ({need} bytes), the file has {} bytes",
+                data.len()
+            ),
+        ));
     }
     let mut w = Welder::default();
     for _ in 0..n {
@@ -83,7 +87,12 @@ fn parse_ascii(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
         match t {
             "endsolid" => break,
             "facet" => {}
-            t => return Err(c.err(format!("expected `facet` or `endsolid`, found `{}`", clip(t)))),
+            t => {
+                return Err(c.err(format!(
+                    "expected `facet` or `endsolid`, found `{}`",
+                    clip(t)
+                )))
+            }
         }
         c.keyword("normal")?;
         for _ in 0..3 {
@@ -108,7 +117,11 @@ fn parse_ascii(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
 pub fn write_stl(path: &Path, surface: &SurfaceMesh) -> Result<()> {
     let n = surface.points.len();
     if let Some(&v) = surface.triangles.iter().flatten().find(|&&v| v >= n) {
-        return Err(Error::mesh(path, None, format!("a triangle refers to vertex {v}, but there are {n}")));
+        return Err(Error::mesh(
+            path,
+            None,
+            format!("a triangle refers to vertex {v}, but there are {n}"),
+        ));
     }
     let count = u32::try_from(surface.triangles.len())
         .map_err(|_| Error::mesh(path, None, "more than 2^32 triangles do not fit in STL"))?;
@@ -122,7 +135,11 @@ pub fn write_stl(path: &Path, surface: &SurfaceMesh) -> Result<()> {
         let [a, p, q] = t.map(|i| surface.points[i]);
         let nrm = cross(&sub(&p, &a), &sub(&q, &a));
         let l = norm(&nrm);
-        let nrm = if l > 0.0 { nrm.map(|c| c / l) } else { [0.0; 3] };
+        let nrm = if l > 0.0 {
+            nrm.map(|c| c / l)
+        } else {
+            [0.0; 3]
+        };
         for v in [nrm, a, p, q] {
             for c in v {
                 b.extend_from_slice(&(c as f32).to_le_bytes());

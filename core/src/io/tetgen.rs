@@ -21,7 +21,10 @@ pub(crate) fn parse(node_path: &Path, node: &[u8], ele_path: &Path, ele: &[u8]) 
         return Err(c.err(format!("boundary markers = {markers}, expected 0 or 1")));
     }
     if n.saturating_mul(4 + attrs) > node.len() {
-        return Err(c.err(format!("{n} points with {attrs} attributes cannot fit in {} bytes", node.len())));
+        return Err(c.err(format!(
+            "{n} points with {attrs} attributes cannot fit in {} bytes",
+            node.len()
+        )));
     }
     let mut base = 0i64;
     raw.mesh.points.reserve(n);
@@ -33,9 +36,14 @@ pub(crate) fn parse(node_path: &Path, node: &[u8], ele_path: &Path, ele: &[u8]) 
             }
             base = id;
         } else if id != base + i as i64 {
-            return Err(c.err(format!("point id = {id}, expected {} (consecutive ids)", base + i as i64)));
+            return Err(c.err(format!(
+                "point id = {id}, expected {} (consecutive ids)",
+                base + i as i64
+            )));
         }
-        raw.mesh.points.push([c.float("x")?, c.float("y")?, c.float("z")?]);
+        raw.mesh
+            .points
+            .push([c.float("x")?, c.float("y")?, c.float("z")?]);
         for _ in 0..attrs + markers {
             c.float("point attribute or marker")?;
         }
@@ -58,7 +66,10 @@ pub(crate) fn parse(node_path: &Path, node: &[u8], ele_path: &Path, ele: &[u8]) 
             let i: i64 = c.parse("node index")?;
             let k = i - base;
             if k < 0 || k as usize >= n {
-                return Err(c.err(format!("tetrahedron {id} refers to node {i}, expected {base}..={}", n as i64 - 1 + base)));
+                return Err(c.err(format!(
+                    "tetrahedron {id} refers to node {i}, expected {base}..={}",
+                    n as i64 - 1 + base
+                )));
             }
             *v = k as usize;
         }

@@ -45,14 +45,22 @@ fn file_ids(raw: &RawMesh, ids: &[usize]) -> String {
 pub(crate) fn finish(path: &Path, mut raw: RawMesh, scale: f64) -> Result<(TetMesh, Vec<String>)> {
     let bad = |m: String| Error::mesh(path, None, m);
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(bad(format!("scale = {scale}, expected a finite number > 0")));
+        return Err(bad(format!(
+            "scale = {scale}, expected a finite number > 0"
+        )));
     }
     let m = &mut raw.mesh;
     if m.tets.is_empty() {
-        return Err(bad("no tetrahedra in the file; expected a volume mesh of 4-node tets".into()));
+        return Err(bad(
+            "no tetrahedra in the file; expected a volume mesh of 4-node tets".into(),
+        ));
     }
     if !m.tet_tags.is_empty() && m.tet_tags.len() != m.tets.len() {
-        return Err(bad(format!("{} tet tags for {} tets", m.tet_tags.len(), m.tets.len())));
+        return Err(bad(format!(
+            "{} tet tags for {} tets",
+            m.tet_tags.len(),
+            m.tets.len()
+        )));
     }
     if !m.triangle_tags.is_empty() && m.triangle_tags.len() != m.triangles.len() {
         return Err(bad(format!(
@@ -65,13 +73,17 @@ pub(crate) fn finish(path: &Path, mut raw: RawMesh, scale: f64) -> Result<(TetMe
     let n = m.points.len();
     for (name, set) in &m.node_sets {
         if let Some(&v) = set.iter().find(|&&v| v >= n) {
-            return Err(bad(format!("node set `{name}` refers to node {v}, but there are {n} nodes")));
+            return Err(bad(format!(
+                "node set `{name}` refers to node {v}, but there are {n} nodes"
+            )));
         }
     }
     let nt = m.tets.len();
     for (name, set) in &m.element_sets {
         if let Some(&v) = set.iter().find(|&&v| v >= nt) {
-            return Err(bad(format!("element set `{name}` refers to tet {v}, but there are {nt} tets")));
+            return Err(bad(format!(
+                "element set `{name}` refers to tet {v}, but there are {nt} tets"
+            )));
         }
     }
     m.scale(scale);
@@ -81,7 +93,7 @@ pub(crate) fn finish(path: &Path, mut raw: RawMesh, scale: f64) -> Result<(TetMe
         return Err(bad(format!(
             "{} degenerate tet(s) (zero or non-finite volume), element ids {}",
             degenerate.len(),
-            file_ids(&raw, &degenerate)
+            file_ids(raw, &degenerate)
         )));
     }
     if !inverted.is_empty() {
@@ -95,7 +107,8 @@ pub(crate) fn finish(path: &Path, mut raw: RawMesh, scale: f64) -> Result<(TetMe
     }
     let dropped = raw.mesh.drop_unreferenced_nodes();
     if dropped > 0 {
-        raw.warnings.push(format!("{dropped} node(s) used by no tet were dropped"));
+        raw.warnings
+            .push(format!("{dropped} node(s) used by no tet were dropped"));
     }
     for w in &raw.warnings {
         log::warn!("{}: {w}", path.display());
@@ -108,18 +121,31 @@ pub(crate) fn finish(path: &Path, mut raw: RawMesh, scale: f64) -> Result<(TetMe
 pub(crate) fn finish_surface(path: &Path, mut s: SurfaceMesh, scale: f64) -> Result<SurfaceMesh> {
     let bad = |m: String| Error::mesh(path, None, m);
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(bad(format!("scale = {scale}, expected a finite number > 0")));
+        return Err(bad(format!(
+            "scale = {scale}, expected a finite number > 0"
+        )));
     }
     if s.triangles.is_empty() {
-        return Err(bad("no triangles in the file; expected a triangulated surface".into()));
+        return Err(bad(
+            "no triangles in the file; expected a triangulated surface".into(),
+        ));
     }
     let n = s.points.len();
-    if let Some(i) = s.points.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-        return Err(bad(format!("vertex {i} has a non-finite coordinate {:?}", s.points[i])));
+    if let Some(i) = s
+        .points
+        .iter()
+        .position(|p| p.iter().any(|c| !c.is_finite()))
+    {
+        return Err(bad(format!(
+            "vertex {i} has a non-finite coordinate {:?}",
+            s.points[i]
+        )));
     }
     for (i, t) in s.triangles.iter().enumerate() {
         if let Some(&v) = t.iter().find(|&&v| v >= n) {
-            return Err(bad(format!("triangle {i} refers to vertex {v}, but there are {n} vertices")));
+            return Err(bad(format!(
+                "triangle {i} refers to vertex {v}, but there are {n} vertices"
+            )));
         }
     }
     for p in &mut s.points {

@@ -61,9 +61,15 @@ impl Values {
 
     fn append_le(&self, out: &mut Vec<u8>) {
         match self {
-            Values::F64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            Values::I64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            Values::I32(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            Values::F64(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            Values::I64(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            Values::I32(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
         }
     }
 
@@ -191,11 +197,21 @@ impl VtuData {
     /// Check indices and array lengths.
     pub fn check(&self) -> std::result::Result<(), String> {
         let n = self.points.len();
-        let bad = self.tets.iter().flatten().chain(self.triangles.iter().flatten()).find(|&&v| v >= n);
+        let bad = self
+            .tets
+            .iter()
+            .flatten()
+            .chain(self.triangles.iter().flatten())
+            .find(|&&v| v >= n);
         if let Some(v) = bad {
-            return Err(format!("a cell refers to point {v}, but there are {n} points"));
+            return Err(format!(
+                "a cell refers to point {v}, but there are {n} points"
+            ));
         }
-        for (arrays, count, what) in [(&self.point_data, n, "point"), (&self.cell_data, self.num_cells(), "cell")] {
+        for (arrays, count, what) in [
+            (&self.point_data, n, "point"),
+            (&self.cell_data, self.num_cells(), "cell"),
+        ] {
             for a in arrays {
                 if a.components == 0 || a.values.len() != a.components * count {
                     return Err(format!(
@@ -212,7 +228,10 @@ impl VtuData {
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 struct ArrayWriter {
@@ -238,7 +257,8 @@ impl ArrayWriter {
             VtuFormat::Binary => {
                 self.scratch.clear();
                 self.scratch.reserve(8 + values.byte_len());
-                self.scratch.extend_from_slice(&(values.byte_len() as u64).to_le_bytes());
+                self.scratch
+                    .extend_from_slice(&(values.byte_len() as u64).to_le_bytes());
                 values.append_le(&mut self.scratch);
                 base64::encode_into(&self.scratch, &mut self.out);
             }
@@ -313,16 +333,17 @@ pub fn vtu_bytes(data: &VtuData, format: VtuFormat) -> Vec<u8> {
             w.out.extend_from_slice(s.as_bytes());
         }
     }
-    w.out.extend_from_slice(b"\n        </DataArray>\n      </Cells>\n      <PointData>\n");
+    w.out
+        .extend_from_slice(b"\n        </DataArray>\n      </Cells>\n      <PointData>\n");
     for a in &data.point_data {
         w.array(&a.name, a.components, &a.values);
     }
-    w.out.extend_from_slice(b"      </PointData>\n      <CellData>\n");
+    w.out
+        .extend_from_slice(b"      </PointData>\n      <CellData>\n");
     for a in &data.cell_data {
         w.array(&a.name, a.components, &a.values);
     }
-    w.out.extend_from_slice(
-        b"      </CellData>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n",
-    );
+    w.out
+        .extend_from_slice(b"      </CellData>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
     w.out
 }

@@ -45,14 +45,21 @@ fn find(hay: &[u8], from: usize, needle: &[u8]) -> Option<usize> {
     if from > hay.len() {
         return None;
     }
-    hay[from..].windows(needle.len()).position(|w| w == needle).map(|i| i + from)
+    hay[from..]
+        .windows(needle.len())
+        .position(|w| w == needle)
+        .map(|i| i + from)
 }
 
 /// Next tag at or after `pos` (skipping comments and `<?...?>`), or `None`.
 fn next_tag(cx: &Ctx, limit: usize, mut pos: usize) -> Result<Option<Tag>> {
     let d = &cx.data[..limit];
     loop {
-        let Some(lt) = d[pos.min(d.len())..].iter().position(|&b| b == b'<').map(|i| i + pos) else {
+        let Some(lt) = d[pos.min(d.len())..]
+            .iter()
+            .position(|&b| b == b'<')
+            .map(|i| i + pos)
+        else {
             return Ok(None);
         };
         if d[lt..].starts_with(b"<!--") {
@@ -63,22 +70,32 @@ fn next_tag(cx: &Ctx, limit: usize, mut pos: usize) -> Result<Option<Tag>> {
             pos = find(d, lt, b">").ok_or_else(|| cx.err(lt, "unterminated XML declaration"))? + 1;
             continue;
         }
-        let gt = find(d, lt, b">").ok_or_else(|| cx.err(lt, "unterminated XML tag, expected `>`"))?;
-        let inner = std::str::from_utf8(&d[lt + 1..gt]).map_err(|_| cx.err(lt, "XML tag is not UTF-8"))?;
+        let gt =
+            find(d, lt, b">").ok_or_else(|| cx.err(lt, "unterminated XML tag, expected `>`"))?;
+        let inner =
+            std::str::from_utf8(&d[lt + 1..gt]).map_err(|_| cx.err(lt, "XML tag is not UTF-8"))?;
         let closing = inner.starts_with('/');
         let self_closing = inner.ends_with('/');
         let inner = inner.trim_start_matches('/').trim_end_matches('/');
-        let name_end = inner.find(|c: char| c.is_whitespace()).unwrap_or(inner.len());
+        let name_end = inner
+            .find(|c: char| c.is_whitespace())
+            .unwrap_or(inner.len());
         let name = inner[..name_end].to_string();
         let mut attrs = BTreeMap::new();
         let mut rest = inner[name_end..].trim_start();
         while !rest.is_empty() {
-            let eq = rest.find('=').ok_or_else(|| cx.err(lt, format!("attribute without `=` in <{name}>")))?;
+            let eq = rest
+                .find('=')
+                .ok_or_else(|| cx.err(lt, format!("attribute without `=` in <{name}>")))?;
             let key = rest[..eq].trim().to_string();
             let after = rest[eq + 1..].trim_start();
             let q = after.chars().next().filter(|&c| c == '"' || c == '\'');
-            let q = q.ok_or_else(|| cx.err(lt, format!("attribute `{key}` of <{name}> is not quoted")))?;
-            let close = after[1..].find(q).ok_or_else(|| cx.err(lt, format!("unterminated attribute `{key}`")))?;
+            let q = q.ok_or_else(|| {
+                cx.err(lt, format!("attribute `{key}` of <{name}> is not quoted"))
+            })?;
+            let close = after[1..]
+                .find(q)
+                .ok_or_else(|| cx.err(lt, format!("unterminated attribute `{key}`")))?;
             attrs.insert(key, after[1..1 + close].to_string());
             rest = after[close + 2..].trim_start();
         }
@@ -158,7 +175,10 @@ fn uint(b: &[u8], big: bool) -> u64 {
 fn from_bytes(b: &[u8], ty: Scalar, big: bool) -> std::result::Result<Values, String> {
     let s = ty.size();
     if b.len() % s != 0 {
-        return Err(format!("{} bytes is not a whole number of {s}-byte values", b.len()));
+        return Err(format!(
+            "{} bytes is not a whole number of {s}-byte values",
+            b.len()
+        ));
     }
     let chunks = b.chunks_exact(s);
     macro_rules! conv {
@@ -166,7 +186,11 @@ fn from_bytes(b: &[u8], ty: Scalar, big: bool) -> std::result::Result<Values, St
             chunks.map(|c| {
                 let mut a = [0u8; std::mem::size_of::<$t>()];
                 a.copy_from_slice(c);
-                if big { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) }
+                if big {
+                    <$t>::from_be_bytes(a)
+                } else {
+                    <$t>::from_le_bytes(a)
+                }
             })
         };
     }
@@ -196,7 +220,10 @@ fn unpack(b: &[u8], h: &Header) -> std::result::Result<(Vec<u8>, usize), String>
     let hs = h.hsize;
     let need = |n: usize| -> std::result::Result<(), String> {
         if b.len() < n {
-            Err(format!("data truncated: expected {n} bytes, found {}", b.len()))
+            Err(format!(
+                "data truncated: expected {n} bytes, found {}",
+                b.len()
+            ))
         } else {
             Ok(())
         }
@@ -212,7 +239,10 @@ fn unpack(b: &[u8], h: &Header) -> std::result::Result<(Vec<u8>, usize), String>
     let nb = uint(&b[..hs], h.big);
     let bs = uint(&b[hs..2 * hs], h.big);
     let last = uint(&b[2 * hs..3 * hs], h.big);
-    let nb = usize::try_from(nb).ok().filter(|&n| n <= b.len() / hs).ok_or_else(|| format!("{nb} compressed blocks cannot fit in {} bytes", b.len()))?;
+    let nb = usize::try_from(nb)
+        .ok()
+        .filter(|&n| n <= b.len() / hs)
+        .ok_or_else(|| format!("{nb} compressed blocks cannot fit in {} bytes", b.len()))?;
     let head = (3 + nb) * hs;
     need(head)?;
     let mut out = Vec::new();
@@ -224,9 +254,13 @@ fn unpack(b: &[u8], h: &Header) -> std::result::Result<(Vec<u8>, usize), String>
         let raw = if k + 1 == nb && last != 0 { last } else { bs };
         let mut dec = flate2::read::ZlibDecoder::new(&b[pos..pos + cs]).take(raw.saturating_add(1));
         let before = out.len();
-        dec.read_to_end(&mut out).map_err(|e| format!("zlib block {k}: {e}"))?;
+        dec.read_to_end(&mut out)
+            .map_err(|e| format!("zlib block {k}: {e}"))?;
         if (out.len() - before) as u64 != raw {
-            return Err(format!("zlib block {k} holds {} bytes, header says {raw}", out.len() - before));
+            return Err(format!(
+                "zlib block {k} holds {} bytes, header says {raw}",
+                out.len() - before
+            ));
         }
         pos += cs;
     }
@@ -236,15 +270,35 @@ fn unpack(b: &[u8], h: &Header) -> std::result::Result<(Vec<u8>, usize), String>
 /// Decode the text between `<DataArray ...>` and `</DataArray>`.
 fn ascii_values(cx: &Ctx, at: usize, text: &[u8], ty: Scalar) -> Result<Values> {
     let s = std::str::from_utf8(text).map_err(|_| cx.err(at, "ascii DataArray is not UTF-8"))?;
-    let bad = |t: &str| cx.err(at, format!("expected a number in ascii DataArray, found `{}`", super::cursor::clip(t)));
+    let bad = |t: &str| {
+        cx.err(
+            at,
+            format!(
+                "expected a number in ascii DataArray, found `{}`",
+                super::cursor::clip(t)
+            ),
+        )
+    };
     if ty.is_float() {
-        let v: std::result::Result<Vec<f64>, _> = s.split_ascii_whitespace().map(|t| t.parse::<f64>().map_err(|_| bad(t))).collect();
+        let v: std::result::Result<Vec<f64>, _> = s
+            .split_ascii_whitespace()
+            .map(|t| t.parse::<f64>().map_err(|_| bad(t)))
+            .collect();
         Ok(Values::F64(v?))
     } else {
-        let v: std::result::Result<Vec<i64>, _> = s.split_ascii_whitespace().map(|t| t.parse::<i64>().map_err(|_| bad(t))).collect();
+        let v: std::result::Result<Vec<i64>, _> = s
+            .split_ascii_whitespace()
+            .map(|t| t.parse::<i64>().map_err(|_| bad(t)))
+            .collect();
         let v = v?;
         if matches!(ty, Scalar::I32) {
-            let w: std::result::Result<Vec<i32>, _> = v.iter().map(|&x| i32::try_from(x).map_err(|_| cx.err(at, format!("value {x} does not fit Int32")))).collect();
+            let w: std::result::Result<Vec<i32>, _> = v
+                .iter()
+                .map(|&x| {
+                    i32::try_from(x)
+                        .map_err(|_| cx.err(at, format!("value {x} does not fit Int32")))
+                })
+                .collect();
             Ok(Values::I32(w?))
         } else {
             Ok(Values::I64(v))
@@ -267,19 +321,46 @@ pub(crate) fn parse_vtu(path: &Path, data: &[u8]) -> Result<(VtuData, Vec<String
     let limit = app_at.unwrap_or(data.len());
     let mut appended = None;
     if let Some(a) = app_at {
-        let tag = next_tag(&cx, data.len().min(find(data, a, b">").map_or(data.len(), |g| g + 1)), a)?
-            .ok_or_else(|| cx.err(a, "malformed <AppendedData> tag"))?;
-        let enc = tag.attrs.get("encoding").map(String::as_str).unwrap_or("raw");
-        let under = find(data, tag.end, b"_").ok_or_else(|| cx.err(a, "<AppendedData> must start with `_`"))?;
+        let tag = next_tag(
+            &cx,
+            data.len()
+                .min(find(data, a, b">").map_or(data.len(), |g| g + 1)),
+            a,
+        )?
+        .ok_or_else(|| cx.err(a, "malformed <AppendedData> tag"))?;
+        let enc = tag
+            .attrs
+            .get("encoding")
+            .map(String::as_str)
+            .unwrap_or("raw");
+        let under = find(data, tag.end, b"_")
+            .ok_or_else(|| cx.err(a, "<AppendedData> must start with `_`"))?;
         let b64 = match enc {
             "raw" => false,
             "base64" => true,
-            e => return Err(cx.err(a, format!("AppendedData encoding `{e}`, expected raw or base64"))),
+            e => {
+                return Err(cx.err(
+                    a,
+                    format!("AppendedData encoding `{e}`, expected raw or base64"),
+                ))
+            }
         };
-        let text_end = if b64 { find(data, under, b"<").unwrap_or(data.len()) } else { data.len() };
-        appended = Some(Appended { start: under + 1, base64: b64, text_end });
+        let text_end = if b64 {
+            find(data, under, b"<").unwrap_or(data.len())
+        } else {
+            data.len()
+        };
+        appended = Some(Appended {
+            start: under + 1,
+            base64: b64,
+            text_end,
+        });
     }
-    let mut header = Header { big: false, hsize: 4, zlib: false };
+    let mut header = Header {
+        big: false,
+        hsize: 4,
+        zlib: false,
+    };
     let mut pos = 0;
     let mut saw_root = false;
     let mut section = String::new();
@@ -296,7 +377,10 @@ pub(crate) fn parse_vtu(path: &Path, data: &[u8]) -> Result<(VtuData, Vec<String
     while let Some(tag) = next_tag(&cx, limit, pos)? {
         pos = tag.end;
         if tag.closing {
-            if matches!(tag.name.as_str(), "Points" | "Cells" | "PointData" | "CellData") {
+            if matches!(
+                tag.name.as_str(),
+                "Points" | "Cells" | "PointData" | "CellData"
+            ) {
                 section.clear();
             }
             continue;
@@ -306,42 +390,79 @@ pub(crate) fn parse_vtu(path: &Path, data: &[u8]) -> Result<(VtuData, Vec<String
                 saw_root = true;
                 let get = |k: &str| tag.attrs.get(k).map(String::as_str);
                 if get("type") != Some("UnstructuredGrid") {
-                    return Err(cx.err(tag.at, format!("VTKFile type = {:?}, expected UnstructuredGrid", get("type").unwrap_or(""))));
+                    return Err(cx.err(
+                        tag.at,
+                        format!(
+                            "VTKFile type = {:?}, expected UnstructuredGrid",
+                            get("type").unwrap_or("")
+                        ),
+                    ));
                 }
                 header.big = match get("byte_order").unwrap_or("LittleEndian") {
                     "LittleEndian" => false,
                     "BigEndian" => true,
-                    o => return Err(cx.err(tag.at, format!("byte_order = {o}, expected LittleEndian or BigEndian"))),
+                    o => {
+                        return Err(cx.err(
+                            tag.at,
+                            format!("byte_order = {o}, expected LittleEndian or BigEndian"),
+                        ))
+                    }
                 };
                 header.hsize = match get("header_type").unwrap_or("UInt32") {
                     "UInt32" => 4,
                     "UInt64" => 8,
-                    o => return Err(cx.err(tag.at, format!("header_type = {o}, expected UInt32 or UInt64"))),
+                    o => {
+                        return Err(cx.err(
+                            tag.at,
+                            format!("header_type = {o}, expected UInt32 or UInt64"),
+                        ))
+                    }
                 };
                 header.zlib = match get("compressor") {
                     None | Some("") => false,
                     Some("vtkZLibDataCompressor") => true,
-                    Some(o) => return Err(cx.err(tag.at, format!("compressor = {o}; only vtkZLibDataCompressor is supported"))),
+                    Some(o) => {
+                        return Err(cx.err(
+                            tag.at,
+                            format!("compressor = {o}; only vtkZLibDataCompressor is supported"),
+                        ))
+                    }
                 };
             }
             "Piece" => {
                 pieces += 1;
                 if pieces > 1 {
-                    return Err(cx.err(tag.at, "more than one <Piece>; expected a single-piece VTU"));
+                    return Err(
+                        cx.err(tag.at, "more than one <Piece>; expected a single-piece VTU")
+                    );
                 }
                 let num = |k: &str| -> Result<usize> {
-                    let v = tag.attrs.get(k).ok_or_else(|| cx.err(tag.at, format!("<Piece> has no {k}")))?;
-                    v.trim().parse().map_err(|_| cx.err(tag.at, format!("{k} = `{v}`, expected a non-negative integer")))
+                    let v = tag
+                        .attrs
+                        .get(k)
+                        .ok_or_else(|| cx.err(tag.at, format!("<Piece> has no {k}")))?;
+                    v.trim().parse().map_err(|_| {
+                        cx.err(
+                            tag.at,
+                            format!("{k} = `{v}`, expected a non-negative integer"),
+                        )
+                    })
                 };
                 n_points = Some(num("NumberOfPoints")?);
                 n_cells = Some(num("NumberOfCells")?);
             }
-            "Points" | "Cells" | "PointData" | "CellData" if !tag.self_closing => section = tag.name.clone(),
+            "Points" | "Cells" | "PointData" | "CellData" if !tag.self_closing => {
+                section = tag.name.clone()
+            }
             "DataArray" => {
                 if section.is_empty() {
                     continue;
                 }
-                let fmt = tag.attrs.get("format").map(String::as_str).unwrap_or("ascii");
+                let fmt = tag
+                    .attrs
+                    .get("format")
+                    .map(String::as_str)
+                    .unwrap_or("ascii");
                 if fmt == "appended" && appended.as_ref().is_some_and(|a| a.base64) {
                     if let Some(o) = tag.attrs.get("offset").and_then(|o| o.trim().parse().ok()) {
                         b64_offsets.push(o);
@@ -351,7 +472,9 @@ pub(crate) fn parse_vtu(path: &Path, data: &[u8]) -> Result<(VtuData, Vec<String
                 // Skip the inline payload to the closing tag.
                 if let Some(last) = pending.last() {
                     if !last.0.self_closing {
-                        pos = find(data, pos, b"</DataArray").filter(|&e| e <= limit).ok_or_else(|| cx.err(last.0.at, "<DataArray> without </DataArray>"))?;
+                        pos = find(data, pos, b"</DataArray")
+                            .filter(|&e| e <= limit)
+                            .ok_or_else(|| cx.err(last.0.at, "<DataArray> without </DataArray>"))?;
                     }
                 }
             }
@@ -359,7 +482,10 @@ pub(crate) fn parse_vtu(path: &Path, data: &[u8]) -> Result<(VtuData, Vec<String
         }
     }
     if !saw_root {
-        return Err(cx.err(0, "no <VTKFile> element; expected a VTK XML UnstructuredGrid"));
+        return Err(cx.err(
+            0,
+            "no <VTKFile> element; expected a VTK XML UnstructuredGrid",
+        ));
     }
     let (np, nc) = match (n_points, n_cells) {
         (Some(p), Some(c)) => (p, c),
@@ -370,41 +496,94 @@ pub(crate) fn parse_vtu(path: &Path, data: &[u8]) -> Result<(VtuData, Vec<String
         let name = tag.attrs.get("Name").cloned().unwrap_or_default();
         let ty_s = tag.attrs.get("type").map(String::as_str).unwrap_or("");
         let ty = Scalar::parse(ty_s).ok_or_else(|| cx.err(tag.at, format!("DataArray `{name}` has type `{ty_s}`, expected Int8..UInt64, Float32 or Float64")))?;
-        let comps: usize = match tag.attrs.get("NumberOfComponents") {
-            None => 1,
-            Some(v) => v.trim().parse().ok().filter(|&c| c > 0).ok_or_else(|| cx.err(tag.at, format!("NumberOfComponents = `{v}` in `{name}`")))?,
-        };
-        let fmt = tag.attrs.get("format").map(String::as_str).unwrap_or("ascii");
+        let comps: usize =
+            match tag.attrs.get("NumberOfComponents") {
+                None => 1,
+                Some(v) => v.trim().parse().ok().filter(|&c| c > 0).ok_or_else(|| {
+                    cx.err(tag.at, format!("NumberOfComponents = `{v}` in `{name}`"))
+                })?,
+            };
+        let fmt = tag
+            .attrs
+            .get("format")
+            .map(String::as_str)
+            .unwrap_or("ascii");
         let text_start = tag.end;
         // The payload is the text up to the first child element (VTK appends <InformationKey>s).
-        let text_end = if tag.self_closing { tag.end } else { find(data, text_start, b"<").unwrap_or(text_start) };
+        let text_end = if tag.self_closing {
+            tag.end
+        } else {
+            find(data, text_start, b"<").unwrap_or(text_start)
+        };
         let values = match fmt {
             "ascii" => ascii_values(&cx, tag.at, &data[text_start..text_end], ty)?,
             "binary" => {
-                let bytes = base64::decode(&data[text_start..text_end]).map_err(|(o, m)| cx.err(text_start + o, format!("in DataArray `{name}`: {m}")))?;
-                let (payload, _) = unpack(&bytes, &header).map_err(|m| cx.err(tag.at, format!("in DataArray `{name}`: {m}")))?;
-                from_bytes(&payload, ty, header.big).map_err(|m| cx.err(tag.at, format!("in DataArray `{name}`: {m}")))?
+                let bytes = base64::decode(&data[text_start..text_end]).map_err(|(o, m)| {
+                    cx.err(text_start + o, format!("in DataArray `{name}`: {m}"))
+                })?;
+                let (payload, _) = unpack(&bytes, &header)
+                    .map_err(|m| cx.err(tag.at, format!("in DataArray `{name}`: {m}")))?;
+                from_bytes(&payload, ty, header.big)
+                    .map_err(|m| cx.err(tag.at, format!("in DataArray `{name}`: {m}")))?
             }
             "appended" => {
-                let a = appended.as_ref().ok_or_else(|| cx.err(tag.at, format!("DataArray `{name}` is appended but there is no <AppendedData>")))?;
-                let off: usize = tag.attrs.get("offset").and_then(|o| o.trim().parse().ok()).ok_or_else(|| cx.err(tag.at, format!("appended DataArray `{name}` has no valid offset")))?;
+                let a = appended.as_ref().ok_or_else(|| {
+                    cx.err(
+                        tag.at,
+                        format!("DataArray `{name}` is appended but there is no <AppendedData>"),
+                    )
+                })?;
+                let off: usize = tag
+                    .attrs
+                    .get("offset")
+                    .and_then(|o| o.trim().parse().ok())
+                    .ok_or_else(|| {
+                        cx.err(
+                            tag.at,
+                            format!("appended DataArray `{name}` has no valid offset"),
+                        )
+                    })?;
                 let start = a.start.saturating_add(off);
                 let payload = if a.base64 {
-                    let end = b64_offsets.iter().find(|&&o| o > off).map_or(a.text_end, |&o| a.start + o).min(a.text_end);
+                    let end = b64_offsets
+                        .iter()
+                        .find(|&&o| o > off)
+                        .map_or(a.text_end, |&o| a.start + o)
+                        .min(a.text_end);
                     if start > end {
-                        return Err(cx.err_byte(start, format!("offset {off} of `{name}` is past the appended data")));
+                        return Err(cx.err_byte(
+                            start,
+                            format!("offset {off} of `{name}` is past the appended data"),
+                        ));
                     }
-                    let bytes = base64::decode(&data[start..end]).map_err(|(o, m)| cx.err_byte(start + o, format!("in appended `{name}`: {m}")))?;
-                    unpack(&bytes, &header).map_err(|m| cx.err_byte(start, format!("in appended `{name}`: {m}")))?.0
+                    let bytes = base64::decode(&data[start..end]).map_err(|(o, m)| {
+                        cx.err_byte(start + o, format!("in appended `{name}`: {m}"))
+                    })?;
+                    unpack(&bytes, &header)
+                        .map_err(|m| cx.err_byte(start, format!("in appended `{name}`: {m}")))?
+                        .0
                 } else {
                     if start > data.len() {
-                        return Err(cx.err_byte(start, format!("offset {off} of `{name}` is past the end of file")));
+                        return Err(cx.err_byte(
+                            start,
+                            format!("offset {off} of `{name}` is past the end of file"),
+                        ));
                     }
-                    unpack(&data[start..], &header).map_err(|m| cx.err_byte(start, format!("in appended `{name}`: {m}")))?.0
+                    unpack(&data[start..], &header)
+                        .map_err(|m| cx.err_byte(start, format!("in appended `{name}`: {m}")))?
+                        .0
                 };
-                from_bytes(&payload, ty, header.big).map_err(|m| cx.err_byte(start, format!("in appended `{name}`: {m}")))?
+                from_bytes(&payload, ty, header.big)
+                    .map_err(|m| cx.err_byte(start, format!("in appended `{name}`: {m}")))?
             }
-            f => return Err(cx.err(tag.at, format!("DataArray `{name}` has format `{f}`, expected ascii, binary or appended"))),
+            f => {
+                return Err(cx.err(
+                    tag.at,
+                    format!(
+                        "DataArray `{name}` has format `{f}`, expected ascii, binary or appended"
+                    ),
+                ))
+            }
         };
         let n_expected = match sect.as_str() {
             "Points" => np,
@@ -413,15 +592,32 @@ pub(crate) fn parse_vtu(path: &Path, data: &[u8]) -> Result<(VtuData, Vec<String
             _ => usize::MAX,
         };
         if n_expected != usize::MAX && values.len() != comps.saturating_mul(n_expected) {
-            return Err(cx.err(tag.at, format!("DataArray `{name}` has {} values, expected {comps} x {n_expected}", values.len())));
+            return Err(cx.err(
+                tag.at,
+                format!(
+                    "DataArray `{name}` has {} values, expected {comps} x {n_expected}",
+                    values.len()
+                ),
+            ));
         }
-        let arr = DataArray { name: name.clone(), components: comps, values };
+        let arr = DataArray {
+            name: name.clone(),
+            components: comps,
+            values,
+        };
         match sect.as_str() {
             "Points" => {
                 if comps != 3 {
-                    return Err(cx.err(tag.at, format!("Points have {comps} components, expected 3")));
+                    return Err(cx.err(
+                        tag.at,
+                        format!("Points have {comps} components, expected 3"),
+                    ));
                 }
-                points = Some((0..arr.values.len()).map(|i| arr.values.get_f64(i)).collect());
+                points = Some(
+                    (0..arr.values.len())
+                        .map(|i| arr.values.get_f64(i))
+                        .collect(),
+                );
             }
             "Cells" => {
                 cell_arrays.insert(name, (tag.at, arr.values));
@@ -432,10 +628,16 @@ pub(crate) fn parse_vtu(path: &Path, data: &[u8]) -> Result<(VtuData, Vec<String
     }
     let points = points.ok_or_else(|| cx.err(limit, "no <Points> DataArray"))?;
     if let Some(i) = points.iter().position(|c| !c.is_finite()) {
-        return Err(cx.err(0, format!("point {} has a non-finite coordinate {}", i / 3, points[i])));
+        return Err(cx.err(
+            0,
+            format!("point {} has a non-finite coordinate {}", i / 3, points[i]),
+        ));
     }
     let points: Vec<[f64; 3]> = points.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-    let mut out = VtuData { points, ..Default::default() };
+    let mut out = VtuData {
+        points,
+        ..Default::default()
+    };
     let mut warnings = Vec::new();
     let keep = cells(&cx, &cell_arrays, np, nc, &mut out, &mut warnings)?;
     for a in &mut cell_data {
@@ -446,8 +648,15 @@ pub(crate) fn parse_vtu(path: &Path, data: &[u8]) -> Result<(VtuData, Vec<String
     Ok((out, warnings))
 }
 
-fn get_ints<'a>(cx: &Ctx, arrays: &'a BTreeMap<String, (usize, Values)>, name: &str, limit: usize) -> Result<(usize, Vec<i64>)> {
-    let (at, v) = arrays.get(name).ok_or_else(|| cx.err(limit, format!("<Cells> has no `{name}` DataArray")))?;
+fn get_ints(
+    cx: &Ctx,
+    arrays: &BTreeMap<String, (usize, Values)>,
+    name: &str,
+    limit: usize,
+) -> Result<(usize, Vec<i64>)> {
+    let (at, v) = arrays
+        .get(name)
+        .ok_or_else(|| cx.err(limit, format!("<Cells> has no `{name}` DataArray")))?;
     let v = match v {
         Values::I64(v) => v.clone(),
         Values::I32(v) => v.iter().map(|&x| i64::from(x)).collect(),
@@ -458,31 +667,59 @@ fn get_ints<'a>(cx: &Ctx, arrays: &'a BTreeMap<String, (usize, Values)>, name: &
 
 /// Build tets and triangles; returns the original cell index of each kept cell (tets
 /// first, then triangles).
-fn cells(cx: &Ctx, arrays: &BTreeMap<String, (usize, Values)>, np: usize, nc: usize, out: &mut VtuData, warnings: &mut Vec<String>) -> Result<Vec<usize>> {
+fn cells(
+    cx: &Ctx,
+    arrays: &BTreeMap<String, (usize, Values)>,
+    np: usize,
+    nc: usize,
+    out: &mut VtuData,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<usize>> {
     let l = cx.data.len();
     let (at_c, conn) = get_ints(cx, arrays, "connectivity", l)?;
     let (at_o, offsets) = get_ints(cx, arrays, "offsets", l)?;
     let (at_t, types) = get_ints(cx, arrays, "types", l)?;
     if offsets.len() != nc || types.len() != nc {
-        return Err(cx.err(at_o.min(at_t), format!("{} offsets and {} types for {nc} cells", offsets.len(), types.len())));
+        return Err(cx.err(
+            at_o.min(at_t),
+            format!(
+                "{} offsets and {} types for {nc} cells",
+                offsets.len(),
+                types.len()
+            ),
+        ));
     }
     let mut tet_ids = Vec::new();
     let mut tri_ids = Vec::new();
     let mut skipped = 0usize;
     let mut start = 0usize;
     for i in 0..nc {
-        let end = usize::try_from(offsets[i]).ok().filter(|&e| e >= start && e <= conn.len());
+        let end = usize::try_from(offsets[i])
+            .ok()
+            .filter(|&e| e >= start && e <= conn.len());
         let end = end.ok_or_else(|| cx.err(at_o, format!("offset {} of cell {i} is out of range (previous {start}, connectivity length {})", offsets[i], conn.len())))?;
         let nodes = &conn[start..end];
         let mut idx = [0usize; 4];
         for (k, &v) in nodes.iter().enumerate().take(4) {
-            idx[k] = usize::try_from(v).ok().filter(|&v| v < np).ok_or_else(|| cx.err(at_c, format!("cell {i} refers to point {v}, but there are {np} points")))?;
+            idx[k] = usize::try_from(v).ok().filter(|&v| v < np).ok_or_else(|| {
+                cx.err(
+                    at_c,
+                    format!("cell {i} refers to point {v}, but there are {np} points"),
+                )
+            })?;
         }
         let want = |n: usize| -> Result<()> {
             if nodes.len() == n {
                 Ok(())
             } else {
-                Err(cx.err(at_c, format!("cell {i} of type {} has {} nodes, expected {n}", types[i], nodes.len())))
+                Err(cx.err(
+                    at_c,
+                    format!(
+                        "cell {i} of type {} has {} nodes, expected {n}",
+                        types[i],
+                        nodes.len()
+                    ),
+                ))
             }
         };
         match types[i] {
@@ -502,7 +739,9 @@ fn cells(cx: &Ctx, arrays: &BTreeMap<String, (usize, Values)>, np: usize, nc: us
         start = end;
     }
     if skipped > 0 {
-        warnings.push(format!("skipped {skipped} vertex/line/polygon/quad cell(s)"));
+        warnings.push(format!(
+            "skipped {skipped} vertex/line/polygon/quad cell(s)"
+        ));
     }
     tet_ids.extend(tri_ids);
     Ok(tet_ids)
@@ -510,7 +749,9 @@ fn cells(cx: &Ctx, arrays: &BTreeMap<String, (usize, Values)>, np: usize, nc: us
 
 fn reorder(v: &Values, comps: usize, keep: &[usize]) -> Values {
     fn pick<T: Copy>(v: &[T], c: usize, keep: &[usize]) -> Vec<T> {
-        keep.iter().flat_map(|&i| v[i * c..(i + 1) * c].iter().copied()).collect()
+        keep.iter()
+            .flat_map(|&i| v[i * c..(i + 1) * c].iter().copied())
+            .collect()
     }
     match v {
         Values::F64(x) => Values::F64(pick(x, comps, keep)),
@@ -531,7 +772,15 @@ pub fn read_vtu(path: &Path) -> Result<VtuData> {
 }
 
 /// Cell-array names taken as tet tags, in order of preference.
-const TAG_NAMES: [&str; 7] = ["gmsh:physical", "medit:ref", "CellEntityIds", "tag", "tags", "material", "MaterialIds"];
+const TAG_NAMES: [&str; 7] = [
+    "gmsh:physical",
+    "medit:ref",
+    "CellEntityIds",
+    "tag",
+    "tags",
+    "material",
+    "MaterialIds",
+];
 
 /// Parse VTU bytes into a raw tet mesh (tags from the first integer cell array named in
 /// [`TAG_NAMES`]).
@@ -540,7 +789,11 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<RawMesh> {
     let mut raw = RawMesh::new();
     raw.warnings = warnings;
     let nt = d.tets.len();
-    let tags = TAG_NAMES.iter().find_map(|n| d.cell_data.iter().find(|a| a.name == *n && a.components == 1));
+    let tags = TAG_NAMES.iter().find_map(|n| {
+        d.cell_data
+            .iter()
+            .find(|a| a.name == *n && a.components == 1)
+    });
     if let Some(a) = tags {
         let all: Vec<i64> = match &a.values {
             Values::I64(v) => v.clone(),
