@@ -271,3 +271,23 @@ fn tetgen_index_errors() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn binary_ply_errors_name_the_byte() {
+    let mut b = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+    let body = b.len();
+    for v in [0f32, 0., 0., 1., 0., 0., 0., 1., 0.] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    b.push(3);
+    for v in [0i32, 1, 7] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    // The bad index 7 ends at the last byte: 36 bytes of vertices, 1 count, 12 indices.
+    expect_err(
+        "b.ply",
+        &b,
+        Some(Location::Byte(body + 36 + 1 + 12)),
+        &["vertex 7"],
+    );
+}

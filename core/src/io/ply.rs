@@ -76,11 +76,21 @@ fn read_value(c: &mut Cursor, f: Format, ty: Ty) -> Result<f64> {
     })
 }
 
-fn index(c: &Cursor, v: f64, nv: usize, face: usize) -> Result<usize> {
+/// An error at the current line (ascii) or byte offset (binary body).
+fn here(c: &Cursor, f: Format, msg: String) -> crate::error::Error {
+    match f {
+        Format::Ascii => c.err(msg),
+        Format::Binary { .. } => c.err_at_byte(c.pos(), msg),
+    }
+}
+
+fn index(c: &Cursor, f: Format, v: f64, nv: usize, face: usize) -> Result<usize> {
     if v.fract() != 0.0 || v < 0.0 || v >= nv as f64 {
-        return Err(c.err(format!(
-            "face {face} refers to vertex {v}, expected 0..{nv}"
-        )));
+        return Err(here(
+            c,
+            f,
+            format!("face {face} refers to vertex {v}, expected 0..{nv}"),
+        ));
     }
     Ok(v as usize)
 }
@@ -188,9 +198,11 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
                     Prop::List { name, count, item } => {
                         let n = read_value(&mut c, f, *count)?;
                         if n.fract() != 0.0 || n < 0.0 || n > c.rest().len() as f64 {
-                            return Err(
-                                c.err(format!("list length {n} in element `{}` {i}", e.name))
-                            );
+                            return Err(here(
+                                &c,
+                                f,
+                                format!("list length {n} in element `{}` {i}", e.name),
+                            ));
                         }
                         poly.clear();
                         for _ in 0..n as usize {
@@ -198,15 +210,19 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
                         }
                         if is_face && (name == "vertex_indices" || name == "vertex_index") {
                             if poly.len() < 3 {
-                                return Err(c.err(format!(
-                                    "face {i} has {} vertices, expected at least 3",
-                                    poly.len()
-                                )));
+                                return Err(here(
+                                    &c,
+                                    f,
+                                    format!(
+                                        "face {i} has {} vertices, expected at least 3",
+                                        poly.len()
+                                    ),
+                                ));
                             }
-                            let a = index(&c, poly[0], nv, i)?;
+                            let a = index(&c, f, poly[0], nv, i)?;
                             for k in 1..poly.len() - 1 {
-                                let b = index(&c, poly[k], nv, i)?;
-                                let d = index(&c, poly[k + 1], nv, i)?;
+                                let b = index(&c, f, poly[k], nv, i)?;
+                                let d = index(&c, f, poly[k + 1], nv, i)?;
                                 s.triangles.push([a, b, d]);
                             }
                         }
@@ -215,9 +231,11 @@ pub(crate) fn parse(path: &Path, data: &[u8]) -> Result<SurfaceMesh> {
             }
             if is_vertex {
                 if p.iter().any(|v| !v.is_finite()) {
-                    return Err(c.err(format!(
-                        "vertex {i} has a missing or non-finite coordinate {p:?}"
-                    )));
+                    return Err(here(
+                        &c,
+                        f,
+                        format!("vertex {i} has a missing or non-finite coordinate {p:?}"),
+                    ));
                 }
                 s.points.push(p);
             }
