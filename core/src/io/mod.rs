@@ -11,10 +11,12 @@
 //! file and the line or byte offset on bad input; none panics.
 
 mod abaqus;
+mod abaqus_write;
 mod atomic;
 mod base64;
 mod cursor;
 mod gmsh;
+mod gmsh_write;
 mod medit;
 mod obj;
 mod off;
@@ -24,11 +26,13 @@ mod stl;
 mod tetgen;
 mod validate;
 mod vtu;
+mod vtu_binary;
 mod vtu_read;
+mod xml;
 
-pub use abaqus::write_inp_fdem;
+pub use abaqus_write::write_inp_fdem;
 pub use atomic::{atomic_write, atomic_write_with};
-pub use gmsh::write_msh41;
+pub use gmsh_write::write_msh41;
 pub use pvd::PvdWriter;
 pub use stl::write_stl;
 pub use validate::{surface_report, SurfaceCheck, DEGENERATE_REL_VOLUME};

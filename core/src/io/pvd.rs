@@ -29,12 +29,12 @@ impl PvdWriter {
         &self.path
     }
 
-    /// Entries so far: time [s] and file name as written in the `.pvd`.
+    /// Entries so far: time \[s\] and file name as written in the `.pvd`.
     pub fn entries(&self) -> &[(f64, String)] {
         &self.entries
     }
 
-    /// Append a snapshot at simulated time `time` [s] stored in `file`, then rewrite the
+    /// Append a snapshot at simulated time `time` \[s\] stored in `file`, then rewrite the
     /// `.pvd`. A `file` inside the `.pvd`'s folder is stored relative to it (so the run
     /// directory can be moved).
     pub fn add(&mut self, time: f64, file: &Path) -> Result<()> {

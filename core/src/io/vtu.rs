@@ -3,7 +3,7 @@
 //! [`VtuData`] holds points, tets (and optional triangles) and named point/cell arrays.
 //! The binary writer stores each array inline as base64 of a little-endian `UInt64` byte
 //! count followed by the little-endian values (the layout meshio and VTK read); no value is
-//! formatted as text. The reader is in [`super::vtu_read`].
+//! formatted as text. The reader is in `vtu_read.rs` ([`read_vtu`](super::read_vtu)).
 
 use super::base64;
 use crate::error::{Error, Result};
@@ -112,7 +112,7 @@ pub struct DataArray {
 /// Cells are ordered tets first, then triangles; cell arrays follow that order.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct VtuData {
-    /// Point coordinates [m].
+    /// Point coordinates \[m\].
     pub points: Vec<Point>,
     /// 4-node tets, 0-based.
     pub tets: Vec<[usize; 4]>,
