@@ -445,3 +445,65 @@ fn pvd_lists_every_snapshot_after_each_add() {
         assert!(text.trim_end().ends_with("</VTKFile>"));
     }
 }
+
+/// Two unit right tets sharing the face (1, 2, 3) at z = 0 (volumes 1/6 each).
+const TWO_TETS: [[f64; 3]; 5] = [
+    [0.0, 0.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [0.0, 0.0, -1.0],
+];
+
+#[test]
+fn abaqus_sets_generate_and_continuation_lines() {
+    let inp = "** comment\n*HEADING\nfree text, with commas\n*Node\n  10, 0., 0., 0.\n  20, 1., 0., 0.\n  30, 0., 1., 0.\n  40, 0., 0., 1.\n  50, 0., 0., -1.\n\
+*Element, type=C3D4, elset=UPPER\n100, 10, 20, 30,\n 40\n*ELEMENT, TYPE=C3D4, ELSET=LOWER\n101, 10, 30, 20, 50\n*ELEMENT, TYPE=S3\n200, 10, 20, 30\n\
+*NSET, NSET=EVENS, GENERATE\n 20, 40, 20\n*NSET, NSET=MORE\nEVENS, 10,\n*ELSET, ELSET=ALL\nUPPER, LOWER\n*ELSET, ELSET=GEN, generate\n100, 101, 1\n";
+    let (m, w) = io::parse_mesh(Path::new("t.inp"), inp.as_bytes(), 1.0).unwrap();
+    assert!(w.is_empty(), "{w:?}");
+    assert_eq!(m.points, TWO_TETS.to_vec());
+    assert_eq!(m.tets, vec![[0, 1, 2, 3], [0, 2, 1, 4]]);
+    assert!((m.volume() - 1.0 / 3.0).abs() < 1e-15);
+    // Tags are the 1-based order of the ELSET named on *ELEMENT.
+    assert_eq!(m.tet_tags, vec![1, 2]);
+    assert_eq!(m.triangles, vec![[0, 1, 2]]);
+    assert_eq!(m.node_sets["EVENS"], vec![1, 3]);
+    assert_eq!(m.node_sets["MORE"], vec![0, 1, 3]);
+    assert_eq!(m.element_sets["UPPER"], vec![0]);
+    assert_eq!(m.element_sets["ALL"], vec![0, 1]);
+    assert_eq!(m.element_sets["GEN"], vec![0, 1]);
+}
+
+#[test]
+fn tetgen_one_based_with_attributes_and_markers() {
+    let node = "# comment\n5 3 1 1\n1 0 0 0 7.5 1\n2 1 0 0 7.5 1\n3 0 1 0 7.5 0\n4 0 0 1 7.5 1\n5 0 0 -1 7.5 1\n";
+    let ele = "2 4 1\n1 1 2 3 4 3\n2 1 3 2 5 -2 # region\n";
+    let (m, _) = io::parse_tetgen(
+        (Path::new("t.node"), node.as_bytes()),
+        (Path::new("t.ele"), ele.as_bytes()),
+        1.0,
+    )
+    .unwrap();
+    assert_eq!(m.points, TWO_TETS.to_vec());
+    assert_eq!(m.tets, vec![[0, 1, 2, 3], [0, 2, 1, 4]]);
+    assert_eq!(m.tet_tags, vec![3, -2]);
+}
+
+#[test]
+fn obj_relative_indices_and_polygons() {
+    // A square as one quad with relative indices, plus a triangle with v/vt/vn syntax.
+    let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf -4 -3 -2 -1\nv 0 0 1\nf 1/1/1 2/2/2 5/3/3\n";
+    let s = io::parse_surface(Path::new("t.obj"), obj.as_bytes(), 1.0).unwrap();
+    assert_eq!(s.triangles, vec![[0, 1, 2], [0, 2, 3], [0, 1, 4]]);
+}
+
+#[test]
+fn medit_skips_other_sections() {
+    let mesh = "MeshVersionFormatted 2\nDimension\n3\nVertices\n5\n0 0 0 1\n1 0 0 1\n0 1 0 1\n0 0 1 1\n0 0 -1 1\n\
+Edges\n1\n1 2 0\nTetrahedra\n2\n1 2 3 4 5\n1 3 2 5 6\nCorners\n1\n1\nEnd\n";
+    let (m, w) = io::parse_mesh(Path::new("t.mesh"), mesh.as_bytes(), 1.0).unwrap();
+    assert_eq!(m.points, TWO_TETS.to_vec());
+    assert_eq!(m.tet_tags, vec![5, 6]);
+    assert_eq!(w.len(), 2, "{w:?}");
+}
