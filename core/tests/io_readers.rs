@@ -279,6 +279,7 @@ fn sphere_round_trips_through_fdem_writers() {
     assert_eq!(m2.points, m.points);
     assert_eq!(m2.tets, m.tets);
     assert_eq!(m2.tet_tags, m.tet_tags);
+    assert_eq!(m2.element_sets["body"], m.element_sets["body"]);
     assert_eq!(m2.triangles.len(), m.triangles.len());
     // VTU binary and ascii, with point and cell arrays of each kind.
     let mut d = VtuData::from_mesh(&m);

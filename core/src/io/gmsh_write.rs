@@ -8,12 +8,23 @@ use std::path::Path;
 
 /// Write `mesh` as Gmsh MSH 4.1 ascii to `path` (atomically). Coordinates in the mesh's
 /// units (m). Each distinct tet tag becomes a volume entity with that physical tag, each
-/// distinct triangle tag a surface entity; element sets and node sets are not written.
+/// distinct triangle tag a surface entity. An element set that is exactly the tets of one
+/// tag is written as that tag's `$PhysicalNames` entry (so names read from Gmsh survive a
+/// round trip); other sets are not written.
 pub fn write_msh41(path: &Path, mesh: &TetMesh) -> Result<()> {
     let mut s = String::with_capacity(64 * (mesh.points.len() + mesh.tets.len()) + 256);
     let vol_tags = distinct(&mesh.tet_tags, mesh.tets.len());
     let surf_tags = distinct(&mesh.triangle_tags, mesh.triangles.len());
-    s.push_str("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n");
+    s.push_str("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n");
+    let names = physical_names(mesh);
+    if !names.is_empty() {
+        let _ = writeln!(s, "$PhysicalNames\n{}", names.len());
+        for (tag, name) in &names {
+            let _ = writeln!(s, "3 {tag} \"{}\"", name.replace('"', "'"));
+        }
+        s.push_str("$EndPhysicalNames\n");
+    }
+    s.push_str("$Entities\n");
     let _ = writeln!(s, "0 0 {} {}", surf_tags.len(), vol_tags.len());
     let (lo, hi) = mesh.bounding_box();
     let bbox = format!(
@@ -63,6 +74,30 @@ pub fn write_msh41(path: &Path, mesh: &TetMesh) -> Result<()> {
     }
     s.push_str("$EndElements\n");
     super::atomic_write_with(path, |w| w.write_all(s.as_bytes()))
+}
+
+/// (tag, name) for every element set holding exactly the tets of one non-zero tag.
+fn physical_names(mesh: &TetMesh) -> Vec<(i64, String)> {
+    let mut out = Vec::new();
+    if mesh.tet_tags.len() != mesh.tets.len() {
+        return out;
+    }
+    for (name, set) in &mesh.element_sets {
+        let Some(&first) = set.first() else { continue };
+        let Some(&tag) = mesh.tet_tags.get(first) else {
+            continue;
+        };
+        let mut ids: Vec<usize> = set.clone();
+        ids.sort_unstable();
+        ids.dedup();
+        let want: Vec<usize> = (0..mesh.tets.len())
+            .filter(|&i| mesh.tet_tags[i] == tag)
+            .collect();
+        if tag != 0 && ids == want && !out.iter().any(|(t, _)| *t == tag) {
+            out.push((tag, name.clone()));
+        }
+    }
+    out
 }
 
 /// Distinct tag values (0 standing for "no tag" when `tags` is empty), sorted.
