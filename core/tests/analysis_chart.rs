@@ -2,7 +2,7 @@
 //! an error, never a panic. The charts are left in CARGO_TARGET_TMPDIR/charts for a look.
 
 use fdem_core::analysis::chart::{BarChart, Chart, Style};
-use fdem_core::analysis::stats::{power_law_fit, weibull_quantile, median_ranks};
+use fdem_core::analysis::stats::{median_ranks, power_law_fit, weibull_quantile};
 use std::path::PathBuf;
 
 fn out(name: &str) -> PathBuf {
@@ -112,8 +112,14 @@ fn log_log_scatter_with_power_law_fit() {
 #[test]
 fn weibull_and_cumulative_plots() {
     let p = median_ranks(30);
-    let a: Vec<f64> = p.iter().map(|p| weibull_quantile(*p, 3.0, 40e6).unwrap()).collect();
-    let b: Vec<f64> = p.iter().map(|p| weibull_quantile(*p, 6.0, 30e6).unwrap()).collect();
+    let a: Vec<f64> = p
+        .iter()
+        .map(|p| weibull_quantile(*p, 3.0, 40e6).unwrap())
+        .collect();
+    let b: Vec<f64> = p
+        .iter()
+        .map(|p| weibull_quantile(*p, 6.0, 30e6).unwrap())
+        .collect();
     let base = out("weibull");
     Chart::weibull(
         "Weibull plot of breakage stress",
@@ -141,15 +147,28 @@ fn weibull_and_cumulative_plots() {
 fn bar_chart_with_many_categories() {
     let names: Vec<String> = (1..=30).map(|i| format!("dir {i:02}")).collect();
     let cats: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
-    let v1: Vec<f64> = (0..30).map(|i| 20e6 + 1e6 * ((i as f64) * 0.7).sin()).collect();
-    let v2: Vec<f64> = (0..30).map(|i| 25e6 + 2e6 * ((i as f64) * 0.4).cos()).collect();
+    let v1: Vec<f64> = (0..30)
+        .map(|i| 20e6 + 1e6 * ((i as f64) * 0.7).sin())
+        .collect();
+    let v2: Vec<f64> = (0..30)
+        .map(|i| 25e6 + 2e6 * ((i as f64) * 0.4).cos())
+        .collect();
     let base = out("bars");
-    BarChart::new("Breakage stress per direction", "direction", "sigma_f [Pa]", &cats)
-        .group("ellipsoid", &v1)
-        .group("SH grain", &v2)
-        .write(&base)
-        .unwrap();
-    check_files(&base, (900, 600), &["Breakage stress per direction", "dir 01"]);
+    BarChart::new(
+        "Breakage stress per direction",
+        "direction",
+        "sigma_f [Pa]",
+        &cats,
+    )
+    .group("ellipsoid", &v1)
+    .group("SH grain", &v2)
+    .write(&base)
+    .unwrap();
+    check_files(
+        &base,
+        (900, 600),
+        &["Breakage stress per direction", "dir 01"],
+    );
 }
 
 #[test]
@@ -235,10 +254,18 @@ fn zero_width_and_extreme_ranges_still_draw() {
             Style::Line,
         ),
     ];
-    for c in cases {
+    for (i, c) in cases.iter().enumerate() {
         let png = c.render_png().unwrap();
         assert_eq!(png_size(&png), (900, 600));
-        svg_texts(&c.render_svg().unwrap());
+        let texts = svg_texts(&c.render_svg().unwrap());
+        c.write(&out(&format!("degenerate_{i}"))).unwrap();
+        if i == 4 {
+            // Tick labels of tiny and huge values are each their own (1e-300 steps
+            // 2e-301 apart, not all printed as "1e-300").
+            for t in ["1.2e-300", "1.8e-300", "-5e299", "5e299"] {
+                assert!(texts.iter().any(|x| x == t), "{t} missing from {texts:?}");
+            }
+        }
     }
 }
 
@@ -252,4 +279,30 @@ fn png_is_reproducible() {
         Style::LineMarkers,
     );
     assert_eq!(c.render_png().unwrap(), c.render_png().unwrap());
+}
+
+#[test]
+fn small_image_many_series_long_texts() {
+    // The smallest accepted image, a long title and labels, 25 series: the legend shows
+    // what fits and says how many more; nothing panics.
+    let x = [1.0, 2.0, 3.0];
+    let mut c = Chart::new(
+        "A very long title that cannot possibly fit on a small image at its normal size",
+        "a long x axis description with its unit [m]",
+        "a long y axis description with its unit [Pa]",
+    )
+    .size(320, 240);
+    for i in 0..25 {
+        let y: Vec<f64> = x.iter().map(|x| x * (i + 1) as f64).collect();
+        c = c.series(&format!("series number {i}"), &x, &y, Style::LineMarkers);
+    }
+    let base = out("small_many");
+    c.write(&base).unwrap();
+    let svg = std::fs::read_to_string(base.with_extension("svg")).unwrap();
+    let texts = svg_texts(&svg);
+    assert!(texts.iter().any(|t| t.ends_with("more")), "{texts:?}");
+    assert_eq!(
+        png_size(&std::fs::read(base.with_extension("png")).unwrap()),
+        (320, 240)
+    );
 }

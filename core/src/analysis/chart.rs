@@ -26,7 +26,7 @@
 
 mod ticks;
 
-use self::ticks::{log_axis, linear_axis, pad_range, AxisTicks};
+use self::ticks::{linear_axis, log_axis, pad_range, AxisTicks};
 use super::err;
 use super::stats::{ecdf, weibull_fit, weibull_plot_points, LineFit, PowerLawFit};
 use crate::error::{Error, Result};
@@ -312,7 +312,10 @@ impl Chart {
     }
 
     fn draw_err(&self, e: impl std::fmt::Display) -> Error {
-        err(&format!("chart `{}`", self.title), format!("drawing failed: {e}"))
+        err(
+            &format!("chart `{}`", self.title),
+            format!("drawing failed: {e}"),
+        )
     }
 
     /// Validate, transform to plot space, choose ranges and ticks.
@@ -493,7 +496,10 @@ impl BarChart {
         let (a, b) = pad_range(lo, hi, 0.05, 1.0)
             .ok_or_else(|| err(&what, format!("the value range {lo}..{hi} cannot be drawn")))?;
         // Bars start at 0: do not pad below 0 when all values are >= 0 (and vice versa).
-        let (a, b) = (if lo >= 0.0 { 0.0 } else { a }, if hi <= 0.0 { 0.0 } else { b });
+        let (a, b) = (
+            if lo >= 0.0 { 0.0 } else { a },
+            if hi <= 0.0 { 0.0 } else { b },
+        );
         let (a, b) = if a == b { (a, a + 1.0) } else { (a, b) };
         let n = self.categories.len();
         let x = AxisTicks {
@@ -622,7 +628,10 @@ fn check_axis_values(what: &str, axis: &str, v: &[f64], log: bool) -> Result<()>
         if let Some(i) = v.iter().position(|x| *x <= 0.0) {
             return Err(err(
                 what,
-                format!("{axis}[{i}] = {} cannot be shown on a log axis (must be > 0)", v[i]),
+                format!(
+                    "{axis}[{i}] = {} cannot be shown on a log axis (must be > 0)",
+                    v[i]
+                ),
             ));
         }
     }
@@ -659,13 +668,7 @@ fn make_axis(lo: f64, hi: f64, log: bool) -> Option<AxisTicks> {
 
 /// Points (value space) of a fitted curve over x in [x0, x1]; points the axes cannot show
 /// (y <= 0 on a log y axis, non-finite) are dropped.
-fn fit_points(
-    f: Fit,
-    x0: f64,
-    x1: f64,
-    log_x: bool,
-    log_y: bool,
-) -> (Vec<f64>, Vec<f64>) {
+fn fit_points(f: Fit, x0: f64, x1: f64, log_x: bool, log_y: bool) -> (Vec<f64>, Vec<f64>) {
     let mut xs = Vec::with_capacity(FIT_POINTS);
     let mut ys = Vec::with_capacity(FIT_POINTS);
     if !(x0.is_finite() && x1.is_finite()) {
@@ -784,7 +787,8 @@ struct Plan {
     content: Content,
 }
 
-type DrawResult<DB> = std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+type DrawResult<DB> =
+    std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 fn font(size: f64) -> TextStyle<'static> {
     ensure_font();
@@ -878,14 +882,17 @@ fn draw_marker<DB: DrawingBackend>(
     kind: usize,
     c: (i32, i32),
     color: RGBColor,
+    r: i32,
 ) -> DrawResult<DB> {
-    let r = 5;
     let st = ShapeStyle::from(&color).filled();
     let outline = ShapeStyle::from(&color).stroke_width(2);
     match kind % 4 {
         0 => area.draw(&Circle::new(c, r, st)),
         1 => area.draw(&TriangleMarker::new(c, r + 1, st)),
-        2 => area.draw(&Rectangle::new([(c.0 - r + 1, c.1 - r + 1), (c.0 + r - 1, c.1 + r - 1)], st)),
+        2 => area.draw(&Rectangle::new(
+            [(c.0 - r + 1, c.1 - r + 1), (c.0 + r - 1, c.1 + r - 1)],
+            st,
+        )),
         _ => area.draw(&Cross::new(c, r, outline)),
     }
 }
@@ -896,6 +903,7 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
     let (w, h) = root.dim_in_pixel();
     let scale = (w.min(h * 3 / 2) as f64 / 900.0).clamp(0.5, 3.0);
     let pt = |p: f64| (p * scale).max(10.0);
+    let marker_r = (5.0 * scale).round().max(3.0) as i32;
 
     // Legend column on the right.
     let margin = (12.0 * scale) as u32;
@@ -920,16 +928,28 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
     let (plot_root, legend_area) = root.split_horizontally(w - legend_w);
 
     // Title.
+    // Title, centred on the whole image.
     let (title, title_pt) = fit_text(root, &f.title, pt(TITLE_PT), pt(12.0), w - 2 * margin);
+    let title_h = root
+        .estimate_text_size(&title, &font(title_pt))
+        .map(|(_, h)| h)
+        .unwrap_or(title_pt as u32);
+    root.draw_text(
+        &title,
+        &font(title_pt).pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Top,
+        )),
+        ((w / 2) as i32, margin as i32),
+    )?;
     let tick_st = font(pt(TICK_PT));
     // Sizes of the tick labels and axis descriptions.
-    let y_tick_w = f
-        .y
-        .labels
-        .iter()
-        .map(|l| text_w(root, l, &tick_st))
-        .max()
-        .unwrap_or(0);
+    let y_tick_w =
+        f.y.labels
+            .iter()
+            .map(|l| text_w(root, l, &tick_st))
+            .max()
+            .unwrap_or(0);
     let tick_h = root
         .estimate_text_size("0123456789", &tick_st)
         .map(|(_, h)| h)
@@ -946,7 +966,7 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
 
     // Fit the axis descriptions to the plot size.
     let plot_w = (w - legend_w).saturating_sub(y_area + 2 * margin);
-    let plot_h = h.saturating_sub(x_area + 2 * margin + title_pt as u32 + gap);
+    let plot_h = h.saturating_sub(x_area + 2 * margin + title_h + gap);
     let (x_desc, x_desc_pt) = fit_text(root, &f.x_desc, desc_pt, pt(11.0), plot_w);
     let (y_desc, y_desc_pt) = fit_text(root, &f.y_desc, desc_pt, pt(11.0), plot_h);
 
@@ -980,23 +1000,27 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
     };
     let y_axis = Axis::from(&f.y);
     let mut chart = ChartBuilder::on(&plot_root)
-        .caption(&title, font(title_pt))
         .margin(margin)
+        .margin_top(margin + title_h + gap)
         .x_label_area_size(x_area)
         .y_label_area_size(y_area)
         .build_cartesian_2d(x_axis, y_axis)?;
 
+    // plotters hands the tick values back: find each one's label (tolerance relative to
+    // the axis span, so tiny and huge ranges work alike).
+    let x_tol = 1e-9 * (f.x.hi - f.x.lo);
+    let y_tol = 1e-9 * (f.y.hi - f.y.lo);
     let x_fmt = |v: &f64| {
         x_major
             .iter()
-            .position(|m| (m - v).abs() <= 1e-9 * (1.0 + m.abs()))
+            .position(|m| (m - v).abs() <= x_tol)
             .map(|i| x_labels[i].clone())
             .unwrap_or_default()
     };
     let y_fmt = |v: &f64| {
         f.y.major
             .iter()
-            .position(|m| (m - v).abs() <= 1e-9 * (1.0 + m.abs()))
+            .position(|m| (m - v).abs() <= y_tol)
             .map(|i| f.y.labels[i].clone())
             .unwrap_or_default()
     };
@@ -1045,7 +1069,7 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
                     Style::Markers => {}
                 }
                 if matches!(s.style, Style::Markers | Style::LineMarkers) {
-                    let r = 5;
+                    let r = marker_r;
                     let fill = ShapeStyle::from(&s.color).filled();
                     let pts = s.pts.iter().copied();
                     match s.marker % 4 {
@@ -1056,7 +1080,8 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
                             EmptyElement::at(p) + TriangleMarker::new((0, 0), r + 1, fill)
                         }))?,
                         2 => chart.draw_series(pts.map(|p| {
-                            EmptyElement::at(p) + Rectangle::new([(1 - r, 1 - r), (r - 1, r - 1)], fill)
+                            EmptyElement::at(p)
+                                + Rectangle::new([(1 - r, 1 - r), (r - 1, r - 1)], fill)
                         }))?,
                         _ => chart.draw_series(pts.map(|p| {
                             EmptyElement::at(p) + Cross::new((0, 0), r, s.color.stroke_width(2))
@@ -1082,7 +1107,7 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
     if !f.legend.is_empty() {
         let line_h = (legend_pt * 1.25) as i32;
         let row_pad = (legend_pt * 0.6) as i32;
-        let top = (title_pt + 2.0 * margin as f64) as i32;
+        let top = (margin + title_h + gap) as i32;
         let (_, lh) = legend_area.dim_in_pixel();
         let bottom = lh as i32 - margin as i32 - line_h;
         let n = f.legend.len();
@@ -1093,9 +1118,17 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
             ys.push(y);
             y += lines.len() as i32 * line_h + row_pad;
         }
-        let mut shown = ys.iter().zip(&legend_names).take_while(|(y, l)| **y + l.len() as i32 * line_h <= bottom + line_h).count();
+        let mut shown = ys
+            .iter()
+            .zip(&legend_names)
+            .take_while(|(y, l)| **y + l.len() as i32 * line_h <= bottom + line_h)
+            .count();
         if shown < n {
-            shown = ys.iter().zip(&legend_names).take_while(|(y, l)| **y + l.len() as i32 * line_h <= bottom).count();
+            shown = ys
+                .iter()
+                .zip(&legend_names)
+                .take_while(|(y, l)| **y + l.len() as i32 * line_h <= bottom)
+                .count();
         }
         let st = font(legend_pt);
         let x0 = margin as i32;
@@ -1110,12 +1143,13 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
                     legend_area.draw(&PathElement::new(vec![(a + 16, y), (b, y)], line))?;
                 }
                 _ if e.marker == usize::MAX => {
-                    legend_area.draw(&Rectangle::new([(a, y - 6), (b, y + 6)], e.color.filled()))?;
+                    legend_area
+                        .draw(&Rectangle::new([(a, y - 6), (b, y + 6)], e.color.filled()))?;
                 }
                 _ => legend_area.draw(&PathElement::new(vec![(a, y), (b, y)], line))?,
             }
             if matches!(e.style, Style::Markers | Style::LineMarkers) {
-                draw_marker(&legend_area, e.marker, ((a + b) / 2, y), e.color)?;
+                draw_marker(&legend_area, e.marker, ((a + b) / 2, y), e.color, marker_r)?;
             }
             for (j, l) in legend_names[k].iter().enumerate() {
                 legend_area.draw_text(
@@ -1124,7 +1158,10 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
                         plotters::style::text_anchor::HPos::Left,
                         plotters::style::text_anchor::VPos::Center,
                     )),
-                    (x0 + swatch as i32 + margin as i32 / 2, y + j as i32 * line_h),
+                    (
+                        x0 + swatch as i32 + margin as i32 / 2,
+                        y + j as i32 * line_h,
+                    ),
                 )?;
             }
         }

@@ -172,7 +172,10 @@ pub fn compare_criteria(criteria: &[CriterionValues]) -> Result<Vec<CriterionRep
     let Some(first) = criteria.first() else {
         return Err(err("criteria comparison", "no criterion given"));
     };
-    if let Some(c) = criteria.iter().find(|c| c.values.len() != first.values.len()) {
+    if let Some(c) = criteria
+        .iter()
+        .find(|c| c.values.len() != first.values.len())
+    {
         return Err(err(
             "criteria comparison",
             format!(

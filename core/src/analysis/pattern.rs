@@ -158,7 +158,11 @@ pub struct PatternReport {
 ///
 /// Errors: no fragment, a volume that is not a finite number > 0, an original volume that
 /// is not > 0, an invalid `rule` ([`PatternRule::validate`]).
-pub fn classify(volumes: &[f64], original_volume: f64, rule: &PatternRule) -> Result<PatternReport> {
+pub fn classify(
+    volumes: &[f64],
+    original_volume: f64,
+    rule: &PatternRule,
+) -> Result<PatternReport> {
     const WHAT: &str = "fracture pattern";
     rule.validate()?;
     if volumes.is_empty() {

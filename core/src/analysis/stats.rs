@@ -269,7 +269,7 @@ pub fn weibull_fit(xs: &[f64]) -> Result<WeibullFit> {
     let lx: Vec<f64> = s.iter().map(|x| x.ln()).collect();
     let ly: Vec<f64> = p.iter().map(|p| (-(-p).ln_1p()).ln()).collect();
     let f = line_fit(&lx, &ly).map_err(|e| err(WHAT, e))?;
-    if !(f.slope > 0.0) {
+    if f.slope.is_nan() || f.slope <= 0.0 {
         return Err(err(
             WHAT,
             format!("non-positive modulus {} from degenerate data", f.slope),
@@ -277,7 +277,10 @@ pub fn weibull_fit(xs: &[f64]) -> Result<WeibullFit> {
     }
     let scale = (-f.intercept / f.slope).exp();
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(err(WHAT, format!("scale {scale} is not a finite number > 0")));
+        return Err(err(
+            WHAT,
+            format!("scale {scale} is not a finite number > 0"),
+        ));
     }
     Ok(WeibullFit {
         modulus: f.slope,

@@ -83,7 +83,10 @@ fn needs_sci(v: f64) -> bool {
 /// (so an axis never mixes `0.001` and `1e-4`).
 fn format_all(values: &[f64], res: impl Fn(f64) -> f64) -> Vec<String> {
     let sci = values.iter().any(|v| needs_sci(*v));
-    values.iter().map(|v| format_with(*v, res(*v), sci)).collect()
+    values
+        .iter()
+        .map(|v| format_with(*v, res(*v), sci))
+        .collect()
 }
 
 fn format_with(v: f64, res: f64, sci: bool) -> String {
@@ -154,7 +157,10 @@ pub(crate) fn log_axis(lo: f64, hi: f64, max: usize) -> AxisTicks {
             }
         }
     }
-    for mantissas in [&[1.0f64, 2.0, 5.0][..], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]] {
+    for mantissas in [
+        &[1.0f64, 2.0, 5.0][..],
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+    ] {
         let mut cand = Vec::new();
         for k in (lo.floor() as i64)..=(k1 + 1) {
             for m in mantissas {
@@ -247,7 +253,10 @@ mod tests {
     fn linear_ticks_stay_within_limits() {
         for (lo, hi) in [(0.0, 1.0), (-3.2, 7.9), (1e6, 1.0001e6), (2.4e7, 9.7e7)] {
             let t = linear_axis(lo, hi, 6);
-            assert!(t.major.len() >= 2 && t.major.len() <= 6, "{lo}..{hi}: {t:?}");
+            assert!(
+                t.major.len() >= 2 && t.major.len() <= 6,
+                "{lo}..{hi}: {t:?}"
+            );
             assert!(t.major.iter().all(|v| *v >= lo && *v <= hi));
             // labels are distinct (no two ticks print the same)
             let mut l = t.labels.clone();
