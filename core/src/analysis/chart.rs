@@ -146,7 +146,7 @@ impl Chart {
         self
     }
 
-    /// Image size [px] of the PNG (and the SVG's view box).
+    /// Image size in px of the PNG (and the SVG's view box).
     pub fn size(mut self, width: u32, height: u32) -> Self {
         self.size = (width, height);
         self
@@ -406,7 +406,7 @@ impl Chart {
                 .map(|s| LegendEntry {
                     name: s.name.clone(),
                     color: s.color,
-                    style: s.style,
+                    style: Some(s.style),
                     marker: s.marker,
                 })
                 .collect()
@@ -459,7 +459,7 @@ impl BarChart {
         self
     }
 
-    /// Image size [px].
+    /// Image size in px.
     pub fn size(mut self, width: u32, height: u32) -> Self {
         self.size = (width, height);
         self
@@ -516,8 +516,8 @@ impl BarChart {
                 .map(|(i, (name, _))| LegendEntry {
                     name: name.clone(),
                     color: color(i),
-                    style: Style::Line,
-                    marker: usize::MAX,
+                    style: None,
+                    marker: 0,
                 })
                 .collect()
         } else {
@@ -755,7 +755,8 @@ impl From<&AxisTicks> for Axis {
 struct LegendEntry {
     name: String,
     color: RGBColor,
-    style: Style,
+    /// The series' style; None for a bar group (a filled box).
+    style: Option<Style>,
     marker: usize,
 }
 
@@ -1137,18 +1138,18 @@ fn draw_xy<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Dr
             let line = ShapeStyle::from(&e.color).stroke_width(2);
             let (a, b) = (x0, x0 + swatch as i32 - 6);
             match e.style {
-                Style::Markers => {}
-                Style::Dashed => {
+                Some(Style::Markers) => {}
+                Some(Style::Dashed) => {
                     legend_area.draw(&PathElement::new(vec![(a, y), (a + 10, y)], line))?;
                     legend_area.draw(&PathElement::new(vec![(a + 16, y), (b, y)], line))?;
                 }
-                _ if e.marker == usize::MAX => {
+                None => {
                     legend_area
                         .draw(&Rectangle::new([(a, y - 6), (b, y + 6)], e.color.filled()))?;
                 }
-                _ => legend_area.draw(&PathElement::new(vec![(a, y), (b, y)], line))?,
+                Some(_) => legend_area.draw(&PathElement::new(vec![(a, y), (b, y)], line))?,
             }
-            if matches!(e.style, Style::Markers | Style::LineMarkers) {
+            if matches!(e.style, Some(Style::Markers | Style::LineMarkers)) {
                 draw_marker(&legend_area, e.marker, ((a + b) / 2, y), e.color, marker_r)?;
             }
             for (j, l) in legend_names[k].iter().enumerate() {

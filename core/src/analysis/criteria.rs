@@ -1,7 +1,7 @@
 //! Comparison of breakage criteria across loading directions (PHYSICS.md sections 7, 10.3).
 //!
 //! A breakage criterion is a scalar that a grain reaches when it breaks: the breakage
-//! stress sigma_f = F_max / d^2 [Pa], the maximum stored elastic energy max(E_S + E_E) [J],
+//! stress sigma_f = F_max / d^2 (Pa), the maximum stored elastic energy max(E_S + E_E) (J),
 //! ... Loading one grain along many directions gives one critical value per direction.
 //! A criterion that is a material property, independent of the direction, shows
 //! little scatter and is predictable from a subset of the directions. Per criterion this
@@ -13,9 +13,10 @@
 //!   on the even-indexed cases 0, 2, 4, ... predicts the odd-indexed cases 1, 3, 5, ...:
 //!   - `ks_distance`: the Kolmogorov-Smirnov distance sup |F_n(x) - P(x)| between the
 //!     empirical CDF F_n of the held-out values and the fitted CDF P, in [0, 1];
-//!     0 = perfect; for k held-out values, a distance above about 1.36 / sqrt(k) would
-//!     reject "same distribution" at the 5 % level (the classical critical value for a
-//!     fully specified distribution; the fit on another half keeps it close to valid);
+//!     0 = perfect. For k held-out values, 1.36 / sqrt(k) is the classical 5 % critical
+//!     value for a fully specified distribution; the fit's own uncertainty (it comes
+//!     from the other half, not from these values) makes larger distances somewhat more
+//!     likely, so read it as a guide, not as a formal test;
 //!   - `mean_log_likelihood`: the mean over held-out cases of ln f(u), f the fitted
 //!     density of the normalised value u = x / mean(training values). Normalising makes
 //!     the score unit-free, so criteria in Pa and in J compare directly; higher = the

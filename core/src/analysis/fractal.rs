@@ -14,7 +14,7 @@ use super::{err, require_positive};
 use crate::error::Result;
 use serde::{Deserialize, Serialize};
 
-/// Equivalent-volume diameter `(6 V / pi)^(1/3)` [m] of a volume V [m^3].
+/// Equivalent-volume diameter `(6 V / pi)^(1/3)` \[m\] of a volume V [m^3].
 pub fn equivalent_diameter(volume: f64) -> f64 {
     (6.0 * volume / std::f64::consts::PI).cbrt()
 }
@@ -22,7 +22,7 @@ pub fn equivalent_diameter(volume: f64) -> f64 {
 /// The cumulative fragment size distribution of the largest fragments.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SizeDistribution {
-    /// Distinct equivalent diameters d [m], descending.
+    /// Distinct equivalent diameters d \[m\], descending.
     pub d: Vec<f64>,
     /// N(>=d): the number of kept fragments whose diameter is >= d (dimensionless).
     pub count: Vec<f64>,

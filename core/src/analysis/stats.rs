@@ -295,7 +295,7 @@ pub fn weibull_fit(xs: &[f64]) -> Result<WeibullFit> {
 pub struct Ecdf {
     /// The values, sorted ascending [unit of the input].
     pub x: Vec<f64>,
-    /// Fraction of values <= x[i] counting positions, (i+1)/n (dimensionless). With ties
+    /// Fraction of values <= `x[i]` counting positions, `(i+1)/n` (dimensionless). With ties
     /// the staircase rises in several steps at the same x; [`Ecdf::eval`] gives the top.
     pub p: Vec<f64>,
 }
