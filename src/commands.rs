@@ -171,7 +171,9 @@ pub fn run(
         // A second handler cannot be installed (tests call run twice): ignore that case.
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     }
-    let mut writer = RunWriter::create(&dir, &scene)?.with_interrupt(interrupt.clone());
+    let mut writer = RunWriter::create(&dir, &scene)?
+        .with_interrupt(interrupt.clone())
+        .with_snapshots(fdem_core::output::write_snapshot);
     let est = sim.estimated_steps();
     let bar = if quiet {
         None

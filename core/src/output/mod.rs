@@ -10,7 +10,10 @@
 //! Files other than the streamed history are written atomically; the history is flushed
 //! after every row, so a killed run keeps every row it reported.
 
+mod snapshot;
 mod summary;
+
+pub use snapshot::write_snapshot;
 
 pub use summary::{summarize, BreakageRecord, Summary};
 
@@ -30,7 +33,8 @@ pub struct RunWriter {
     dir: PathBuf,
     history: Option<std::io::BufWriter<std::fs::File>>,
     snapshot: Option<SnapshotFn>,
-    snapshots: Vec<(f64, String)>,
+    pvd: crate::io::PvdWriter,
+    last_snapshot: Option<u64>,
     progress: Option<Box<dyn FnMut(f64) + Send>>,
     interrupt: Option<Arc<AtomicBool>>,
 }
@@ -46,7 +50,8 @@ impl RunWriter {
             dir: dir.to_path_buf(),
             history: None,
             snapshot: None,
-            snapshots: Vec::new(),
+            pvd: crate::io::PvdWriter::new(dir.join("snapshots.pvd")),
+            last_snapshot: None,
             progress: None,
             interrupt: None,
         })
@@ -81,19 +86,6 @@ impl RunWriter {
             .map_err(|e| Error::Other(format!("cannot serialize the summary: {e}")))?;
         crate::io::atomic_write(&self.dir.join("summary.json"), json.as_bytes())
     }
-
-    fn write_pvd(&self) -> Result<()> {
-        let mut s = String::from(
-            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
-        );
-        for (t, f) in &self.snapshots {
-            s.push_str(&format!(
-                "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>\n"
-            ));
-        }
-        s.push_str("  </Collection>\n</VTKFile>\n");
-        crate::io::atomic_write(&self.dir.join("snapshots.pvd"), s.as_bytes())
-    }
 }
 
 impl Observer for RunWriter {
@@ -116,18 +108,13 @@ impl Observer for RunWriter {
         let Some(f) = self.snapshot else {
             return Ok(());
         };
-        let name = format!("snapshots/step_{:09}.vtu", sim.step);
-        if self
-            .snapshots
-            .last()
-            .map(|(_, n)| n == &name)
-            .unwrap_or(false)
-        {
+        if self.last_snapshot == Some(sim.step) {
             return Ok(());
         }
+        let name = PathBuf::from(format!("snapshots/step_{:09}.vtu", sim.step));
         f(sim, &self.dir.join(&name))?;
-        self.snapshots.push((sim.time, name));
-        self.write_pvd()
+        self.last_snapshot = Some(sim.step);
+        self.pvd.add(sim.time, &name)
     }
 
     fn progress(&mut self, fraction: f64) {
