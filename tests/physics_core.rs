@@ -45,6 +45,10 @@ end = {{ time = 6e-5 }}
     sim.run(&mut NoObserver).unwrap();
     let e = sim.energies();
     let expected = a * a * 100.0;
+    eprintln!(
+        "E_D {:.6e} J vs A G_C {expected:.6e} J; balance {:.3e} of E_W {:.3e}",
+        e.cie_dissipated, e.balance_error, e.external_work
+    );
     assert_eq!(
         FailureShares::of(&sim.ws.cie_slots).failed,
         2,

@@ -50,7 +50,9 @@ pub struct Summary {
     pub energies: Energies,
     /// Largest |balance error| / E_W seen over the history.
     pub max_balance_ratio: f64,
-    /// Largest E_K / internal energy before the peak.
+    /// Largest E_K / internal energy between the end of the tools' velocity ramps and the
+    /// peak (before the ramps end, the grain is set in motion and the ratio is not a
+    /// measure of quasi-static loading).
     pub max_quasi_static_ratio_before_peak: f64,
     /// Breakage criteria.
     pub breakage: Vec<BreakageRecord>,
@@ -78,13 +80,22 @@ pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Sum
     let d = sim.loading_distance;
     let max_stored = h.stored.iter().cloned().fold(0.0, f64::max);
     // Column indices follow Simulation::history_header.
+    let ramp_end = sim
+        .model
+        .tools
+        .iter()
+        .map(|t| match &t.motion {
+            crate::scene::Motion::Ramp { ramp_time, .. } => *ramp_time,
+            _ => 0.0,
+        })
+        .fold(0.0, f64::max);
     let (mut max_bal, mut max_qs) = (0.0f64, 0.0f64);
     for (i, r) in rows.iter().enumerate() {
         let ew = r[4].abs();
         if ew > sim.scene.solver.energy_check_floor {
             max_bal = max_bal.max(r[12].abs() / ew);
         }
-        if i <= ip {
+        if i <= ip && r[1] >= ramp_end {
             max_qs = max_qs.max(r[13]);
         }
     }
