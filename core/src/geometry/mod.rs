@@ -1,1 +1,31 @@
-//! Shape generators and shape measures.
+//! Shape generators and shape measures (PHYSICS.md section 8).
+//!
+//! * [`icosphere`]: unit icospheres with antipodal vertex pairs;
+//! * [`sh`]: spherical-harmonic surfaces (evaluation, least-squares fit, descriptors, files);
+//! * [`synthetic`]: seeded synthetic sand grains from a target SH spectrum;
+//! * [`generators`]: sphere, ellipsoid and SH grain surfaces in metres;
+//! * [`measures`]: volume, mass centre, inertia, principal axes and dimensions;
+//! * [`curvature`]: per-vertex one-ring principal curvatures and curvedness;
+//! * [`report`]: diameters, loading directions and the serialisable [`report::ShapeReport`].
+//!
+//! The tet mesher for star-shaped grains is [`crate::mesh::mesher`].
+
+pub mod curvature;
+pub mod generators;
+pub mod icosphere;
+pub mod measures;
+pub mod report;
+pub mod rng;
+pub mod sh;
+pub mod synthetic;
+
+pub use curvature::{vertex_curvatures, VertexCurvatures};
+pub use generators::{ellipsoid_surface, sh_file_surface, sphere_surface, synthetic_surface};
+pub use icosphere::{antipodes, antipodes_about, icosphere};
+pub use measures::{
+    principal_frame, surface_mass_properties, surface_volume, tet_mass_properties, MassProperties,
+    PrincipalFrame,
+};
+pub use report::{shape_report, ShapeReport};
+pub use sh::{fit_sh, FitReport, ShSurface};
+pub use synthetic::{synthetic_grain, SyntheticSpectrum};

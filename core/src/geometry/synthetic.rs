@@ -1,0 +1,183 @@
+//! Synthetic SH grains from a seed and a target spectrum.
+//!
+//! # Construction (physically: an ellipsoidal grain with random angularity and roughness)
+//! 1. **Base**: an ellipsoid with semi-axes `a >= b >= c` along x, y, z, with
+//!    `b/a = elongation` (I/L), `c/b = flatness` (S/I) and equivalent-volume diameter
+//!    `2 (abc)^(1/3) = equivalent_diameter`, projected on the SH basis to the target degree
+//!    (least squares over the 2,562 directions of a level-4 icosphere). An ellipsoidal base
+//!    is used rather than a bare degree-2 term because a strongly elongated degree-2 shape
+//!    `r = R0 + uᵀQu` is dented (concave) at its flat faces, which sand grains are not; the
+//!    ellipsoid's higher even degrees keep the faces convex.
+//! 2. **Spectrum**: degrees 0 and 2 keep the base coefficients (they carry size, elongation
+//!    and flatness); degree 1 is zero (it would only shift the centre). For `n >= 3` the
+//!    descriptor is set exactly to the target
+//!    `D_n = D_ref (n/2)^(-beta_roundness)` for `3 <= n <= 8` and
+//!    `D_n = D_8 (n/8)^(-beta_roughness)` for `n > 8`, with `D_ref = max(D_2, min_d2_ratio D_0)`
+//!    (so a near-spherical base still gets angularity).
+//! 3. **Phases**: the degree-n coefficient vector is the base's degree-n vector plus a
+//!    seeded Gaussian random vector orthogonal to it, scaled so the norm is the target (if the
+//!    base alone already exceeds the target it is scaled down). Odd degrees, absent from the
+//!    centrally symmetric ellipsoid, are purely random.
+//!
+//! The result must be star-shaped: a grain whose radius is not positive everywhere (checked
+//! on a level-5 icosphere) is an error.
+
+use super::icosphere::icosphere;
+use super::rng::SplitMix64;
+use super::sh::{coefficient_count, fit_sh, index, ShSurface};
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// Target shape statistics of a synthetic grain.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SyntheticSpectrum {
+    /// Diameter of the sphere with the volume of the ellipsoidal base [m].
+    pub equivalent_diameter: f64,
+    /// Elongation I/L of the base, in (0, 1].
+    pub elongation: f64,
+    /// Flatness S/I of the base, in (0, 1].
+    pub flatness: f64,
+    /// Decay exponent of `D_n` over degrees 3..=8 (lower = more angular).
+    pub beta_roundness: f64,
+    /// Decay exponent of `D_n` over degrees 9..=degree (lower = rougher).
+    pub beta_roughness: f64,
+    /// Lower bound of the reference level `D_ref / D_0`.
+    pub min_d2_ratio: f64,
+    /// Largest degree N (at least 2, at most 40).
+    pub degree: usize,
+}
+
+impl Default for SyntheticSpectrum {
+    /// A "sub-angular, sand-like" grain of 1 mm: elongation and flatness 0.8, `D_n` falling
+    /// as `n^-2` over 2..8 and as `n^-2.5` over 8..15, which gives `D_8/D_2 ≈ 0.06` and
+    /// `D_15/D_8 ≈ 0.2`: the order of magnitude of published natural-sand spectra (a
+    /// judgement, not a fit to one data set).
+    fn default() -> Self {
+        SyntheticSpectrum {
+            equivalent_diameter: 1e-3,
+            elongation: 0.8,
+            flatness: 0.8,
+            beta_roundness: 2.0,
+            beta_roughness: 2.5,
+            min_d2_ratio: 0.05,
+            degree: 15,
+        }
+    }
+}
+
+impl SyntheticSpectrum {
+    fn check(&self) -> Result<()> {
+        let bad = |f: &str, v: f64, e: &str| Err(Error::Model(format!("synthetic grain: `{f}` = {v}: {e}")));
+        if !(self.equivalent_diameter.is_finite() && self.equivalent_diameter > 0.0) {
+            return bad("equivalent_diameter", self.equivalent_diameter, "must be a finite length > 0 [m]");
+        }
+        for (f, v) in [("elongation", self.elongation), ("flatness", self.flatness)] {
+            if !(v > 0.0 && v <= 1.0) {
+                return bad(f, v, "must be in (0, 1]");
+            }
+        }
+        for (f, v) in [
+            ("beta_roundness", self.beta_roundness),
+            ("beta_roughness", self.beta_roughness),
+            ("min_d2_ratio", self.min_d2_ratio),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(f, v, "must be a finite number >= 0");
+            }
+        }
+        if !(2..=40).contains(&self.degree) {
+            return bad("degree", self.degree as f64, "must be an integer in 2..=40");
+        }
+        Ok(())
+    }
+
+    /// Semi-axes `(a, b, c)` [m] of the ellipsoidal base.
+    pub fn semi_axes(&self) -> [f64; 3] {
+        // a * (e) * (e f) * a^2 = (d/2)^3
+        let e = self.elongation;
+        let f = self.flatness;
+        let a = (self.equivalent_diameter / 2.0) / (e * e * f).powf(1.0 / 3.0);
+        [a, a * e, a * e * f]
+    }
+
+    /// Target descriptors `D_n` [m] for `n >= 3` given the base's `D_0` and `D_2`
+    /// (entries 0..=2 are returned as given, entry 1 as zero).
+    pub fn target_descriptors(&self, d0: f64, d2: f64) -> Vec<f64> {
+        let dref = d2.max(self.min_d2_ratio * d0);
+        let d8 = dref * 4f64.powf(-self.beta_roundness);
+        (0..=self.degree)
+            .map(|n| match n {
+                0 => d0,
+                1 => 0.0,
+                2 => d2,
+                3..=8 => dref * (n as f64 / 2.0).powf(-self.beta_roundness),
+                _ => d8 * (n as f64 / 8.0).powf(-self.beta_roughness),
+            })
+            .collect()
+    }
+}
+
+/// SH projection (to `degree`) of the ellipsoid with semi-axes `axes` [m] along x, y, z.
+pub fn ellipsoid_sh(axes: [f64; 3], degree: usize) -> Result<ShSurface> {
+    let ico = icosphere(4);
+    let pts: Vec<_> = ico
+        .points
+        .iter()
+        .map(|u| {
+            let r = 1.0
+                / ((u[0] / axes[0]).powi(2) + (u[1] / axes[1]).powi(2) + (u[2] / axes[2]).powi(2)).sqrt();
+            [r * u[0], r * u[1], r * u[2]]
+        })
+        .collect();
+    Ok(fit_sh(&pts, &[0.0; 3], degree)?.0)
+}
+
+/// A synthetic grain centred at the origin from `seed` and `spec` (construction in the
+/// module docs). The same seed and spectrum give the same grain on every machine.
+pub fn synthetic_grain(seed: u64, spec: &SyntheticSpectrum) -> Result<ShSurface> {
+    spec.check()?;
+    let base = ellipsoid_sh(spec.semi_axes(), spec.degree)?;
+    let bd = base.descriptors();
+    let target = spec.target_descriptors(bd[0], bd[2]);
+    let mut rng = SplitMix64::new(seed);
+    let mut coeffs = vec![0.0; coefficient_count(spec.degree)];
+    coeffs[0] = base.coeffs[0];
+    for k in index(2, -2)..=index(2, 2) {
+        coeffs[k] = base.coeffs[k];
+    }
+    for n in 3..=spec.degree {
+        let lo = index(n, -(n as isize));
+        let hi = index(n, n as isize);
+        let e: Vec<f64> = base.coeffs[lo..=hi].to_vec();
+        let en = e.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let t = target[n];
+        let block: Vec<f64> = if en >= t {
+            e.iter().map(|v| v * t / en).collect()
+        } else {
+            let mut w: Vec<f64> = (lo..=hi).map(|_| rng.normal()).collect();
+            if en > 0.0 {
+                let proj = w.iter().zip(&e).map(|(a, b)| a * b).sum::<f64>() / (en * en);
+                for (wi, ei) in w.iter_mut().zip(&e) {
+                    *wi -= proj * ei;
+                }
+            }
+            let wn = w.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let s = (t * t - en * en).sqrt() / wn.max(f64::MIN_POSITIVE);
+            e.iter().zip(&w).map(|(a, b)| a + s * b).collect()
+        };
+        coeffs[lo..=hi].copy_from_slice(&block);
+    }
+    let grain = ShSurface {
+        centre: [0.0; 3],
+        degree: spec.degree,
+        coeffs,
+    };
+    let rmin = grain.min_radius(5);
+    if rmin <= 0.0 {
+        return Err(Error::Model(format!(
+            "synthetic grain (seed {seed}) is not star-shaped: radius {rmin:e} m <= 0 in some direction; lower the amplitudes (min_d2_ratio, betas)"
+        )));
+    }
+    Ok(grain)
+}

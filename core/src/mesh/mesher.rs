@@ -1,0 +1,595 @@
+//! Built-in tetrahedral mesher for star-shaped grains (no external program).
+//!
+//! # Layout
+//! A star-shaped body is `{c + s R(u) u : 0 <= s <= 1}` for a centre `c` and a radius function
+//! `R(u) > 0` of the unit direction `u`. The mesher places nodes on nested *shells*
+//! `s = s_j` (scaled copies of the surface about the centre) along the directions of a
+//! hierarchy of icospheres (level `k` has `20·4^k` triangles; the directions of level `k` are
+//! the first `10·4^k + 2` of level `k+1`):
+//!
+//! * the surface shell uses level `K`, chosen so the surface edge is about `h`;
+//! * between two shells of the same level, each triangle sweeps a prism split into three tets
+//!   with the quad diagonals through the lowest global node id of each quad, which makes shared
+//!   faces match (Dompierre, Labbé, Vallet and Camarero 1999, "How to subdivide pyramids,
+//!   prisms and hexahedra into tetrahedra");
+//! * where the tangential edge becomes smaller than the local target size, a *transition*
+//!   layer joins a level-`k` shell (outside) to a level-`k-1` shell (inside): each coarse
+//!   triangle and its four children bound three corner tets and an octahedron (split in four
+//!   around its shortest diagonal); the side faces are triangulated from their edge alone, so
+//!   neighbouring cells conform;
+//! * the innermost shell is an icosahedron (level 0) joined to the centre by 20 cone tets,
+//!   which are nearly regular (lateral edges `1`, base edges `1.05`).
+//!
+//! Tets are oriented on a reference sphere (`R ≡ const`), where every cell is convex, and the
+//! mapped mesh is then checked: a non-positive tet is an error, never silently flipped.
+//! Element size grows inwards by `grading` (size at the centre / size at the surface).
+//!
+//! # Local refinement (contact poles)
+//! Refinement points move nodes rather than add them (r-refinement): around each point's
+//! direction `p` the angle `ψ` from `p` is remapped by `ψ -> ψ (q + (1 - q) w(ψ/ψ_1))`, with
+//! `q = local_size / h`, `w` a smooth step from 0 to 1 and `ψ_1` twice the angular radius of
+//! the refinement region, so nodes crowd towards the pole (size about `q h` at the pole) and
+//! the region out to `ψ_1` is slightly coarser. Topology and the tet count are unchanged.
+//! The map is applied to every shell with a strength fading inwards, and the mesh is
+//! re-checked; `q` below 0.25 is rejected (quality would collapse).
+//!
+//! # Measured quality (see tests `geo_mesher.rs`)
+//! 1 mm sphere, h = 0.075 mm: about 6,000 tets, minimum dihedral angle above 14°;
+//! the 2.6 x 1.3 x 0.65 mm ellipsoid and the seeded synthetic sand grains: above 10°.
+//! The regular layout is a known bias for crack paths (CRATES.md); use gmsh meshes when this
+//! matters.
+
+use super::{cross, dot, norm, sub, tet_volume, Point, SurfaceMesh, TetMesh};
+use crate::error::{Error, Result};
+use crate::geometry::icosphere::{icosphere, normalize};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A refinement region around a surface point (a contact pole).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RefinementPoint {
+    /// A point [m]; its direction from the centre is what matters.
+    pub point: Point,
+    /// Target element size at the point [m] (at least h/4).
+    pub size: f64,
+    /// Radius of the refined region on the surface [m].
+    pub radius: f64,
+}
+
+/// Options of [`mesh_star_shaped`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MesherOptions {
+    /// Target element size at the surface [m].
+    pub h: f64,
+    /// Element size at the centre divided by `h` (>= 1; 1 = uniform). The default 1.5 gives
+    /// 7,760 tets for a 1 mm sphere at h = 0.075 mm (gmsh: 6,041); 1.0 gives 12,560.
+    pub grading: f64,
+    /// Local refinement around contact poles.
+    pub refinement: Vec<RefinementPoint>,
+    /// Exponent `γ` of the direction stretch (0 = icosphere directions, 1 = directions of the
+    /// equivalent ellipsoid's affine map; see the module docs).
+    pub stretch: f64,
+}
+
+impl MesherOptions {
+    /// Options with element size `h` [m] and the default grading.
+    pub fn new(h: f64) -> Self {
+        MesherOptions {
+            h,
+            grading: 1.5,
+            refinement: Vec::new(),
+            stretch: 0.75,
+        }
+    }
+}
+
+/// Quality of a tet mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MeshQuality {
+    /// Number of nodes.
+    pub nodes: usize,
+    /// Number of tets.
+    pub tets: usize,
+    /// Number of boundary triangles.
+    pub surface_triangles: usize,
+    /// Smallest dihedral angle over all tets [deg].
+    pub min_dihedral_deg: f64,
+    /// Largest dihedral angle [deg].
+    pub max_dihedral_deg: f64,
+    /// Smallest radius ratio `3 r_in / r_circ` (1 for a regular tet).
+    pub min_radius_ratio: f64,
+    /// Mean radius ratio.
+    pub mean_radius_ratio: f64,
+    /// Smallest tet volume [m^3] (> 0 for a valid mesh).
+    pub min_volume: f64,
+    /// Mesh volume [m^3].
+    pub volume: f64,
+    /// Volume enclosed by the input surface [m^3].
+    pub reference_volume: f64,
+    /// `(volume - reference_volume) / reference_volume`.
+    pub volume_error: f64,
+}
+
+/// Dihedral angles (6, radians) and radius ratio of the tet `x`.
+pub fn tet_shape(x: &[Point; 4]) -> ([f64; 6], f64) {
+    const FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
+    let mut n = [[0.0; 3]; 4];
+    let mut area = [0.0; 4];
+    for (k, f) in FACES.iter().enumerate() {
+        let c = cross(&sub(&x[f[1]], &x[f[0]]), &sub(&x[f[2]], &x[f[0]]));
+        let a = norm(&c);
+        area[k] = 0.5 * a;
+        n[k] = if a > 0.0 { [c[0] / a, c[1] / a, c[2] / a] } else { c };
+    }
+    let mut dih = [0.0; 6];
+    let mut e = 0;
+    for i in 0..4 {
+        for j in (i + 1)..4 {
+            // Faces opposite i and j share the edge between the two other vertices.
+            dih[e] = std::f64::consts::PI - dot(&n[i], &n[j]).clamp(-1.0, 1.0).acos();
+            e += 1;
+        }
+    }
+    let v = tet_volume(&x[0], &x[1], &x[2], &x[3]);
+    let r_in = 3.0 * v / area.iter().sum::<f64>();
+    let l = |i: usize, j: usize| norm(&sub(&x[i], &x[j]));
+    let (p, q, r) = (l(0, 1) * l(2, 3), l(0, 2) * l(1, 3), l(0, 3) * l(1, 2));
+    let prod = (p + q + r) * (p + q - r) * (p - q + r) * (-p + q + r);
+    let r_circ = prod.max(0.0).sqrt() / (24.0 * v.abs().max(f64::MIN_POSITIVE));
+    (dih, 3.0 * r_in / r_circ)
+}
+
+/// Quality figures of `mesh` against the volume `reference_volume` [m^3] of its intended
+/// shape.
+pub fn mesh_quality(mesh: &TetMesh, reference_volume: f64) -> MeshQuality {
+    let mut q = MeshQuality {
+        nodes: mesh.points.len(),
+        tets: mesh.tets.len(),
+        surface_triangles: mesh.triangles.len(),
+        min_dihedral_deg: 180.0,
+        max_dihedral_deg: 0.0,
+        min_radius_ratio: f64::INFINITY,
+        mean_radius_ratio: 0.0,
+        min_volume: f64::INFINITY,
+        volume: 0.0,
+        reference_volume,
+        volume_error: 0.0,
+    };
+    for t in &mesh.tets {
+        let x = [mesh.points[t[0]], mesh.points[t[1]], mesh.points[t[2]], mesh.points[t[3]]];
+        let (dih, rr) = tet_shape(&x);
+        for d in dih {
+            q.min_dihedral_deg = q.min_dihedral_deg.min(d.to_degrees());
+            q.max_dihedral_deg = q.max_dihedral_deg.max(d.to_degrees());
+        }
+        q.min_radius_ratio = q.min_radius_ratio.min(rr);
+        q.mean_radius_ratio += rr;
+        let v = tet_volume(&x[0], &x[1], &x[2], &x[3]);
+        q.min_volume = q.min_volume.min(v);
+        q.volume += v;
+    }
+    q.mean_radius_ratio /= mesh.tets.len().max(1) as f64;
+    q.volume_error = (q.volume - reference_volume) / reference_volume;
+    q
+}
+
+/// Icosphere levels `0..=k`: directions of level `k` and, per level, the triangles and the
+/// midpoint node of each triangle edge (`t[e]`-`t[e+1]`) in the next level.
+struct Hierarchy {
+    dirs: Vec<Point>,
+    tris: Vec<Vec<[usize; 3]>>,
+    mids: Vec<Vec<[usize; 3]>>,
+}
+
+impl Hierarchy {
+    fn new(k: usize) -> Hierarchy {
+        let levels: Vec<SurfaceMesh> = (0..=k).map(|l| icosphere(l as u32)).collect();
+        let mids = (0..k)
+            .map(|l| {
+                (0..levels[l].triangles.len())
+                    .map(|t| levels[l + 1].triangles[4 * t + 3])
+                    .collect()
+            })
+            .collect();
+        Hierarchy {
+            dirs: levels[k].points.clone(),
+            tris: levels.iter().map(|m| m.triangles.clone()).collect(),
+            mids,
+        }
+    }
+    fn nverts(level: usize) -> usize {
+        10 * 4usize.pow(level as u32) + 2
+    }
+}
+
+/// Mean icosphere edge angle at level `k` [rad] (level 0: 1.107).
+fn edge_angle(k: usize) -> f64 {
+    1.107_148_7 / 2f64.powi(k as i32)
+}
+
+/// Shells `(s, level)` from the surface (s = 1) inwards; the last one is the core icosahedron.
+fn plan_shells(rbar: f64, opts: &MesherOptions) -> Vec<(f64, usize)> {
+    let h_at = |s: f64| opts.h * (1.0 + (opts.grading - 1.0) * (1.0 - s));
+    let k_surf = ((1.1 * rbar / opts.h).log2().round().max(0.0) as usize).min(7);
+    let mut shells = vec![(1.0, k_surf)];
+    let (mut s, mut k) = (1.0f64, k_surf);
+    // Layer thickness / tangential edge, and the coarse-edge / size ratio that triggers a
+    // transition (chosen for dihedral angles, see the tests).
+    // (A scan over 0.5..0.8 and 1.3..1.8 on the 1 mm sphere and the 2.6 mm ellipsoid gave
+    // the best minimum dihedral angles at 0.8 and 1.45.)
+    const ALPHA: f64 = 0.8;
+    const COARSEN: f64 = 1.45;
+    loop {
+        let t = s * rbar * edge_angle(k);
+        let hs = h_at(s);
+        if k == 0 {
+            if t <= 1.6 * hs || s < 0.3 {
+                break;
+            }
+            s -= ALPHA * t / rbar;
+        } else if 2.0 * t * (1.0 - ALPHA * edge_angle(k)) <= COARSEN * h_at(s - ALPHA * t / rbar) {
+            // The coarse edge on the inner shell of the would-be transition layer is small
+            // enough for the local size there.
+            s -= ALPHA * t / rbar;
+            k -= 1;
+        } else {
+            s -= ALPHA * t / rbar;
+        }
+        shells.push((s, k));
+    }
+    shells
+}
+
+/// The direction map `u -> normalize(A u)`, `A = Q diag(a,b,c)^γ Qᵀ` from the equivalent
+/// ellipsoid of the body (second moment `M = ∫ x xᵀ dV = V/5 Q diag(a²,b²,c²) Qᵀ`, moments
+/// by the product rule of [`star_volume`]).
+fn direction_warp(radius: &dyn Fn(&Point) -> f64, gamma: f64) -> Result<impl Fn(&Point) -> Point> {
+    if !(gamma.is_finite() && (0.0..=1.0).contains(&gamma)) {
+        return Err(Error::Model(format!("mesher: `stretch` = {gamma}: must be in [0, 1]")));
+    }
+    let (x, w) = crate::geometry::sh::gauss_legendre(32);
+    let nphi = 64;
+    let mut vol = 0.0;
+    let mut m = nalgebra::Matrix3::<f64>::zeros();
+    for (xi, wi) in x.iter().zip(&w) {
+        let st = (1.0 - xi * xi).max(0.0).sqrt();
+        for k in 0..nphi {
+            let phi = 2.0 * std::f64::consts::PI * k as f64 / nphi as f64;
+            let u = [st * phi.cos(), st * phi.sin(), *xi];
+            let r = radius(&u);
+            if !(r.is_finite() && r > 0.0) {
+                return Err(Error::Model(format!(
+                    "mesher: the radius along direction {u:?} is {r}: the surface must be star-shaped about the centre"
+                )));
+            }
+            vol += wi * r.powi(3) / 3.0;
+            let f = wi * r.powi(5) / 5.0;
+            for i in 0..3 {
+                for j in 0..3 {
+                    m[(i, j)] += f * u[i] * u[j];
+                }
+            }
+        }
+    }
+    // Centroid offsets are ignored: the map is about the mesher centre.
+    let eig = nalgebra::SymmetricEigen::new(m);
+    let mut axes = [0.0; 3];
+    for k in 0..3 {
+        axes[k] = (5.0 * eig.eigenvalues[k].max(0.0) / vol).sqrt();
+    }
+    let gm = (axes[0] * axes[1] * axes[2]).cbrt();
+    let d = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::from_fn(|k, _| (axes[k] / gm).powf(gamma)));
+    let a = eig.eigenvectors * d * eig.eigenvectors.transpose();
+    Ok(move |u: &Point| {
+        let v = a * nalgebra::Vector3::new(u[0], u[1], u[2]);
+        normalize(&[v[0], v[1], v[2]])
+    })
+}
+
+/// Smooth step `w(x)` on [0, 1]: 0 at 0, 1 at 1, zero slope at both ends.
+fn smooth_step(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// Rotate direction `u` towards `p` by the r-refinement map (module docs), with strength
+/// `str` in [0, 1] (1 at the surface).
+fn refine_direction(u: &Point, p: &Point, q: f64, psi1: f64, strength: f64) -> Point {
+    let c = dot(u, p).clamp(-1.0, 1.0);
+    let psi = c.acos();
+    if psi >= psi1 || psi < 1e-14 {
+        return *u;
+    }
+    let q = 1.0 - strength * (1.0 - q);
+    let new = psi * (q + (1.0 - q) * smooth_step(psi / psi1));
+    // Tangent towards u at p.
+    let t = [u[0] - c * p[0], u[1] - c * p[1], u[2] - c * p[2]];
+    let tn = normalize(&t);
+    let (sn, cn) = new.sin_cos();
+    normalize(&[
+        cn * p[0] + sn * tn[0],
+        cn * p[1] + sn * tn[1],
+        cn * p[2] + sn * tn[2],
+    ])
+}
+
+/// Mesh the star-shaped body `{centre + s R(u) u, 0 <= s <= 1}` [m]; `radius` maps a unit
+/// direction to `R(u)` [m] and must be positive and finite. The reference volume of the
+/// quality report is `(1/3) ∮ R^3 dΩ` by a 64 x 128 Gauss-Legendre product rule.
+/// Boundary triangles (outward CCW, tag 1) and the node set `"surface"` are filled in; every
+/// tet has tag 1.
+pub fn mesh_star_shaped(
+    centre: Point,
+    radius: &dyn Fn(&Point) -> f64,
+    opts: &MesherOptions,
+) -> Result<(TetMesh, MeshQuality)> {
+    let reference = star_volume(radius);
+    mesh_impl(centre, radius, opts, reference)
+}
+
+/// Mesh the body enclosed by a closed surface that is star-shaped about `centre` [m]: the
+/// radius along each mesher direction is found by casting a ray from the centre against the
+/// triangles (the farthest hit). The reference volume is the surface's enclosed volume.
+pub fn mesh_star_surface(
+    surface: &SurfaceMesh,
+    centre: Point,
+    opts: &MesherOptions,
+) -> Result<(TetMesh, MeshQuality)> {
+    let reference = crate::geometry::measures::surface_volume(surface);
+    let f = |u: &Point| ray_cast(surface, &centre, u);
+    mesh_impl(centre, &f, opts, reference)
+}
+
+/// Distance [m] from `o` along the unit `u` to the farthest triangle hit (NaN if none).
+pub fn ray_cast(surface: &SurfaceMesh, o: &Point, u: &Point) -> f64 {
+    let mut best = f64::NAN;
+    for t in &surface.triangles {
+        let (a, b, c) = (&surface.points[t[0]], &surface.points[t[1]], &surface.points[t[2]]);
+        let e1 = sub(b, a);
+        let e2 = sub(c, a);
+        let pv = cross(u, &e2);
+        let det = dot(&e1, &pv);
+        if det.abs() < 1e-300 {
+            continue;
+        }
+        let inv = 1.0 / det;
+        let tv = sub(o, a);
+        let bu = dot(&tv, &pv) * inv;
+        let tol = 1e-12;
+        if !(-tol..=1.0 + tol).contains(&bu) {
+            continue;
+        }
+        let qv = cross(&tv, &e1);
+        let bv = dot(u, &qv) * inv;
+        if bv < -tol || bu + bv > 1.0 + tol {
+            continue;
+        }
+        let dist = dot(&e2, &qv) * inv;
+        if dist > 0.0 && !(dist <= best) {
+            best = dist;
+        }
+    }
+    best
+}
+
+/// `(1/3) ∮ R^3 dΩ` [m^3] by a 64 x 128 Gauss-Legendre x trapezoid product rule.
+pub fn star_volume(radius: &dyn Fn(&Point) -> f64) -> f64 {
+    let (x, w) = crate::geometry::sh::gauss_legendre(64);
+    let nphi = 128;
+    let mut acc = 0.0;
+    for (xi, wi) in x.iter().zip(&w) {
+        let st = (1.0 - xi * xi).max(0.0).sqrt();
+        for k in 0..nphi {
+            let phi = 2.0 * std::f64::consts::PI * k as f64 / nphi as f64;
+            let r = radius(&[st * phi.cos(), st * phi.sin(), *xi]);
+            acc += wi * r * r * r;
+        }
+    }
+    acc * 2.0 * std::f64::consts::PI / nphi as f64 / 3.0
+}
+
+fn mesh_impl(
+    centre: Point,
+    radius: &dyn Fn(&Point) -> f64,
+    opts: &MesherOptions,
+    reference_volume: f64,
+) -> Result<(TetMesh, MeshQuality)> {
+    if !(opts.h.is_finite() && opts.h > 0.0) {
+        return Err(Error::Model(format!("mesher: `h` = {}: must be a finite length > 0 [m]", opts.h)));
+    }
+    if !(opts.grading.is_finite() && opts.grading >= 1.0) {
+        return Err(Error::Model(format!("mesher: `grading` = {}: must be a finite number >= 1", opts.grading)));
+    }
+    // Mean radius from a coarse sampling.
+    let probe = icosphere(2);
+    let mut r3 = 0.0;
+    for u in &probe.points {
+        let r = radius(u);
+        if !(r.is_finite() && r > 0.0) {
+            return Err(Error::Model(format!(
+                "mesher: the radius along direction {u:?} is {r}: the surface must be star-shaped about the centre {centre:?}"
+            )));
+        }
+        r3 += r * r * r;
+    }
+    let rbar = (r3 / probe.points.len() as f64).cbrt();
+    let warp = direction_warp(radius, opts.stretch)?;
+    let shells = plan_shells(rbar, opts);
+    log::debug!("mesher shells (s, level): {shells:?}");
+    let k_surf = shells[0].1;
+    let hier = Hierarchy::new(k_surf);
+    // Refinement: per point (direction, q, psi1).
+    let mut refs = Vec::new();
+    for (i, rp) in opts.refinement.iter().enumerate() {
+        let d = sub(&rp.point, &centre);
+        let dn = norm(&d);
+        let q = rp.size / opts.h;
+        if !(dn > 0.0 && dn.is_finite()) {
+            return Err(Error::Model(format!("mesher: refinement[{i}].point = {:?} is at the centre", rp.point)));
+        }
+        if !(q.is_finite() && (0.25..=1.0).contains(&q)) {
+            return Err(Error::Model(format!(
+                "mesher: refinement[{i}].size = {} m: must be between h/4 and h ({} .. {} m)",
+                rp.size,
+                opts.h / 4.0,
+                opts.h
+            )));
+        }
+        if !(rp.radius.is_finite() && rp.radius > 0.0) {
+            return Err(Error::Model(format!("mesher: refinement[{i}].radius = {}: must be > 0 [m]", rp.radius)));
+        }
+        let p = normalize(&d);
+        let psi1 = (2.0 * rp.radius / radius(&p)).min(1.2);
+        refs.push((p, q, psi1));
+    }
+    // Node ids: centre 0, then shells from the innermost outwards.
+    let ns = shells.len();
+    let mut offset = vec![0usize; ns];
+    let mut next = 1usize;
+    for j in (0..ns).rev() {
+        offset[j] = next;
+        next += Hierarchy::nverts(shells[j].1);
+    }
+    let nnodes = next;
+    // Surface radius per direction, after refinement maps (per shell strength).
+    let mut points = vec![centre; nnodes];
+    let mut reference = vec![[0.0; 3]; nnodes];
+    let mut r_cache: Vec<Option<(Point, f64)>> = vec![None; hier.dirs.len()];
+    for j in 0..ns {
+        let (s, k) = shells[j];
+        let strength = smooth_step((s - 0.3) / 0.7);
+        for v in 0..Hierarchy::nverts(k) {
+            let mut u = warp(&hier.dirs[v]);
+            for &(p, q, psi1) in &refs {
+                u = refine_direction(&u, &p, q, psi1, strength);
+            }
+            let r = if refs.is_empty() {
+                if r_cache[v].is_none() {
+                    r_cache[v] = Some((u, radius(&u)));
+                }
+                r_cache[v].map(|c| c.1).unwrap_or(f64::NAN)
+            } else {
+                radius(&u)
+            };
+            if !(r.is_finite() && r > 0.0) {
+                return Err(Error::Model(format!(
+                    "mesher: the radius along direction {u:?} is {r}: the surface must be star-shaped about the centre {centre:?}"
+                )));
+            }
+            let id = offset[j] + v;
+            points[id] = [centre[0] + s * r * u[0], centre[1] + s * r * u[1], centre[2] + s * r * u[2]];
+            let d0 = hier.dirs[v];
+            reference[id] = [s * d0[0], s * d0[1], s * d0[2]];
+        }
+    }
+    let mut tets: Vec<[usize; 4]> = Vec::new();
+    for j in 0..ns - 1 {
+        let (_, ko) = shells[j];
+        let (_, ki) = shells[j + 1];
+        let (oo, oi) = (offset[j], offset[j + 1]);
+        if ko == ki {
+            for t in &hier.tris[ko] {
+                let p = [oi + t[0], oi + t[1], oi + t[2], oo + t[0], oo + t[1], oo + t[2]];
+                split_prism(&p, &mut tets);
+            }
+        } else {
+            for (ti, t) in hier.tris[ki].iter().enumerate() {
+                let m = hier.mids[ki][ti];
+                let (a, b, c) = (oi + t[0], oi + t[1], oi + t[2]);
+                let (a2, b2, c2) = (oo + t[0], oo + t[1], oo + t[2]);
+                let (mab, mbc, mca) = (oo + m[0], oo + m[1], oo + m[2]);
+                tets.push([a, a2, mab, mca]);
+                tets.push([b, b2, mbc, mab]);
+                tets.push([c, c2, mca, mbc]);
+                // Octahedron a b c mab mbc mca, split around its shortest diagonal.
+                let diag = [
+                    norm(&sub(&points[a], &points[mbc])),
+                    norm(&sub(&points[b], &points[mca])),
+                    norm(&sub(&points[c], &points[mab])),
+                ];
+                let rot = (0..3).min_by(|&x, &y| diag[x].total_cmp(&diag[y])).unwrap_or(0);
+                let corners = [a, b, c];
+                let mids = [mab, mbc, mca];
+                let x = corners[rot];
+                let y = corners[(rot + 1) % 3];
+                let z = corners[(rot + 2) % 3];
+                let mxy = mids[rot];
+                let myz = mids[(rot + 1) % 3];
+                let mzx = mids[(rot + 2) % 3];
+                tets.push([x, myz, y, mxy]);
+                tets.push([x, myz, mxy, mzx]);
+                tets.push([x, myz, mzx, z]);
+                tets.push([x, myz, z, y]);
+            }
+        }
+    }
+    let core = offset[ns - 1];
+    for t in &hier.tris[shells[ns - 1].1] {
+        tets.push([0, core + t[0], core + t[1], core + t[2]]);
+    }
+    // Orient on the reference sphere, then check the mapped mesh.
+    for t in &mut tets {
+        let v = tet_volume(&reference[t[0]], &reference[t[1]], &reference[t[2]], &reference[t[3]]);
+        if v < 0.0 {
+            t.swap(2, 3);
+        }
+    }
+    let bad: Vec<usize> = (0..tets.len())
+        .filter(|&i| {
+            let t = tets[i];
+            tet_volume(&points[t[0]], &points[t[1]], &points[t[2]], &points[t[3]]) <= 0.0
+        })
+        .collect();
+    if !bad.is_empty() {
+        return Err(Error::Model(format!(
+            "mesher: {} of {} tets are not positive after mapping to the surface (first: tet {}); \
+             the surface is too far from star-shaped about {centre:?} for h = {} m, or the refinement is too strong",
+            bad.len(),
+            tets.len(),
+            bad[0],
+            opts.h
+        )));
+    }
+    let o = offset[0];
+    let triangles: Vec<[usize; 3]> = hier.tris[k_surf].iter().map(|t| [o + t[0], o + t[1], o + t[2]]).collect();
+    let mut node_sets = BTreeMap::new();
+    node_sets.insert("surface".to_string(), (o..o + Hierarchy::nverts(k_surf)).collect());
+    let mesh = TetMesh {
+        points,
+        tet_tags: vec![1; tets.len()],
+        tets,
+        triangle_tags: vec![1; triangles.len()],
+        triangles,
+        node_sets,
+        element_sets: BTreeMap::new(),
+    };
+    let q = mesh_quality(&mesh, reference_volume);
+    Ok((mesh, q))
+}
+
+/// Split the prism `p` (inner triangle `p[0..3]`, outer `p[3..6]`, `p[i+3]` above `p[i]`)
+/// into three tets whose quad diagonals pass through the lowest id of each quad
+/// (Dompierre et al. 1999, table 2). Orientation is fixed by the caller.
+fn split_prism(p: &[usize; 6], out: &mut Vec<[usize; 4]>) {
+    const ROT: [[usize; 6]; 6] = [
+        [0, 1, 2, 3, 4, 5],
+        [1, 2, 0, 4, 5, 3],
+        [2, 0, 1, 5, 3, 4],
+        [3, 5, 4, 0, 2, 1],
+        [4, 3, 5, 1, 0, 2],
+        [5, 4, 3, 2, 1, 0],
+    ];
+    let imin = (0..6).min_by_key(|&i| p[i]).unwrap_or(0);
+    let v: [usize; 6] = std::array::from_fn(|i| p[ROT[imin][i]]);
+    if v[1].min(v[5]) < v[2].min(v[4]) {
+        out.push([v[0], v[1], v[2], v[5]]);
+        out.push([v[0], v[1], v[5], v[4]]);
+        out.push([v[0], v[4], v[5], v[3]]);
+    } else {
+        out.push([v[0], v[1], v[2], v[4]]);
+        out.push([v[0], v[4], v[2], v[5]]);
+        out.push([v[0], v[4], v[5], v[3]]);
+    }
+}
