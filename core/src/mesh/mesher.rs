@@ -27,15 +27,22 @@
 //! # Local refinement (contact poles)
 //! Refinement points move nodes rather than add them (r-refinement): around each point's
 //! direction `p` the angle `ψ` from `p` is remapped by `ψ -> ψ (q + (1 - q) w(ψ/ψ_1))`, with
-//! `q = local_size / h`, `w` a smooth step from 0 to 1 and `ψ_1` twice the angular radius of
-//! the refinement region, so nodes crowd towards the pole (size about `q h` at the pole) and
-//! the region out to `ψ_1` is slightly coarser. Topology and the tet count are unchanged.
+//! `q = local_size / h`, `w` zero up to `1/3` then a smooth step to 1 at `1`, and `ψ_1` three
+//! times the angular radius `ρ/R` of the refinement region: nodes within the region are
+//! spaced about `q h`, and the ring between `ρ` and `3ρ` is coarser (up to about
+//! `(2 - q) h` radially) to make room. Topology and the tet count are unchanged.
 //! The map is applied to every shell with a strength fading inwards, and the mesh is
 //! re-checked; `q` below 0.25 is rejected (quality would collapse).
 //!
 //! # Measured quality (see tests `geo_mesher.rs`)
-//! 1 mm sphere, h = 0.075 mm: about 6,000 tets, minimum dihedral angle above 14°;
-//! the 2.6 x 1.3 x 0.65 mm ellipsoid and the seeded synthetic sand grains: above 10°.
+//! | body | h | tets | min dihedral | volume error |
+//! | --- | --- | --- | --- | --- |
+//! | 1 mm sphere | 0.075 mm | 7,760 | 36.7° | -0.86 % |
+//! | 1 mm sphere, both poles refined to h/3 (0.1 mm) | 0.075 mm | 7,760 | 18.6° | -0.95 % |
+//! | ellipsoid 2.6 x 1.3 x 0.65 mm | 0.075 mm | 15,440 | 12.3° | -0.94 % |
+//! | 5 synthetic grains (default spectrum) | 0.045 mm | 29,200 | 16.1-17.0° | -0.25 % |
+//!
+//! The volume error is that of the polyhedral surface (nodes lie on the true surface).
 //! The regular layout is a known bias for crack paths (CRATES.md); use gmsh meshes when this
 //! matters.
 
@@ -303,7 +310,8 @@ fn refine_direction(u: &Point, p: &Point, q: f64, psi1: f64, strength: f64) -> P
         return *u;
     }
     let q = 1.0 - strength * (1.0 - q);
-    let new = psi * (q + (1.0 - q) * smooth_step(psi / psi1));
+    // Plateau of size q h out to psi1/3 (the refinement radius), then a smooth ramp back.
+    let new = psi * (q + (1.0 - q) * smooth_step((3.0 * psi / psi1 - 1.0) / 2.0));
     // Tangent towards u at p.
     let t = [u[0] - c * p[0], u[1] - c * p[1], u[2] - c * p[2]];
     let tn = normalize(&t);
@@ -441,7 +449,7 @@ fn mesh_impl(
             return Err(Error::Model(format!("mesher: refinement[{i}].radius = {}: must be > 0 [m]", rp.radius)));
         }
         let p = normalize(&d);
-        let psi1 = (2.0 * rp.radius / radius(&p)).min(1.2);
+        let psi1 = (3.0 * rp.radius / radius(&p)).min(1.5);
         refs.push((p, q, psi1));
     }
     // Node ids: centre 0, then shells from the innermost outwards.
