@@ -12,9 +12,16 @@ fn sphere_curvedness_is_one_over_radius() {
     let c = vertex_curvatures(&s);
     for i in 0..s.points.len() {
         // Brief: curvedness 1/R = 2 mm^-1 = 2000 m^-1 within 0.5 % at every vertex.
-        assert!((c.curvedness[i] / 2000.0 - 1.0).abs() < 5e-3, "vertex {i}: {}", c.curvedness[i]);
+        assert!(
+            (c.curvedness[i] / 2000.0 - 1.0).abs() < 5e-3,
+            "vertex {i}: {}",
+            c.curvedness[i]
+        );
         assert!((c.mean[i] / 2000.0 - 1.0).abs() < 5e-3);
-        assert!(c.mean[i] > 0.0, "convex surface has positive mean curvature");
+        assert!(
+            c.mean[i] > 0.0,
+            "convex surface has positive mean curvature"
+        );
     }
 }
 
@@ -41,7 +48,9 @@ fn ellipsoid_curvedness_at_tips_and_on_average() {
         let mut worst_tip: f64 = 0.0;
         for (i, p) in s.points.iter().enumerate() {
             for k in 0..3 {
-                let others_zero = (0..3).filter(|&j| j != k).all(|j| p[j].abs() < 1e-12 * ax[0]);
+                let others_zero = (0..3)
+                    .filter(|&j| j != k)
+                    .all(|j| p[j].abs() < 1e-12 * ax[0]);
                 if others_zero {
                     tips += 1;
                     // At the a-tip the principal curvatures are a/b² and a/c² (and cyclically).
@@ -52,7 +61,11 @@ fn ellipsoid_curvedness_at_tips_and_on_average() {
                     let err = (c.curvedness[i] / kc - 1.0).abs();
                     worst_tip = worst_tip.max(err);
                     // Brief: within 7 % at the tips.
-                    assert!(err < 0.07, "level {level} tip {k}: {} vs {kc}", c.curvedness[i]);
+                    assert!(
+                        err < 0.07,
+                        "level {level} tip {k}: {} vs {kc}",
+                        c.curvedness[i]
+                    );
                 }
             }
         }
@@ -86,7 +99,9 @@ fn gauss_bonnet_holds_exactly() {
     let surfaces = [
         sphere_surface(1e-3, 3).unwrap(),
         ellipsoid_surface([2.6e-3, 1.3e-3, 0.65e-3], 3).unwrap(),
-        synthetic_grain(4, &SyntheticSpectrum::default()).unwrap().surface_mesh(4),
+        synthetic_grain(4, &SyntheticSpectrum::default())
+            .unwrap()
+            .surface_mesh(4),
     ];
     for s in &surfaces {
         let c = vertex_curvatures(s);

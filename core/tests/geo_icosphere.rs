@@ -1,6 +1,8 @@
 //! Icosphere counts, orientation, and antipodal partners.
 
-use fdem_core::geometry::icosphere::{antipodes, antipodes_about, icosphere, icosphere_triangle_count};
+use fdem_core::geometry::icosphere::{
+    antipodes, antipodes_about, icosphere, icosphere_triangle_count,
+};
 use fdem_core::geometry::measures::surface_volume;
 use fdem_core::mesh::{cross, dot, norm, sub};
 
@@ -25,7 +27,11 @@ fn outward_ccw_orientation() {
     for t in &m.triangles {
         let (a, b, c) = (m.points[t[0]], m.points[t[1]], m.points[t[2]]);
         let n = cross(&sub(&b, &a), &sub(&c, &a));
-        let centroid = [(a[0] + b[0] + c[0]) / 3.0, (a[1] + b[1] + c[1]) / 3.0, (a[2] + b[2] + c[2]) / 3.0];
+        let centroid = [
+            (a[0] + b[0] + c[0]) / 3.0,
+            (a[1] + b[1] + c[1]) / 3.0,
+            (a[2] + b[2] + c[2]) / 3.0,
+        ];
         // The normal of a CCW-from-outside triangle points away from the centre.
         assert!(dot(&n, &centroid) > 0.0);
     }
@@ -43,7 +49,10 @@ fn every_vertex_has_its_antipode() {
         for (i, &j) in a.iter().enumerate() {
             let (p, q) = (m.points[i], m.points[j]);
             // Exactly opposite up to rounding of the normalisation (central symmetry).
-            assert!(norm(&[p[0] + q[0], p[1] + q[1], p[2] + q[2]]) < 1e-14, "k {k} vertex {i}");
+            assert!(
+                norm(&[p[0] + q[0], p[1] + q[1], p[2] + q[2]]) < 1e-14,
+                "k {k} vertex {i}"
+            );
             assert_eq!(a[j], i, "partner relation is an involution");
         }
     }

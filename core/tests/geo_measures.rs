@@ -1,8 +1,12 @@
 //! Mass properties and principal frames against closed forms and against each other.
 
+#![allow(clippy::needless_range_loop)]
+
 use fdem_core::geometry::generators::ellipsoid_surface;
 use fdem_core::geometry::icosphere::icosphere;
-use fdem_core::geometry::measures::{principal_frame, surface_mass_properties, tet_mass_properties};
+use fdem_core::geometry::measures::{
+    principal_frame, surface_mass_properties, tet_mass_properties,
+};
 use fdem_core::geometry::synthetic::{synthetic_grain, SyntheticSpectrum};
 use fdem_core::mesh::mesher::{mesh_star_shaped, MesherOptions};
 use fdem_core::mesh::SurfaceMesh;
@@ -39,7 +43,11 @@ fn ellipsoid_mass_properties_follow_the_affine_map() {
     // I_xx = m (b² + c²) etc. Tolerances: rounding.
     assert!((e.volume - a * b * c * ico.volume).abs() < 1e-12 * e.volume);
     let m = ico.inertia[0][0] / 2.0;
-    let expect = [m * (b * b + c * c), m * (a * a + c * c), m * (a * a + b * b)];
+    let expect = [
+        m * (b * b + c * c),
+        m * (a * a + c * c),
+        m * (a * a + b * b),
+    ];
     for k in 0..3 {
         assert!((e.inertia[k][k] / (a * b * c) - expect[k]).abs() < 1e-10 * expect[k]);
     }
@@ -64,7 +72,11 @@ fn principal_frame_of_a_rotated_shifted_ellipsoid() {
     let f = principal_frame(&props, &s.points);
     for k in 0..3 {
         // The axis tips are vertices, so the extents are exactly the dimensions (rounding).
-        assert!((f.dimensions[k] - dims[k]).abs() < 1e-15, "{:?}", f.dimensions);
+        assert!(
+            (f.dimensions[k] - dims[k]).abs() < 1e-15,
+            "{:?}",
+            f.dimensions
+        );
         // Axis k is the rotated coordinate axis k (up to sign).
         let col = [r[0][k], r[1][k], r[2][k]];
         let d = fdem_core::mesh::dot(&col, &f.axes[k]).abs();
@@ -81,7 +93,10 @@ fn tet_mesh_and_surface_agree() {
     let f = |u: &[f64; 3]| g.radius(u);
     let (m, _) = mesh_star_shaped(centre, &f, &MesherOptions::new(0.1e-3)).unwrap();
     let t = tet_mass_properties(&m);
-    let s = surface_mass_properties(&SurfaceMesh { points: m.points.clone(), triangles: m.triangles.clone() });
+    let s = surface_mass_properties(&SurfaceMesh {
+        points: m.points.clone(),
+        triangles: m.triangles.clone(),
+    });
     assert!((t.volume - s.volume).abs() < 1e-12 * s.volume);
     let scale = t.inertia[0][0].abs();
     for i in 0..3 {

@@ -3,7 +3,9 @@
 use fdem_core::geometry::generators::ellipsoid_surface;
 use fdem_core::geometry::measures::{surface_volume, tet_mass_properties};
 use fdem_core::geometry::synthetic::{synthetic_grain, SyntheticSpectrum};
-use fdem_core::mesh::mesher::{mesh_star_shaped, mesh_star_surface, MeshQuality, MesherOptions, RefinementPoint};
+use fdem_core::mesh::mesher::{
+    mesh_star_shaped, mesh_star_surface, MeshQuality, MesherOptions, RefinementPoint,
+};
 use fdem_core::mesh::topology::Facets;
 use fdem_core::mesh::{SurfaceMesh, TetMesh};
 use std::f64::consts::PI;
@@ -14,13 +16,27 @@ use std::f64::consts::PI;
 /// overlaps, no gaps: both are sums of exact signed volumes, equal to rounding).
 fn check_valid(m: &TetMesh, q: &MeshQuality) {
     let (inv, degen) = m.bad_tets(1e-6);
-    assert!(inv.is_empty() && degen.is_empty(), "inverted {inv:?} degenerate {degen:?}");
+    assert!(
+        inv.is_empty() && degen.is_empty(),
+        "inverted {inv:?} degenerate {degen:?}"
+    );
     assert!(q.min_volume > 0.0);
     let f = Facets::of(m).expect("manifold");
-    assert_eq!(f.boundary.len(), m.triangles.len(), "boundary facets are the surface triangles");
-    let surf = SurfaceMesh { points: m.points.clone(), triangles: m.triangles.clone() };
+    assert_eq!(
+        f.boundary.len(),
+        m.triangles.len(),
+        "boundary facets are the surface triangles"
+    );
+    let surf = SurfaceMesh {
+        points: m.points.clone(),
+        triangles: m.triangles.clone(),
+    };
     let vs = surface_volume(&surf);
-    assert!((m.volume() - vs).abs() < 1e-12 * vs, "{} vs {vs}", m.volume());
+    assert!(
+        (m.volume() - vs).abs() < 1e-12 * vs,
+        "{} vs {vs}",
+        m.volume()
+    );
     assert_eq!(q.tets, m.tets.len());
 }
 
@@ -37,7 +53,10 @@ fn one_mm_sphere() {
     let exact = PI * 1e-9 / 6.0;
     assert!((q.volume / exact - 0.991_393_842_6).abs() < 1e-9);
     assert!(q.volume_error.abs() < 0.01);
-    assert!((q.reference_volume / exact - 1.0).abs() < 1e-12, "quadrature of a constant radius");
+    assert!(
+        (q.reference_volume / exact - 1.0).abs() < 1e-12,
+        "quadrature of a constant radius"
+    );
     // Documented quality: minimum dihedral angle above 30 degrees (measured 36.7).
     assert!(q.min_dihedral_deg > 30.0, "{}", q.min_dihedral_deg);
     // Documented size: 7,760 tets for the default grading.
@@ -50,7 +69,9 @@ fn one_mm_sphere() {
 #[test]
 fn ellipsoid_2_6_by_1_3_by_0_65_mm() {
     let (a, b, c) = (1.3e-3, 0.65e-3, 0.325e-3);
-    let ell = move |u: &[f64; 3]| 1.0 / ((u[0] / a).powi(2) + (u[1] / b).powi(2) + (u[2] / c).powi(2)).sqrt();
+    let ell = move |u: &[f64; 3]| {
+        1.0 / ((u[0] / a).powi(2) + (u[1] / b).powi(2) + (u[2] / c).powi(2)).sqrt()
+    };
     let (m, q) = mesh_star_shaped([0.0; 3], &ell, &MesherOptions::new(0.075e-3)).unwrap();
     println!("ellipsoid: {q:?}");
     check_valid(&m, &q);
@@ -103,13 +124,25 @@ fn contact_pole_refinement_moves_nodes_to_the_poles() {
     let mut o = MesherOptions::new(h);
     let (plain, _) = mesh_star_shaped([0.0; 3], &|_u| r, &o).unwrap();
     o.refinement = vec![
-        RefinementPoint { point: [0.0, 0.0, r], size: h / 3.0, radius: 0.1e-3 },
-        RefinementPoint { point: [0.0, 0.0, -r], size: h / 3.0, radius: 0.1e-3 },
+        RefinementPoint {
+            point: [0.0, 0.0, r],
+            size: h / 3.0,
+            radius: 0.1e-3,
+        },
+        RefinementPoint {
+            point: [0.0, 0.0, -r],
+            size: h / 3.0,
+            radius: 0.1e-3,
+        },
     ];
     let (m, q) = mesh_star_shaped([0.0; 3], &|_u| r, &o).unwrap();
     println!("refined: {q:?}");
     check_valid(&m, &q);
-    assert_eq!(m.tets.len(), plain.tets.len(), "r-refinement keeps the topology");
+    assert_eq!(
+        m.tets.len(),
+        plain.tets.len(),
+        "r-refinement keeps the topology"
+    );
     // Mean surface edge within 0.05 mm of each pole: about h/3 (accept below h/2), against
     // about h without refinement.
     let mean_edge = |mesh: &TetMesh, pole: [f64; 3]| {
@@ -117,7 +150,11 @@ fn contact_pole_refinement_moves_nodes_to_the_poles() {
         for t in &mesh.triangles {
             for e in 0..3 {
                 let (p, q) = (mesh.points[t[e]], mesh.points[t[(e + 1) % 3]]);
-                let mid = [(p[0] + q[0]) / 2.0 - pole[0], (p[1] + q[1]) / 2.0 - pole[1], (p[2] + q[2]) / 2.0 - pole[2]];
+                let mid = [
+                    (p[0] + q[0]) / 2.0 - pole[0],
+                    (p[1] + q[1]) / 2.0 - pole[1],
+                    (p[2] + q[2]) / 2.0 - pole[2],
+                ];
                 if fdem_core::mesh::norm(&mid) < 0.05e-3 {
                     sum += fdem_core::mesh::norm(&fdem_core::mesh::sub(&p, &q));
                     n += 1;
@@ -144,12 +181,22 @@ fn bad_input_is_an_error() {
     }
     let mut o = MesherOptions::new(0.1e-3);
     o.grading = 0.5;
-    assert!(mesh_star_shaped([0.0; 3], &r, &o).unwrap_err().to_string().contains("grading"));
+    assert!(mesh_star_shaped([0.0; 3], &r, &o)
+        .unwrap_err()
+        .to_string()
+        .contains("grading"));
     // A radius that vanishes in some direction is not star-shaped.
     let bad = |u: &[f64; 3]| 0.5e-3 * u[0];
     let e = mesh_star_shaped([0.0; 3], &bad, &MesherOptions::new(0.1e-3)).unwrap_err();
     assert!(e.to_string().contains("star-shaped"), "{e}");
     let mut o = MesherOptions::new(0.1e-3);
-    o.refinement = vec![RefinementPoint { point: [0.5e-3, 0.0, 0.0], size: 0.01e-3, radius: 0.1e-3 }];
-    assert!(mesh_star_shaped([0.0; 3], &r, &o).unwrap_err().to_string().contains("refinement[0].size"));
+    o.refinement = vec![RefinementPoint {
+        point: [0.5e-3, 0.0, 0.0],
+        size: 0.01e-3,
+        radius: 0.1e-3,
+    }];
+    assert!(mesh_star_shaped([0.0; 3], &r, &o)
+        .unwrap_err()
+        .to_string()
+        .contains("refinement[0].size"));
 }

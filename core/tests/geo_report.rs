@@ -1,5 +1,7 @@
 //! The shape report: diameters, loading directions, serialisation.
 
+#![allow(clippy::needless_range_loop)]
+
 use fdem_core::geometry::generators::{ellipsoid_surface, sphere_surface};
 use fdem_core::geometry::report::{hemisphere_spiral, shape_report, ShapeReport};
 use fdem_core::mesh::{dot, norm, sub};
@@ -24,7 +26,11 @@ fn sphere_report() {
         assert!(dot(&a, &d.direction) > 0.0 && dot(&b, &d.direction) < 0.0);
         // Vertices nearest the line: within one edge angle (0.14 rad at 1,280 triangles) of
         // it, so the chord is within 1 - cos(0.14) = 1 % of the diameter.
-        assert!(d.distance <= 1e-3 + 1e-15 && d.distance > 0.99e-3, "{}", d.distance);
+        assert!(
+            d.distance <= 1e-3 + 1e-15 && d.distance > 0.99e-3,
+            "{}",
+            d.distance
+        );
     }
     // Equivalent diameter of the inscribed polyhedron: (0.99139)^(1/3) of 1 mm.
     assert!((r.equivalent_diameter / 1e-3 - 0.991_393_842_6f64.cbrt()).abs() < 1e-9);
@@ -41,8 +47,16 @@ fn ellipsoid_report_principal_directions() {
     assert!((r.elongation - 0.5).abs() < 1e-12 && (r.flatness - 0.5).abs() < 1e-12);
     // The principal-axis directions hit the axis tips exactly: distance = the dimension.
     for (k, name) in ["L", "I", "S"].iter().enumerate() {
-        let d = r.directions.iter().find(|d| d.label == format!("principal-{name}")).unwrap();
-        assert!((d.distance - dims[k]).abs() < 1e-15, "{name}: {}", d.distance);
+        let d = r
+            .directions
+            .iter()
+            .find(|d| d.label == format!("principal-{name}"))
+            .unwrap();
+        assert!(
+            (d.distance - dims[k]).abs() < 1e-15,
+            "{name}: {}",
+            d.distance
+        );
         // k_com at the tips of the long axis: both tips have curvedness from the closed form
         // a/b², a/c² (7 % as in geo_curvature).
         if k == 0 {

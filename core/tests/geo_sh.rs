@@ -11,12 +11,21 @@ fn addition_theorem_to_degree_40() {
     // that tests normalisation and the stability of the recursion at every degree.
     let mut s = Vec::new();
     let mut b = Vec::new();
-    for u in icosphere(1).points.iter().chain([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8]].iter()) {
+    for u in icosphere(1)
+        .points
+        .iter()
+        .chain([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8]].iter())
+    {
         real_basis(40, u, &mut s, &mut b);
         for n in 0..=40usize {
-            let sum: f64 = (index(n, -(n as isize))..=index(n, n as isize)).map(|i| b[i] * b[i]).sum();
+            let sum: f64 = (index(n, -(n as isize))..=index(n, n as isize))
+                .map(|i| b[i] * b[i])
+                .sum();
             let exact = (2 * n + 1) as f64 / (4.0 * PI);
-            assert!((sum - exact).abs() < 1e-12 * exact, "n {n}: {sum} vs {exact}");
+            assert!(
+                (sum - exact).abs() < 1e-12 * exact,
+                "n {n}: {sum} vs {exact}"
+            );
         }
     }
 }
@@ -40,7 +49,11 @@ fn low_degree_closed_forms() {
 #[test]
 fn sphere_fit_has_a_single_coefficient() {
     let r = 0.5e-3;
-    let pts: Vec<_> = icosphere(3).points.iter().map(|u| [1e-3 + r * u[0], r * u[1], -2e-3 + r * u[2]]).collect();
+    let pts: Vec<_> = icosphere(3)
+        .points
+        .iter()
+        .map(|u| [1e-3 + r * u[0], r * u[1], -2e-3 + r * u[2]])
+        .collect();
     let (sh, rep) = fit_sh(&pts, &[1e-3, 0.0, -2e-3], 8).unwrap();
     // a_0^0 = sqrt(4π) r; every other coefficient is zero to rounding (1e-12 of a_0^0).
     assert!((sh.coeffs[0] - (4.0 * PI).sqrt() * r).abs() < 1e-12 * r);
@@ -94,7 +107,10 @@ fn descriptors_are_rotation_invariant() {
     // A band-limited analytic grain (degree 8) rotated by R: r'(u) = r(Rᵀu). Sampling r' on a
     // 2,562-direction icosphere and refitting to degree 8 recovers the rotated coefficients
     // exactly (up to rounding), so D_n must agree to 1e-9 relative.
-    let spec = SyntheticSpectrum { degree: 8, ..Default::default() };
+    let spec = SyntheticSpectrum {
+        degree: 8,
+        ..Default::default()
+    };
     let g = synthetic_grain(7, &spec).unwrap();
     let d0 = g.descriptors();
     let rot = rotation([0.3, -0.5, 0.8], 1.1);
@@ -115,12 +131,22 @@ fn descriptors_are_rotation_invariant() {
     assert!(rep.max_abs < 1e-15, "band-limited fit is exact: {rep:?}");
     let d1 = fit.descriptors();
     // The rotation really changes the coefficients (else the test would prove nothing).
-    let change: f64 = fit.coeffs.iter().zip(&g.coeffs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let change: f64 = fit
+        .coeffs
+        .iter()
+        .zip(&g.coeffs)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(change > 1e-5 * g.coeffs[0]);
     for n in 0..=8 {
         // Relative 1e-9, plus an absolute floor of 1e-12 D_0 for the empty degree 1 (rounding
         // noise of a fit whose coefficients are of size D_0 is ~1e-16 D_0 per coefficient).
-        assert!((d0[n] - d1[n]).abs() <= 1e-9 * d0[n] + 1e-12 * d0[0], "n {n}: {} vs {}", d0[n], d1[n]);
+        assert!(
+            (d0[n] - d1[n]).abs() <= 1e-9 * d0[n] + 1e-12 * d0[0],
+            "n {n}: {} vs {}",
+            d0[n],
+            d1[n]
+        );
     }
 }
 
@@ -137,7 +163,12 @@ fn synthetic_grain_hits_its_target_spectrum() {
         let d = fit.descriptors();
         let target = spec.target_descriptors(d[0], d[2]);
         for n in 0..=15 {
-            assert!((d[n] - target[n]).abs() <= 1e-9 * d[0], "seed {seed} n {n}: {} vs {}", d[n], target[n]);
+            assert!(
+                (d[n] - target[n]).abs() <= 1e-9 * d[0],
+                "seed {seed} n {n}: {} vs {}",
+                d[n],
+                target[n]
+            );
         }
         // Closed-form decay of the target: D_8/D_4 = 2^-beta_roundness, D_15/D_10 = 1.5^-beta_roughness.
         assert!((d[8] / d[4] - 2f64.powf(-spec.beta_roundness)).abs() < 1e-8);
@@ -159,13 +190,23 @@ fn coefficient_file_round_trip_and_convention() {
     let dir = std::env::temp_dir().join(format!("fdem-geo-sh-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("grain.sh");
-    let g = synthetic_grain(3, &SyntheticSpectrum { degree: 6, ..Default::default() }).unwrap();
+    let g = synthetic_grain(
+        3,
+        &SyntheticSpectrum {
+            degree: 6,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     g.write(&path).unwrap();
     let back = ShSurface::read(&path).unwrap();
     for (a, b) in g.coeffs.iter().zip(&back.coeffs) {
         // `{:e}` prints the shortest round-tripping decimal, so only the √2 scaling between the
         // real and complex sets rounds: a few ulps of the largest coefficient.
-        assert!((a - b).abs() <= 4.0 * f64::EPSILON * g.coeffs[0], "{a} vs {b}");
+        assert!(
+            (a - b).abs() <= 4.0 * f64::EPSILON * g.coeffs[0],
+            "{a} vs {b}"
+        );
     }
     assert_eq!(back.degree, g.degree);
     // Convention check against a hand-evaluated complex series: c_1^1 = 0.1 + 0.2i (and its
@@ -189,7 +230,10 @@ fn bad_coefficient_files_are_errors_with_lines() {
         ("# units: mm\n0 0 1 0\n2 3 1 0\n", "line 3"),
         ("# units: mm\n0 0 x 0\n", "`re`"),
         ("# units: mm\n0 0 1 0.5\n", "im = 0"),
-        ("# units: mm\n0 0 1 0\n1 1 0.1 0.2\n1 -1 0.1 0.2\n", "not be real"),
+        (
+            "# units: mm\n0 0 1 0\n1 1 0.1 0.2\n1 -1 0.1 0.2\n",
+            "not be real",
+        ),
         ("# units: furlong\n0 0 1 0\n", "furlong"),
     ];
     for (text, want) in cases {

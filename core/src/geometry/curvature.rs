@@ -104,7 +104,11 @@ pub fn vertex_curvatures(surface: &SurfaceMesh) -> VertexCurvatures {
             lap[i][1] / (2.0 * area[i]),
             lap[i][2] / (2.0 * area[i]),
         ];
-        let sign = if dot(&k, &normal[i]) >= 0.0 { 1.0 } else { -1.0 };
+        let sign = if dot(&k, &normal[i]) >= 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
         let h = sign * norm(&k) / 2.0;
         let g = (2.0 * std::f64::consts::PI - angle_sum[i]) / area[i];
         let d = (h * h - g).max(0.0).sqrt();

@@ -13,7 +13,9 @@ fn check_len(field: &str, v: f64) -> Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(Error::Model(format!("`{field}` = {v}: must be a finite length > 0 [m]")))
+        Err(Error::Model(format!(
+            "`{field}` = {v}: must be a finite length > 0 [m]"
+        )))
     }
 }
 
@@ -61,6 +63,10 @@ pub fn sh_file_surface(path: &Path, subdivisions: u32) -> Result<SurfaceMesh> {
 }
 
 /// Synthetic SH grain from a seed and a spectrum (see [`super::synthetic`]).
-pub fn synthetic_surface(seed: u64, spec: &SyntheticSpectrum, subdivisions: u32) -> Result<SurfaceMesh> {
+pub fn synthetic_surface(
+    seed: u64,
+    spec: &SyntheticSpectrum,
+    subdivisions: u32,
+) -> Result<SurfaceMesh> {
     Ok(synthetic_grain(seed, spec)?.surface_mesh(subdivisions))
 }

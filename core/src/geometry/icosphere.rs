@@ -116,7 +116,8 @@ pub fn antipodes_about(mesh: &SurfaceMesh, centre: &Point) -> Vec<usize> {
     }
     // Grid over [-1, 1]^3 with cells about the vertex spacing on the unit sphere.
     let cells = ((n as f64 / 2.0).sqrt().ceil() as usize).clamp(1, 256);
-    let cell = |c: f64| (((c + 1.0) * 0.5 * cells as f64).floor() as isize).clamp(0, cells as isize - 1);
+    let cell =
+        |c: f64| (((c + 1.0) * 0.5 * cells as f64).floor() as isize).clamp(0, cells as isize - 1);
     let mut grid: HashMap<(isize, isize, isize), Vec<usize>> = HashMap::new();
     for (i, d) in dirs.iter().enumerate() {
         grid.entry((cell(d[0]), cell(d[1]), cell(d[2])))

@@ -100,7 +100,14 @@ pub fn surface_volume(surface: &SurfaceMesh) -> f64 {
     surface
         .triangles
         .iter()
-        .map(|t| tet_volume(&o, &surface.points[t[0]], &surface.points[t[1]], &surface.points[t[2]]))
+        .map(|t| {
+            tet_volume(
+                &o,
+                &surface.points[t[0]],
+                &surface.points[t[1]],
+                &surface.points[t[2]],
+            )
+        })
         .sum()
 }
 

@@ -10,6 +10,9 @@
 //!
 //! The tet mesher for star-shaped grains is [`crate::mesh::mesher`].
 
+// Index loops over 3-vectors and coefficient blocks read best as written.
+#![allow(clippy::needless_range_loop)]
+
 pub mod curvature;
 pub mod generators;
 pub mod icosphere;

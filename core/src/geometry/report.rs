@@ -21,7 +21,11 @@ pub struct Stats {
 impl Stats {
     fn of(v: &[f64]) -> Stats {
         if v.is_empty() {
-            return Stats { min: 0.0, max: 0.0, mean: 0.0 };
+            return Stats {
+                min: 0.0,
+                max: 0.0,
+                mean: 0.0,
+            };
         }
         Stats {
             min: v.iter().copied().fold(f64::INFINITY, f64::min),
@@ -133,7 +137,13 @@ pub fn contact_vertices(points: &[Point], centre: &Point, dir: &Point) -> Option
         let d = sub(p, centre);
         let s = dot(&d, dir);
         let perp = norm(&[d[0] - s * dir[0], d[1] - s * dir[1], d[2] - s * dir[2]]);
-        let side = if s > 0.0 { 0 } else if s < 0.0 { 1 } else { continue };
+        let side = if s > 0.0 {
+            0
+        } else if s < 0.0 {
+            1
+        } else {
+            continue;
+        };
         let b = &mut best[side];
         if perp < b.0 || (perp == b.0 && s.abs() > b.1) {
             *b = (perp, s.abs(), i);
@@ -163,7 +173,12 @@ pub fn shape_report(surface: &SurfaceMesh, n_directions: usize) -> ShapeReport {
     let area: f64 = surface
         .triangles
         .iter()
-        .map(|t| 0.5 * norm(&cross(&sub(&pts[t[1]], &pts[t[0]]), &sub(&pts[t[2]], &pts[t[0]]))))
+        .map(|t| {
+            0.5 * norm(&cross(
+                &sub(&pts[t[1]], &pts[t[0]]),
+                &sub(&pts[t[2]], &pts[t[0]]),
+            ))
+        })
         .sum();
     let partner = antipodes_about(surface, &c);
     let mut diameters = Vec::new();
@@ -201,7 +216,12 @@ pub fn shape_report(surface: &SurfaceMesh, n_directions: usize) -> ShapeReport {
             })
         })
         .collect();
-    let gb: f64 = curv.gaussian.iter().zip(&curv.area).map(|(g, a)| g * a).sum();
+    let gb: f64 = curv
+        .gaussian
+        .iter()
+        .zip(&curv.area)
+        .map(|(g, a)| g * a)
+        .sum();
     let dims = frame.dimensions;
     ShapeReport {
         vertices: pts.len(),
@@ -213,8 +233,16 @@ pub fn shape_report(surface: &SurfaceMesh, n_directions: usize) -> ShapeReport {
         inertia: props.inertia,
         principal_axes: frame.axes,
         principal_dimensions: dims,
-        elongation: if dims[0] > 0.0 { dims[1] / dims[0] } else { 0.0 },
-        flatness: if dims[1] > 0.0 { dims[2] / dims[1] } else { 0.0 },
+        elongation: if dims[0] > 0.0 {
+            dims[1] / dims[0]
+        } else {
+            0.0
+        },
+        flatness: if dims[1] > 0.0 {
+            dims[2] / dims[1]
+        } else {
+            0.0
+        },
         mean_curvature: Stats::of(&curv.mean),
         gaussian_curvature: Stats::of(&curv.gaussian),
         curvedness: Stats::of(kc),

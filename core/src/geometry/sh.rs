@@ -285,11 +285,17 @@ impl ShSurface {
                 } else if let Some(cv) = c.strip_prefix("centre:") {
                     let v: Vec<&str> = cv.split_whitespace().collect();
                     if v.len() != 3 {
-                        return Err(err(ln, format!("`centre` = `{}`: expected three numbers", cv.trim())));
+                        return Err(err(
+                            ln,
+                            format!("`centre` = `{}`: expected three numbers", cv.trim()),
+                        ));
                     }
                     for k in 0..3 {
                         centre[k] = parse_f64(v[k]).ok_or_else(|| {
-                            err(ln, format!("`centre` component `{}` is not a finite number", v[k]))
+                            err(
+                                ln,
+                                format!("`centre` component `{}` is not a finite number", v[k]),
+                            )
                         })?;
                     }
                 }
@@ -300,29 +306,51 @@ impl ShSurface {
             }
             let f: Vec<&str> = line.split_whitespace().collect();
             if f.len() != 4 {
-                return Err(err(ln, format!("expected `n m re im`, found {} fields in `{line}`", f.len())));
+                return Err(err(
+                    ln,
+                    format!("expected `n m re im`, found {} fields in `{line}`", f.len()),
+                ));
             }
-            let n: usize = f[0]
-                .parse()
-                .map_err(|_| err(ln, format!("degree `n` = `{}` is not a non-negative integer", f[0])))?;
+            let n: usize = f[0].parse().map_err(|_| {
+                err(
+                    ln,
+                    format!("degree `n` = `{}` is not a non-negative integer", f[0]),
+                )
+            })?;
             let m: isize = f[1]
                 .parse()
                 .map_err(|_| err(ln, format!("order `m` = `{}` is not an integer", f[1])))?;
             if n > 200 {
-                return Err(err(ln, format!("degree `n` = {n}: at most 200 is supported")));
+                return Err(err(
+                    ln,
+                    format!("degree `n` = {n}: at most 200 is supported"),
+                ));
             }
             if m.unsigned_abs() > n {
-                return Err(err(ln, format!("order `m` = {m}: |m| must not exceed n = {n}")));
+                return Err(err(
+                    ln,
+                    format!("order `m` = {m}: |m| must not exceed n = {n}"),
+                ));
             }
-            let re = parse_f64(f[2]).ok_or_else(|| err(ln, format!("`re` = `{}` is not a finite number", f[2])))?;
-            let im = parse_f64(f[3]).ok_or_else(|| err(ln, format!("`im` = `{}` is not a finite number", f[3])))?;
+            let re = parse_f64(f[2])
+                .ok_or_else(|| err(ln, format!("`re` = `{}` is not a finite number", f[2])))?;
+            let im = parse_f64(f[3])
+                .ok_or_else(|| err(ln, format!("`im` = `{}` is not a finite number", f[3])))?;
             entries.push((ln, n, m, re, im));
         }
         let scale = scale.ok_or_else(|| {
-            Error::mesh(path, None, "missing header line `# units: m|mm|um`".to_string())
+            Error::mesh(
+                path,
+                None,
+                "missing header line `# units: m|mm|um`".to_string(),
+            )
         })?;
         if entries.is_empty() {
-            return Err(Error::mesh(path, None, "no coefficients (`n m re im` lines)".to_string()));
+            return Err(Error::mesh(
+                path,
+                None,
+                "no coefficients (`n m re im` lines)".to_string(),
+            ));
         }
         let degree = entries.iter().map(|e| e.1).max().unwrap_or(0);
         let big = entries
@@ -335,14 +363,20 @@ impl ShSurface {
             std::collections::HashMap::new();
         for &(ln, n, m, re, im) in &entries {
             if let Some((first, _, _)) = seen.insert((n, m), (ln, re, im)) {
-                return Err(err(ln, format!("coefficient n = {n}, m = {m} repeats line {first}")));
+                return Err(err(
+                    ln,
+                    format!("coefficient n = {n}, m = {m} repeats line {first}"),
+                ));
             }
         }
         let r2 = std::f64::consts::SQRT_2;
         for n in 0..=degree {
             if let Some(&(ln, re, im)) = seen.get(&(n, 0)) {
                 if im.abs() > tol {
-                    return Err(err(ln, format!("`im` = {im} for m = 0: a real surface needs im = 0")));
+                    return Err(err(
+                        ln,
+                        format!("`im` = {im} for m = 0: a real surface needs im = 0"),
+                    ));
                 }
                 coeffs[index(n, 0)] = re * scale;
             }
@@ -397,7 +431,13 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
                 p0 = p1;
                 p1 = p2;
             }
-            let pn = if n == 0 { 1.0 } else if n == 1 { z } else { p1 };
+            let pn = if n == 0 {
+                1.0
+            } else if n == 1 {
+                z
+            } else {
+                p1
+            };
             let pnm1 = if n == 1 { 1.0 } else { p0 };
             dp = n as f64 * (z * pn - pnm1) / (z * z - 1.0);
             let dz = pn / dp;

@@ -68,9 +68,15 @@ impl Default for SyntheticSpectrum {
 
 impl SyntheticSpectrum {
     fn check(&self) -> Result<()> {
-        let bad = |f: &str, v: f64, e: &str| Err(Error::Model(format!("synthetic grain: `{f}` = {v}: {e}")));
+        let bad = |f: &str, v: f64, e: &str| {
+            Err(Error::Model(format!("synthetic grain: `{f}` = {v}: {e}")))
+        };
         if !(self.equivalent_diameter.is_finite() && self.equivalent_diameter > 0.0) {
-            return bad("equivalent_diameter", self.equivalent_diameter, "must be a finite length > 0 [m]");
+            return bad(
+                "equivalent_diameter",
+                self.equivalent_diameter,
+                "must be a finite length > 0 [m]",
+            );
         }
         for (f, v) in [("elongation", self.elongation), ("flatness", self.flatness)] {
             if !(v > 0.0 && v <= 1.0) {
@@ -126,7 +132,8 @@ pub fn ellipsoid_sh(axes: [f64; 3], degree: usize) -> Result<ShSurface> {
         .iter()
         .map(|u| {
             let r = 1.0
-                / ((u[0] / axes[0]).powi(2) + (u[1] / axes[1]).powi(2) + (u[2] / axes[2]).powi(2)).sqrt();
+                / ((u[0] / axes[0]).powi(2) + (u[1] / axes[1]).powi(2) + (u[2] / axes[2]).powi(2))
+                    .sqrt();
             [r * u[0], r * u[1], r * u[2]]
         })
         .collect();
@@ -143,9 +150,8 @@ pub fn synthetic_grain(seed: u64, spec: &SyntheticSpectrum) -> Result<ShSurface>
     let mut rng = SplitMix64::new(seed);
     let mut coeffs = vec![0.0; coefficient_count(spec.degree)];
     coeffs[0] = base.coeffs[0];
-    for k in index(2, -2)..=index(2, 2) {
-        coeffs[k] = base.coeffs[k];
-    }
+    let (lo2, hi2) = (index(2, -2), index(2, 2));
+    coeffs[lo2..=hi2].copy_from_slice(&base.coeffs[lo2..=hi2]);
     for n in 3..=spec.degree {
         let lo = index(n, -(n as isize));
         let hi = index(n, n as isize);

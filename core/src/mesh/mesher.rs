@@ -46,6 +46,8 @@
 //! The regular layout is a known bias for crack paths (CRATES.md); use gmsh meshes when this
 //! matters.
 
+#![allow(clippy::needless_range_loop)]
+
 use super::{cross, dot, norm, sub, tet_volume, Point, SurfaceMesh, TetMesh};
 use crate::error::{Error, Result};
 use crate::geometry::icosphere::{icosphere, normalize};
@@ -128,7 +130,11 @@ pub fn tet_shape(x: &[Point; 4]) -> ([f64; 6], f64) {
         let c = cross(&sub(&x[f[1]], &x[f[0]]), &sub(&x[f[2]], &x[f[0]]));
         let a = norm(&c);
         area[k] = 0.5 * a;
-        n[k] = if a > 0.0 { [c[0] / a, c[1] / a, c[2] / a] } else { c };
+        n[k] = if a > 0.0 {
+            [c[0] / a, c[1] / a, c[2] / a]
+        } else {
+            c
+        };
     }
     let mut dih = [0.0; 6];
     let mut e = 0;
@@ -165,7 +171,12 @@ pub fn mesh_quality(mesh: &TetMesh, reference_volume: f64) -> MeshQuality {
         volume_error: 0.0,
     };
     for t in &mesh.tets {
-        let x = [mesh.points[t[0]], mesh.points[t[1]], mesh.points[t[2]], mesh.points[t[3]]];
+        let x = [
+            mesh.points[t[0]],
+            mesh.points[t[1]],
+            mesh.points[t[2]],
+            mesh.points[t[3]],
+        ];
         let (dih, rr) = tet_shape(&x);
         for d in dih {
             q.min_dihedral_deg = q.min_dihedral_deg.min(d.to_degrees());
@@ -254,7 +265,9 @@ fn plan_shells(rbar: f64, opts: &MesherOptions) -> Vec<(f64, usize)> {
 /// by the product rule of [`star_volume`]).
 fn direction_warp(radius: &dyn Fn(&Point) -> f64, gamma: f64) -> Result<impl Fn(&Point) -> Point> {
     if !(gamma.is_finite() && (0.0..=1.0).contains(&gamma)) {
-        return Err(Error::Model(format!("mesher: `stretch` = {gamma}: must be in [0, 1]")));
+        return Err(Error::Model(format!(
+            "mesher: `stretch` = {gamma}: must be in [0, 1]"
+        )));
     }
     let (x, w) = crate::geometry::sh::gauss_legendre(32);
     let nphi = 64;
@@ -287,7 +300,9 @@ fn direction_warp(radius: &dyn Fn(&Point) -> f64, gamma: f64) -> Result<impl Fn(
         axes[k] = (5.0 * eig.eigenvalues[k].max(0.0) / vol).sqrt();
     }
     let gm = (axes[0] * axes[1] * axes[2]).cbrt();
-    let d = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::from_fn(|k, _| (axes[k] / gm).powf(gamma)));
+    let d = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::from_fn(|k, _| {
+        (axes[k] / gm).powf(gamma)
+    }));
     let a = eig.eigenvectors * d * eig.eigenvectors.transpose();
     Ok(move |u: &Point| {
         let v = a * nalgebra::Vector3::new(u[0], u[1], u[2]);
@@ -354,7 +369,11 @@ pub fn mesh_star_surface(
 pub fn ray_cast(surface: &SurfaceMesh, o: &Point, u: &Point) -> f64 {
     let mut best = f64::NAN;
     for t in &surface.triangles {
-        let (a, b, c) = (&surface.points[t[0]], &surface.points[t[1]], &surface.points[t[2]]);
+        let (a, b, c) = (
+            &surface.points[t[0]],
+            &surface.points[t[1]],
+            &surface.points[t[2]],
+        );
         let e1 = sub(b, a);
         let e2 = sub(c, a);
         let pv = cross(u, &e2);
@@ -375,7 +394,7 @@ pub fn ray_cast(surface: &SurfaceMesh, o: &Point, u: &Point) -> f64 {
             continue;
         }
         let dist = dot(&e2, &qv) * inv;
-        if dist > 0.0 && !(dist <= best) {
+        if dist > 0.0 && (best.is_nan() || dist > best) {
             best = dist;
         }
     }
@@ -405,10 +424,16 @@ fn mesh_impl(
     reference_volume: f64,
 ) -> Result<(TetMesh, MeshQuality)> {
     if !(opts.h.is_finite() && opts.h > 0.0) {
-        return Err(Error::Model(format!("mesher: `h` = {}: must be a finite length > 0 [m]", opts.h)));
+        return Err(Error::Model(format!(
+            "mesher: `h` = {}: must be a finite length > 0 [m]",
+            opts.h
+        )));
     }
     if !(opts.grading.is_finite() && opts.grading >= 1.0) {
-        return Err(Error::Model(format!("mesher: `grading` = {}: must be a finite number >= 1", opts.grading)));
+        return Err(Error::Model(format!(
+            "mesher: `grading` = {}: must be a finite number >= 1",
+            opts.grading
+        )));
     }
     // Mean radius from a coarse sampling.
     let probe = icosphere(2);
@@ -435,7 +460,10 @@ fn mesh_impl(
         let dn = norm(&d);
         let q = rp.size / opts.h;
         if !(dn > 0.0 && dn.is_finite()) {
-            return Err(Error::Model(format!("mesher: refinement[{i}].point = {:?} is at the centre", rp.point)));
+            return Err(Error::Model(format!(
+                "mesher: refinement[{i}].point = {:?} is at the centre",
+                rp.point
+            )));
         }
         if !(q.is_finite() && (0.25..=1.0).contains(&q)) {
             return Err(Error::Model(format!(
@@ -446,7 +474,10 @@ fn mesh_impl(
             )));
         }
         if !(rp.radius.is_finite() && rp.radius > 0.0) {
-            return Err(Error::Model(format!("mesher: refinement[{i}].radius = {}: must be > 0 [m]", rp.radius)));
+            return Err(Error::Model(format!(
+                "mesher: refinement[{i}].radius = {}: must be > 0 [m]",
+                rp.radius
+            )));
         }
         let p = normalize(&d);
         let psi1 = (3.0 * rp.radius / radius(&p)).min(1.5);
@@ -487,7 +518,11 @@ fn mesh_impl(
                 )));
             }
             let id = offset[j] + v;
-            points[id] = [centre[0] + s * r * u[0], centre[1] + s * r * u[1], centre[2] + s * r * u[2]];
+            points[id] = [
+                centre[0] + s * r * u[0],
+                centre[1] + s * r * u[1],
+                centre[2] + s * r * u[2],
+            ];
             let d0 = hier.dirs[v];
             reference[id] = [s * d0[0], s * d0[1], s * d0[2]];
         }
@@ -499,7 +534,14 @@ fn mesh_impl(
         let (oo, oi) = (offset[j], offset[j + 1]);
         if ko == ki {
             for t in &hier.tris[ko] {
-                let p = [oi + t[0], oi + t[1], oi + t[2], oo + t[0], oo + t[1], oo + t[2]];
+                let p = [
+                    oi + t[0],
+                    oi + t[1],
+                    oi + t[2],
+                    oo + t[0],
+                    oo + t[1],
+                    oo + t[2],
+                ];
                 split_prism(&p, &mut tets);
             }
         } else {
@@ -517,7 +559,9 @@ fn mesh_impl(
                     norm(&sub(&points[b], &points[mca])),
                     norm(&sub(&points[c], &points[mab])),
                 ];
-                let rot = (0..3).min_by(|&x, &y| diag[x].total_cmp(&diag[y])).unwrap_or(0);
+                let rot = (0..3)
+                    .min_by(|&x, &y| diag[x].total_cmp(&diag[y]))
+                    .unwrap_or(0);
                 let corners = [a, b, c];
                 let mids = [mab, mbc, mca];
                 let x = corners[rot];
@@ -539,7 +583,12 @@ fn mesh_impl(
     }
     // Orient on the reference sphere, then check the mapped mesh.
     for t in &mut tets {
-        let v = tet_volume(&reference[t[0]], &reference[t[1]], &reference[t[2]], &reference[t[3]]);
+        let v = tet_volume(
+            &reference[t[0]],
+            &reference[t[1]],
+            &reference[t[2]],
+            &reference[t[3]],
+        );
         if v < 0.0 {
             t.swap(2, 3);
         }
@@ -561,9 +610,15 @@ fn mesh_impl(
         )));
     }
     let o = offset[0];
-    let triangles: Vec<[usize; 3]> = hier.tris[k_surf].iter().map(|t| [o + t[0], o + t[1], o + t[2]]).collect();
+    let triangles: Vec<[usize; 3]> = hier.tris[k_surf]
+        .iter()
+        .map(|t| [o + t[0], o + t[1], o + t[2]])
+        .collect();
     let mut node_sets = BTreeMap::new();
-    node_sets.insert("surface".to_string(), (o..o + Hierarchy::nverts(k_surf)).collect());
+    node_sets.insert(
+        "surface".to_string(),
+        (o..o + Hierarchy::nverts(k_surf)).collect(),
+    );
     let mesh = TetMesh {
         points,
         tet_tags: vec![1; tets.len()],
