@@ -57,8 +57,8 @@ fn one_mm_sphere() {
         (q.reference_volume / exact - 1.0).abs() < 1e-12,
         "quadrature of a constant radius"
     );
-    // Documented quality: minimum dihedral angle above 30 degrees (measured 36.7).
-    assert!(q.min_dihedral_deg > 30.0, "{}", q.min_dihedral_deg);
+    // Documented quality: measured 36.7 degrees; the bound guards against regressions.
+    assert!(q.min_dihedral_deg > 35.0, "{}", q.min_dihedral_deg);
     // Documented size: 7,760 tets for the default grading.
     assert!((5_000..10_000).contains(&q.tets), "{}", q.tets);
     // Mass centre at the centre (central symmetry of the layout), to rounding.
@@ -85,8 +85,8 @@ fn ellipsoid_2_6_by_1_3_by_0_65_mm() {
         let f = (p[0] / a).powi(2) + (p[1] / b).powi(2) + (p[2] / c).powi(2);
         assert!((f - 1.0).abs() < 1e-12);
     }
-    // Documented quality: minimum dihedral angle above 10 degrees.
-    assert!(q.min_dihedral_deg > 10.0, "{}", q.min_dihedral_deg);
+    // Documented quality: measured 13.0 degrees (brief's aim: 10); regression guard 12.5.
+    assert!(q.min_dihedral_deg > 12.5, "{}", q.min_dihedral_deg);
 }
 
 #[test]
@@ -103,7 +103,8 @@ fn five_synthetic_grains() {
         // Reference volume from the mesher's quadrature agrees with the SH volume (exact rule).
         assert!((q.reference_volume / g.volume() - 1.0).abs() < 1e-10);
         assert!(q.volume_error.abs() < 0.01);
-        assert!(q.min_dihedral_deg > 10.0);
+        // Measured 16.7-20.5 degrees over seeds 1-5; regression guard 15.
+        assert!(q.min_dihedral_deg > 15.0);
     }
 }
 
@@ -170,7 +171,8 @@ fn contact_pole_refinement_moves_nodes_to_the_poles() {
         println!("edge at pole: {fine:e} (plain {coarse:e})");
         assert!(fine < 0.5 * h && coarse > 0.7 * h);
     }
-    assert!(q.min_dihedral_deg > 10.0);
+    // Measured 18.6 degrees; regression guard 17.
+    assert!(q.min_dihedral_deg > 17.0);
 }
 
 #[test]

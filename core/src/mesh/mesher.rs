@@ -39,9 +39,12 @@
 //! | --- | --- | --- | --- | --- |
 //! | 1 mm sphere | 0.075 mm | 7,760 | 36.7° | -0.86 % |
 //! | 1 mm sphere, both poles refined to h/3 (0.1 mm) | 0.075 mm | 7,760 | 18.6° | -0.95 % |
-//! | ellipsoid 2.6 x 1.3 x 0.65 mm | 0.075 mm | 15,440 | 12.3° | -0.94 % |
-//! | 5 synthetic grains (default spectrum) | 0.045 mm | 29,200 | 16.1-17.0° | -0.25 % |
+//! | ellipsoid 2.6 x 1.3 x 0.65 mm | 0.075 mm | 15,440 | 13.0° | -0.94 % |
+//! | 5 synthetic grains (default spectrum, seeds 1-5) | 0.045 mm | 29,200 | 16.7-20.5° | -0.25 % |
 //!
+//! After the layout, a quality-guarded Laplacian smoothing (interior nodes, and surface nodes
+//! sliding on the surface; nodes inside refinement cones stay put) moves only nodes next to
+//! tets with a dihedral angle below 35° and only when the worst of their tets improves.
 //! The volume error is that of the polyhedral surface (nodes lie on the true surface).
 //! The regular layout is a known bias for crack paths (CRATES.md); use gmsh meshes when this
 //! matters.
@@ -610,6 +613,38 @@ fn mesh_impl(
         )));
     }
     let o = offset[0];
+    let mut on_surface = vec![false; nnodes];
+    for f in on_surface.iter_mut().skip(o) {
+        *f = true;
+    }
+    // Smoothing would undo the r-refinement: freeze every node inside a refinement cone.
+    let frozen: Vec<bool> = points
+        .iter()
+        .map(|x| {
+            let u = normalize(&sub(x, &centre));
+            refs.iter()
+                .any(|(p, _, psi1)| dot(&u, p).clamp(-1.0, 1.0).acos() < *psi1)
+        })
+        .collect();
+    let project = |x: &Point| -> Option<Point> {
+        let u = normalize(&sub(x, &centre));
+        let r = radius(&u);
+        (r.is_finite() && r > 0.0).then(|| {
+            [
+                centre[0] + r * u[0],
+                centre[1] + r * u[1],
+                centre[2] + r * u[2],
+            ]
+        })
+    };
+    smooth(
+        &mut points,
+        &tets,
+        &on_surface,
+        &frozen,
+        &project,
+        SMOOTHING_SWEEPS,
+    );
     let triangles: Vec<[usize; 3]> = hier.tris[k_surf]
         .iter()
         .map(|t| [o + t[0], o + t[1], o + t[2]])
@@ -630,6 +665,135 @@ fn mesh_impl(
     };
     let q = mesh_quality(&mesh, reference_volume);
     Ok((mesh, q))
+}
+
+/// Sweeps of quality-guarded smoothing of the interior nodes.
+const SMOOTHING_SWEEPS: usize = 6;
+
+/// Quality of a tet for smoothing: the smallest sine of its dihedral angles (penalises both
+/// small and near-flat angles); non-positive volume gives -1.
+fn smoothing_quality(x: &[Point; 4]) -> f64 {
+    if tet_volume(&x[0], &x[1], &x[2], &x[3]) <= 0.0 {
+        return -1.0;
+    }
+    // Outward face normals; the sine of the dihedral angle between faces i and j is
+    // |n_i × n_j| for unit normals (no trigonometric calls).
+    const FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
+    let mut n = [[0.0; 3]; 4];
+    for (k, f) in FACES.iter().enumerate() {
+        let c = cross(&sub(&x[f[1]], &x[f[0]]), &sub(&x[f[2]], &x[f[0]]));
+        let l = norm(&c);
+        n[k] = [c[0] / l, c[1] / l, c[2] / l];
+    }
+    let mut q = f64::INFINITY;
+    for i in 0..4 {
+        for j in (i + 1)..4 {
+            q = q.min(norm(&cross(&n[i], &n[j])));
+        }
+    }
+    q
+}
+
+/// Nodes whose worst tet has a smallest dihedral sine above this are left alone (sin 35°).
+const SMOOTHING_SKIP: f64 = 0.574;
+
+/// Quality-guarded Laplacian smoothing (Gauss-Seidel over nodes in id order, so it is
+/// deterministic): each node next to a poor tet tries the centroid of its edge neighbours
+/// and the halfway point, and moves only if the worst [`smoothing_quality`] of its tets
+/// improves. Surface nodes use their surface neighbours only and are projected back onto the
+/// surface radially (`project`), so they stay on it. Every accepted move keeps all tets
+/// positive. `frozen` nodes never move.
+fn smooth(
+    points: &mut [Point],
+    tets: &[[usize; 4]],
+    on_surface: &[bool],
+    frozen: &[bool],
+    project: &dyn Fn(&Point) -> Option<Point>,
+    sweeps: usize,
+) {
+    let n = points.len();
+    // Node -> tets (CSR).
+    let mut start = vec![0usize; n + 1];
+    for t in tets {
+        for &v in t {
+            start[v + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut adj = vec![0usize; start[n]];
+    for (ti, t) in tets.iter().enumerate() {
+        for &v in t {
+            adj[fill[v]] = ti;
+            fill[v] += 1;
+        }
+    }
+    let worst = |points: &[Point], v: usize| -> f64 {
+        adj[start[v]..start[v + 1]]
+            .iter()
+            .map(|&ti| {
+                let t = tets[ti];
+                smoothing_quality(&[points[t[0]], points[t[1]], points[t[2]], points[t[3]]])
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    for _ in 0..sweeps {
+        let mut moved = false;
+        for v in 0..n {
+            if frozen[v] || start[v] == start[v + 1] {
+                continue;
+            }
+            let q0 = worst(points, v);
+            if q0 > SMOOTHING_SKIP {
+                continue;
+            }
+            // Centroid of the distinct edge neighbours (each tet contributes its 3 others;
+            // repeats weight neighbours by shared tets, which is fine for a target point).
+            let mut c = [0.0; 3];
+            let mut cnt = 0.0;
+            for &ti in &adj[start[v]..start[v + 1]] {
+                for &w in &tets[ti] {
+                    if w != v && (!on_surface[v] || on_surface[w]) {
+                        for k in 0..3 {
+                            c[k] += points[w][k];
+                        }
+                        cnt += 1.0;
+                    }
+                }
+            }
+            if cnt == 0.0 {
+                continue;
+            }
+            let c = [c[0] / cnt, c[1] / cnt, c[2] / cnt];
+            let old = points[v];
+            let mut best = (q0, old);
+            for f in [1.0, 0.5] {
+                let mut x = [
+                    old[0] + f * (c[0] - old[0]),
+                    old[1] + f * (c[1] - old[1]),
+                    old[2] + f * (c[2] - old[2]),
+                ];
+                if on_surface[v] {
+                    match project(&x) {
+                        Some(p) => x = p,
+                        None => continue,
+                    }
+                }
+                points[v] = x;
+                let q = worst(points, v);
+                if q > best.0 + 1e-12 {
+                    best = (q, points[v]);
+                }
+            }
+            points[v] = best.1;
+            moved |= best.1 != old;
+        }
+        if !moved {
+            break;
+        }
+    }
 }
 
 /// Split the prism `p` (inner triangle `p[0..3]`, outer `p[3..6]`, `p[i+3]` above `p[i]`)
