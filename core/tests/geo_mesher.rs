@@ -181,6 +181,9 @@ fn bad_input_is_an_error() {
     for h in [0.0, -1.0, f64::NAN] {
         assert!(mesh_star_shaped([0.0; 3], &r, &MesherOptions::new(h)).is_err());
     }
+    // An element size needing more than 7 icosphere levels is refused, not silently capped.
+    let e = mesh_star_shaped([0.0; 3], &r, &MesherOptions::new(1e-7)).unwrap_err();
+    assert!(e.to_string().contains("too small"), "{e}");
     let mut o = MesherOptions::new(0.1e-3);
     o.grading = 0.5;
     assert!(mesh_star_shaped([0.0; 3], &r, &o)

@@ -19,9 +19,23 @@ fn check_len(field: &str, v: f64) -> Result<()> {
     }
 }
 
+/// Largest accepted subdivision level (1,310,720 triangles).
+pub const MAX_SUBDIVISIONS: u32 = 8;
+
+fn check_level(subdivisions: u32) -> Result<()> {
+    if subdivisions <= MAX_SUBDIVISIONS {
+        Ok(())
+    } else {
+        Err(Error::Model(format!(
+            "`subdivisions` = {subdivisions}: at most {MAX_SUBDIVISIONS} (20*4^k triangles)"
+        )))
+    }
+}
+
 /// Sphere of diameter `diameter` [m] about the origin, `20*4^subdivisions` triangles.
 pub fn sphere_surface(diameter: f64, subdivisions: u32) -> Result<SurfaceMesh> {
     check_len("diameter", diameter)?;
+    check_level(subdivisions)?;
     let mut m = icosphere(subdivisions);
     let r = diameter / 2.0;
     for p in &mut m.points {
@@ -39,6 +53,7 @@ pub fn ellipsoid_surface(dims: [f64; 3], subdivisions: u32) -> Result<SurfaceMes
     for (f, v) in ["dims[0]", "dims[1]", "dims[2]"].iter().zip(dims) {
         check_len(f, v)?;
     }
+    check_level(subdivisions)?;
     let mut m = icosphere(subdivisions);
     for p in &mut m.points {
         for k in 0..3 {
@@ -50,6 +65,7 @@ pub fn ellipsoid_surface(dims: [f64; 3], subdivisions: u32) -> Result<SurfaceMes
 
 /// SH grain from a coefficient file (format in [`super::sh`]).
 pub fn sh_file_surface(path: &Path, subdivisions: u32) -> Result<SurfaceMesh> {
+    check_level(subdivisions)?;
     let sh = ShSurface::read(path)?;
     let rmin = sh.min_radius(subdivisions.max(4));
     if rmin <= 0.0 {
@@ -68,5 +84,6 @@ pub fn synthetic_surface(
     spec: &SyntheticSpectrum,
     subdivisions: u32,
 ) -> Result<SurfaceMesh> {
+    check_level(subdivisions)?;
     Ok(synthetic_grain(seed, spec)?.surface_mesh(subdivisions))
 }

@@ -24,6 +24,17 @@
 //! mapped mesh is then checked: a non-positive tet is an error, never silently flipped.
 //! Element size grows inwards by `grading` (size at the centre / size at the surface).
 //!
+//! # Directions for elongated bodies
+//! Icosphere directions mapped radially onto an elongated body give stretched surface
+//! triangles and lose volume at its sharp ends. The mesher therefore uses the directions
+//! `normalize(A u)` of the icosphere directions `u`, with `A = Q diag(a, b, c)^γ Qᵀ` built
+//! from the body's equivalent ellipsoid (same second moment about the centre, computed by
+//! quadrature of the radius function) normalised to unit determinant; `γ = stretch`
+//! (default 0.75). For an ellipsoid, `γ = 1` reproduces the affine image of the icosphere;
+//! the default trades that (best volume) against triangle shape (a scan of `γ` in 0.4..0.9
+//! on the 2.6 x 1.3 x 0.65 mm ellipsoid gave the largest minimum dihedral angles, 13.0-13.3°,
+//! at 0.5-0.75, with the volume error falling below 1 % from 0.7 on). A sphere is unaffected.
+//!
 //! # Local refinement (contact poles)
 //! Refinement points move nodes rather than add them (r-refinement): around each point's
 //! direction `p` the angle `ψ` from `p` is remapped by `ψ -> ψ (q + (1 - q) w(ψ/ψ_1))`, with
@@ -46,8 +57,8 @@
 //! sliding on the surface; nodes inside refinement cones stay put) moves only nodes next to
 //! tets with a dihedral angle below 35° and only when the worst of their tets improves.
 //! The volume error is that of the polyhedral surface (nodes lie on the true surface).
-//! The regular layout is a known bias for crack paths (CRATES.md); use gmsh meshes when this
-//! matters.
+//! The regular layout may bias crack paths (cracks prefer the radial prism faces); compare
+//! with an unstructured (e.g. gmsh) mesh when crack patterns matter.
 
 #![allow(clippy::needless_range_loop)]
 
@@ -230,10 +241,19 @@ fn edge_angle(k: usize) -> f64 {
     1.107_148_7 / 2f64.powi(k as i32)
 }
 
+/// Icosphere level of the surface for mean radius `rbar` and size `h` [m] (surface edge
+/// `≈ 1.1 rbar / 2^k ≈ h`).
+fn surface_level(rbar: f64, h: f64) -> usize {
+    (1.1 * rbar / h).log2().round().max(0.0) as usize
+}
+
+/// Largest surface level (327,680 surface triangles).
+const MAX_LEVEL: usize = 7;
+
 /// Shells `(s, level)` from the surface (s = 1) inwards; the last one is the core icosahedron.
 fn plan_shells(rbar: f64, opts: &MesherOptions) -> Vec<(f64, usize)> {
     let h_at = |s: f64| opts.h * (1.0 + (opts.grading - 1.0) * (1.0 - s));
-    let k_surf = ((1.1 * rbar / opts.h).log2().round().max(0.0) as usize).min(7);
+    let k_surf = surface_level(rbar, opts.h);
     let mut shells = vec![(1.0, k_surf)];
     let (mut s, mut k) = (1.0f64, k_surf);
     // Layer thickness / tangential edge, and the coarse-edge / size ratio that triggers a
@@ -451,6 +471,13 @@ fn mesh_impl(
         r3 += r * r * r;
     }
     let rbar = (r3 / probe.points.len() as f64).cbrt();
+    if surface_level(rbar, opts.h) > MAX_LEVEL {
+        return Err(Error::Model(format!(
+            "mesher: `h` = {} m is too small for a body of mean radius {rbar:e} m: it would need more than {} surface triangles",
+            opts.h,
+            20 * 4usize.pow(MAX_LEVEL as u32)
+        )));
+    }
     let warp = direction_warp(radius, opts.stretch)?;
     let shells = plan_shells(rbar, opts);
     log::debug!("mesher shells (s, level): {shells:?}");
