@@ -176,6 +176,18 @@ fn contact_pole_refinement_moves_nodes_to_the_poles() {
 }
 
 #[test]
+fn options_from_toml() {
+    // Only `h` is required; the rest default (documented values), unknown fields are refused.
+    let o: MesherOptions = toml::from_str("h = 7.5e-5").unwrap();
+    assert_eq!(o, MesherOptions::new(7.5e-5));
+    assert_eq!((o.grading, o.stretch), (1.5, 0.75));
+    let e = toml::from_str::<MesherOptions>("h = 7.5e-5\ngradin = 2.0")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gradin"), "{e}");
+}
+
+#[test]
 fn bad_input_is_an_error() {
     let r = |_u: &[f64; 3]| 0.5e-3;
     for h in [0.0, -1.0, f64::NAN] {

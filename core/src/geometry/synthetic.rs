@@ -29,8 +29,9 @@ use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
 /// Target shape statistics of a synthetic grain.
+/// In a config every field is optional and defaults to [`SyntheticSpectrum::default`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct SyntheticSpectrum {
     /// Diameter of the sphere with the volume of the ellipsoidal base [m].
     pub equivalent_diameter: f64,

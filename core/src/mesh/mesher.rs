@@ -88,12 +88,23 @@ pub struct MesherOptions {
     pub h: f64,
     /// Element size at the centre divided by `h` (>= 1; 1 = uniform). The default 1.5 gives
     /// 7,760 tets for a 1 mm sphere at h = 0.075 mm (gmsh: 6,041); 1.0 gives 12,560.
+    #[serde(default = "default_grading")]
     pub grading: f64,
     /// Local refinement around contact poles.
+    #[serde(default)]
     pub refinement: Vec<RefinementPoint>,
     /// Exponent `γ` of the direction stretch (0 = icosphere directions, 1 = directions of the
     /// equivalent ellipsoid's affine map; see the module docs).
+    #[serde(default = "default_stretch")]
     pub stretch: f64,
+}
+
+fn default_grading() -> f64 {
+    1.5
+}
+
+fn default_stretch() -> f64 {
+    0.75
 }
 
 impl MesherOptions {
@@ -101,9 +112,9 @@ impl MesherOptions {
     pub fn new(h: f64) -> Self {
         MesherOptions {
             h,
-            grading: 1.5,
+            grading: default_grading(),
             refinement: Vec::new(),
-            stretch: 0.75,
+            stretch: default_stretch(),
         }
     }
 }
