@@ -85,7 +85,7 @@ fn ellipsoid_2_6_by_1_3_by_0_65_mm() {
         let f = (p[0] / a).powi(2) + (p[1] / b).powi(2) + (p[2] / c).powi(2);
         assert!((f - 1.0).abs() < 1e-12);
     }
-    // Documented quality: measured 13.0 degrees (brief's aim: 10); regression guard 12.5.
+    // Documented quality: measured 15.1 degrees (brief's aim: 10); regression guard 12.5.
     assert!(q.min_dihedral_deg > 12.5, "{}", q.min_dihedral_deg);
 }
 
@@ -103,7 +103,7 @@ fn five_synthetic_grains() {
         // Reference volume from the mesher's quadrature agrees with the SH volume (exact rule).
         assert!((q.reference_volume / g.volume() - 1.0).abs() < 1e-10);
         assert!(q.volume_error.abs() < 0.01);
-        // Measured 16.7-20.5 degrees over seeds 1-5; regression guard 15.
+        // Measured 17.0-20.2 degrees over seeds 1-5; regression guard 15.
         assert!(q.min_dihedral_deg > 15.0);
     }
 }

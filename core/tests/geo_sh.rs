@@ -175,6 +175,16 @@ fn synthetic_grain_hits_its_target_spectrum() {
         assert!((d[15] / d[10] - 1.5f64.powf(-spec.beta_roughness)).abs() < 1e-8);
         // Equivalent diameter: the perturbation keeps the volume within 2 % of the base's
         // (the degree >= 3 terms are a few % of D_0 and enter the volume at second order).
+        // Elongation and flatness measured on the surface (principal dimensions) are calibrated
+        // to the targets to 0.002 (module docs); measured here on the same level-4 surface.
+        let props = fdem_core::geometry::measures::surface_mass_properties(&surf);
+        let f = fdem_core::geometry::measures::principal_frame(&props, &surf.points);
+        let (ei, fi) = (
+            f.dimensions[1] / f.dimensions[0],
+            f.dimensions[2] / f.dimensions[1],
+        );
+        println!("seed {seed}: elongation {ei:.5}, flatness {fi:.5}");
+        assert!((ei - spec.elongation).abs() < 2e-3 && (fi - spec.flatness).abs() < 2e-3);
         let deq = (6.0 * g.volume() / PI).cbrt();
         assert!((deq / spec.equivalent_diameter - 1.0).abs() < 0.02, "{deq}");
     }

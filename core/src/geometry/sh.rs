@@ -452,6 +452,42 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     (x, w)
 }
 
+/// Orthogonal projection of a radius function `radius(u)` [m] of the unit direction onto the
+/// real SH basis to `degree`: `a_n^m = ∮ r Y_n^m dΩ`, by a Gauss-Legendre (`nq` nodes in
+/// `cos θ`) × uniform (`2 nq` azimuths) product rule, exact for band-limited `r` of degree
+/// below `nq` and spectrally accurate for smooth ones. `nq` must exceed `degree`.
+pub fn project_sh(
+    radius: &dyn Fn(&Point) -> f64,
+    degree: usize,
+    nq: usize,
+    centre: Point,
+) -> ShSurface {
+    let nq = nq.max(degree + 1);
+    let (x, w) = gauss_legendre(nq);
+    let nphi = 2 * nq;
+    let mut coeffs = vec![0.0; coefficient_count(degree)];
+    let mut s = Vec::new();
+    let mut b = Vec::new();
+    let dphi = 2.0 * PI / nphi as f64;
+    for (xi, wi) in x.iter().zip(&w) {
+        let st = (1.0 - xi * xi).max(0.0).sqrt();
+        for k in 0..nphi {
+            let phi = dphi * k as f64;
+            let u = [st * phi.cos(), st * phi.sin(), *xi];
+            let r = radius(&u) * wi * dphi;
+            real_basis(degree, &u, &mut s, &mut b);
+            for (c, y) in coeffs.iter_mut().zip(&b) {
+                *c += r * y;
+            }
+        }
+    }
+    ShSurface {
+        centre,
+        degree,
+        coeffs,
+    }
+}
+
 /// Least-squares fit of a star-shaped point cloud about `centre` [m] to degree `degree`:
 /// each point gives its direction and radius `|x - centre|`, and the coefficients minimise
 /// the sum of squared radial residuals (Householder QR of the design matrix, no normal

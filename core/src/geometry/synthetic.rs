@@ -4,7 +4,7 @@
 //! 1. **Base**: an ellipsoid with semi-axes `a >= b >= c` along x, y, z, with
 //!    `b/a = elongation` (I/L), `c/b = flatness` (S/I) and equivalent-volume diameter
 //!    `2 (abc)^(1/3) = equivalent_diameter`, projected on the SH basis to the target degree
-//!    (least squares over the 2,562 directions of a level-4 icosphere). An ellipsoidal base
+//!    (quadrature projection, [`project_sh`]). An ellipsoidal base
 //!    is used rather than a bare degree-2 term because a strongly elongated degree-2 shape
 //!    `r = R0 + uᵀQu` is dented (concave) at its flat faces, which sand grains are not; the
 //!    ellipsoid's higher even degrees keep the faces convex.
@@ -19,12 +19,19 @@
 //!    base alone already exceeds the target it is scaled down). Odd degrees, absent from the
 //!    centrally symmetric ellipsoid, are purely random.
 //!
+//! 4. **Calibration**: the perturbation changes the extents by a few % of the radius, so the
+//!    elongation and flatness measured from the principal dimensions of the grain (on its
+//!    level-4 icosphere surface, as [`super::measures::principal_frame`]) are driven to the
+//!    targets by adjusting the base's `b/a` and `c/b` (secant steps, same random draws, at most
+//!    10 rounds, to 0.002; the best round is kept), and the grain is scaled to the volume of
+//!    the equivalent sphere.
+//!
 //! The result must be star-shaped: a grain whose radius is not positive everywhere (checked
 //! on a level-5 icosphere) is an error.
 
-use super::icosphere::icosphere;
+use super::measures::{principal_frame, surface_mass_properties};
 use super::rng::SplitMix64;
-use super::sh::{coefficient_count, fit_sh, index, ShSurface};
+use super::sh::{coefficient_count, index, project_sh, ShSurface};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -99,13 +106,10 @@ impl SyntheticSpectrum {
         Ok(())
     }
 
-    /// Semi-axes `(a, b, c)` [m] of the ellipsoidal base.
+    /// Semi-axes `(a, b, c)` [m] of the uncalibrated ellipsoidal base (`b/a = elongation`,
+    /// `c/b = flatness`, volume of the equivalent sphere).
     pub fn semi_axes(&self) -> [f64; 3] {
-        // a * (e) * (e f) * a^2 = (d/2)^3
-        let e = self.elongation;
-        let f = self.flatness;
-        let a = (self.equivalent_diameter / 2.0) / (e * e * f).powf(1.0 / 3.0);
-        [a, a * e, a * e * f]
+        axes_for(self.equivalent_diameter, self.elongation, self.flatness)
     }
 
     /// Target descriptors `D_n` [m] for `n >= 3` given the base's `D_0` and `D_2`
@@ -125,27 +129,106 @@ impl SyntheticSpectrum {
     }
 }
 
-/// SH projection (to `degree`) of the ellipsoid with semi-axes `axes` [m] along x, y, z.
-pub fn ellipsoid_sh(axes: [f64; 3], degree: usize) -> Result<ShSurface> {
-    let ico = icosphere(4);
-    let pts: Vec<_> = ico
-        .points
-        .iter()
-        .map(|u| {
-            let r = 1.0
-                / ((u[0] / axes[0]).powi(2) + (u[1] / axes[1]).powi(2) + (u[2] / axes[2]).powi(2))
-                    .sqrt();
-            [r * u[0], r * u[1], r * u[2]]
-        })
-        .collect();
-    Ok(fit_sh(&pts, &[0.0; 3], degree)?.0)
+/// SH projection (to `degree`) of the ellipsoid with semi-axes `axes` [m] along x, y, z
+/// (quadrature projection, [`project_sh`] with 64 nodes: the series of this smooth function
+/// is resolved far beyond degree 40).
+pub fn ellipsoid_sh(axes: [f64; 3], degree: usize) -> ShSurface {
+    let r = |u: &[f64; 3]| {
+        1.0 / ((u[0] / axes[0]).powi(2) + (u[1] / axes[1]).powi(2) + (u[2] / axes[2]).powi(2))
+            .sqrt()
+    };
+    project_sh(&r, degree, 64, [0.0; 3])
 }
 
 /// A synthetic grain centred at the origin from `seed` and `spec` (construction in the
 /// module docs). The same seed and spectrum give the same grain on every machine.
 pub fn synthetic_grain(seed: u64, spec: &SyntheticSpectrum) -> Result<ShSurface> {
     spec.check()?;
-    let base = ellipsoid_sh(spec.semi_axes(), spec.degree)?;
+    // Calibrate x = (b/a, c/b) of the base so the measured (I/L, S/I) hit the targets:
+    // per-component secant steps (ratio steps while no slope is known), keeping the best.
+    let target = [spec.elongation, spec.flatness];
+    let mut x = target;
+    let mut prev: Option<([f64; 2], [f64; 2])> = None;
+    let mut best: Option<(f64, ShSurface)> = None;
+    for _ in 0..CALIBRATION_ROUNDS {
+        let grain =
+            perturbed_ellipsoid(seed, spec, axes_for(spec.equivalent_diameter, x[0], x[1]))?;
+        let y = measured_shape(&grain);
+        let err = (y[0] - target[0]).abs().max((y[1] - target[1]).abs());
+        let done = err < CALIBRATION_TOL;
+        if best.as_ref().is_none_or(|b| err < b.0) {
+            best = Some((err, grain));
+        }
+        if done {
+            break;
+        }
+        let mut next = x;
+        for k in 0..2 {
+            let slope = prev.map(|(px, py)| (y[k] - py[k]) / (x[k] - px[k]));
+            next[k] = match slope {
+                Some(sl) if sl.is_finite() && (0.2..=5.0).contains(&sl) => {
+                    x[k] + (target[k] - y[k]) / sl
+                }
+                _ => x[k] * target[k] / y[k],
+            };
+            next[k] = next[k].clamp(0.5 * target[k], (2.0 * target[k]).min(1.5));
+        }
+        prev = Some((x, y));
+        x = next;
+    }
+    let mut grain = match best {
+        Some((_, g)) => g,
+        None => {
+            return Err(Error::Model(
+                "synthetic grain: no calibration round ran".to_string(),
+            ))
+        }
+    };
+    // Scale to the volume of the equivalent sphere (all D_n scale alike, so the spectrum
+    // keeps its shape and its relation to D_0 and D_2).
+    let v_target = std::f64::consts::PI * spec.equivalent_diameter.powi(3) / 6.0;
+    let v = grain.volume();
+    if !(v.is_finite() && v > 0.0) {
+        return Err(Error::Model(format!(
+            "synthetic grain (seed {seed}): volume {v:e} m^3 is not positive"
+        )));
+    }
+    let k = (v_target / v).cbrt();
+    for c in &mut grain.coeffs {
+        *c *= k;
+    }
+    let rmin = grain.min_radius(5);
+    if rmin <= 0.0 {
+        return Err(Error::Model(format!(
+            "synthetic grain (seed {seed}) is not star-shaped: radius {rmin:e} m <= 0 in some direction; lower the amplitudes (min_d2_ratio, betas)"
+        )));
+    }
+    Ok(grain)
+}
+
+/// Rounds of the elongation/flatness calibration.
+const CALIBRATION_ROUNDS: usize = 10;
+
+/// Measured `(I/L, S/I)` of a grain from the principal dimensions of its level-4 surface.
+fn measured_shape(grain: &ShSurface) -> [f64; 2] {
+    let surf = grain.surface_mesh(4);
+    let props = surface_mass_properties(&surf);
+    let d = principal_frame(&props, &surf.points).dimensions;
+    [d[1] / d[0], d[2] / d[1]]
+}
+/// Accepted error of the measured elongation and flatness.
+const CALIBRATION_TOL: f64 = 2e-3;
+
+/// Semi-axes `(a, b, c)` [m] with `b/a = e`, `c/b = f` and `2 (abc)^(1/3) = d`.
+fn axes_for(d: f64, e: f64, f: f64) -> [f64; 3] {
+    let a = (d / 2.0) / (e * e * f).cbrt();
+    [a, a * e, a * e * f]
+}
+
+/// Steps 1-3 of the module docs for the base ellipsoid `axes` [m]. Every degree draws its
+/// random vector whether it uses it or not, so the draws do not depend on `axes`.
+fn perturbed_ellipsoid(seed: u64, spec: &SyntheticSpectrum, axes: [f64; 3]) -> Result<ShSurface> {
+    let base = ellipsoid_sh(axes, spec.degree);
     let bd = base.descriptors();
     let target = spec.target_descriptors(bd[0], bd[2]);
     let mut rng = SplitMix64::new(seed);
@@ -156,13 +239,19 @@ pub fn synthetic_grain(seed: u64, spec: &SyntheticSpectrum) -> Result<ShSurface>
     for n in 3..=spec.degree {
         let lo = index(n, -(n as isize));
         let hi = index(n, n as isize);
-        let e: Vec<f64> = base.coeffs[lo..=hi].to_vec();
-        let en = e.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let mut w: Vec<f64> = (lo..=hi).map(|_| rng.normal()).collect();
+        let mut e: Vec<f64> = base.coeffs[lo..=hi].to_vec();
+        let mut en = e.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if en < 1e-12 * bd[0] {
+            // Odd degrees of the centrally symmetric base are zero up to quadrature rounding;
+            // orthogonalising against that noise would make the phases depend on it.
+            e.iter_mut().for_each(|v| *v = 0.0);
+            en = 0.0;
+        }
         let t = target[n];
         let block: Vec<f64> = if en >= t {
             e.iter().map(|v| v * t / en).collect()
         } else {
-            let mut w: Vec<f64> = (lo..=hi).map(|_| rng.normal()).collect();
             if en > 0.0 {
                 let proj = w.iter().zip(&e).map(|(a, b)| a * b).sum::<f64>() / (en * en);
                 for (wi, ei) in w.iter_mut().zip(&e) {
@@ -175,16 +264,9 @@ pub fn synthetic_grain(seed: u64, spec: &SyntheticSpectrum) -> Result<ShSurface>
         };
         coeffs[lo..=hi].copy_from_slice(&block);
     }
-    let grain = ShSurface {
+    Ok(ShSurface {
         centre: [0.0; 3],
         degree: spec.degree,
         coeffs,
-    };
-    let rmin = grain.min_radius(5);
-    if rmin <= 0.0 {
-        return Err(Error::Model(format!(
-            "synthetic grain (seed {seed}) is not star-shaped: radius {rmin:e} m <= 0 in some direction; lower the amplitudes (min_d2_ratio, betas)"
-        )));
-    }
-    Ok(grain)
+    })
 }

@@ -46,16 +46,21 @@
 //! re-checked; `q` below 0.25 is rejected (quality would collapse).
 //!
 //! # Measured quality (see tests `geo_mesher.rs`)
-//! | body | h | tets | min dihedral | volume error |
-//! | --- | --- | --- | --- | --- |
-//! | 1 mm sphere | 0.075 mm | 7,760 | 36.7° | -0.86 % |
-//! | 1 mm sphere, both poles refined to h/3 (0.1 mm) | 0.075 mm | 7,760 | 18.6° | -0.95 % |
-//! | ellipsoid 2.6 x 1.3 x 0.65 mm | 0.075 mm | 15,440 | 13.0° | -0.94 % |
-//! | 5 synthetic grains (default spectrum, seeds 1-5) | 0.045 mm | 29,200 | 16.7-20.5° | -0.25 % |
+//! | body | h | tets | min dihedral | min radius ratio | volume error |
+//! | --- | --- | --- | --- | --- | --- |
+//! | 1 mm sphere | 0.075 mm | 7,760 | 36.7° | 0.46 | -0.86 % |
+//! | 1 mm sphere, both poles refined to h/3 (0.1 mm) | 0.075 mm | 7,760 | 18.6° | 0.36 | -0.95 % |
+//! | ellipsoid 2.6 x 1.3 x 0.65 mm | 0.075 mm | 15,440 | 15.1° | 0.14 | -0.94 % |
+//! | 5 synthetic grains (default spectrum, seeds 1-5) | 0.045 mm | 29,200 | 17.0-20.2° | 0.15-0.21 | -0.26..-0.29 % |
 //!
-//! After the layout, a quality-guarded Laplacian smoothing (interior nodes, and surface nodes
-//! sliding on the surface; nodes inside refinement cones stay put) moves only nodes next to
-//! tets with a dihedral angle below 35° and only when the worst of their tets improves.
+//! After the layout, a quality-guarded smoothing moves only nodes next to poor tets (smallest
+//! dihedral sine or twice the radius ratio below sin 35°) and only when the worst of their
+//! tets improves: Laplacian targets for interior nodes and for surface nodes (which slide on
+//! the surface), then a small pattern search for interior nodes; nodes inside refinement
+//! cones stay put. Release build on a shared 2-core machine: the 7,760-tet sphere takes
+//! about 8 ms, a 60,000-tet sphere about 0.1 s; the ellipsoid (15,440 tets) and the 29,200-tet
+//! grains 0.3-0.7 s, most of it smoothing (nearly every node of the anisotropic ellipsoid
+//! mesh is next to a tet below 35°).
 //! The volume error is that of the polyhedral surface (nodes lie on the true surface).
 //! The regular layout may bias crack paths (cracks prefer the radial prism faces); compare
 //! with an unstructured (e.g. gmsh) mesh when crack patterns matter.
@@ -708,8 +713,9 @@ fn mesh_impl(
 /// Sweeps of quality-guarded smoothing of the interior nodes.
 const SMOOTHING_SWEEPS: usize = 6;
 
-/// Quality of a tet for smoothing: the smallest sine of its dihedral angles (penalises both
-/// small and near-flat angles); non-positive volume gives -1.
+/// Quality of a tet for smoothing: the smaller of the smallest sine of its dihedral angles
+/// (penalises both small and near-flat angles) and [`RR_WEIGHT`] times its radius ratio;
+/// non-positive volume gives -1.
 fn smoothing_quality(x: &[Point; 4]) -> f64 {
     if tet_volume(&x[0], &x[1], &x[2], &x[3]) <= 0.0 {
         return -1.0;
@@ -718,9 +724,11 @@ fn smoothing_quality(x: &[Point; 4]) -> f64 {
     // |n_i × n_j| for unit normals (no trigonometric calls).
     const FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
     let mut n = [[0.0; 3]; 4];
+    let mut areas = [0.0; 4];
     for (k, f) in FACES.iter().enumerate() {
         let c = cross(&sub(&x[f[1]], &x[f[0]]), &sub(&x[f[2]], &x[f[0]]));
         let l = norm(&c);
+        areas[k] = 0.5 * l;
         n[k] = [c[0] / l, c[1] / l, c[2] / l];
     }
     let mut q = f64::INFINITY;
@@ -729,11 +737,33 @@ fn smoothing_quality(x: &[Point; 4]) -> f64 {
             q = q.min(norm(&cross(&n[i], &n[j])));
         }
     }
-    q
+    q.min(RR_WEIGHT * radius_ratio(x, &areas))
 }
 
-/// Nodes whose worst tet has a smallest dihedral sine above this are left alone (sin 35°).
+/// Weight of the radius ratio in [`smoothing_quality`]: 2 lets it act only on tets much
+/// flatter or longer than their dihedral angles show (needles, spindles).
+const RR_WEIGHT: f64 = 2.0;
+
+/// Radius ratio `3 r_in / r_circ` of the tet `x` (1 for a regular tet), given its four face
+/// areas.
+fn radius_ratio(x: &[Point; 4], areas: &[f64; 4]) -> f64 {
+    let v = tet_volume(&x[0], &x[1], &x[2], &x[3]);
+    let r_in = 3.0 * v / (areas[0] + areas[1] + areas[2] + areas[3]);
+    let l = |i: usize, j: usize| norm(&sub(&x[i], &x[j]));
+    let (p, q, r) = (l(0, 1) * l(2, 3), l(0, 2) * l(1, 3), l(0, 3) * l(1, 2));
+    let prod = (p + q + r) * (p + q - r) * (p - q + r) * (-p + q + r);
+    let r_circ = prod.max(0.0).sqrt() / (24.0 * v);
+    3.0 * r_in / r_circ
+}
+
+/// Nodes whose worst tet quality is above this are left alone (sin 35°).
 const SMOOTHING_SKIP: f64 = 0.574;
+/// Smallest gain of the worst quality for a move to count (keeps the sweeps from creeping).
+const MIN_GAIN: f64 = 1e-3;
+
+/// Nodes whose worst tet quality stays below this after the Laplacian step also get the
+/// pattern search (sin 20°).
+const PATTERN_BELOW: f64 = 0.342;
 
 /// Quality-guarded Laplacian smoothing (Gauss-Seidel over nodes in id order, so it is
 /// deterministic): each node next to a poor tet tries the centroid of its edge neighbours
@@ -821,11 +851,47 @@ fn smooth(
                 }
                 points[v] = x;
                 let q = worst(points, v);
-                if q > best.0 + 1e-12 {
+                if q > best.0 + MIN_GAIN {
                     best = (q, points[v]);
                 }
             }
             points[v] = best.1;
+            // Pattern search (interior nodes only: on the surface it would trade volume for
+            // shape) where the Laplacian target left a poor tet: steps of 0.15 and 0.05
+            // times the mean distance to the neighbours along
+            // the coordinate axes, greedy on the worst quality.
+            if best.0 < PATTERN_BELOW && !on_surface[v] {
+                let mut lavg = 0.0;
+                for &ti in &adj[start[v]..start[v + 1]] {
+                    for &w in &tets[ti] {
+                        lavg += norm(&sub(&points[w], &old));
+                    }
+                }
+                lavg /= 3.0 * (start[v + 1] - start[v]) as f64;
+                for step in [0.15, 0.05] {
+                    for k in 0..6 {
+                        let cur = best.1;
+                        let mut x = cur;
+                        x[k / 2] += if k % 2 == 0 {
+                            step * lavg
+                        } else {
+                            -step * lavg
+                        };
+                        if on_surface[v] {
+                            match project(&x) {
+                                Some(p) => x = p,
+                                None => continue,
+                            }
+                        }
+                        points[v] = x;
+                        let q = worst(points, v);
+                        if q > best.0 + MIN_GAIN {
+                            best = (q, x);
+                        }
+                        points[v] = best.1;
+                    }
+                }
+            }
             moved |= best.1 != old;
         }
         if !moved {
