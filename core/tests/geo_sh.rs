@@ -251,3 +251,23 @@ fn bad_coefficient_files_are_errors_with_lines() {
         assert!(e.contains(want), "{text:?}: {e}");
     }
 }
+
+#[test]
+fn quadrature_projection_recovers_band_limited_coefficients() {
+    use fdem_core::geometry::sh::project_sh;
+    // r has degree 10; a 16-node Gauss rule in cos(theta) x 32 azimuths integrates r Y (degree
+    // <= 20) exactly, so the projection returns the coefficients to rounding.
+    let g = synthetic_grain(
+        11,
+        &SyntheticSpectrum {
+            degree: 10,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let f = |u: &[f64; 3]| g.radius(u);
+    let p = project_sh(&f, 10, 16, [0.0; 3]);
+    for (a, b) in p.coeffs.iter().zip(&g.coeffs) {
+        assert!((a - b).abs() < 1e-13 * g.coeffs[0], "{a} vs {b}");
+    }
+}

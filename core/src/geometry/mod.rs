@@ -2,7 +2,8 @@
 //!
 //! * [`icosphere`]: unit icospheres with antipodal vertex pairs;
 //! * [`sh`]: spherical-harmonic surfaces (evaluation, least-squares fit, descriptors, files);
-//! * [`synthetic`]: seeded synthetic sand grains from a target SH spectrum;
+//! * [`synthetic`]: seeded synthetic sand grains from a target SH spectrum ([`rng`]:
+//!   a built-in SplitMix64 generator, so no random-number crate is needed);
 //! * [`generators`]: sphere, ellipsoid and SH grain surfaces in metres;
 //! * [`measures`]: volume, mass centre, inertia, principal axes and dimensions;
 //! * [`curvature`]: per-vertex one-ring principal curvatures and curvedness;
