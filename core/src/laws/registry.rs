@@ -6,9 +6,7 @@
 //! typetag (so the law serializes back with its name); plugin entries build through the
 //! plugin interface. Either way the law is validated before the config is accepted.
 
-use super::{
-    BreakageCriterion, CohesiveLaw, ContactLaw, InitiationCriterion, MixedModeRule, SolidLaw,
-};
+use super::{BreakageCriterion, CohesiveLaw, ContactLaw, InitiationCriterion, MixedModeRule, SolidLaw};
 use crate::error::ParamError;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Deserializer, Serialize};
@@ -244,12 +242,9 @@ impl Registry {
     pub fn build<T: ?Sized + Registered>(&self, value: toml::Value) -> Result<Box<T>, String> {
         let label = T::KIND.label();
         let known = || T::table(self).names().join(", ");
-        let table = value.as_table().ok_or_else(|| {
-            format!(
-                "a {label} must be a table with a `type` key; known: {}",
-                known()
-            )
-        })?;
+        let table = value
+            .as_table()
+            .ok_or_else(|| format!("a {label} must be a table with a `type` key; known: {}", known()))?;
         let name = match table.get("type") {
             Some(toml::Value::String(s)) => s.clone(),
             Some(other) => {
@@ -266,7 +261,10 @@ impl Registry {
             }
         };
         let Some((_, builder)) = T::table(self).entries.get(&name) else {
-            return Err(format!("unknown {label} `{name}`; known: {}", known()));
+            return Err(format!(
+                "unknown {label} `{name}`; known: {}",
+                known()
+            ));
         };
         let law = builder(value).map_err(|e| format!("{label} `{name}`: {e}"))?;
         T::check(&law).map_err(|e| format!("{label} `{name}`: {e}"))?;
@@ -291,9 +289,7 @@ where
 {
     let value = toml::Value::deserialize(d)?;
     let reg = CURRENT.with(|c| c.borrow().clone()).ok_or_else(|| {
-        serde::de::Error::custom(
-            "no law registry is active (internal error: parse configs through fdem_core::scene)",
-        )
+        serde::de::Error::custom("no law registry is active (internal error: parse configs through fdem_core::scene)")
     })?;
     reg.build::<T>(value).map_err(serde::de::Error::custom)
 }

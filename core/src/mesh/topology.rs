@@ -128,10 +128,7 @@ pub fn split_nodes(mesh: &TetMesh, facets: &Facets, cracked: &[bool]) -> SplitNo
         let tb = &mesh.tets[f.tet_b];
         for &la in &LOCAL_FACES[f.face_a] {
             let node = ta[la];
-            let lb = tb
-                .iter()
-                .position(|&v| v == node)
-                .expect("shared facet node");
+            let lb = tb.iter().position(|&v| v == node).expect("shared facet node");
             let a = find(&mut parent, 4 * f.tet_a + la);
             let b = find(&mut parent, 4 * f.tet_b + lb);
             if a != b {
