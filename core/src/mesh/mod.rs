@@ -5,7 +5,9 @@
 //! `(b-a)·((c-a)×(d-a))/6 > 0`), optional boundary triangles, tags and named sets.
 //! FDEM node duplication and cohesive interfaces are built from it in [`topology`].
 
+pub mod mesher;
 pub mod structured;
+pub mod topology;
 pub mod topology;
 
 use std::collections::BTreeMap;
