@@ -18,6 +18,7 @@
 //! Units are SI throughout (m, kg, s, Pa, N, J) unless a doc says otherwise.
 
 pub mod analysis;
+pub mod ct;
 pub mod error;
 pub mod geometry;
 pub mod io;
