@@ -40,7 +40,7 @@ pub use label::{fill_voids, label_components, label_value, Component, Labels};
 pub use measure::{check_closed_manifold, surface_moments, voxel_moments, Moments};
 pub use raw::{parse_raw_header, read_raw, write_raw, RawHeader, RawSample};
 pub use stl::write_stl;
-pub use surface::{marching_tetrahedra, mask_surface, SurfaceOptions};
+pub use surface::{contour_volume, marching_tetrahedra, mask_surface, SurfaceOptions};
 pub use threshold::{binarise, otsu_threshold, resolve_threshold, Threshold};
 pub use tiff_io::{
     list_slices, read_tiff_folder, read_tiff_multipage, read_tiff_stack, write_tiff_multipage,

@@ -26,6 +26,12 @@ pub struct SurfaceOptions {
     /// Contour every `step`-th sample (1 = full resolution). With `step = s` the triangle
     /// count drops by about `s^2`; keep `sigma >= s / 2` so the sampled field stays smooth.
     pub step: usize,
+    /// Move the contour level off 0.5 so that the enclosed volume equals the voxel volume
+    /// (to 1e-5). Blurring pulls the 0.5 level of a convex grain inward by about
+    /// `sigma^2 / R` (R the radius of curvature), a relative volume loss of about
+    /// `3 sigma^2 / R^2` (0.1 % at R = 50 voxels, 8 % at R = 6 voxels); the voxel count is
+    /// the unbiased volume estimate, so matching it removes that loss.
+    pub preserve_volume: bool,
 }
 
 impl Default for SurfaceOptions {
@@ -33,6 +39,7 @@ impl Default for SurfaceOptions {
         SurfaceOptions {
             sigma: 1.0,
             step: 1,
+            preserve_volume: true,
         }
     }
 }
@@ -142,6 +149,88 @@ impl Layer {
     }
 }
 
+/// One corner of an emitted triangle: the grid edge from sample `lo` along the Kuhn
+/// direction `d` (bits x, y, z), with the field values at both ends.
+#[derive(Clone, Copy)]
+struct EdgeHit {
+    lo: [usize; 3],
+    d: usize,
+    fa: f32,
+    fb: f32,
+}
+
+/// The precomputed triangulation tables.
+struct Tables {
+    tets: [[usize; 4]; 6],
+    cases: [Vec<TriEdges>; 16],
+}
+
+impl Tables {
+    fn new() -> Self {
+        Tables {
+            tets: kuhn_tets(),
+            cases: tet_cases(),
+        }
+    }
+}
+
+/// Call `emit` with the three edge hits of every outward triangle in cube layer `k`
+/// (between sample layers `k` and `k + 1`).
+fn layer_triangles(
+    field: &Volume<f32>,
+    iso: f32,
+    tables: &Tables,
+    k: usize,
+    mut emit: impl FnMut([EdgeHit; 3]),
+) {
+    let [nx, ny, _] = field.dims;
+    let offs: [usize; 8] = std::array::from_fn(|c| {
+        let o = corner(c);
+        o[0] + nx * (o[1] + ny * o[2])
+    });
+    for j in 0..ny - 1 {
+        for i in 0..nx - 1 {
+            let base = i + nx * (j + ny * k);
+            let vals: [f32; 8] = std::array::from_fn(|c| field.data[base + offs[c]]);
+            let mut cube = 0usize;
+            for (c, v) in vals.iter().enumerate() {
+                if *v >= iso {
+                    cube |= 1 << c;
+                }
+            }
+            if cube == 0 || cube == 255 {
+                continue;
+            }
+            for t in &tables.tets {
+                let m = (0..4).fold(0usize, |acc, q| acc | ((cube >> t[q] & 1) << q));
+                for tri in &tables.cases[m] {
+                    emit(tri.map(|e| {
+                        // Along a Kuhn chain the smaller corner is a bit subset of the larger.
+                        let (ca, cb) = (t[e[0]].min(t[e[1]]), t[e[0]].max(t[e[1]]));
+                        let oa = corner(ca);
+                        EdgeHit {
+                            lo: [i + oa[0], j + oa[1], k + oa[2]],
+                            d: cb - ca,
+                            fa: vals[ca],
+                            fb: vals[cb],
+                        }
+                    }));
+                }
+            }
+        }
+    }
+}
+
+/// Position [m] of the crossing on edge `e`; the interpolation parameter is kept in
+/// `[1e-3, 1 - 1e-3]` so that no two vertices coincide.
+#[inline]
+fn hit_position(field: &Volume<f32>, iso: f32, e: &EdgeHit) -> Point {
+    let t = ((iso - e.fa) / (e.fb - e.fa)).clamp(1e-3, 1.0 - 1e-3) as f64;
+    let h = field.voxel_size;
+    let ob = corner(e.d);
+    std::array::from_fn(|q| field.origin[q] + (e.lo[q] as f64 + 0.5 + t * ob[q] as f64) * h[q])
+}
+
 /// Contour `field` at `iso`: a closed surface around the samples `>= iso`, in metres
 /// (sample `(i, j, k)` sits at the voxel centre `origin + (i + 0.5) h`), normals outward.
 /// The field must be below `iso` on its outer layer for the surface to be closed.
@@ -151,63 +240,24 @@ pub fn marching_tetrahedra(field: &Volume<f32>, iso: f32) -> SurfaceMesh {
     if nx < 2 || ny < 2 || nz < 2 {
         return mesh;
     }
-    let tets = kuhn_tets();
-    let cases = tet_cases();
+    let tables = Tables::new();
     let s = nx * ny;
-    let offs: [usize; 8] = std::array::from_fn(|c| {
-        let o = corner(c);
-        o[0] + nx * (o[1] + ny * o[2])
-    });
     let mut lo = Layer::new(s * 8);
     let mut hi = Layer::new(s * 8);
-    let h = field.voxel_size;
-    let pos = |g: [usize; 3]| -> Point {
-        std::array::from_fn(|k| field.origin[k] + (g[k] as f64 + 0.5) * h[k])
-    };
     for k in 0..nz - 1 {
-        for j in 0..ny - 1 {
-            for i in 0..nx - 1 {
-                let base = i + nx * (j + ny * k);
-                let vals: [f32; 8] = std::array::from_fn(|c| field.data[base + offs[c]]);
-                let mut cube = 0u32;
-                for (c, v) in vals.iter().enumerate() {
-                    if *v >= iso {
-                        cube |= 1 << c;
-                    }
+        layer_triangles(field, iso, &tables, k, |hits| {
+            let ids = hits.map(|e| {
+                let layer = if e.lo[2] > k { &mut hi } else { &mut lo };
+                let slot = (e.lo[0] + nx * e.lo[1]) * 8 + e.d;
+                if layer.ids[slot] == u32::MAX {
+                    layer.ids[slot] = mesh.points.len() as u32;
+                    layer.touched.push(slot);
+                    mesh.points.push(hit_position(field, iso, &e));
                 }
-                if cube == 0 || cube == 255 {
-                    continue;
-                }
-                for t in &tets {
-                    let m = (0..4).fold(0usize, |acc, q| acc | ((cube as usize >> t[q] & 1) << q));
-                    for tri in &cases[m] {
-                        let mut ids = [0u32; 3];
-                        for (e, id) in tri.iter().zip(ids.iter_mut()) {
-                            let (ca, cb) = (t[e[0]].min(t[e[1]]), t[e[0]].max(t[e[1]]));
-                            let d = cb - ca; // ca is a bit subset of cb along a Kuhn chain
-                            let oa = corner(ca);
-                            let layer = if oa[2] == 1 { &mut hi } else { &mut lo };
-                            let slot = (i + oa[0] + nx * (j + oa[1])) * 8 + d;
-                            if layer.ids[slot] == u32::MAX {
-                                let (fa, fb) = (vals[ca], vals[cb]);
-                                let t = ((iso - fa) / (fb - fa)).clamp(1e-3, 1.0 - 1e-3) as f64;
-                                let ob = corner(cb);
-                                let pa = pos([i + oa[0], j + oa[1], k + oa[2]]);
-                                let pb = pos([i + ob[0], j + ob[1], k + ob[2]]);
-                                layer.ids[slot] = mesh.points.len() as u32;
-                                layer.touched.push(slot);
-                                mesh.points.push(std::array::from_fn(|q| {
-                                    pa[q] + t * (pb[q] - pa[q])
-                                }));
-                            }
-                            *id = layer.ids[slot];
-                        }
-                        mesh.triangles
-                            .push([ids[0] as usize, ids[1] as usize, ids[2] as usize]);
-                    }
-                }
-            }
-        }
+                layer.ids[slot] as usize
+            });
+            mesh.triangles.push(ids);
+        });
         // Layer k+1 becomes the lower layer of the next cube layer.
         std::mem::swap(&mut lo, &mut hi);
         hi.clear();
@@ -215,8 +265,35 @@ pub fn marching_tetrahedra(field: &Volume<f32>, iso: f32) -> SurfaceMesh {
     mesh
 }
 
+/// Volume [m^3] enclosed by the `iso` contour of `field` (the volume of
+/// [`marching_tetrahedra`]'s surface), without building the mesh; parallel over layers.
+pub fn contour_volume(field: &Volume<f32>, iso: f32) -> f64 {
+    use rayon::prelude::*;
+    let [nx, ny, nz] = field.dims;
+    if nx < 2 || ny < 2 || nz < 2 {
+        return 0.0;
+    }
+    let tables = Tables::new();
+    // Reference point at the field's centre keeps the signed tet volumes small.
+    let o: Point = std::array::from_fn(|q| {
+        field.origin[q] + 0.5 * field.dims[q] as f64 * field.voxel_size[q]
+    });
+    (0..nz - 1)
+        .into_par_iter()
+        .map(|k| {
+            let mut v = 0.0;
+            layer_triangles(field, iso, &tables, k, |hits| {
+                let [a, b, c] = hits.map(|e| crate::mesh::sub(&hit_position(field, iso, &e), &o));
+                v += crate::mesh::dot(&a, &crate::mesh::cross(&b, &c)) / 6.0;
+            });
+            v
+        })
+        .sum()
+}
+
 /// The surface of a binary mask [m]: pad, blur by `opts.sigma` voxels, sample every
-/// `opts.step` voxels, contour at 0.5 (see the module doc).
+/// `opts.step` voxels, contour at 0.5 or at the volume-preserving level (see
+/// [`SurfaceOptions::preserve_volume`] and the module doc).
 pub fn mask_surface(mask: &Volume<bool>, opts: &SurfaceOptions) -> SurfaceMesh {
     let step = opts.step.max(1);
     let sigma = if opts.sigma.is_finite() { opts.sigma.max(0.0) } else { 0.0 };
@@ -241,7 +318,44 @@ pub fn mask_surface(mask: &Volume<bool>, opts: &SurfaceOptions) -> SurfaceMesh {
     if step > 1 {
         f = decimate(&f, step);
     }
-    marching_tetrahedra(&f, 0.5)
+    let iso = if opts.preserve_volume {
+        let target = mask.data.iter().filter(|&&b| b).count() as f64 * mask.voxel_volume();
+        volume_preserving_level(&f, target)
+    } else {
+        0.5
+    };
+    marching_tetrahedra(&f, iso)
+}
+
+/// The contour level in `[0.02, 0.98]` whose enclosed volume is `target` [m^3] (secant
+/// iterations from 0.5; the volume falls smoothly as the level rises). Returns the best
+/// level found within 12 contour passes.
+fn volume_preserving_level(f: &Volume<f32>, target: f64) -> f32 {
+    if target <= 0.0 {
+        return 0.5;
+    }
+    let tol = 1e-5 * target;
+    let r = |iso: f64| contour_volume(f, iso as f32) - target;
+    let (mut x0, mut r0) = (0.5, r(0.5));
+    if r0.abs() <= tol {
+        return 0.5;
+    }
+    let mut x1 = if r0 < 0.0 { 0.45 } else { 0.55 };
+    let mut r1 = r(x1);
+    let mut best = if r1.abs() < r0.abs() { (x1, r1) } else { (x0, r0) };
+    for _ in 0..10 {
+        if best.1.abs() <= tol || r1 == r0 {
+            break;
+        }
+        let x2 = (x1 - r1 * (x1 - x0) / (r1 - r0)).clamp(0.02, 0.98);
+        (x0, r0) = (x1, r1);
+        x1 = x2;
+        r1 = r(x1);
+        if r1.abs() < best.1.abs() {
+            best = (x1, r1);
+        }
+    }
+    best.0 as f32
 }
 
 /// Every `step`-th sample of `f` (samples `0, step, 2 step, ...` along each axis), keeping
