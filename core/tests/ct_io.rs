@@ -14,7 +14,9 @@ fn ramp<T: fdem_core::ct::Voxel>(dims: [usize; 3], scale: f64) -> Volume<T> {
     Volume::from_data(
         dims,
         [2e-6, 2e-6, 3e-6],
-        (0..n).map(|i| T::from_f64((i % 251) as f64 * scale)).collect(),
+        (0..n)
+            .map(|i| T::from_f64((i % 251) as f64 * scale))
+            .collect(),
         "ramp",
     )
     .unwrap()
@@ -56,8 +58,13 @@ fn slices_sort_by_number_not_by_name() {
         let p = write_tiff_slices(&v, d, "tmp").unwrap();
         std::fs::rename(&p[0], d.join(format!("s_{z}.tif"))).unwrap();
     }
-    let VoxelData::U8(v) = read_tiff_stack(d, [1e-6; 3]).unwrap() else { panic!() };
-    assert_eq!(v.data.iter().step_by(6).copied().collect::<Vec<_>>(), vec![8, 9, 10]);
+    let VoxelData::U8(v) = read_tiff_stack(d, [1e-6; 3]).unwrap() else {
+        panic!()
+    };
+    assert_eq!(
+        v.data.iter().step_by(6).copied().collect::<Vec<_>>(),
+        vec![8, 9, 10]
+    );
 }
 
 fn message(e: Error) -> String {
@@ -72,7 +79,10 @@ fn missing_slice_names_both_neighbours() {
     std::fs::remove_file(&paths[2]).unwrap();
     let m = message(read_tiff_stack(dir.path(), [1e-6; 3]).unwrap_err());
     assert!(m.contains("missing slice 2"), "{m}");
-    assert!(m.contains("scan_0001.tif") && m.contains("scan_0003.tif"), "{m}");
+    assert!(
+        m.contains("scan_0001.tif") && m.contains("scan_0003.tif"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -81,17 +91,31 @@ fn slices_of_other_size_or_depth_are_rejected_by_name() {
     let v: Volume<u8> = ramp([4, 4, 3], 1.0);
     let paths = write_tiff_slices(&v, dir.path(), "scan").unwrap();
     // Slice 1 replaced by a 5 x 4 slice.
-    let odd = write_tiff_slices(&Volume::filled([5, 4, 1], [1e-6; 3], 0u8), &dir.path().join("x"), "o")
-        .unwrap();
+    let odd = write_tiff_slices(
+        &Volume::filled([5, 4, 1], [1e-6; 3], 0u8),
+        &dir.path().join("x"),
+        "o",
+    )
+    .unwrap();
     std::fs::rename(&odd[0], &paths[1]).unwrap();
     let m = message(read_tiff_stack(dir.path(), [1e-6; 3]).unwrap_err());
-    assert!(m.contains("scan_0001.tif") && m.contains("5 x 4") && m.contains("expected 4 x 4"), "{m}");
+    assert!(
+        m.contains("scan_0001.tif") && m.contains("5 x 4") && m.contains("expected 4 x 4"),
+        "{m}"
+    );
     // Slice 1 replaced by a 16-bit slice of the right size.
-    let odd = write_tiff_slices(&Volume::filled([4, 4, 1], [1e-6; 3], 0u16), &dir.path().join("y"), "o")
-        .unwrap();
+    let odd = write_tiff_slices(
+        &Volume::filled([4, 4, 1], [1e-6; 3], 0u16),
+        &dir.path().join("y"),
+        "o",
+    )
+    .unwrap();
     std::fs::rename(&odd[0], &paths[1]).unwrap();
     let m = message(read_tiff_stack(dir.path(), [1e-6; 3]).unwrap_err());
-    assert!(m.contains("scan_0001.tif") && m.contains("16-bit") && m.contains("expected 8-bit"), "{m}");
+    assert!(
+        m.contains("scan_0001.tif") && m.contains("16-bit") && m.contains("expected 8-bit"),
+        "{m}"
+    );
     // A file that is not a TIFF at all.
     std::fs::write(&paths[1], b"not a tiff").unwrap();
     let m = message(read_tiff_stack(dir.path(), [1e-6; 3]).unwrap_err());
@@ -141,16 +165,31 @@ fn truncated_raw_and_bad_headers_are_reported() {
     let dir = tempdir();
     let d = dir.path();
     std::fs::write(d.join("t.raw"), vec![0u8; 100]).unwrap();
-    std::fs::write(d.join("t.toml"), "file = \"t.raw\"\ndims = [10, 10, 1]\ntype = \"u16\"\n").unwrap();
+    std::fs::write(
+        d.join("t.toml"),
+        "file = \"t.raw\"\ndims = [10, 10, 1]\ntype = \"u16\"\n",
+    )
+    .unwrap();
     match read_raw(&d.join("t.toml"), [1e-6; 3]).unwrap_err() {
-        Error::Mesh { path, location, message } => {
+        Error::Mesh {
+            path,
+            location,
+            message,
+        } => {
             assert!(path.ends_with("t.raw"));
             assert_eq!(location, Some(Location::Byte(100)));
-            assert!(message.contains("truncated") && message.contains("expected 200"), "{message}");
+            assert!(
+                message.contains("truncated") && message.contains("expected 200"),
+                "{message}"
+            );
         }
         e => panic!("{e}"),
     }
-    std::fs::write(d.join("b.toml"), "file = \"t.raw\"\ndims = [10, 10, 1]\ntype = \"i16\"\n").unwrap();
+    std::fs::write(
+        d.join("b.toml"),
+        "file = \"t.raw\"\ndims = [10, 10, 1]\ntype = \"i16\"\n",
+    )
+    .unwrap();
     match read_raw(&d.join("b.toml"), [1e-6; 3]).unwrap_err() {
         Error::Config { line, message, .. } => {
             assert_eq!(line, Some(3));
@@ -158,7 +197,11 @@ fn truncated_raw_and_bad_headers_are_reported() {
         }
         e => panic!("{e}"),
     }
-    std::fs::write(d.join("c.toml"), "file = \"t.raw\"\ndims = [10, 10]\ntype = \"u8\"\n").unwrap();
+    std::fs::write(
+        d.join("c.toml"),
+        "file = \"t.raw\"\ndims = [10, 10]\ntype = \"u8\"\n",
+    )
+    .unwrap();
     match read_raw(&d.join("c.toml"), [1e-6; 3]).unwrap_err() {
         Error::Config { line, .. } => assert_eq!(line, Some(2)),
         e => panic!("{e}"),
@@ -186,9 +229,15 @@ fn cube_image(lo: usize, hi: usize) -> Volume<u8> {
 fn thresholds_selecting_nothing_or_everything_are_errors() {
     let v = cube_image(3, 8);
     for t in [250.0, 10.0] {
-        let opts = CtOptions { threshold: Threshold::Value(t), ..CtOptions::default() };
+        let opts = CtOptions {
+            threshold: Threshold::Value(t),
+            ..CtOptions::default()
+        };
         let m = message(process(&v, &opts).unwrap_err());
-        assert!(m.contains("cube.tif") && m.contains(&format!("threshold {t}")), "{m}");
+        assert!(
+            m.contains("cube.tif") && m.contains(&format!("threshold {t}")),
+            "{m}"
+        );
         assert!(m.contains("40 to 200"), "{m}");
     }
     // A uniform image has no Otsu threshold.
@@ -209,7 +258,10 @@ fn grain_at_a_voxel_or_none_there() {
     assert_eq!(s.grains[0].bbox_voxels, ([3; 3], [7; 3]));
     assert!((s.grains[0].voxel_volume() - 125e-15).abs() < 1e-24);
     let m = message(process(&v, &at([0, 0, 0])).unwrap_err());
-    assert!(m.contains("no component at voxel [0, 0, 0]") && m.contains("cube.tif"), "{m}");
+    assert!(
+        m.contains("no component at voxel [0, 0, 0]") && m.contains("cube.tif"),
+        "{m}"
+    );
     let m = message(process(&v, &at([12, 0, 0])).unwrap_err());
     assert!(m.contains("outside the image"), "{m}");
     let all = CtOptions {

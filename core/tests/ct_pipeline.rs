@@ -12,8 +12,10 @@ use std::f64::consts::PI;
 /// Sphere of radius 0.5 mm through the whole path: TIFF slices on disk, median filter,
 /// Otsu, labelling, void filling, surface.
 ///
-/// The brief asks for 3.3 um voxels (a 320^3 scan; that size runs as
-/// `cargo run --release -p fdem-core --example ct_pipeline -- sphere`, see the report). The
+/// The brief asks for 3.3 um voxels, a 320^3 scan. In the dev profile that case took 28 s
+/// wall here (phantom, 2 x 320 slice files written with fsync, 2.6 M triangles), too slow
+/// for the suite, so it runs as `cargo run --release -p fdem-core --example ct_pipeline --
+/// sphere` (volume error -0.001 %, closed manifold). The
 /// suite uses 10 um voxels (R = 50 voxels, a 112^3 scan), which is the harder case: the
 /// volume error of a voxelised surface comes from the boundary voxels, a shell of relative
 /// volume ~ 3 h / R, and the residual bias per boundary voxel is a fixed fraction of a
@@ -34,9 +36,17 @@ fn sphere_volume_within_half_a_percent() {
 
     let scan = process_data(&data, &CtOptions::default()).unwrap();
     // Otsu on a two-level image with noise lands between the two grey levels.
-    assert!(scan.threshold > 80.0 && scan.threshold < 160.0, "{}", scan.threshold);
+    assert!(
+        scan.threshold > 80.0 && scan.threshold < 160.0,
+        "{}",
+        scan.threshold
+    );
     // The median removed every impulse: one component (the grain), the background intact.
-    assert_eq!(scan.labels.len(), 1, "spurious components survive the median");
+    assert_eq!(
+        scan.labels.len(),
+        1,
+        "spurious components survive the median"
+    );
     assert!(scan.warnings.is_empty());
     let grain = &scan.grains[0];
     let exact = 4.0 / 3.0 * PI * r.powi(3);
@@ -47,9 +57,9 @@ fn sphere_volume_within_half_a_percent() {
     assert!(ev.abs() < 5e-3, "voxel volume error {ev}");
     assert!(es.abs() < 5e-3, "surface volume error {es}");
     // Centroid within a tenth of a voxel of the centre: noise is symmetric.
-    for k in 0..3 {
-        assert!((grain.centroid()[k] - c[k]).abs() < 0.1 * h);
-        assert!((s.centroid[k] - c[k]).abs() < 0.1 * h);
+    for (k, ck) in c.iter().enumerate() {
+        assert!((grain.centroid()[k] - ck).abs() < 0.1 * h);
+        assert!((s.centroid[k] - ck).abs() < 0.1 * h);
     }
     check_closed_manifold(&grain.surface).unwrap();
     // Sub-voxel placement: the vertices scatter about the sphere by a fraction of a voxel.
@@ -65,15 +75,24 @@ fn sphere_volume_within_half_a_percent() {
     let rms = (dev.iter().map(|d| d * d).sum::<f64>() / dev.len() as f64).sqrt();
     let worst = dev.iter().fold(0.0f64, |m, d| m.max(d.abs()));
     assert!(rms < 0.15 * h, "RMS vertex deviation {} voxels", rms / h);
-    assert!(worst < h, "worst vertex {} voxels off the sphere", worst / h);
+    assert!(
+        worst < h,
+        "worst vertex {} voxels off the sphere",
+        worst / h
+    );
 
     // The intermediate results for `fdem ct`.
     let out = dir.path().join("out");
     let written = write_intermediates(&scan, &out).unwrap();
     assert_eq!(written.len(), 2 * n + 2);
     let labels = read_tiff_stack(&out.join("labels"), [h; 3]).unwrap();
-    let VoxelData::U16(lv) = labels else { panic!("labels must be 16-bit") };
-    assert_eq!(lv.data.iter().filter(|&&l| l == 1).count() as u64, grain.voxels);
+    let VoxelData::U16(lv) = labels else {
+        panic!("labels must be 16-bit")
+    };
+    assert_eq!(
+        lv.data.iter().filter(|&&l| l == 1).count() as u64,
+        grain.voxels
+    );
     let stl = std::fs::read(out.join("grain_001.stl")).unwrap();
     assert_eq!(stl.len(), 84 + 50 * grain.surface.triangles.len());
     let json: serde_json::Value =
@@ -112,8 +131,12 @@ fn ellipsoid_principal_dimensions_within_one_percent() {
     let h = 10e-6;
     let axes = rotation(0.5, 0.35);
     // Half-extent of the rotated ellipsoid along image axis k: sqrt(Σ a_i^2 axes[i][k]^2).
-    let half: [f64; 3] =
-        std::array::from_fn(|k| (0..3).map(|i| (a[i] * axes[i][k]).powi(2)).sum::<f64>().sqrt());
+    let half: [f64; 3] = std::array::from_fn(|k| {
+        (0..3)
+            .map(|i| (a[i] * axes[i][k]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    });
     let dims: [usize; 3] = std::array::from_fn(|k| (2.0 * half[k] / h).ceil() as usize + 10);
     let c: [f64; 3] = std::array::from_fn(|k| 0.5 * dims[k] as f64 * h);
     let (g, l) = synthetic::ellipsoid(c, a, axes);
@@ -122,11 +145,18 @@ fn ellipsoid_principal_dimensions_within_one_percent() {
     let grain = &scan.grains[0];
     check_closed_manifold(&grain.surface).unwrap();
     let exact = [2.0 * a[0], 2.0 * a[1], 2.0 * a[2]];
-    for (name, m) in [("voxels", grain.moments), ("surface", grain.surface_moments())] {
+    for (name, m) in [
+        ("voxels", grain.moments),
+        ("surface", grain.surface_moments()),
+    ] {
         let (d, ax) = m.principal_dimensions();
         for i in 0..3 {
             let e = d[i] / exact[i] - 1.0;
-            assert!(e.abs() < 0.01, "{name}: dimension {i} = {} m, error {e}", d[i]);
+            assert!(
+                e.abs() < 0.01,
+                "{name}: dimension {i} = {} m, error {e}",
+                d[i]
+            );
             // The axes come back too (up to sign): |cos| within 1e-3 of 1 (the
             // axes are well separated, a factor 2 apart).
             let cos: f64 = (0..3).map(|k| ax[i][k] * axes[i][k]).sum();

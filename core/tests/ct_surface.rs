@@ -9,7 +9,11 @@ use fdem_core::ct::{
 use std::f64::consts::PI;
 
 fn raw_mask() -> SurfaceOptions {
-    SurfaceOptions { sigma: 0.0, step: 1, preserve_volume: false }
+    SurfaceOptions {
+        sigma: 0.0,
+        step: 1,
+        preserve_volume: false,
+    }
 }
 
 /// One voxel, contoured unblurred at 0.5: the surface joins the midpoints of the 14 grid
@@ -26,10 +30,14 @@ fn single_voxel_closed_form() {
     check_closed_manifold(&s).unwrap();
     let mo = surface_moments(&s);
     // Round-off only: coordinates ~0.3 m, h = 1e-4 m.
-    assert!((mo.volume / (0.5 * h * h * h) - 1.0).abs() < 1e-6, "{}", mo.volume);
+    assert!(
+        (mo.volume / (0.5 * h * h * h) - 1.0).abs() < 1e-6,
+        "{}",
+        mo.volume
+    );
     let centre = [0.3 + 0.5 * h, -0.2 + 0.5 * h, 0.1 + 0.5 * h];
-    for k in 0..3 {
-        assert!((mo.centroid[k] - centre[k]).abs() < 1e-6 * h);
+    for (got, want) in mo.centroid.iter().zip(centre) {
+        assert!((got - want).abs() < 1e-6 * h);
     }
 }
 
@@ -50,10 +58,22 @@ fn kuhn_volume(m: &Volume<bool>) -> f64 {
     // Pad by one so the outside counts.
     let [nx, ny, nz] = m.dims;
     let get = |x: isize, y: isize, z: isize| {
-        x >= 0 && y >= 0 && z >= 0 && (x as usize) < nx && (y as usize) < ny && (z as usize) < nz
+        x >= 0
+            && y >= 0
+            && z >= 0
+            && (x as usize) < nx
+            && (y as usize) < ny
+            && (z as usize) < nz
             && m.get(x as usize, y as usize, z as usize)
     };
-    let chains = [[0, 1, 3, 7], [0, 1, 5, 7], [0, 2, 3, 7], [0, 2, 6, 7], [0, 4, 5, 7], [0, 4, 6, 7]];
+    let chains = [
+        [0, 1, 3, 7],
+        [0, 1, 5, 7],
+        [0, 2, 3, 7],
+        [0, 2, 6, 7],
+        [0, 4, 5, 7],
+        [0, 4, 6, 7],
+    ];
     let frac = [0.0, 0.125, 0.5, 0.875, 1.0];
     let mut v = 0.0;
     for z in -1..nz as isize {
@@ -89,9 +109,18 @@ fn random_masks_give_closed_manifolds() {
         let v = surface_moments(&s).volume;
         let exact = kuhn_volume(&m);
         // Same quantity summed two ways: round-off only.
-        assert!((v / exact - 1.0).abs() < 1e-9, "trial {trial}: {v} vs {exact}");
+        assert!(
+            (v / exact - 1.0).abs() < 1e-9,
+            "trial {trial}: {v} vs {exact}"
+        );
         // Blurred, the surface is still a closed manifold.
-        let b = mask_surface(&m, &SurfaceOptions { sigma: 0.8, ..Default::default() });
+        let b = mask_surface(
+            &m,
+            &SurfaceOptions {
+                sigma: 0.8,
+                ..Default::default()
+            },
+        );
         check_closed_manifold(&b).unwrap_or_else(|e| panic!("trial {trial} blurred: {e}"));
         assert!(surface_moments(&b).volume > 0.0);
     }
@@ -123,14 +152,21 @@ fn internal_void_orientation_and_filling() {
     let shell_voxels = m.data.iter().filter(|&&b| b).count() as f64;
     let full = sphere_mask(n, h, c, r, -1.0);
     let full_voxels = full.data.iter().filter(|&&b| b).count() as f64;
-    let opts = SurfaceOptions { sigma: 1.0, step: 1, preserve_volume: false };
+    let opts = SurfaceOptions {
+        sigma: 1.0,
+        step: 1,
+        preserve_volume: false,
+    };
     let s = mask_surface(&m, &opts);
     check_closed_manifold(&s).unwrap();
     let shell = 4.0 / 3.0 * PI * (r.powi(3) - r_in.powi(3));
     let v = surface_moments(&s).volume;
     // Voxelised shell vs exact: boundary error ~ (area x h / 4) / volume, about 2 %; the
     // surface follows the voxels, so compare with the voxel count within 2 %.
-    assert!((v / (shell_voxels * h * h * h) - 1.0).abs() < 0.02, "{v} vs {shell}");
+    assert!(
+        (v / (shell_voxels * h * h * h) - 1.0).abs() < 0.02,
+        "{v} vs {shell}"
+    );
     let filled = fill_voids(&mut m) as f64;
     assert_eq!(filled, full_voxels - shell_voxels);
     assert_eq!(m.data, full.data);
@@ -146,12 +182,24 @@ fn internal_void_orientation_and_filling() {
 fn grain_touching_the_border_is_warned_and_closed() {
     let (n, h) = (30, 1e-5);
     // Centre on the x = 0 face: half a ball inside the image.
-    let (g, l) = synthetic::ellipsoid([0.0, 15.0 * h, 15.0 * h], [12.0 * h; 3], ct_common::rotation(0.0, 0.0));
+    let (g, l) = synthetic::ellipsoid(
+        [0.0, 15.0 * h, 15.0 * h],
+        [12.0 * h; 3],
+        ct_common::rotation(0.0, 0.0),
+    );
     let v: Volume<u8> = synthetic::quantise(&synthetic::phantom([n; 3], h, g, l, 4, 40.0, 200.0));
-    let opts = CtOptions { median: Median::None, threshold: Threshold::Value(120.0), ..CtOptions::default() };
+    let opts = CtOptions {
+        median: Median::None,
+        threshold: Threshold::Value(120.0),
+        ..CtOptions::default()
+    };
     let s = process(&v, &opts).unwrap();
     assert_eq!(s.warnings.len(), 1);
-    assert!(s.warnings[0].contains("touches the image border"), "{}", s.warnings[0]);
+    assert!(
+        s.warnings[0].contains("touches the image border"),
+        "{}",
+        s.warnings[0]
+    );
     let grain = &s.grains[0];
     assert!(grain.touches_border);
     check_closed_manifold(&grain.surface).unwrap();
@@ -181,7 +229,11 @@ fn all_grains_and_outward_stl() {
     assert_eq!(label_components(&m).len(), 2);
     assert_eq!(s.grains.len(), 2);
     assert!(s.grains[0].voxels > s.grains[1].voxels);
-    for (g, (c, r)) in s.grains.iter().zip([(15.0 * h, 10.0 * h), (38.0 * h, 6.0 * h)]) {
+    for (g, (c, r)) in s
+        .grains
+        .iter()
+        .zip([(15.0 * h, 10.0 * h), (38.0 * h, 6.0 * h)])
+    {
         check_closed_manifold(&g.surface).unwrap();
         let v = g.surface_moments().volume / (4.0 / 3.0 * PI * r * r * r);
         // Binary voxelisation of a small ball (6 voxels): within 5 % of the exact volume.
@@ -210,12 +262,29 @@ fn all_grains_and_outward_stl() {
 fn coarser_step_keeps_a_closed_surface() {
     let (n, h) = (44, 1e-5);
     let m = sphere_mask(n, h, [22.0 * h; 3], 18.0 * h, -1.0);
-    let fine = mask_surface(&m, &SurfaceOptions { sigma: 1.5, step: 1, preserve_volume: false });
-    let coarse = mask_surface(&m, &SurfaceOptions { sigma: 1.5, step: 2, preserve_volume: false });
+    let fine = mask_surface(
+        &m,
+        &SurfaceOptions {
+            sigma: 1.5,
+            step: 1,
+            preserve_volume: false,
+        },
+    );
+    let coarse = mask_surface(
+        &m,
+        &SurfaceOptions {
+            sigma: 1.5,
+            step: 2,
+            preserve_volume: false,
+        },
+    );
     check_closed_manifold(&coarse).unwrap();
     let ratio = fine.triangles.len() as f64 / coarse.triangles.len() as f64;
     assert!(ratio > 3.0 && ratio < 5.0, "{ratio}");
-    let (vf, vc) = (surface_moments(&fine).volume, surface_moments(&coarse).volume);
+    let (vf, vc) = (
+        surface_moments(&fine).volume,
+        surface_moments(&coarse).volume,
+    );
     assert!((vc / vf - 1.0).abs() < 0.01, "{vf} {vc}");
 }
 
@@ -229,13 +298,27 @@ fn blur_shrinkage_matches_theory_and_is_removed() {
     let m = sphere_mask(n, h, [28.0 * h; 3], r * h, -1.0);
     let voxels = m.data.iter().filter(|&&b| b).count() as f64 * h * h * h;
     let sigma = 1.5;
-    let plain = mask_surface(&m, &SurfaceOptions { sigma, step: 1, preserve_volume: false });
+    let plain = mask_surface(
+        &m,
+        &SurfaceOptions {
+            sigma,
+            step: 1,
+            preserve_volume: false,
+        },
+    );
     let shrink = surface_moments(&plain).volume / voxels - 1.0;
     let theory = -3.0 * sigma * sigma / (r * r);
     // Leading-order theory; higher orders and the voxel staircase are O((sigma/R)^4) and
     // O(h/R) smaller effects: within 25 % of the prediction.
     assert!((shrink / theory - 1.0).abs() < 0.25, "{shrink} vs {theory}");
-    let kept = mask_surface(&m, &SurfaceOptions { sigma, step: 1, preserve_volume: true });
+    let kept = mask_surface(
+        &m,
+        &SurfaceOptions {
+            sigma,
+            step: 1,
+            preserve_volume: true,
+        },
+    );
     check_closed_manifold(&kept).unwrap();
     let v = surface_moments(&kept).volume;
     // The secant stops at 1e-5; the mesh volume is the same sum as contour_volume.

@@ -45,6 +45,9 @@ pub fn median_filter<T: Voxel>(vol: &Volume<T>, mode: Median) -> Volume<T> {
     if r == 0 || vol.is_empty() {
         return vol.clone();
     }
+    if r == 1 && rz == 0 {
+        return median3x3(vol);
+    }
     let [nx, ny, nz] = vol.dims;
     let xs = clamped(nx, r);
     let ys = clamped(ny, r);
@@ -78,6 +81,69 @@ pub fn median_filter<T: Voxel>(vol: &Volume<T>, mode: Median) -> Volume<T> {
     out
 }
 
+#[inline]
+fn lo<T: PartialOrd + Copy>(a: T, b: T) -> T {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+#[inline]
+fn hi<T: PartialOrd + Copy>(a: T, b: T) -> T {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
+/// Median of three.
+#[inline]
+fn med3<T: PartialOrd + Copy>(a: T, b: T, c: T) -> T {
+    hi(lo(a, b), lo(hi(a, b), c))
+}
+
+/// The 3x3 per-slice median by sorted columns: each column triple is sorted once, and the
+/// median of nine is `med3(max of the minima, med of the medians, min of the maxima)`
+/// over the three columns (the classic decomposition, exact for any values).
+fn median3x3<T: Voxel>(vol: &Volume<T>) -> Volume<T> {
+    let [nx, ny, _] = vol.dims;
+    let s = nx * ny;
+    let mut out = vol.clone();
+    out.data
+        .par_chunks_mut(s)
+        .zip(vol.data.par_chunks(s))
+        .for_each(|(o, sl)| {
+            let mut cols: Vec<[T; 3]> = vec![[T::default(); 3]; nx];
+            for y in 0..ny {
+                let (ya, yc) = (y.saturating_sub(1), (y + 1).min(ny - 1));
+                let (ra, rb, rc) = (
+                    &sl[ya * nx..(ya + 1) * nx],
+                    &sl[y * nx..(y + 1) * nx],
+                    &sl[yc * nx..(yc + 1) * nx],
+                );
+                for x in 0..nx {
+                    let (a, b, c) = (ra[x], rb[x], rc[x]);
+                    let (l, h) = (lo(a, b), hi(a, b));
+                    let m = lo(h, c);
+                    cols[x] = [lo(l, m), hi(l, m), hi(h, c)];
+                }
+                let orow = &mut o[y * nx..(y + 1) * nx];
+                for (x, v) in orow.iter_mut().enumerate() {
+                    let (p, n) = (&cols[x.saturating_sub(1)], &cols[(x + 1).min(nx - 1)]);
+                    let q = &cols[x];
+                    let max_lo = hi(hi(p[0], q[0]), n[0]);
+                    let med_mid = med3(p[1], q[1], n[1]);
+                    let min_hi = lo(lo(p[2], q[2]), n[2]);
+                    *v = med3(max_lo, med_mid, min_hi);
+                }
+            }
+        });
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,6 +163,30 @@ mod tests {
         let f = median_filter(&v, Median::Slice { radius: 1 });
         // The spike is one of nine values: the median is the background.
         assert_eq!(f.get(1, 2, 0), 10);
+        // The sorted-column fast path agrees with selection on random data.
+        let mut state = 12345u32;
+        let mut rnd = Volume::filled([17, 9, 3], [1.0; 3], 0u8);
+        for v in &mut rnd.data {
+            state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+            *v = (state >> 24) as u8;
+        }
+        let fast = median_filter(&rnd, Median::Slice { radius: 1 });
+        for z in 0..3 {
+            for y in 0..9usize {
+                for x in 0..17usize {
+                    let mut w = Vec::new();
+                    for dy in [-1i64, 0, 1] {
+                        for dx in [-1i64, 0, 1] {
+                            let xi = (x as i64 + dx).clamp(0, 16) as usize;
+                            let yi = (y as i64 + dy).clamp(0, 8) as usize;
+                            w.push(rnd.get(xi, yi, z));
+                        }
+                    }
+                    w.sort();
+                    assert_eq!(fast.get(x, y, z), w[4], "at {x} {y} {z}");
+                }
+            }
+        }
         // A straight step stays where it was (each side keeps a 6/9 majority of its own value).
         for y in 0..5 {
             assert_eq!(f.get(2, y, 0), 10);

@@ -193,12 +193,14 @@ pub fn label_value(mask: &Volume<bool>, value: bool) -> Labels {
         .map(|&c| {
             let mut cm = comps[c].clone();
             cm.label = new_label[c];
-            cm.touches_border = (0..3)
-                .any(|k| cm.bbox_min[k] == 0 || cm.bbox_max[k] + 1 == mask.dims[k]);
+            cm.touches_border =
+                (0..3).any(|k| cm.bbox_min[k] == 0 || cm.bbox_max[k] + 1 == mask.dims[k]);
             cm
         })
         .collect();
-    run_label.par_iter_mut().for_each(|l| *l = new_label[*l as usize]);
+    run_label
+        .par_iter_mut()
+        .for_each(|l| *l = new_label[*l as usize]);
     Labels {
         dims: mask.dims,
         voxel_size: mask.voxel_size,

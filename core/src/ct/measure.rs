@@ -97,9 +97,8 @@ pub fn surface_moments(s: &SurfaceMesh) -> Moments {
                     acc[1 + k] += v * sm[k] / 4.0;
                 }
                 // ∫ x_i x_j over the tet (0, a, b, c) = V/20 (Σ p_i p_j + s_i s_j).
-                let q = |i: usize, j: usize| {
-                    a[i] * a[j] + b[i] * b[j] + c[i] * c[j] + sm[i] * sm[j]
-                };
+                let q =
+                    |i: usize, j: usize| a[i] * a[j] + b[i] * b[j] + c[i] * c[j] + sm[i] * sm[j];
                 acc[4] += v / 20.0 * q(0, 0);
                 acc[5] += v / 20.0 * q(1, 1);
                 acc[6] += v / 20.0 * q(2, 2);
@@ -188,7 +187,9 @@ pub fn check_closed_manifold(s: &SurfaceMesh) -> std::result::Result<(), String>
     }
     for &(a, b) in &edges {
         if edges.binary_search(&(b, a)).is_err() {
-            return Err(format!("edge ({a}, {b}) has no opposite: the surface is open"));
+            return Err(format!(
+                "edge ({a}, {b}) has no opposite: the surface is open"
+            ));
         }
     }
     Ok(())
@@ -214,10 +215,23 @@ mod tests {
             .map(|c| [(c & 1) as f64, (c >> 1 & 1) as f64, (c >> 2 & 1) as f64])
             .collect();
         let t = vec![
-            [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-            [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7],
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5],
         ];
-        let s = SurfaceMesh { points: p, triangles: t };
+        let s = SurfaceMesh {
+            points: p,
+            triangles: t,
+        };
         check_closed_manifold(&s).unwrap();
         let ms = surface_moments(&s);
         assert!((ms.volume - 1.0).abs() < 1e-12);

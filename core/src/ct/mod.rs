@@ -209,7 +209,11 @@ pub struct CtScan {
 /// when no component has `min_voxels` voxels.
 pub fn select_grains(labels: &Labels, sel: &GrainSelection) -> Result<Vec<u32>> {
     if labels.is_empty() {
-        return Err(Error::mesh(&labels.source, None, "no component in the binarised image"));
+        return Err(Error::mesh(
+            &labels.source,
+            None,
+            "no component in the binarised image",
+        ));
     }
     match *sel {
         GrainSelection::Largest => Ok(vec![1]),
@@ -270,7 +274,10 @@ pub fn extract_grain(
         Error::mesh(
             &labels.source,
             None,
-            format!("no component with label {label} (there are {})", labels.len()),
+            format!(
+                "no component with label {label} (there are {})",
+                labels.len()
+            ),
         )
     })?;
     let mut mask = labels
@@ -362,7 +369,11 @@ pub fn write_intermediates(scan: &CtScan, dir: &Path) -> Result<Vec<PathBuf>> {
         VoxelData::U16(v) => write_tiff_slices(v, &dir.join("filtered"), "filtered")?,
         VoxelData::F32(v) => write_tiff_slices(v, &dir.join("filtered"), "filtered")?,
     };
-    out.extend(write_tiff_slices(&scan.labels.to_u16(), &dir.join("labels"), "labels")?);
+    out.extend(write_tiff_slices(
+        &scan.labels.to_u16(),
+        &dir.join("labels"),
+        "labels",
+    )?);
     for g in &scan.grains {
         let p = dir.join(format!("grain_{:03}.stl", g.label));
         write_stl(&g.surface, &p, 1.0)?;

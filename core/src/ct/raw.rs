@@ -71,7 +71,10 @@ pub fn parse_raw_header(text: &str, path: &Path) -> Result<RawHeader> {
     if !matches!(h.sample_type.as_str(), "u8" | "u16" | "f32") {
         return Err(bad(
             "type",
-            format!("`type` = \"{}\": expected \"u8\", \"u16\" or \"f32\"", h.sample_type),
+            format!(
+                "`type` = \"{}\": expected \"u8\", \"u16\" or \"f32\"",
+                h.sample_type
+            ),
         ));
     }
     if !matches!(h.byte_order.as_str(), "little" | "big") {

@@ -27,7 +27,11 @@ pub fn write_stl(s: &SurfaceMesh, path: &Path, scale: f64) -> Result<()> {
                 &crate::mesh::sub(&p[2], &p[0]),
             );
             let l = crate::mesh::norm(&nrm);
-            let nrm = if l > 0.0 { nrm.map(|c| c / l) } else { [0.0; 3] };
+            let nrm = if l > 0.0 {
+                nrm.map(|c| c / l)
+            } else {
+                [0.0; 3]
+            };
             let vals = [nrm, p[0], p[1], p[2]];
             for (k, v) in vals.iter().flatten().enumerate() {
                 rec[4 * k..4 * k + 4].copy_from_slice(&(*v as f32).to_le_bytes());

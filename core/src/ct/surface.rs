@@ -61,10 +61,7 @@ fn kuhn_tets() -> [[usize; 4]; 6] {
         [0, 4, 6, 7],
     ];
     for t in &mut tets {
-        let p: Vec<Point> = t
-            .iter()
-            .map(|&c| corner(c).map(|v| v as f64))
-            .collect();
+        let p: Vec<Point> = t.iter().map(|&c| corner(c).map(|v| v as f64)).collect();
         if crate::mesh::tet_volume(&p[0], &p[1], &p[2], &p[3]) < 0.0 {
             t.swap(2, 3);
         }
@@ -275,9 +272,8 @@ pub fn contour_volume(field: &Volume<f32>, iso: f32) -> f64 {
     }
     let tables = Tables::new();
     // Reference point at the field's centre keeps the signed tet volumes small.
-    let o: Point = std::array::from_fn(|q| {
-        field.origin[q] + 0.5 * field.dims[q] as f64 * field.voxel_size[q]
-    });
+    let o: Point =
+        std::array::from_fn(|q| field.origin[q] + 0.5 * field.dims[q] as f64 * field.voxel_size[q]);
     (0..nz - 1)
         .into_par_iter()
         .map(|k| {
@@ -296,7 +292,11 @@ pub fn contour_volume(field: &Volume<f32>, iso: f32) -> f64 {
 /// [`SurfaceOptions::preserve_volume`] and the module doc).
 pub fn mask_surface(mask: &Volume<bool>, opts: &SurfaceOptions) -> SurfaceMesh {
     let step = opts.step.max(1);
-    let sigma = if opts.sigma.is_finite() { opts.sigma.max(0.0) } else { 0.0 };
+    let sigma = if opts.sigma.is_finite() {
+        opts.sigma.max(0.0)
+    } else {
+        0.0
+    };
     let radius = (3.0 * sigma).ceil() as usize;
     let pad = radius + step + 1;
     let [nx, ny, nz] = mask.dims;
@@ -342,7 +342,11 @@ fn volume_preserving_level(f: &Volume<f32>, target: f64) -> f32 {
     }
     let mut x1 = if r0 < 0.0 { 0.45 } else { 0.55 };
     let mut r1 = r(x1);
-    let mut best = if r1.abs() < r0.abs() { (x1, r1) } else { (x0, r0) };
+    let mut best = if r1.abs() < r0.abs() {
+        (x1, r1)
+    } else {
+        (x0, r0)
+    };
     for _ in 0..10 {
         if best.1.abs() <= tol || r1 == r0 {
             break;

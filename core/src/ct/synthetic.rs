@@ -76,8 +76,9 @@ pub fn ellipsoid(
 ) -> (impl Fn(Point) -> f64 + Sync, f64) {
     let g = move |p: Point| {
         let d = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
-        let q: [f64; 3] =
-            std::array::from_fn(|i| (axes[i][0] * d[0] + axes[i][1] * d[1] + axes[i][2] * d[2]) / a[i]);
+        let q: [f64; 3] = std::array::from_fn(|i| {
+            (axes[i][0] * d[0] + axes[i][1] * d[1] + axes[i][2] * d[2]) / a[i]
+        });
         (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt() - 1.0
     };
     (g, 1.0 / a[0].min(a[1]).min(a[2]))

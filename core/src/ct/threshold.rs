@@ -60,7 +60,11 @@ pub fn otsu_threshold<T: Voxel>(vol: &Volume<T>) -> Result<f64> {
     };
     let h = histogram(vol, lo, width, bins);
     let total: f64 = h.iter().map(|&c| c as f64).sum();
-    let sum_all: f64 = h.iter().enumerate().map(|(i, &c)| i as f64 * c as f64).sum();
+    let sum_all: f64 = h
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| i as f64 * c as f64)
+        .sum();
     // Split before bin k: background = bins < k, foreground = bins >= k.
     let (mut w0, mut sum0) = (0.0f64, 0.0f64);
     let (mut best_k, mut best) = (1usize, -1.0f64);
@@ -103,7 +107,11 @@ pub fn binarise<T: Voxel>(vol: &Volume<T>, threshold: f64) -> Result<(Volume<boo
     let count = mask.data.par_iter().filter(|&&b| b).count();
     if count == 0 || count == mask.len() {
         let (lo, hi) = vol.range();
-        let what = if count == 0 { "no voxel" } else { "every voxel" };
+        let what = if count == 0 {
+            "no voxel"
+        } else {
+            "every voxel"
+        };
         return Err(Error::mesh(
             &vol.source,
             None,

@@ -46,7 +46,10 @@ fn tiff_error(path: &Path, page: usize, e: tiff::TiffError) -> Error {
 fn decode_page<R: Read + Seek>(dec: &mut Decoder<R>, path: &Path, page: usize) -> Result<Page> {
     let (w, h) = dec.dimensions().map_err(|e| tiff_error(path, page, e))?;
     let ct = dec.colortype().map_err(|e| tiff_error(path, page, e))?;
-    if !matches!(ct, ColorType::Gray(8) | ColorType::Gray(16) | ColorType::Gray(32)) {
+    if !matches!(
+        ct,
+        ColorType::Gray(8) | ColorType::Gray(16) | ColorType::Gray(32)
+    ) {
         return Err(Error::mesh(
             path,
             None,
@@ -66,8 +69,8 @@ fn decode_page<R: Read + Seek>(dec: &mut Decoder<R>, path: &Path, page: usize) -
                 path,
                 None,
                 format!(
-                    "TIFF page {page}: sample format {ct:?} is not unsigned 8/16-bit or 32-bit float"
-                ),
+                "TIFF page {page}: sample format {ct:?} is not unsigned 8/16-bit or 32-bit float"
+            ),
             ))
         }
     };
@@ -358,15 +361,18 @@ fn encode_pages<T: TiffSample>(
     path: &Path,
 ) -> Result<Vec<u8>> {
     let (w, h) = (
-        u32::try_from(width).map_err(|_| Error::Other(format!("{width} pixels too wide for TIFF")))?,
-        u32::try_from(height).map_err(|_| Error::Other(format!("{height} pixels too high for TIFF")))?,
+        u32::try_from(width)
+            .map_err(|_| Error::Other(format!("{width} pixels too wide for TIFF")))?,
+        u32::try_from(height)
+            .map_err(|_| Error::Other(format!("{height} pixels too high for TIFF")))?,
     );
     let mut buf = std::io::Cursor::new(Vec::new());
-    let mut enc = TiffEncoder::new(&mut buf).map_err(|e| tiff_error(path, 0, e))?;
-    for (i, p) in pages.iter().enumerate() {
-        T::write_page(&mut enc, w, h, p).map_err(|e| tiff_error(path, i, e))?;
+    {
+        let mut enc = TiffEncoder::new(&mut buf).map_err(|e| tiff_error(path, 0, e))?;
+        for (i, p) in pages.iter().enumerate() {
+            T::write_page(&mut enc, w, h, p).map_err(|e| tiff_error(path, i, e))?;
+        }
     }
-    drop(enc);
     Ok(buf.into_inner())
 }
 

@@ -213,10 +213,11 @@ impl<T: Voxel> Volume<T> {
             .data
             .par_chunks(1 << 16)
             .map(|c| {
-                c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-                    let v = v.to_f64();
-                    (lo.min(v), hi.max(v))
-                })
+                c.iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                        let v = v.to_f64();
+                        (lo.min(v), hi.max(v))
+                    })
             })
             .reduce(
                 || (f64::INFINITY, f64::NEG_INFINITY),
@@ -308,7 +309,10 @@ pub fn parse_length(text: &str) -> std::result::Result<f64, String> {
         .parse()
         .map_err(|_| format!("`{text}`: expected a number followed by a unit (m, mm, um, nm)"))?;
     let factor = length_unit(unit).ok_or_else(|| {
-        format!("`{text}`: unknown or missing length unit `{}` (use m, mm, um or nm)", unit.trim())
+        format!(
+            "`{text}`: unknown or missing length unit `{}` (use m, mm, um or nm)",
+            unit.trim()
+        )
     })?;
     let v = value * factor;
     if v.is_finite() && v > 0.0 {

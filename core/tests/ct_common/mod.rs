@@ -11,7 +11,13 @@ pub const GREY_IN: f32 = 200.0;
 /// A u8 scan of the shape `g` (Lipschitz `l`): partial-volume grey levels (4^3 sub-samples),
 /// a scanner blur of 0.6 voxel, Gaussian noise of 6 grey levels and 1 % salt-and-pepper
 /// impulses (0 or 255), all seeded.
-pub fn scan<G: Fn(Point) -> f64 + Sync>(dims: [usize; 3], h: f64, g: G, l: f64, seed: u64) -> Volume<u8> {
+pub fn scan<G: Fn(Point) -> f64 + Sync>(
+    dims: [usize; 3],
+    h: f64,
+    g: G,
+    l: f64,
+    seed: u64,
+) -> Volume<u8> {
     let mut v = synthetic::phantom(dims, h, g, l, 4, GREY_OUT, GREY_IN);
     fdem_core::ct::gaussian_blur(&mut v, [0.6; 3]);
     synthetic::add_gaussian_noise(&mut v, 6.0, seed);
