@@ -272,3 +272,54 @@ fn grain_at_a_voxel_or_none_there() {
     let m = message(process(&v, &all).unwrap_err());
     assert!(m.contains("the largest has 125"), "{m}");
 }
+
+#[test]
+fn multipage_with_a_page_of_other_size_names_the_page() {
+    use tiff::encoder::{colortype, TiffEncoder};
+    let dir = tempdir();
+    let p = dir.path().join("m.tif");
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    {
+        let mut enc = TiffEncoder::new(&mut bytes).unwrap();
+        enc.write_image::<colortype::Gray8>(4, 3, &[0u8; 12])
+            .unwrap();
+        enc.write_image::<colortype::Gray8>(4, 3, &[0u8; 12])
+            .unwrap();
+        enc.write_image::<colortype::Gray8>(3, 3, &[0u8; 9])
+            .unwrap();
+    }
+    std::fs::write(&p, bytes.into_inner()).unwrap();
+    let m = message(read_tiff_stack(&p, [1e-6; 3]).unwrap_err());
+    assert!(
+        m.contains("m.tif") && m.contains("page 2 is 3 x 3") && m.contains("expected 4 x 3"),
+        "{m}"
+    );
+}
+
+/// A 16-bit scan through a raw file: Otsu with one bin per grey level (65536 possible) and
+/// the whole path; a ball of radius 14 voxels comes back within 2 % (binary voxelisation
+/// error of a small ball, ~ 3 x 0.1 h / R).
+#[test]
+fn sixteen_bit_raw_scan_through_the_path() {
+    let (n, h) = (36, 2e-5);
+    let r = 14.0 * h;
+    let c = [18.0 * h; 3];
+    let (g, l) = fdem_core::ct::synthetic::ellipsoid(c, [r; 3], ct_common::rotation(0.0, 0.0));
+    let mut v = fdem_core::ct::synthetic::phantom([n; 3], h, g, l, 4, 9000.0, 41000.0);
+    fdem_core::ct::synthetic::add_gaussian_noise(&mut v, 800.0, 5);
+    let v16: Volume<u16> = fdem_core::ct::synthetic::quantise(&v);
+    let dir = tempdir();
+    write_raw(&v16, &dir.path().join("scan.toml")).unwrap();
+    let data = read_raw(&dir.path().join("scan.toml"), [h; 3]).unwrap();
+    let scan = fdem_core::ct::process_data(&data, &CtOptions::default()).unwrap();
+    // Otsu between the two levels, near their mean 25000 (noise is symmetric).
+    assert!(
+        (scan.threshold - 25000.0).abs() < 3000.0,
+        "{}",
+        scan.threshold
+    );
+    let exact = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    let e = scan.grains[0].voxel_volume() / exact - 1.0;
+    assert!(e.abs() < 0.02, "{e}");
+    assert!(matches!(scan.filtered, VoxelData::U16(_)));
+}

@@ -284,7 +284,8 @@ pub(crate) fn check_voxel_size(source: &Path, h: [f64; 3]) -> Result<()> {
     }
 }
 
-/// Metres per unit for a length unit name: `m`, `mm`, `um` (or `µm`, `micron`), `nm`.
+/// Metres per unit for a length unit name: `m`, `cm`, `mm`, `um` (or `µm`, `micron`), `nm`;
+/// `None` for anything else.
 pub fn length_unit(unit: &str) -> Option<f64> {
     match unit.trim() {
         "m" => Some(1.0),
