@@ -193,4 +193,40 @@ mod tests {
             assert_eq!(f.get(3, y, 0), 200);
         }
     }
+
+    #[test]
+    fn wider_and_3d_windows_match_brute_force() {
+        let mut state = 777u32;
+        let mut v = Volume::filled([9, 7, 5], [1.0; 3], 0u16);
+        for x in &mut v.data {
+            state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+            *x = (state >> 16) as u16;
+        }
+        let [nx, ny, nz] = v.dims;
+        for (mode, r, rz) in [
+            (Median::Slice { radius: 2 }, 2i64, 0i64),
+            (Median::Volume { radius: 1 }, 1, 1),
+        ] {
+            let f = median_filter(&v, mode);
+            for z in 0..nz {
+                for y in 0..ny {
+                    for x in 0..nx {
+                        let mut w = Vec::new();
+                        for dz in -rz..=rz {
+                            for dy in -r..=r {
+                                for dx in -r..=r {
+                                    let c = |p: usize, d: i64, n: usize| {
+                                        (p as i64 + d).clamp(0, n as i64 - 1) as usize
+                                    };
+                                    w.push(v.get(c(x, dx, nx), c(y, dy, ny), c(z, dz, nz)));
+                                }
+                            }
+                        }
+                        w.sort();
+                        assert_eq!(f.get(x, y, z), w[w.len() / 2], "{mode:?} at {x} {y} {z}");
+                    }
+                }
+            }
+        }
+    }
 }

@@ -352,4 +352,86 @@ mod tests {
         assert_eq!(l.label_at([2, 2, 1]), Some(1));
         assert_eq!(l.label_at([0, 0, 0]), None);
     }
+
+    /// Union-find on runs against a plain breadth-first flood fill on random masks.
+    #[test]
+    fn matches_flood_fill_on_random_masks() {
+        let mut state = 99u64;
+        for trial in 0..5 {
+            let dims = [10 + trial, 9, 8];
+            let mut m = Volume::filled(dims, [1.0; 3], false);
+            for b in &mut m.data {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                *b = (state >> 33) % 100 < 40;
+            }
+            let l = label_components(&m);
+            // Flood fill.
+            let [nx, ny, nz] = dims;
+            let mut comp = vec![usize::MAX; m.len()];
+            let mut sizes = Vec::new();
+            for start in 0..m.len() {
+                if !m.data[start] || comp[start] != usize::MAX {
+                    continue;
+                }
+                let id = sizes.len();
+                let mut stack = vec![start];
+                comp[start] = id;
+                let mut size = 0u64;
+                while let Some(i) = stack.pop() {
+                    size += 1;
+                    let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+                    let mut nb = Vec::new();
+                    if x > 0 {
+                        nb.push(i - 1);
+                    }
+                    if x + 1 < nx {
+                        nb.push(i + 1);
+                    }
+                    if y > 0 {
+                        nb.push(i - nx);
+                    }
+                    if y + 1 < ny {
+                        nb.push(i + nx);
+                    }
+                    if z > 0 {
+                        nb.push(i - nx * ny);
+                    }
+                    if z + 1 < nz {
+                        nb.push(i + nx * ny);
+                    }
+                    for j in nb {
+                        if m.data[j] && comp[j] == usize::MAX {
+                            comp[j] = id;
+                            stack.push(j);
+                        }
+                    }
+                }
+                sizes.push(size);
+            }
+            sizes.sort_unstable_by(|a, b| b.cmp(a));
+            let got: Vec<u64> = l.components.iter().map(|c| c.voxels).collect();
+            assert_eq!(got, sizes, "trial {trial}");
+            // Same flood-fill component <=> same label.
+            let mut label_of = vec![0u32; sizes.len()];
+            for i in 0..m.len() {
+                let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+                let lab = l.label_at([x, y, z]);
+                if m.data[i] {
+                    let lab = lab.unwrap();
+                    if label_of[comp[i]] == 0 {
+                        label_of[comp[i]] = lab;
+                    }
+                    assert_eq!(label_of[comp[i]], lab);
+                } else {
+                    assert_eq!(lab, None);
+                }
+            }
+            let mut distinct = label_of.clone();
+            distinct.sort_unstable();
+            distinct.dedup();
+            assert_eq!(distinct.len(), sizes.len());
+        }
+    }
 }
