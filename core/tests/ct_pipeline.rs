@@ -62,6 +62,9 @@ fn sphere_volume_within_half_a_percent() {
         assert!((s.centroid[k] - ck).abs() < 0.1 * h);
     }
     check_closed_manifold(&grain.surface).unwrap();
+    // One sphere-like surface: Euler characteristic V - E + F = 2 (E = 3F/2 when closed).
+    let (nv, nf) = (grain.surface.points.len() as i64, grain.surface.triangles.len() as i64);
+    assert_eq!(nv - 3 * nf / 2 + nf, 2);
     // Sub-voxel placement: the vertices scatter about the sphere by a fraction of a voxel.
     // Contouring the raw mask (a staircase, sigma = 0) gives an RMS deviation of 0.29 h on
     // this scan, the blurred indicator 0.085 h; the bound 0.15 h separates the two. No
@@ -144,6 +147,8 @@ fn ellipsoid_principal_dimensions_within_one_percent() {
     let scan = process_data(&VoxelData::U8(vol), &CtOptions::default()).unwrap();
     let grain = &scan.grains[0];
     check_closed_manifold(&grain.surface).unwrap();
+    let (nv, nf) = (grain.surface.points.len() as i64, grain.surface.triangles.len() as i64);
+    assert_eq!(nv - 3 * nf / 2 + nf, 2, "genus 0 expected");
     let exact = [2.0 * a[0], 2.0 * a[1], 2.0 * a[2]];
     for (name, m) in [
         ("voxels", grain.moments),
