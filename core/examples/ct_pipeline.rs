@@ -112,18 +112,18 @@ fn main() -> fdem_core::Result<()> {
     let surface = ct::mask_surface(&m, &opts.surface);
     clock.lap("surface (blur + MT + level)");
     let path_total = clock.1;
-    ct::write_stl(&surface, &tmp.join("grain.stl"), 1.0)?;
+    fdem_core::io::write_stl(&tmp.join("grain.stl"), &surface)?;
     clock.lap("write STL");
     println!("  {:<28} {path_total:8.3} s (read to surface)", "total");
 
     let sm = ct::surface_moments(&surface);
-    let closed = ct::check_closed_manifold(&surface);
+    let closed = fdem_core::io::surface_report(&surface).is_watertight();
     println!(
         "threshold {t}, {} components, {filled} void voxels filled, {} vertices, {} triangles, closed manifold: {}",
         labels.len(),
         surface.points.len(),
         surface.triangles.len(),
-        closed.is_ok()
+        closed
     );
     println!(
         "volume error: voxels {:+.4} %, surface {:+.4} %",

@@ -2,10 +2,10 @@
 
 mod ct_common;
 
-use ct_common::{rotation, scan, tempdir};
+use ct_common::{rotation, scan, tempdir, watertight};
 use fdem_core::ct::{
-    check_closed_manifold, process_data, read_tiff_stack, synthetic, write_intermediates,
-    write_tiff_slices, CtOptions, Median, VoxelData,
+    process_data, read_tiff_stack, synthetic, write_intermediates, write_tiff_slices, CtOptions,
+    Median, VoxelData,
 };
 use std::f64::consts::PI;
 
@@ -61,9 +61,12 @@ fn sphere_volume_within_half_a_percent() {
         assert!((grain.centroid()[k] - ck).abs() < 0.1 * h);
         assert!((s.centroid[k] - ck).abs() < 0.1 * h);
     }
-    check_closed_manifold(&grain.surface).unwrap();
+    assert!(watertight(&grain.surface));
     // One sphere-like surface: Euler characteristic V - E + F = 2 (E = 3F/2 when closed).
-    let (nv, nf) = (grain.surface.points.len() as i64, grain.surface.triangles.len() as i64);
+    let (nv, nf) = (
+        grain.surface.points.len() as i64,
+        grain.surface.triangles.len() as i64,
+    );
     assert_eq!(nv - 3 * nf / 2 + nf, 2);
     // Sub-voxel placement: the vertices scatter about the sphere by a fraction of a voxel.
     // Contouring the raw mask (a staircase, sigma = 0) gives an RMS deviation of 0.29 h on
@@ -146,8 +149,11 @@ fn ellipsoid_principal_dimensions_within_one_percent() {
     let vol = scan(dims, h, g, l, 11);
     let scan = process_data(&VoxelData::U8(vol), &CtOptions::default()).unwrap();
     let grain = &scan.grains[0];
-    check_closed_manifold(&grain.surface).unwrap();
-    let (nv, nf) = (grain.surface.points.len() as i64, grain.surface.triangles.len() as i64);
+    assert!(watertight(&grain.surface));
+    let (nv, nf) = (
+        grain.surface.points.len() as i64,
+        grain.surface.triangles.len() as i64,
+    );
     assert_eq!(nv - 3 * nf / 2 + nf, 2, "genus 0 expected");
     let exact = [2.0 * a[0], 2.0 * a[1], 2.0 * a[2]];
     for (name, m) in [

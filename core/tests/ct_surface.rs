@@ -2,9 +2,11 @@
 
 mod ct_common;
 
+use ct_common::watertight;
+
 use fdem_core::ct::{
-    check_closed_manifold, fill_voids, label_components, mask_surface, process, surface_moments,
-    synthetic, write_stl, CtOptions, GrainSelection, Median, SurfaceOptions, Threshold, Volume,
+    fill_voids, label_components, mask_surface, process, surface_moments, synthetic, CtOptions,
+    GrainSelection, Median, SurfaceOptions, Threshold, Volume,
 };
 use std::f64::consts::PI;
 
@@ -27,7 +29,7 @@ fn single_voxel_closed_form() {
     let s = mask_surface(&m, &raw_mask());
     assert_eq!(s.triangles.len(), 24);
     assert_eq!(s.points.len(), 14);
-    check_closed_manifold(&s).unwrap();
+    assert!(watertight(&s));
     let mo = surface_moments(&s);
     // Round-off only: coordinates ~0.3 m, h = 1e-4 m.
     assert!(
@@ -105,7 +107,7 @@ fn random_masks_give_closed_manifolds() {
             *b = rng.bit(0.5);
         }
         let s = mask_surface(&m, &raw_mask());
-        check_closed_manifold(&s).unwrap_or_else(|e| panic!("trial {trial}: {e}"));
+        assert!(watertight(&s), "trial {trial}");
         let v = surface_moments(&s).volume;
         let exact = kuhn_volume(&m);
         // Same quantity summed two ways: round-off only.
@@ -121,7 +123,7 @@ fn random_masks_give_closed_manifolds() {
                 ..Default::default()
             },
         );
-        check_closed_manifold(&b).unwrap_or_else(|e| panic!("trial {trial} blurred: {e}"));
+        assert!(watertight(&b), "trial {trial} blurred");
         assert!(surface_moments(&b).volume > 0.0);
     }
 }
@@ -158,7 +160,7 @@ fn internal_void_orientation_and_filling() {
         preserve_volume: false,
     };
     let s = mask_surface(&m, &opts);
-    check_closed_manifold(&s).unwrap();
+    assert!(watertight(&s));
     let shell = 4.0 / 3.0 * PI * (r.powi(3) - r_in.powi(3));
     let v = surface_moments(&s).volume;
     // Voxelised shell vs exact: boundary error ~ (area x h / 4) / volume, about 2 %; the
@@ -202,7 +204,7 @@ fn grain_touching_the_border_is_warned_and_closed() {
     );
     let grain = &s.grains[0];
     assert!(grain.touches_border);
-    check_closed_manifold(&grain.surface).unwrap();
+    assert!(watertight(&grain.surface));
     // Half ball of radius 12 voxels; the surface follows the voxels within 3 % (partial
     // volume at the cut face: the cap sits half a voxel outside the last voxel centre).
     let half = 2.0 / 3.0 * PI * (12.0 * h).powi(3);
@@ -234,14 +236,14 @@ fn all_grains_and_outward_stl() {
         .iter()
         .zip([(15.0 * h, 10.0 * h), (38.0 * h, 6.0 * h)])
     {
-        check_closed_manifold(&g.surface).unwrap();
+        assert!(watertight(&g.surface));
         let v = g.surface_moments().volume / (4.0 / 3.0 * PI * r * r * r);
         // Binary voxelisation of a small ball (6 voxels): within 5 % of the exact volume.
         assert!((v - 1.0).abs() < 0.05, "{v}");
         // Every STL facet normal points away from the ball's centre.
         let dir = ct_common::tempdir();
         let p = dir.path().join("g.stl");
-        write_stl(&g.surface, &p, 1e3).unwrap();
+        fdem_core::io::write_stl(&p, &g.surface).unwrap();
         let b = std::fs::read(&p).unwrap();
         let count = u32::from_le_bytes([b[80], b[81], b[82], b[83]]) as usize;
         assert_eq!(count, g.surface.triangles.len());
@@ -250,7 +252,7 @@ fn all_grains_and_outward_stl() {
             let o = 84 + 50 * t;
             let nrm = [f(o), f(o + 4), f(o + 8)];
             let p0 = [f(o + 12), f(o + 16), f(o + 20)];
-            let out: f64 = (0..3).map(|k| nrm[k] * (p0[k] - c * 1e3)).sum();
+            let out: f64 = (0..3).map(|k| nrm[k] * (p0[k] - c)).sum();
             assert!(out > 0.0, "facet {t} faces inward");
         }
     }
@@ -278,7 +280,7 @@ fn coarser_step_keeps_a_closed_surface() {
             preserve_volume: false,
         },
     );
-    check_closed_manifold(&coarse).unwrap();
+    assert!(watertight(&coarse));
     let ratio = fine.triangles.len() as f64 / coarse.triangles.len() as f64;
     assert!(ratio > 3.0 && ratio < 5.0, "{ratio}");
     let (vf, vc) = (
@@ -319,7 +321,7 @@ fn blur_shrinkage_matches_theory_and_is_removed() {
             preserve_volume: true,
         },
     );
-    check_closed_manifold(&kept).unwrap();
+    assert!(watertight(&kept));
     let v = surface_moments(&kept).volume;
     // The secant stops at 1e-5; the mesh volume is the same sum as contour_volume.
     assert!((v / voxels - 1.0).abs() < 2e-5, "{}", v / voxels - 1.0);

@@ -159,42 +159,6 @@ pub fn voxel_moments(mask: &Volume<bool>) -> Moments {
     from_sums(s, mask.origin)
 }
 
-/// Check that `s` is closed and consistently oriented: every directed edge `(a, b)` occurs in
-/// exactly one triangle and its reverse `(b, a)` in exactly one other, so every edge is shared
-/// by exactly two triangles. Also rejects out-of-range indices and repeated corners.
-pub fn check_closed_manifold(s: &SurfaceMesh) -> std::result::Result<(), String> {
-    let n = s.points.len();
-    let mut edges: Vec<(usize, usize)> = Vec::with_capacity(3 * s.triangles.len());
-    for (i, t) in s.triangles.iter().enumerate() {
-        if t.iter().any(|&v| v >= n) {
-            return Err(format!("triangle {i} {t:?} refers to a vertex >= {n}"));
-        }
-        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-            return Err(format!("triangle {i} {t:?} repeats a vertex"));
-        }
-        for k in 0..3 {
-            edges.push((t[k], t[(k + 1) % 3]));
-        }
-    }
-    edges.par_sort_unstable();
-    for w in edges.windows(2) {
-        if w[0] == w[1] {
-            return Err(format!(
-                "directed edge {:?} is used twice (non-manifold or inconsistent orientation)",
-                w[0]
-            ));
-        }
-    }
-    for &(a, b) in &edges {
-        if edges.binary_search(&(b, a)).is_err() {
-            return Err(format!(
-                "edge ({a}, {b}) has no opposite: the surface is open"
-            ));
-        }
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -232,7 +196,7 @@ mod tests {
             points: p,
             triangles: t,
         };
-        check_closed_manifold(&s).unwrap();
+        assert!(crate::io::surface_report(&s).is_watertight());
         let ms = surface_moments(&s);
         assert!((ms.volume - 1.0).abs() < 1e-12);
         assert!(ms.centroid.iter().all(|c| (c - 0.5).abs() < 1e-12));
@@ -240,6 +204,6 @@ mod tests {
         assert!(ms.covariance[0][1].abs() < 1e-12);
         let mut open = s.clone();
         open.triangles.pop();
-        assert!(check_closed_manifold(&open).is_err());
+        assert!(!crate::io::surface_report(&open).is_watertight());
     }
 }

@@ -15,7 +15,8 @@
 //!    manifold, outward-oriented, in metres).
 //!
 //! [`process`] runs the whole path; [`write_intermediates`] writes what `fdem ct` shows for
-//! inspection (filtered slices, label slices, STL surfaces, a JSON report).
+//! inspection (filtered slices, label slices, STL surfaces, a JSON report). Surfaces are
+//! checked with [`crate::io::surface_report`] and written with [`crate::io::write_stl`].
 //!
 //! **Seam for the shape description.** A [`CtGrain`] is the hand-off to shape fitting
 //! (spherical harmonics, meshing): `surface` is a closed outward triangle surface [m] and
@@ -27,7 +28,6 @@ mod filter;
 mod label;
 mod measure;
 mod raw;
-mod stl;
 mod surface;
 pub mod synthetic;
 mod threshold;
@@ -37,9 +37,8 @@ mod volume;
 pub use blur::{gaussian_blur, gaussian_kernel};
 pub use filter::{median_filter, Median};
 pub use label::{fill_voids, label_components, label_value, Component, Labels};
-pub use measure::{check_closed_manifold, surface_moments, voxel_moments, Moments};
+pub use measure::{surface_moments, voxel_moments, Moments};
 pub use raw::{parse_raw_header, read_raw, write_raw, RawHeader, RawSample};
-pub use stl::write_stl;
 pub use surface::{contour_volume, marching_tetrahedra, mask_surface, SurfaceOptions};
 pub use threshold::{binarise, otsu_threshold, resolve_threshold, Threshold};
 pub use tiff_io::{
@@ -376,7 +375,7 @@ pub fn write_intermediates(scan: &CtScan, dir: &Path) -> Result<Vec<PathBuf>> {
     )?);
     for g in &scan.grains {
         let p = dir.join(format!("grain_{:03}.stl", g.label));
-        write_stl(&g.surface, &p, 1.0)?;
+        crate::io::write_stl(&p, &g.surface)?;
         out.push(p);
     }
     let reports: Vec<GrainReport> = scan.grains.iter().map(|g| g.report()).collect();

@@ -41,3 +41,19 @@ pub fn rotation(rz: f64, rx: f64) -> [[f64; 3]; 3] {
         std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| x[i][k] * z[k][j]).sum()));
     std::array::from_fn(|i| std::array::from_fn(|j| r[j][i]))
 }
+
+/// Closed, consistently oriented 2-manifold without degenerate triangles, by the io module's
+/// independent edge check; prints the offending edges otherwise.
+pub fn watertight(s: &fdem_core::mesh::SurfaceMesh) -> bool {
+    let r = fdem_core::io::surface_report(s);
+    if !r.is_watertight() {
+        eprintln!(
+            "open {:?}, non-manifold {:?}, misoriented {:?}, degenerate {:?}",
+            &r.open_edges[..r.open_edges.len().min(5)],
+            &r.nonmanifold_edges[..r.nonmanifold_edges.len().min(5)],
+            &r.misoriented_edges[..r.misoriented_edges.len().min(5)],
+            &r.degenerate_triangles[..r.degenerate_triangles.len().min(5)]
+        );
+    }
+    r.is_watertight()
+}
