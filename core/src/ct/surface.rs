@@ -12,6 +12,11 @@
 //! 2-manifold, every edge shared by exactly two triangles. Triangles are oriented
 //! combinatorially (from the tet orientation and which corners are inside), so their normals
 //! point out of the grain whatever their shape.
+//!
+//! The blur pulls the 0.5 level of curved parts inward; by default the level is moved so
+//! that the enclosed volume equals the voxel volume ([`SurfaceOptions::preserve_volume`]).
+//! The mesh is dense: about 9 triangles per voxel face of surface area (2.6 M triangles for
+//! a ball of radius 150 voxels); `step = 2` gives a quarter of that.
 
 use super::blur::gaussian_blur;
 use super::volume::Volume;
@@ -21,7 +26,7 @@ use crate::mesh::{Point, SurfaceMesh};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfaceOptions {
     /// Gaussian blur of the indicator before contouring [voxels]; 0 contours the raw mask
-    /// (staircase surface). 0.7 to 1.5 gives a smooth surface without visible shrinkage.
+    /// (staircase surface). 0.7 to 1.5 gives a smooth surface.
     pub sigma: f64,
     /// Contour every `step`-th sample (1 = full resolution). With `step = s` the triangle
     /// count drops by about `s^2`; keep `sigma >= s / 2` so the sampled field stays smooth.
