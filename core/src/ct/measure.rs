@@ -118,6 +118,9 @@ pub fn voxel_moments(mask: &Volume<bool>) -> Moments {
     let [nx, ny, _] = mask.dims;
     let h = mask.voxel_size;
     let dv = mask.voxel_volume();
+    if mask.is_empty() {
+        return from_sums([0.0; 10], mask.origin);
+    }
     // Sums in voxel-centre coordinates relative to the mask origin, scaled at the end.
     let sums = mask
         .data

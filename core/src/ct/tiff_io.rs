@@ -75,6 +75,13 @@ fn decode_page<R: Read + Seek>(dec: &mut Decoder<R>, path: &Path, page: usize) -
         }
     };
     let (width, height) = (w as usize, h as usize);
+    if width == 0 || height == 0 {
+        return Err(Error::mesh(
+            path,
+            None,
+            format!("TIFF page {page} is {width} x {height} pixels: expected a non-empty image"),
+        ));
+    }
     let n = match &samples {
         Samples::U8(v) => v.len(),
         Samples::U16(v) => v.len(),
