@@ -8,7 +8,6 @@
 pub mod mesher;
 pub mod structured;
 pub mod topology;
-pub mod topology;
 
 use std::collections::BTreeMap;
 
