@@ -18,6 +18,7 @@
 //! run directory records the laws exactly as run, with defaults filled in. Deserialization
 //! goes through the [`Registry`], which knows built-ins and run-time plugins alike.
 
+pub mod dynamic;
 mod registry;
 
 pub use registry::{

@@ -1,0 +1,130 @@
+//! The plugin path is exact: `example/bilinear` (the built-in law's math compiled into a
+//! separate shared library and called through the C interface) gives bit-identical
+//! tractions, damage, recoverable energy, mode mix and history to the built-in `bilinear`
+//! over single-interface driver paths. No tolerance: the same IEEE operations in the
+//! same order must give the same bits, and any difference is a bug in the plugin path.
+
+mod common;
+
+use fdem_core::laws::{CohesiveLaw, CohesiveResponse};
+
+fn pair(params: &str) -> (Box<dyn CohesiveLaw>, Box<dyn CohesiveLaw>) {
+    let reg = std::sync::Arc::new(common::registry().0);
+    let builtin = common::build::<dyn CohesiveLaw>(&reg, &format!("{{ type = \"bilinear\"{params} }}"))
+        .expect("built-in");
+    let plugin =
+        common::build::<dyn CohesiveLaw>(&reg, &format!("{{ type = \"example/bilinear\"{params} }}"))
+            .expect("plugin");
+    (builtin, plugin)
+}
+
+fn same(a: &CohesiveResponse, b: &CohesiveResponse) -> bool {
+    let bits = |r: &CohesiveResponse| {
+        [
+            r.traction[0].to_bits(),
+            r.traction[1].to_bits(),
+            r.traction[2].to_bits(),
+            r.damage.to_bits(),
+            r.recoverable.to_bits(),
+            r.mode_mix.to_bits(),
+        ]
+    };
+    bits(a) == bits(b)
+}
+
+fn same_state(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// Loading to 12 um, unloading to 2 um, reloading to 40 um, then closing into
+/// compression (-1 um): crosses onset (0.27 um in mode I), softening, secant unloading
+/// and full separation (7.9 um in mode I, 32 um in mode II), 1,560 steps.
+fn magnitudes() -> Vec<f64> {
+    let mut v = Vec::new();
+    let leg = |v: &mut Vec<f64>, a: f64, b: f64, n: usize| {
+        for i in 1..=n {
+            v.push(a + (b - a) * i as f64 / n as f64);
+        }
+    };
+    leg(&mut v, 0.0, 12e-6, 400);
+    leg(&mut v, 12e-6, 2e-6, 200);
+    leg(&mut v, 2e-6, 40e-6, 800);
+    leg(&mut v, 40e-6, -1e-6, 160);
+    v
+}
+
+/// Mode I, mode II (s and t), mixed and compression-shear directions.
+const DIRECTIONS: [[f64; 3]; 7] = [
+    [1.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, -1.0],
+    [0.6, 0.8, 0.0],
+    [0.5, -0.4, 0.3],
+    [0.2, 0.1, 0.9],
+    [-0.3, 0.7, 0.2],
+];
+
+fn drive_point_by_point(params: &str) {
+    let (b, p) = pair(params);
+    assert_eq!(b.n_state(), p.n_state());
+    assert_eq!(b.max_stiffness(), p.max_stiffness());
+    for (k, dir) in DIRECTIONS.iter().enumerate() {
+        let mut sb = vec![0.0; b.n_state()];
+        let mut sp = vec![0.0; p.n_state()];
+        b.init_state(k, &mut sb);
+        p.init_state(k, &mut sp);
+        assert!(same_state(&sb, &sp));
+        let mut initiated = false;
+        for (i, m) in magnitudes().into_iter().enumerate() {
+            let d = [dir[0] * m, dir[1] * m, dir[2] * m];
+            let rb = b.update(&d, &mut sb);
+            let rp = p.update(&d, &mut sp);
+            assert!(same(&rb, &rp), "{params} dir {dir:?} step {i}: {rb:?} vs {rp:?}");
+            assert!(same_state(&sb, &sp), "{params} dir {dir:?} step {i}: {sb:?} vs {sp:?}");
+            initiated |= rb.damage > 0.0;
+        }
+        assert!(initiated, "the path must soften the point ({dir:?})");
+    }
+}
+
+#[test]
+fn default_bilinear_is_bit_identical_per_point() {
+    drive_point_by_point("");
+}
+
+#[test]
+fn quadratic_power_law_variant_is_bit_identical() {
+    drive_point_by_point(
+        ", k_n = 5e13, g_nc = 50.0, initiation = { type = \"quadratic_nominal_stress\", n_max = 20e6, s_max = 15e6, t_max = 10e6 }, mixed_mode = { type = \"power_law\", alpha = 2.0 }",
+    );
+}
+
+/// The same paths as one batch of 7 points per step through `update_batch` (one plugin
+/// call per step) against the built-in's batch.
+#[test]
+fn batches_are_bit_identical() {
+    let (b, p) = pair(", mixed_mode = { type = \"bk\", eta = 1.5 }");
+    let n = DIRECTIONS.len();
+    let ns = b.n_state();
+    let mut sb = vec![0.0; n * ns];
+    let mut sp = vec![0.0; n * ns];
+    for k in 0..n {
+        b.init_state(k, &mut sb[k * ns..(k + 1) * ns]);
+        p.init_state(k, &mut sp[k * ns..(k + 1) * ns]);
+    }
+    let mut ob = vec![CohesiveResponse::default(); n];
+    let mut op = vec![CohesiveResponse::default(); n];
+    for (i, m) in magnitudes().into_iter().enumerate() {
+        let d: Vec<[f64; 3]> = DIRECTIONS
+            .iter()
+            .map(|u| [u[0] * m, u[1] * m, u[2] * m])
+            .collect();
+        b.update_batch(&d, &mut sb, &mut ob);
+        p.update_batch(&d, &mut sp, &mut op);
+        for k in 0..n {
+            assert!(same(&ob[k], &op[k]), "step {i} point {k}: {:?} vs {:?}", ob[k], op[k]);
+        }
+        assert!(same_state(&sb, &sp), "step {i}");
+    }
+    assert!(ob.iter().all(|r| r.damage == 1.0), "every path ends fully separated");
+}
