@@ -140,7 +140,8 @@ pub type CreateFn = unsafe extern "C" fn(
 pub type DestroyFn = unsafe extern "C" fn(handle: *mut c_void);
 
 /// Write the law's resolved parameters (defaults filled in) as TOML text into `out`.
-pub type DescribeFn = unsafe extern "C" fn(handle: *mut c_void, out: *mut Buf, err: *mut Buf) -> Status;
+pub type DescribeFn =
+    unsafe extern "C" fn(handle: *mut c_void, out: *mut Buf, err: *mut Buf) -> Status;
 
 /// Initialise the history of points `first, first + 1, ..., first + n - 1`, stored back
 /// to back at `state` (`n * n_state` values).

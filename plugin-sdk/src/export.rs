@@ -5,9 +5,8 @@
 //! abort the host) and reports failures through the host's error buffer.
 
 use crate::abi::{
-    Buf, CohesiveOut, Instance, LawEntry, OnsetOut, ParamEntry, PluginHeader, Status,
-    ABI_VERSION, FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, STATUS_ERROR, STATUS_OK,
-    STATUS_PANIC,
+    Buf, CohesiveOut, Instance, LawEntry, OnsetOut, ParamEntry, PluginHeader, Status, ABI_VERSION,
+    FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, STATUS_ERROR, STATUS_OK, STATUS_PANIC,
 };
 use crate::{parse_law, CohesiveLaw, InitiationCriterion, Law};
 use std::ffi::{c_char, c_void, CString};
@@ -259,7 +258,12 @@ pub struct LawSpec {
     summary: &'static str,
     /// (name, unit, default as TOML, doc)
     params: Vec<[String; 4]>,
-    entry: fn(name: *const c_char, summary: *const c_char, params: *const ParamEntry, n: usize) -> LawEntry,
+    entry: fn(
+        name: *const c_char,
+        summary: *const c_char,
+        params: *const ParamEntry,
+        n: usize,
+    ) -> LawEntry,
 }
 
 fn param_docs<L: Law>() -> Vec<[String; 4]> {
@@ -404,7 +408,11 @@ impl OnceTable {
 
     /// The header, built on first use; null if the table cannot be built (a name with a
     /// NUL byte, or a panic while listing the laws).
-    pub fn header(&'static self, namespace: &str, laws: fn() -> Vec<LawSpec>) -> *const PluginHeader {
+    pub fn header(
+        &'static self,
+        namespace: &str,
+        laws: fn() -> Vec<LawSpec>,
+    ) -> *const PluginHeader {
         let built = self.0.get_or_init(|| {
             catch_unwind(AssertUnwindSafe(|| Table::build(namespace, laws())))
                 .ok()

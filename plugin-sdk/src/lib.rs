@@ -95,7 +95,11 @@ pub fn require_non_negative(field: &str, value: f64) -> Result<(), ParamError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(ParamError::new(field, value, "must be a finite number >= 0"))
+        Err(ParamError::new(
+            field,
+            value,
+            "must be a finite number >= 0",
+        ))
     }
 }
 

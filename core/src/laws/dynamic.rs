@@ -25,9 +25,9 @@ use super::{
 };
 use crate::error::{Error, ParamError, Result};
 use fdem_plugin_sdk::abi::{
-    self, Buf, CheckFn, CohesiveOut, CohesiveUpdateFn, CreateFn, DescribeFn, DestroyFn,
-    IndexFn, InitStateFn, Instance, LawEntry, OnsetOut, PluginHeader, Status, ABI_VERSION,
-    FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, STATUS_OK, STATUS_PANIC,
+    self, Buf, CheckFn, CohesiveOut, CohesiveUpdateFn, CreateFn, DescribeFn, DestroyFn, IndexFn,
+    InitStateFn, Instance, LawEntry, OnsetOut, PluginHeader, Status, ABI_VERSION, FINGERPRINT,
+    KIND_COHESIVE, KIND_INITIATION, STATUS_OK, STATUS_PANIC,
 };
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::cell::RefCell;
@@ -203,7 +203,11 @@ pub fn resolve_plugin_in(spec: &str, config_dir: &Path, search: &[PathBuf]) -> R
 }
 
 /// Resolve (see [`resolve_plugin`]) and load every entry of a config's `plugins` list.
-pub fn load_plugins(specs: &[String], config_dir: &Path, reg: &mut Registry) -> Result<Vec<PluginInfo>> {
+pub fn load_plugins(
+    specs: &[String],
+    config_dir: &Path,
+    reg: &mut Registry,
+) -> Result<Vec<PluginInfo>> {
     specs
         .iter()
         .map(|s| load_plugin(&resolve_plugin(s, config_dir)?, reg))
@@ -349,9 +353,8 @@ impl Core {
         }
         let mut err = ErrBuf::new();
         // SAFETY: `state` has at least `n_state` values for the one point.
-        let st = unsafe {
-            (self.fns.init_state)(self.handle, point, 1, state.as_mut_ptr(), err.ptr())
-        };
+        let st =
+            unsafe { (self.fns.init_state)(self.handle, point, 1, state.as_mut_ptr(), err.ptr()) };
         if st != STATUS_OK {
             self.fail(st, "init_state", &err);
             state[..self.n_state].fill(f64::NAN);
@@ -638,8 +641,7 @@ unsafe fn c_str(p: *const c_char, what: &str) -> std::result::Result<String, Str
 
 fn valid_ident(s: &str) -> bool {
     !s.is_empty()
-        && s
-            .bytes()
+        && s.bytes()
             .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
 }
 
@@ -737,9 +739,7 @@ pub fn load_plugin(path: &Path, reg: &mut Registry) -> Result<PluginInfo> {
             return Err(fail("no such file".into()))
         }
         Err(e) => return Err(fail(format!("cannot read: {e}"))),
-        Ok(m) if m.is_dir() => {
-            return Err(fail("is a directory, not a shared library".into()))
-        }
+        Ok(m) if m.is_dir() => return Err(fail("is a directory, not a shared library".into())),
         Ok(_) => {}
     }
     // SAFETY: loading runs the library's initialisers. That is the contract of a plugin:
@@ -855,7 +855,11 @@ pub fn load_plugin(path: &Path, reg: &mut Registry) -> Result<PluginInfo> {
             .all_infos()
             .into_iter()
             .find(|o| o.kind == kind && o.name == full)
-            .or_else(|| laws.iter().map(|(i, _)| i).find(|o| o.kind == kind && o.name == full))
+            .or_else(|| {
+                laws.iter()
+                    .map(|(i, _)| i)
+                    .find(|o| o.kind == kind && o.name == full)
+            })
         {
             return Err(fail(format!(
                 "{} `{full}` from {library} is already defined by {}",

@@ -57,7 +57,8 @@ pub fn splitmix64(mut z: u64) -> u64 {
 impl WeibullStrength {
     /// Uniform variate in [0, 1) of CIE `cie` (53 random bits).
     pub fn uniform(&self, cie: u64) -> f64 {
-        let x = splitmix64(splitmix64(self.seed) ^ splitmix64(cie.wrapping_add(0x632b_e59b_d9b4_e019)));
+        let x =
+            splitmix64(splitmix64(self.seed) ^ splitmix64(cie.wrapping_add(0x632b_e59b_d9b4_e019)));
         (x >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
     /// Strength factor w = (-ln(1 - U))^(1/m) of CIE `cie`.

@@ -95,22 +95,37 @@ fn build_err(text: &str) -> String {
 #[test]
 fn plugin_rejects_its_parameters() {
     let lib = common::libs().example.display().to_string();
-    let head = format!("cohesive law `example/exp_softening`: plugin {lib} rejected its parameters: ");
+    let head =
+        format!("cohesive law `example/exp_softening`: plugin {lib} rejected its parameters: ");
     assert_eq!(
         build_err("{ type = \"example/exp_softening\", k = -1.0 }"),
         format!("{head}`k` = -1: must be a finite number > 0")
     );
     let m = build_err("{ type = \"example/exp_softening\", kk = 1.0 }");
-    assert!(m.starts_with(&head) && m.contains("unknown field `kk`"), "{m}");
+    assert!(
+        m.starts_with(&head) && m.contains("unknown field `kk`"),
+        "{m}"
+    );
     let m = build_err("{ type = \"example/exp_softening\", sigma_max = \"strong\" }");
-    assert!(m.starts_with(&head) && m.contains("invalid type: string \"strong\""), "{m}");
+    assert!(
+        m.starts_with(&head) && m.contains("invalid type: string \"strong\""),
+        "{m}"
+    );
     // g_c below sigma_max^2 / (2 k) = (25.3e6)^2 / (2 * 9.44e13) = 3.39 J/m^2.
     let m = build_err("{ type = \"example/exp_softening\", g_c = 3.0 }");
-    assert!(m.starts_with(&format!("{head}`g_c` = 3: must exceed")), "{m}");
+    assert!(
+        m.starts_with(&format!("{head}`g_c` = 3: must exceed")),
+        "{m}"
+    );
     // Nested tables of the plugin bilinear law.
     let m = build_err("{ type = \"example/bilinear\", initiation = { type = \"max_nominal_stress\", n_max = 0.0 } }");
-    assert!(m.ends_with("`initiation.n_max` = 0: must be a finite number > 0"), "{m}");
-    let m = build_err("{ type = \"example/bilinear\", mixed_mode = { type = \"bk\", eta = 2.0, beta = 1.0 } }");
+    assert!(
+        m.ends_with("`initiation.n_max` = 0: must be a finite number > 0"),
+        "{m}"
+    );
+    let m = build_err(
+        "{ type = \"example/bilinear\", mixed_mode = { type = \"bk\", eta = 2.0, beta = 1.0 } }",
+    );
     assert!(m.contains("unknown field `beta`"), "{m}");
 }
 
@@ -154,9 +169,11 @@ fn panic_mid_run_is_recorded() {
     );
     assert!(check_plugins(std::slice::from_ref(&info)).is_ok());
 
-    let law =
-        common::build::<dyn CohesiveLaw>(&reg, "{ type = \"example/panics\", stage = \"init_state\" }")
-            .unwrap();
+    let law = common::build::<dyn CohesiveLaw>(
+        &reg,
+        "{ type = \"example/panics\", stage = \"init_state\" }",
+    )
+    .unwrap();
     let mut state = vec![0.0; law.n_state()];
     law.init_state(17, &mut state);
     assert!(state[0].is_nan());
@@ -199,12 +216,15 @@ fn error_mid_run_is_recorded() {
 fn mismatched_batch_is_an_error_not_a_crash() {
     let (reg, info) = common::registry();
     let reg = Arc::new(reg);
-    let law = common::build::<dyn CohesiveLaw>(&reg, "{ type = \"example/exp_softening\" }").unwrap();
+    let law =
+        common::build::<dyn CohesiveLaw>(&reg, "{ type = \"example/exp_softening\" }").unwrap();
     let mut out = vec![CohesiveResponse::default(); 2];
     let mut state = vec![0.0; 3]; // needs 2 points x 2 slots
     law.update_batch(&[[1e-7, 0.0, 0.0]; 2], &mut state, &mut out);
     assert!(out[0].traction[0].is_nan());
-    assert!(slot_message(&info).contains("batch of 2 separations given 2 outputs and 3 history values"));
+    assert!(
+        slot_message(&info).contains("batch of 2 separations given 2 outputs and 3 history values")
+    );
 }
 
 /// typetag cannot build plugin laws; the adapter's own Deserialize says where they come from.
@@ -213,7 +233,10 @@ fn direct_deserialization_points_to_the_registry() {
     use serde::Deserialize;
     let e = PluginCohesive::deserialize(common::table("{ type = \"example/exp_softening\" }"))
         .expect_err("no direct deserialization");
-    assert!(e.to_string().contains("resolved through the law registry"), "{e}");
+    assert!(
+        e.to_string().contains("resolved through the law registry"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -232,15 +255,27 @@ fn search_path_for_bare_names() {
     std::fs::write(conf.join("sub").join(&file), "x").unwrap();
     let search = vec![a.clone(), b.clone()];
     // Bare names: the platform file name is tried, along the search path in order.
-    assert_eq!(resolve_plugin_in("foo", &conf, &search).unwrap(), b.join(&file));
-    assert_eq!(resolve_plugin_in(&file, &conf, &search).unwrap(), b.join(&file));
+    assert_eq!(
+        resolve_plugin_in("foo", &conf, &search).unwrap(),
+        b.join(&file)
+    );
+    assert_eq!(
+        resolve_plugin_in(&file, &conf, &search).unwrap(),
+        b.join(&file)
+    );
     // Paths are relative to the config file's directory.
     let rel = format!("sub/{file}");
-    assert_eq!(resolve_plugin_in(&rel, &conf, &search).unwrap(), conf.join(&rel));
+    assert_eq!(
+        resolve_plugin_in(&rel, &conf, &search).unwrap(),
+        conf.join(&rel)
+    );
     match resolve_plugin_in("bar", &conf, &search) {
         Err(Error::Plugin { library, message }) => {
             assert_eq!(library, "bar");
-            assert!(message.starts_with("not found: looked for bar or "), "{message}");
+            assert!(
+                message.starts_with("not found: looked for bar or "),
+                "{message}"
+            );
             assert!(message.contains(&a.display().to_string()), "{message}");
         }
         other => panic!("{other:?}"),

@@ -10,11 +10,14 @@ use fdem_core::laws::{CohesiveLaw, CohesiveResponse};
 
 fn pair(params: &str) -> (Box<dyn CohesiveLaw>, Box<dyn CohesiveLaw>) {
     let reg = std::sync::Arc::new(common::registry().0);
-    let builtin = common::build::<dyn CohesiveLaw>(&reg, &format!("{{ type = \"bilinear\"{params} }}"))
-        .expect("built-in");
-    let plugin =
-        common::build::<dyn CohesiveLaw>(&reg, &format!("{{ type = \"example/bilinear\"{params} }}"))
-            .expect("plugin");
+    let builtin =
+        common::build::<dyn CohesiveLaw>(&reg, &format!("{{ type = \"bilinear\"{params} }}"))
+            .expect("built-in");
+    let plugin = common::build::<dyn CohesiveLaw>(
+        &reg,
+        &format!("{{ type = \"example/bilinear\"{params} }}"),
+    )
+    .expect("plugin");
     (builtin, plugin)
 }
 
@@ -79,8 +82,14 @@ fn drive_point_by_point(params: &str) {
             let d = [dir[0] * m, dir[1] * m, dir[2] * m];
             let rb = b.update(&d, &mut sb);
             let rp = p.update(&d, &mut sp);
-            assert!(same(&rb, &rp), "{params} dir {dir:?} step {i}: {rb:?} vs {rp:?}");
-            assert!(same_state(&sb, &sp), "{params} dir {dir:?} step {i}: {sb:?} vs {sp:?}");
+            assert!(
+                same(&rb, &rp),
+                "{params} dir {dir:?} step {i}: {rb:?} vs {rp:?}"
+            );
+            assert!(
+                same_state(&sb, &sp),
+                "{params} dir {dir:?} step {i}: {sb:?} vs {sp:?}"
+            );
             initiated |= rb.damage > 0.0;
         }
         assert!(initiated, "the path must soften the point ({dir:?})");
@@ -122,11 +131,19 @@ fn batches_are_bit_identical() {
         b.update_batch(&d, &mut sb, &mut ob);
         p.update_batch(&d, &mut sp, &mut op);
         for k in 0..n {
-            assert!(same(&ob[k], &op[k]), "step {i} point {k}: {:?} vs {:?}", ob[k], op[k]);
+            assert!(
+                same(&ob[k], &op[k]),
+                "step {i} point {k}: {:?} vs {:?}",
+                ob[k],
+                op[k]
+            );
         }
         assert!(same_state(&sb, &sp), "step {i}");
     }
     // Sanity check that the paths reach the end of softening (the compression-shear path
     // stops just short of full separation).
-    assert!(ob.iter().all(|r| r.damage > 0.99), "every path ends separated: {ob:?}");
+    assert!(
+        ob.iter().all(|r| r.damage > 0.99),
+        "every path ends separated: {ob:?}"
+    );
 }

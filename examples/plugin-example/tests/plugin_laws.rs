@@ -24,7 +24,9 @@ fn drive(law: &dyn CohesiveLaw, dir: [f64; 3], path: &[f64]) -> (f64, f64, Cohes
         for k in 0..3 {
             work += 0.5 * (r.traction[k] + pt[k]) * (d[k] - pd[k]);
         }
-        peak = peak.max((r.traction[0].max(0.0).powi(2) + r.traction[1].powi(2) + r.traction[2].powi(2)).sqrt());
+        peak = peak.max(
+            (r.traction[0].max(0.0).powi(2) + r.traction[1].powi(2) + r.traction[2].powi(2)).sqrt(),
+        );
         pt = r.traction;
         pd = d;
         last = r;
@@ -44,16 +46,17 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
 
-/// Dissipation of exponential softening, G(delta) = sigma d0/2 + sigma dc (1 - e^-x)
-/// - sigma e^-x delta/2 with x = (delta - d0)/dc (module docs of `exp_softening`), in
-/// mode I and in a mixed direction (the law is isotropic in the effective separation).
+/// Dissipation of exponential softening, G(delta) = sigma d0/2 + sigma dc (1 - e^-x) -
+/// sigma e^-x delta/2 with x = (delta - d0)/dc (module docs of `exp_softening`), in mode I
+/// and in a mixed direction (the law is isotropic in the effective separation).
 /// Tolerance: the onset kink is a sample point, so the trapezoidal error is bounded by
 /// L h^2 max|t''| / 12 with h = L / n: for L = 30 dc and n = 30,000 that is 2.5e-6 sigma dc,
 /// below 3e-6 G_C; we assert 1e-5 relative.
 #[test]
 fn exp_softening_dissipates_its_closed_form() {
     let (k, sigma, g_c) = (9.44e13, 25.3e6, 100.0);
-    let law = common::build::<dyn CohesiveLaw>(&reg(), "{ type = \"example/exp_softening\" }").unwrap();
+    let law =
+        common::build::<dyn CohesiveLaw>(&reg(), "{ type = \"example/exp_softening\" }").unwrap();
     assert_eq!(law.max_stiffness(), [k; 3]);
     let d0 = sigma / k;
     let dc = g_c / sigma - d0 / 2.0;
@@ -83,13 +86,22 @@ fn exp_softening_dissipates_its_closed_form() {
 #[test]
 fn exp_softening_closed_crack_does_not_interpenetrate() {
     let k = 9.44e13;
-    let law = common::build::<dyn CohesiveLaw>(&reg(), "{ type = \"example/exp_softening\" }").unwrap();
+    let law =
+        common::build::<dyn CohesiveLaw>(&reg(), "{ type = \"example/exp_softening\" }").unwrap();
     let mut s = vec![0.0; law.n_state()];
     law.init_state(0, &mut s);
     law.update(&[1e-4, 0.0, 0.0], &mut s); // ~26 dc past onset: D = 1 - 5e-14
     let r = law.update(&[-1e-7, 2e-7, 0.0], &mut s);
-    assert_eq!(r.traction[0], k * -1e-7, "normal compression is undamaged (exact product)");
-    assert!(r.traction[1].abs() < 1e-9 * k * 2e-7, "shear is fully softened: {}", r.traction[1]);
+    assert_eq!(
+        r.traction[0],
+        k * -1e-7,
+        "normal compression is undamaged (exact product)"
+    );
+    assert!(
+        r.traction[1].abs() < 1e-9 * k * 2e-7,
+        "shear is fully softened: {}",
+        r.traction[1]
+    );
 }
 
 fn weibull(text: &str) -> Box<dyn InitiationCriterion> {
@@ -141,8 +153,15 @@ fn weibull_factors_do_not_depend_on_order() {
     let c = weibull("{ type = \"example/weibull_strength\", seed = 3 }");
     let fwd = factors(c.as_ref(), 0..n, n);
     let rev = factors(c.as_ref(), (0..n).rev(), n);
-    assert!(fwd.iter().zip(&rev).all(|(a, b)| a.to_bits() == b.to_bits()));
-    let other = factors(weibull("{ type = \"example/weibull_strength\", seed = 4 }").as_ref(), 0..n, n);
+    assert!(fwd
+        .iter()
+        .zip(&rev)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    let other = factors(
+        weibull("{ type = \"example/weibull_strength\", seed = 4 }").as_ref(),
+        0..n,
+        n,
+    );
     let same = fwd.iter().zip(&other).filter(|(a, b)| a == b).count();
     assert_eq!(same, 0, "independent fields share no factor");
 }
@@ -160,7 +179,11 @@ fn weibull_index_uses_the_point_strength() {
     assert_eq!(c.index(&[tn, 0.0, 0.0], &s), 0.5);
     let o = c.check(&[0.0, 2.0 * (w * 10e6), 0.0], &[0.0, 1e-6, 0.0], &s);
     assert_eq!((o.index, o.fraction, o.shear_ratio), (2.0, 0.5, 1.0));
-    assert_eq!(c.index(&[-1e12, 0.0, 0.0], &s), 0.0, "compression never initiates");
+    assert_eq!(
+        c.index(&[-1e12, 0.0, 0.0], &s),
+        0.0,
+        "compression never initiates"
+    );
 }
 
 /// A plugin criterion inside the built-in bilinear law (a nested table resolved through
@@ -194,13 +217,17 @@ fn plugin_criterion_inside_builtin_law() {
 #[test]
 fn serialization_round_trip() {
     let reg = reg();
-    let law = common::build::<dyn CohesiveLaw>(&reg, "{ type = \"example/exp_softening\", k = 5e13 }").unwrap();
+    let law =
+        common::build::<dyn CohesiveLaw>(&reg, "{ type = \"example/exp_softening\", k = 5e13 }")
+            .unwrap();
     let text = toml::to_string(&law).unwrap();
     let v: toml::Table = toml::from_str(&text).unwrap();
     assert_eq!(v["type"].as_str(), Some("example/exp_softening"));
     assert_eq!(v["k"].as_float(), Some(5e13));
     assert_eq!(v["sigma_max"].as_float(), Some(25.3e6), "default filled in");
-    let again = reg.with_current(|| reg.build::<dyn CohesiveLaw>(toml::Value::Table(v))).unwrap();
+    let again = reg
+        .with_current(|| reg.build::<dyn CohesiveLaw>(toml::Value::Table(v)))
+        .unwrap();
     let (mut s1, mut s2) = (vec![0.0; 2], vec![0.0; 2]);
     law.init_state(0, &mut s1);
     again.init_state(0, &mut s2);
@@ -222,10 +249,17 @@ fn serialization_round_trip() {
 /// single-threaded call (per-thread scratch, no shared mutable state in the law).
 #[test]
 fn concurrent_batches_match_serial() {
-    let law = common::build::<dyn CohesiveLaw>(&reg(), "{ type = \"example/exp_softening\" }").unwrap();
+    let law =
+        common::build::<dyn CohesiveLaw>(&reg(), "{ type = \"example/exp_softening\" }").unwrap();
     let n = 2000;
     let delta: Vec<[f64; 3]> = (0..n)
-        .map(|i| [1e-8 * i as f64, 3e-9 * (i % 17) as f64, -2e-9 * (i % 5) as f64])
+        .map(|i| {
+            [
+                1e-8 * i as f64,
+                3e-9 * (i % 17) as f64,
+                -2e-9 * (i % 5) as f64,
+            ]
+        })
         .collect();
     let ns = law.n_state();
     let mut init = vec![0.0; n * ns];
