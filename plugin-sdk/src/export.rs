@@ -424,3 +424,41 @@ impl OnceTable {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Truncation keeps whole UTF-8 characters and reports the full length, so the host
+    /// can tell the text was cut ("é" is 2 bytes: a 4-byte buffer holds "aé", not "aé" + half).
+    #[test]
+    fn write_buf_truncates_at_char_boundary() {
+        let mut bytes = [0u8; 4];
+        let mut b = Buf {
+            ptr: bytes.as_mut_ptr(),
+            cap: 4,
+            len: 0,
+        };
+        let text = "aéé";
+        unsafe { write_buf(&mut b, text) };
+        assert_eq!(b.len, 5);
+        assert_eq!(&bytes[..3], "aé".as_bytes());
+    }
+
+    /// A panic inside `guard` becomes STATUS_PANIC with the payload as the message.
+    #[test]
+    fn guard_catches_panics() {
+        let mut bytes = [0u8; 64];
+        let mut b = Buf {
+            ptr: bytes.as_mut_ptr(),
+            cap: 64,
+            len: 0,
+        };
+        let st = unsafe { guard(&mut b, || panic!("boom {}", 7)) };
+        assert_eq!(st, STATUS_PANIC);
+        assert_eq!(&bytes[..b.len], b"boom 7");
+        let st = unsafe { guard(&mut b, || Err("bad".into())) };
+        assert_eq!(st, STATUS_ERROR);
+        assert_eq!(&bytes[..b.len], b"bad");
+    }
+}

@@ -7,7 +7,7 @@
 //! A plugin implements the safe traits of this crate ([`CohesiveLaw`],
 //! [`InitiationCriterion`]) on serde types, and invokes [`export_plugin!`] once:
 //!
-//! ```ignore
+//! ```text
 //! fdem_plugin_sdk::export_plugin! {
 //!     namespace: "example",
 //!     cohesive: [ExpSoftening],
@@ -209,7 +209,7 @@ pub fn shear_ratio(t: &[f64; 3], delta: &[f64; 3]) -> f64 {
 
 /// Export the plugin's laws: generates the `fdem_plugin_v1` entry point.
 ///
-/// ```ignore
+/// ```text
 /// fdem_plugin_sdk::export_plugin! {
 ///     namespace: "example",
 ///     cohesive: [ExpSoftening, Bilinear],
