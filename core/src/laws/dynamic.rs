@@ -396,6 +396,18 @@ thread_local! {
     static SCRATCH: RefCell<Vec<CohesiveOut>> = const { RefCell::new(Vec::new()) };
 }
 
+/// Does the core's `CohesiveResponse` (a Rust-layout struct) happen to have the C layout
+/// of `CohesiveOut`? Then batches are written in place; otherwise through `SCRATCH`.
+const SAME_LAYOUT: bool = {
+    use std::mem::{align_of, offset_of, size_of};
+    size_of::<CohesiveResponse>() == size_of::<CohesiveOut>()
+        && align_of::<CohesiveResponse>() == align_of::<CohesiveOut>()
+        && offset_of!(CohesiveResponse, traction) == offset_of!(CohesiveOut, traction)
+        && offset_of!(CohesiveResponse, damage) == offset_of!(CohesiveOut, damage)
+        && offset_of!(CohesiveResponse, recoverable) == offset_of!(CohesiveOut, recoverable)
+        && offset_of!(CohesiveResponse, mode_mix) == offset_of!(CohesiveOut, mode_mix)
+};
+
 const NAN_RESPONSE: CohesiveResponse = CohesiveResponse {
     traction: [f64::NAN; 3],
     damage: f64::NAN,
@@ -482,6 +494,26 @@ impl CohesiveLaw for PluginCohesive {
             out.fill(NAN_RESPONSE);
             return;
         };
+        if SAME_LAYOUT {
+            let mut err = ErrBuf::new();
+            // SAFETY: as below, and `CohesiveResponse` has the layout of `CohesiveOut`
+            // (checked at compile time, `SAME_LAYOUT`), so the plugin writes `out` directly.
+            let st = unsafe {
+                update(
+                    c.handle,
+                    n,
+                    delta.as_ptr() as *const f64,
+                    state.as_mut_ptr(),
+                    out.as_mut_ptr() as *mut CohesiveOut,
+                    err.ptr(),
+                )
+            };
+            if st != STATUS_OK {
+                c.fail(st, "update", &err);
+                out.fill(NAN_RESPONSE);
+            }
+            return;
+        }
         SCRATCH.with(|s| {
             let mut s = s.borrow_mut();
             if s.len() < n {

@@ -77,5 +77,33 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// Interleaved minimum: alternate the two laws batch by batch, 300 rounds, and keep each
+/// one's fastest batch. On a loaded machine the minimum is the robust estimate of the
+/// cost itself (load only ever adds time), and interleaving exposes both to the same load.
+fn interleaved_min(_c: &mut Criterion) {
+    let reg = Arc::new(common::registry().0);
+    let laws: Vec<Box<dyn CohesiveLaw>> = ["bilinear", "example/bilinear"]
+        .iter()
+        .map(|n| common::build::<dyn CohesiveLaw>(&reg, &format!("{{ type = \"{n}\" }}")).unwrap())
+        .collect();
+    let mut setups: Vec<Setup> = laws.iter().map(|l| setup(l.as_ref())).collect();
+    let mut best = [f64::INFINITY; 2];
+    for _ in 0..300 {
+        for (k, law) in laws.iter().enumerate() {
+            let s = &mut setups[k];
+            let t = std::time::Instant::now();
+            law.update_batch(black_box(&s.delta), &mut s.state, &mut s.out);
+            black_box(&s.out);
+            best[k] = best[k].min(t.elapsed().as_secs_f64());
+        }
+    }
+    println!(
+        "interleaved minimum over 300 batches of {POINTS}: built-in {:.1} us, plugin {:.1} us, plugin / built-in = {:.3}",
+        best[0] * 1e6,
+        best[1] * 1e6,
+        best[1] / best[0]
+    );
+}
+
+criterion_group!(benches, bench, interleaved_min);
 criterion_main!(benches);
