@@ -778,6 +778,9 @@ pub fn load_plugin(path: &Path, reg: &mut Registry) -> Result<PluginInfo> {
     // the user asked for this library in the config.
     let lib = unsafe { libloading::Library::new(path) }
         .map_err(|e| fail(format!("not a loadable shared library: {e}")))?;
+    // Never closed, even when refused below: its initialisers and entry point have run, and
+    // closing a Rust library that may have registered thread-local destructors is unsound.
+    let lib = ManuallyDrop::new(lib);
     // SAFETY: the symbol's type is fixed by the interface; checked below via the version.
     let entry: abi::EntryFn = unsafe {
         *lib.get::<abi::EntryFn>(abi::ENTRY_SYMBOL).map_err(|e| {
@@ -912,7 +915,7 @@ pub fn load_plugin(path: &Path, reg: &mut Registry) -> Result<PluginInfo> {
     }
 
     let lib = Arc::new(Library {
-        _lib: ManuallyDrop::new(lib),
+        _lib: lib,
         name: library.clone(),
         errors: errors.clone(),
     });
