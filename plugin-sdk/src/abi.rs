@@ -46,6 +46,8 @@ pub const STATUS_PANIC: Status = 2;
 pub const KIND_COHESIVE: u32 = 1;
 /// Law kind: a damage-initiation criterion.
 pub const KIND_INITIATION: u32 = 2;
+/// Law kind: an elastic solid.
+pub const KIND_SOLID: u32 = 3;
 
 /// What the entry point returns.
 #[repr(C)]
@@ -99,6 +101,10 @@ pub struct Instance {
     pub n_state: usize,
     /// Cohesive laws: largest tangent stiffness (n, s, t) [Pa/m]; zeros otherwise.
     pub max_stiffness: [f64; 3],
+    /// Solid laws: Young's modulus [Pa]; zero otherwise.
+    pub youngs_modulus: f64,
+    /// Solid laws: bound of the P-wave modulus [Pa]; zero otherwise.
+    pub wave_modulus: f64,
 }
 
 /// One point's cohesive response (see `fdem_core::laws::CohesiveResponse`).
@@ -186,10 +192,22 @@ pub type CheckFn = unsafe extern "C" fn(
     err: *mut Buf,
 ) -> Status;
 
+/// Solid stress of `n` points: `f` holds 9 n deformation-gradient entries (each 3 x 3
+/// column-major), `p` receives 9 n first Piola-Kirchhoff entries [Pa] (column-major) and
+/// `w` n strain energy densities [J/m^3].
+pub type SolidStressFn = unsafe extern "C" fn(
+    handle: *mut c_void,
+    n: usize,
+    f: *const f64,
+    p: *mut f64,
+    w: *mut f64,
+    err: *mut Buf,
+) -> Status;
+
 /// One law of a plugin. Functions that do not apply to `kind` are `None`.
 #[repr(C)]
 pub struct LawEntry {
-    /// [`KIND_COHESIVE`] or [`KIND_INITIATION`].
+    /// [`KIND_COHESIVE`], [`KIND_INITIATION`] or [`KIND_SOLID`].
     pub kind: u32,
     /// Name inside the namespace (NUL-terminated).
     pub name: *const c_char,
@@ -213,6 +231,8 @@ pub struct LawEntry {
     pub initiation_index: Option<IndexFn>,
     /// Initiation criteria.
     pub initiation_check: Option<CheckFn>,
+    /// Solid laws.
+    pub solid_stress: Option<SolidStressFn>,
 }
 
 const fn mix(h: u64, x: u64) -> u64 {

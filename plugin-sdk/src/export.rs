@@ -6,9 +6,9 @@
 
 use crate::abi::{
     Buf, CohesiveOut, Instance, LawEntry, OnsetOut, ParamEntry, PluginHeader, Status, ABI_VERSION,
-    FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, STATUS_ERROR, STATUS_OK, STATUS_PANIC,
+    FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, KIND_SOLID, STATUS_ERROR, STATUS_OK, STATUS_PANIC,
 };
-use crate::{parse_law, CohesiveLaw, InitiationCriterion, Law};
+use crate::{parse_law, CohesiveLaw, InitiationCriterion, Law, SolidLaw};
 use std::ffi::{c_char, c_void, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::OnceLock;
@@ -83,6 +83,8 @@ unsafe extern "C" fn create_cohesive<L: CohesiveLaw>(
         let inst = Instance {
             n_state: law.n_state(),
             max_stiffness: law.max_stiffness(),
+            youngs_modulus: 0.0,
+            wave_modulus: 0.0,
             handle: Box::into_raw(Box::new(law)) as *mut c_void,
         };
         out.write(inst);
@@ -101,9 +103,63 @@ unsafe extern "C" fn create_initiation<L: InitiationCriterion>(
         let inst = Instance {
             n_state: law.n_state(),
             max_stiffness: [0.0; 3],
+            youngs_modulus: 0.0,
+            wave_modulus: 0.0,
             handle: Box::into_raw(Box::new(law)) as *mut c_void,
         };
         out.write(inst);
+        Ok(())
+    })
+}
+
+unsafe extern "C" fn create_solid<L: SolidLaw>(
+    p: *const u8,
+    len: usize,
+    out: *mut Instance,
+    err: *mut Buf,
+) -> Status {
+    guard(err, || {
+        let law: L = parse_law(params_text(p, len)?)?;
+        let inst = Instance {
+            n_state: 0,
+            max_stiffness: [0.0; 3],
+            youngs_modulus: law.youngs_modulus(),
+            wave_modulus: law.wave_modulus(),
+            handle: Box::into_raw(Box::new(law)) as *mut c_void,
+        };
+        out.write(inst);
+        Ok(())
+    })
+}
+
+/// Solids have no history: nothing to initialise.
+unsafe extern "C" fn init_nothing(
+    _h: *mut c_void,
+    _first: usize,
+    _n: usize,
+    _state: *mut f64,
+    _err: *mut Buf,
+) -> Status {
+    STATUS_OK
+}
+
+unsafe extern "C" fn solid_stress<L: SolidLaw>(
+    h: *mut c_void,
+    n: usize,
+    f: *const f64,
+    p: *mut f64,
+    w: *mut f64,
+    err: *mut Buf,
+) -> Status {
+    guard(err, || {
+        if n == 0 {
+            return Ok(());
+        }
+        let law = &*(h as *const L);
+        let f = std::slice::from_raw_parts(f as *const [f64; 9], n);
+        let p = std::slice::from_raw_parts_mut(p as *mut [f64; 9], n);
+        let w = std::slice::from_raw_parts_mut(w, n);
+        law.stress_batch(f, p, w);
         Ok(())
     })
 }
@@ -303,6 +359,7 @@ pub fn cohesive_spec<L: CohesiveLaw>() -> LawSpec {
             cohesive_update: Some(cohesive_update::<L>),
             initiation_index: None,
             initiation_check: None,
+            solid_stress: None,
         },
     }
 }
@@ -327,6 +384,32 @@ pub fn initiation_spec<L: InitiationCriterion>() -> LawSpec {
             cohesive_update: None,
             initiation_index: Some(initiation_index::<L>),
             initiation_check: Some(initiation_check::<L>),
+            solid_stress: None,
+        },
+    }
+}
+
+/// The table entry of solid law `L`.
+pub fn solid_spec<L: SolidLaw>() -> LawSpec {
+    LawSpec {
+        kind: KIND_SOLID,
+        name: L::NAME,
+        summary: L::SUMMARY,
+        params: param_docs::<L>(),
+        entry: |name, summary, params, n_params| LawEntry {
+            kind: KIND_SOLID,
+            name,
+            summary,
+            params,
+            n_params,
+            create: create_solid::<L>,
+            destroy: destroy::<L>,
+            describe: describe::<L>,
+            init_state: init_nothing,
+            cohesive_update: None,
+            initiation_index: None,
+            initiation_check: None,
+            solid_stress: Some(solid_stress::<L>),
         },
     }
 }
@@ -360,7 +443,7 @@ impl Table {
         let mut params = Vec::with_capacity(specs.len());
         let mut entries = Vec::with_capacity(specs.len());
         for spec in &specs {
-            debug_assert!(spec.kind == KIND_COHESIVE || spec.kind == KIND_INITIATION);
+            debug_assert!([KIND_COHESIVE, KIND_INITIATION, KIND_SOLID].contains(&spec.kind));
             let mut ps = Vec::with_capacity(spec.params.len());
             for [n, u, d, doc] in &spec.params {
                 ps.push(ParamEntry {

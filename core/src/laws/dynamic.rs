@@ -7,8 +7,9 @@
 //! interface version and layout fingerprint, and adds each law to a [`Registry`] as
 //! `namespace/name`; the config then selects it with `type = "namespace/name"`.
 //!
-//! Built laws are adapters ([`PluginCohesive`], [`PluginInitiation`]) implementing the
-//! core traits. Cohesive batches go to the plugin in one call over the host's flat arrays.
+//! Built laws are adapters ([`PluginCohesive`], [`PluginInitiation`], [`PluginSolid`])
+//! implementing the core traits. Cohesive and solid batches go to the plugin in one call
+//! over the host's flat arrays.
 //!
 //! Trait methods return plain values, so an error a plugin reports mid-run (or a panic it
 //! caught) cannot be returned from them: the adapter fills its outputs with NaN and
@@ -21,14 +22,15 @@
 //! registered thread-local destructors that must stay callable until the process exits).
 
 use super::{
-    CohesiveLaw, CohesiveResponse, InitiationCriterion, LawInfo, LawKind, Onset, Registry,
+    CohesiveLaw, CohesiveResponse, InitiationCriterion, LawInfo, LawKind, Onset, Registry, SolidLaw,
 };
 use crate::error::{Error, ParamError, Result};
 use fdem_plugin_sdk::abi::{
     self, Buf, CheckFn, CohesiveOut, CohesiveUpdateFn, CreateFn, DescribeFn, DestroyFn, IndexFn,
-    InitStateFn, Instance, LawEntry, OnsetOut, PluginHeader, Status, ABI_VERSION, FINGERPRINT,
-    KIND_COHESIVE, KIND_INITIATION, STATUS_OK, STATUS_PANIC,
+    InitStateFn, Instance, LawEntry, OnsetOut, PluginHeader, SolidStressFn, Status, ABI_VERSION,
+    FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, KIND_SOLID, STATUS_OK, STATUS_PANIC,
 };
+use nalgebra::Matrix3;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::cell::RefCell;
 use std::ffi::{c_char, c_void, CStr};
@@ -231,6 +233,7 @@ struct Fns {
     update: Option<CohesiveUpdateFn>,
     index: Option<IndexFn>,
     check: Option<CheckFn>,
+    stress: Option<SolidStressFn>,
 }
 
 /// Room for a plugin's error message; longer messages are truncated.
@@ -289,6 +292,8 @@ struct Core {
     params: toml::Table,
     n_state: usize,
     max_stiffness: [f64; 3],
+    youngs_modulus: f64,
+    wave_modulus: f64,
 }
 
 // SAFETY: the SDK only exports laws that are `Send + Sync` (its traits require it) and
@@ -657,6 +662,113 @@ impl InitiationCriterion for PluginInitiation {
     }
 }
 
+/// An elastic solid law from a plugin.
+#[derive(Debug)]
+pub struct PluginSolid(Core);
+
+impl Serialize for PluginSolid {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        serialize_params(&self.0, s)
+    }
+}
+
+impl<'de> Deserialize<'de> for PluginSolid {
+    fn deserialize<D: Deserializer<'de>>(_d: D) -> std::result::Result<Self, D::Error> {
+        Err(no_deserialize(LawKind::Solid))
+    }
+}
+
+// nalgebra's `Matrix` is `repr(C)` over a `repr(transparent)` column-major array, so a
+// slice of `Matrix3<f64>` is 9 n contiguous f64 in the interface's order.
+const _: () = assert!(
+    std::mem::size_of::<Matrix3<f64>>() == 9 * std::mem::size_of::<f64>()
+        && std::mem::align_of::<Matrix3<f64>>() == std::mem::align_of::<f64>()
+);
+
+impl PluginSolid {
+    /// The law's `namespace/name`.
+    pub fn name(&self) -> &str {
+        self.0.name
+    }
+    /// The library's error slot.
+    pub fn errors(&self) -> &ErrorSlot {
+        &self.0.lib.errors
+    }
+}
+
+#[typetag::serialize(name = self.0.name)]
+impl SolidLaw for PluginSolid {
+    #[doc(hidden)]
+    fn typetag_deserialize(&self) {}
+
+    /// The plugin validated the parameters when it built the law.
+    fn validate(&self) -> std::result::Result<(), ParamError> {
+        Ok(())
+    }
+
+    fn youngs_modulus(&self) -> f64 {
+        self.0.youngs_modulus
+    }
+
+    fn wave_modulus(&self) -> f64 {
+        self.0.wave_modulus
+    }
+
+    fn stress(&self, f: &Matrix3<f64>) -> (Matrix3<f64>, f64) {
+        let mut p = [Matrix3::from_element(f64::NAN)];
+        let mut w = [f64::NAN];
+        self.stress_batch(std::slice::from_ref(f), &mut p, &mut w);
+        (p[0], w[0])
+    }
+
+    /// One plugin call for the whole batch.
+    fn stress_batch(&self, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
+        let c = &self.0;
+        let n = f.len();
+        let nan = Matrix3::from_element(f64::NAN);
+        if p.len() != n || w.len() != n {
+            c.lib.errors.record(
+                &c.lib.name,
+                format!(
+                    "solid law `{}`: batch of {n} deformation gradients given {} stresses and \
+                     {} energies",
+                    c.name,
+                    p.len(),
+                    w.len()
+                ),
+            );
+            p.fill(nan);
+            w.fill(f64::NAN);
+            return;
+        }
+        let Some(stress) = c.fns.stress else {
+            p.fill(nan);
+            w.fill(f64::NAN);
+            return;
+        };
+        if n == 0 {
+            return;
+        }
+        let mut err = ErrBuf::new();
+        // SAFETY: `f` and `p` are 9 n contiguous f64 (layout asserted above), `w` n values.
+        let st = unsafe {
+            stress(
+                c.handle,
+                n,
+                f.as_ptr() as *const f64,
+                p.as_mut_ptr() as *mut f64,
+                w.as_mut_ptr(),
+                err.ptr(),
+            )
+        };
+        if st != STATUS_OK {
+            c.fail(st, "stress", &err);
+            p.fill(nan);
+            w.fill(f64::NAN);
+        }
+    }
+}
+
 /// Read a NUL-terminated UTF-8 string of the plugin's table.
 ///
 /// # Safety
@@ -695,6 +807,8 @@ fn build_core(
         handle: std::ptr::null_mut(),
         n_state: 0,
         max_stiffness: [0.0; 3],
+        youngs_modulus: 0.0,
+        wave_modulus: 0.0,
     };
     let mut err = ErrBuf::new();
     // SAFETY: `text` is alive for the call; `inst` and `err` are valid outputs.
@@ -716,6 +830,8 @@ fn build_core(
         params: table,
         n_state: inst.n_state,
         max_stiffness: inst.max_stiffness,
+        youngs_modulus: inst.youngs_modulus,
+        wave_modulus: inst.wave_modulus,
     };
     // Resolved parameters, so the run directory records the defaults the plugin filled in.
     let mut cap = 4096;
@@ -869,12 +985,13 @@ pub fn load_plugin(path: &Path, reg: &mut Registry) -> Result<PluginInfo> {
             KIND_INITIATION if e.initiation_index.is_some() && e.initiation_check.is_some() => {
                 LawKind::Initiation
             }
-            KIND_COHESIVE | KIND_INITIATION => {
+            KIND_SOLID if e.solid_stress.is_some() => LawKind::Solid,
+            KIND_COHESIVE | KIND_INITIATION | KIND_SOLID => {
                 return Err(bad("the evaluation functions of its kind are missing"))
             }
             k => {
                 return Err(bad(&format!(
-                    "unknown law kind {k} (this fdem knows cohesive laws and initiation criteria)"
+                    "unknown law kind {k} (this fdem knows cohesive laws, initiation criteria and solid laws)"
                 )))
             }
         };
@@ -910,6 +1027,7 @@ pub fn load_plugin(path: &Path, reg: &mut Registry) -> Result<PluginInfo> {
             update: e.cohesive_update,
             index: e.initiation_index,
             check: e.initiation_check,
+            stress: e.solid_stress,
         };
         laws.push((info, fns));
     }
@@ -929,6 +1047,13 @@ pub fn load_plugin(path: &Path, reg: &mut Registry) -> Result<PluginInfo> {
                 Arc::new(move |v| {
                     build_core(&lib, fns, name, LawKind::Cohesive, v)
                         .map(|c| Box::new(PluginCohesive(c)) as Box<dyn CohesiveLaw>)
+                }),
+            ),
+            LawKind::Solid => reg.add::<dyn SolidLaw>(
+                info,
+                Arc::new(move |v| {
+                    build_core(&lib, fns, name, LawKind::Solid, v)
+                        .map(|c| Box::new(PluginSolid(c)) as Box<dyn SolidLaw>)
                 }),
             ),
             _ => reg.add::<dyn InitiationCriterion>(

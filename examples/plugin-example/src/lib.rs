@@ -8,6 +8,7 @@
 //! | `example/exp_softening` | cohesive | exponential softening on the effective separation |
 //! | `example/bilinear` | cohesive | the built-in `bilinear` law re-implemented (same math) |
 //! | `example/weibull_strength` | initiation | max nominal stress with Weibull-distributed strengths per CIE |
+//! | `example/linear_elastic` | solid | the built-in `linear_elastic` re-implemented (same math) |
 //! | `example/panics` | cohesive | test fixture: panics where told to |
 //! | `example/fails_mid_run` | cohesive | test fixture: returns an error past a separation |
 //!
@@ -16,6 +17,7 @@
 #![deny(unsafe_code)]
 
 pub mod bilinear;
+pub mod elastic;
 pub mod exp_softening;
 pub mod faulty;
 pub mod weibull;
@@ -29,4 +31,5 @@ fdem_plugin_sdk::export_plugin! {
         faulty::FailsMidRun,
     ],
     initiation: [weibull::WeibullStrength],
+    solid: [elastic::LinearElastic],
 }

@@ -147,3 +147,60 @@ fn batches_are_bit_identical() {
         "every path ends separated: {ob:?}"
     );
 }
+
+/// `example/linear_elastic` against the built-in `linear_elastic`: the same stress and
+/// energy bits, per point and in one batch, for stretches, shears, a compression and a
+/// rigid rotation (where the small-strain law gives large spurious stresses).
+#[test]
+fn linear_elastic_is_bit_identical() {
+    use fdem_core::laws::SolidLaw;
+    use nalgebra::{Matrix3, Rotation3, Vector3};
+    let reg = std::sync::Arc::new(common::registry().0);
+    let params = ", youngs_modulus = 70e9, poisson_ratio = 0.22";
+    let b =
+        common::build::<dyn SolidLaw>(&reg, &format!("{{ type = \"linear_elastic\"{params} }}"))
+            .expect("built-in");
+    let p = common::build::<dyn SolidLaw>(
+        &reg,
+        &format!("{{ type = \"example/linear_elastic\"{params} }}"),
+    )
+    .expect("plugin");
+    assert_eq!(b.youngs_modulus().to_bits(), p.youngs_modulus().to_bits());
+    assert_eq!(b.wave_modulus().to_bits(), p.wave_modulus().to_bits());
+    let mut fs = vec![
+        Matrix3::identity(),
+        Matrix3::from_diagonal(&Vector3::new(1.001, 0.9998, 0.9998)),
+        Matrix3::new(1.0, 2e-3, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+        Matrix3::from_diagonal(&Vector3::new(0.97, 0.99, 1.0)),
+        *Rotation3::from_axis_angle(&Vector3::z_axis(), 0.3).matrix(),
+    ];
+    for k in 0..40 {
+        let x = k as f64;
+        fs.push(Matrix3::from_fn(|i, j| {
+            let id = if i == j { 1.0 } else { 0.0 };
+            id + 1e-3 * ((x + 1.0) * (i as f64 + 2.0) * (j as f64 + 3.0)).sin()
+        }));
+    }
+    let same = |a: &Matrix3<f64>, c: &Matrix3<f64>| {
+        a.iter()
+            .zip(c.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    };
+    for f in &fs {
+        let (pb, wb) = b.stress(f);
+        let (pp, wp) = p.stress(f);
+        assert!(same(&pb, &pp), "{f}: {pb} vs {pp}");
+        assert_eq!(wb.to_bits(), wp.to_bits());
+    }
+    let n = fs.len();
+    let (mut pb, mut wb) = (vec![Matrix3::zeros(); n], vec![0.0; n]);
+    let (mut pp, mut wp) = (vec![Matrix3::zeros(); n], vec![0.0; n]);
+    b.stress_batch(&fs, &mut pb, &mut wb);
+    p.stress_batch(&fs, &mut pp, &mut wp);
+    for k in 0..n {
+        assert!(
+            same(&pb[k], &pp[k]) && wb[k].to_bits() == wp[k].to_bits(),
+            "point {k}"
+        );
+    }
+}
