@@ -280,3 +280,55 @@ fn concurrent_batches_match_serial() {
     assert_eq!(o1, o2);
     assert_eq!(s1, s2);
 }
+
+/// What `fdem plugins` shows: the namespace, every law with its kind, and parameter
+/// defaults taken from the plugin's `Default`; the plugin bilinear law documents the same
+/// defaults as the built-in (an independent listing of the same parameters).
+#[test]
+fn plugin_listing() {
+    use fdem_core::laws::dynamic::plugin_report;
+    use fdem_core::laws::LawKind;
+    let (reg, info) = common::registry();
+    assert_eq!(info.namespace, "example");
+    assert_eq!(info.sdk_version, fdem_plugin_sdk::SDK_VERSION);
+    let mut names: Vec<(&str, LawKind)> = info
+        .laws
+        .iter()
+        .map(|l| (l.name.as_str(), l.kind))
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            ("example/bilinear", LawKind::Cohesive),
+            ("example/exp_softening", LawKind::Cohesive),
+            ("example/fails_mid_run", LawKind::Cohesive),
+            ("example/linear_elastic", LawKind::Solid),
+            ("example/panics", LawKind::Cohesive),
+            ("example/weibull_strength", LawKind::Initiation),
+        ]
+    );
+    let report = plugin_report(&info);
+    assert!(
+        report.contains("cohesive law `example/exp_softening`: exponential softening"),
+        "{report}"
+    );
+    assert!(
+        report.contains("      g_c [J/m^2] = 100.0: fracture energy"),
+        "{report}"
+    );
+    let find = |name: &str| {
+        reg.all_infos()
+            .into_iter()
+            .find(|i| i.name == name)
+            .unwrap_or_else(|| panic!("{name} registered"))
+            .clone()
+    };
+    let (b, p) = (find("bilinear"), find("example/bilinear"));
+    assert_eq!(p.origin, info.path.display().to_string());
+    for key in ["k_n", "k_s", "k_t", "g_nc", "g_sc"] {
+        let d =
+            |i: &fdem_core::laws::LawInfo| i.params.iter().find(|q| q.0 == key).unwrap().2.clone();
+        assert_eq!(d(&b), d(&p), "{key}");
+    }
+}
