@@ -4,7 +4,7 @@ use fdem_core::error::{Error, Result};
 use fdem_core::laws::Registry;
 use fdem_core::model::{build_model, grain_mesh};
 use fdem_core::output::{summarize, RunWriter};
-use fdem_core::scene::Scene;
+use fdem_core::scene::Loaded;
 use fdem_core::solver::{Simulation, StopReason};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -26,10 +26,8 @@ fn registry() -> Arc<Registry> {
     Arc::new(fdem_plugins::builtin_registry())
 }
 
-fn load(config: &Path) -> Result<(Arc<Registry>, Scene)> {
-    let reg = registry();
-    let scene = fdem_core::scene::load(config, &reg)?;
-    Ok((reg, scene))
+fn load(config: &Path) -> Result<Loaded> {
+    fdem_core::scene::load_with_plugins(config, fdem_plugins::builtin_registry())
 }
 
 fn fmt_count(n: usize) -> String {
@@ -46,9 +44,18 @@ fn fmt_count(n: usize) -> String {
 
 /// `fdem check`.
 pub fn check(config: &Path) -> Result<ExitCode> {
-    let (_reg, scene) = load(config)?;
+    let Loaded { scene, plugins, .. } = load(config)?;
     let (mesh, warnings) = grain_mesh(&scene)?;
     let (model, report) = build_model(&scene, &mesh)?;
+    for p in &plugins {
+        println!(
+            "plugin        {}",
+            fdem_core::laws::dynamic::plugin_report(p)
+                .lines()
+                .next()
+                .unwrap_or_default()
+        );
+    }
     let t0 = Instant::now();
     let sim = Simulation::new(&scene, model, report)?;
     let setup = t0.elapsed().as_secs_f64();
@@ -148,7 +155,9 @@ pub fn run(
     threads: Option<usize>,
     quiet: bool,
 ) -> Result<ExitCode> {
-    let (_reg, mut scene) = load(config)?;
+    let Loaded {
+        mut scene, plugins, ..
+    } = load(config)?;
     if let Some(t) = threads {
         scene.solver.threads = t;
     }
@@ -165,6 +174,7 @@ pub fn run(
     }
     let (model, report) = build_model(&scene, &mesh)?;
     let mut sim = Simulation::new(&scene, model, report)?;
+    sim.plugins = plugins;
     let interrupt = Arc::new(AtomicBool::new(false));
     {
         let flag = interrupt.clone();
@@ -248,10 +258,15 @@ pub fn run(
 
 /// `fdem plugins`.
 pub fn plugins(config: Option<&Path>) -> Result<ExitCode> {
-    let reg = registry();
-    if let Some(c) = config {
-        // Validates the config (and, with run-time plugins, loads them).
-        fdem_core::scene::load(c, &reg)?;
+    let (reg, plugins) = match config {
+        Some(c) => {
+            let l = load(c)?;
+            (l.registry, l.plugins)
+        }
+        None => (registry(), Vec::new()),
+    };
+    for p in &plugins {
+        println!("{}", fdem_core::laws::dynamic::plugin_report(p));
     }
     let mut last_kind = None;
     for info in reg.all_infos() {

@@ -2,6 +2,7 @@
 
 use super::Scene;
 use crate::error::{Error, Result};
+use crate::laws::dynamic::PluginInfo;
 use crate::laws::Registry;
 use serde::de::DeserializeOwned;
 use std::path::Path;
@@ -28,12 +29,50 @@ pub fn load_str(text: &str, path: &Path, registry: &Arc<Registry>) -> Result<Sce
             scene.grain.mesh = Some(base.join(m));
         }
     }
-    for p in &mut scene.plugins {
-        if p.is_relative() {
-            *p = base.join(&*p);
-        }
-    }
     Ok(scene)
+}
+
+/// A scene, the registry its laws were resolved in, and the plugins loaded for it (keep
+/// them for the whole run: their libraries must stay loaded).
+pub struct Loaded {
+    /// The scene.
+    pub scene: Scene,
+    /// Built-ins plus the scene's plugin laws.
+    pub registry: Arc<Registry>,
+    /// The loaded plugins (poll their error slots during a run).
+    pub plugins: Vec<PluginInfo>,
+}
+
+/// Read the scene in `path`, first loading the shared libraries its `plugins = [...]`
+/// key names into `registry`, so that their laws resolve like built-ins.
+pub fn load_with_plugins(path: &Path, mut registry: Registry) -> Result<Loaded> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Config {
+        file: path.to_path_buf(),
+        line: None,
+        message: format!("cannot read the config file: {e}"),
+    })?;
+    #[derive(serde::Deserialize)]
+    struct PluginsOnly {
+        #[serde(default)]
+        plugins: Vec<String>,
+    }
+    let table: toml::Table = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
+    let pre: PluginsOnly = toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| Error::Config {
+            file: path.to_path_buf(),
+            line: super::load::line_of_key(&text, "plugins", 1),
+            message: format!("`plugins` must be a list of library paths: {}", e.message()),
+        })?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let plugins = crate::laws::dynamic::load_plugins(&pre.plugins, dir, &mut registry)?;
+    let registry = Arc::new(registry);
+    let scene = load_str(&text, path, &registry)?;
+    Ok(Loaded {
+        scene,
+        registry,
+        plugins,
+    })
 }
 
 /// Deserialize `text` as `T` with `registry` active for law tables.

@@ -10,7 +10,7 @@
 mod load;
 mod validate;
 
-pub use load::{load, load_str, parse_with_registry};
+pub use load::{load, load_str, load_with_plugins, parse_with_registry, Loaded};
 
 use crate::laws::{
     deserialize_law, BreakageCriterion, CohesiveLaw, ContactLaw, Registered, SolidLaw,
@@ -25,9 +25,10 @@ pub struct Scene {
     /// Free text shown in reports.
     #[serde(default)]
     pub title: String,
-    /// Shared libraries with run-time plugin laws, relative to the config file.
+    /// Shared libraries with run-time plugin laws: paths relative to the config file, or
+    /// bare library names searched in `FDEM_PLUGIN_PATH` (see `laws::dynamic`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub plugins: Vec<PathBuf>,
+    pub plugins: Vec<String>,
     /// The grain.
     pub grain: Grain,
     /// Density and solid law.

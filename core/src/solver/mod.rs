@@ -128,6 +128,8 @@ pub struct Simulation<'s> {
     pub axis: [f64; 3],
     /// Loading distance d [m].
     pub loading_distance: f64,
+    /// Run-time plugins whose error slots are polled at every history row.
+    pub plugins: Vec<crate::laws::dynamic::PluginInfo>,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
@@ -224,6 +226,7 @@ impl<'s> Simulation<'s> {
             rows: Vec::new(),
             axis,
             loading_distance,
+            plugins: Vec::new(),
             pool,
         };
         let pool = sim.pool.clone();
@@ -653,6 +656,7 @@ impl<'s> Simulation<'s> {
     }
 
     fn record(&mut self, obs: &mut dyn Observer) -> Result<Energies> {
+        crate::laws::dynamic::check_plugins(&self.plugins)?;
         let row = self.history_row();
         let e = self.energies();
         self.check_state(&e)?;

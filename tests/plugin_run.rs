@@ -1,0 +1,126 @@
+//! Run-time plugins end to end: the example plugin is built as a shared library, found
+//! through FDEM_PLUGIN_PATH and used by configs through the `fdem` command.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+/// Build the example plugin with the cargo (and target directory) running this test and
+/// return the folder holding the library.
+fn plugin_dir() -> PathBuf {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR")).args([
+        "build",
+        "--message-format=json-render-diagnostics",
+        "-p",
+        "fdem-plugin-example",
+    ]);
+    if !cfg!(debug_assertions) {
+        cmd.arg("--release");
+    }
+    let out = cmd.stderr(Stdio::inherit()).output().expect("run cargo");
+    assert!(out.status.success(), "building the example plugin failed");
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let Ok(msg) = serde_json::from_str::<serde_json::Value>(line) else {
+            continue;
+        };
+        if msg["reason"] == "compiler-artifact" && msg["target"]["name"] == "fdem_plugin_example" {
+            for f in msg["filenames"].as_array().into_iter().flatten() {
+                let f = PathBuf::from(f.as_str().unwrap_or_default());
+                if f.to_string_lossy().ends_with(std::env::consts::DLL_SUFFIX) {
+                    return f.parent().unwrap().to_path_buf();
+                }
+            }
+        }
+    }
+    panic!("cargo reported no library for fdem-plugin-example");
+}
+
+fn fdem(args: &[&str], plugin_path: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .args(args)
+        .env("FDEM_PLUGIN_PATH", plugin_path)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run fdem")
+}
+
+/// The shipped plugin config runs to its end and writes its summary.
+#[test]
+fn shipped_plugin_config_runs() {
+    let dir = plugin_dir();
+    let out = tempfile::tempdir().unwrap();
+    let o = fdem(
+        &[
+            "run",
+            "configs/plugin_weibull.toml",
+            "--out",
+            out.path().to_str().unwrap(),
+            "-q",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(s["stop_reason"], "travel");
+    let o = fdem(
+        &["plugins", "--config", "configs/plugin_weibull.toml"],
+        &dir,
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("example/weibull_strength"), "{text}");
+    assert!(text.contains("example/bilinear"), "{text}");
+}
+
+/// The same scene with the built-in bilinear law and with the plugin's re-implementation:
+/// the histories are identical bit for bit (same arithmetic in the same order; the plugin
+/// is called on the same batches).
+#[test]
+fn plugin_bilinear_is_bit_identical_to_the_built_in_on_a_scene() {
+    let dir = plugin_dir();
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/cube_platens.toml"),
+    )
+    .unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let mut histories = Vec::new();
+    for (name, law) in [("builtin", "bilinear"), ("plugin", "example/bilinear")] {
+        let mut text = base.replace("type = \"bilinear\"", &format!("type = \"{law}\""));
+        // The plugin law nests its own criterion and rule: use their defaults in both runs.
+        text = text
+            .lines()
+            .filter(|l| !l.starts_with("initiation =") && !l.starts_with("mixed_mode ="))
+            .collect::<Vec<_>>()
+            .join("\n");
+        if law.contains('/') {
+            text = format!("plugins = [\"libfdem_plugin_example.so\"]\n{text}");
+        }
+        let cfg = tmp.path().join(format!("{name}.toml"));
+        std::fs::write(&cfg, text).unwrap();
+        let out = tmp.path().join(name);
+        let o = fdem(
+            &[
+                "run",
+                cfg.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "-q",
+            ],
+            &dir,
+        );
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        histories.push(std::fs::read_to_string(out.join("history.csv")).unwrap());
+    }
+    assert!(histories[0].lines().count() > 10);
+    // Damage must have happened, or the comparison would not exercise the softening law.
+    let last = histories[0].lines().last().unwrap();
+    let damaged: f64 = last.split(',').nth(14).unwrap().parse().unwrap();
+    assert!(damaged > 0.0, "no CIE damaged: {last}");
+    assert_eq!(histories[0], histories[1]);
+}
