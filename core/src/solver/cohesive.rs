@@ -9,6 +9,11 @@
 //! Local frame, recomputed every step from the deformed mid-surface (the average of the
 //! two faces): n = unit normal (from side a to side b), s along its first edge, t = n × s.
 //! Separation at pair i: delta_i = R (x_b,i - x_a,i) in (n, s, t).
+//! A CIE whose three points all reached D = 1 is removed: it carries no force and does no
+//! further work. (Until fragment contact lands, its two faces may then pass through each
+//! other; while any point is below D = 1 the undamaged compression penalty keeps the
+//! faces apart.)
+//!
 //! Work on the interface is integrated per point by the trapezoidal rule,
 //! W += A/3 (t_old + t_new)/2 · (delta_new - delta_old), so the dissipated energy is
 //! W minus what the law reports recoverable.
@@ -134,6 +139,12 @@ pub fn cie_forces(
                 let w = m.cie_area[c] / 3.0;
                 let r = frames[i];
                 let s = &mut sl[i];
+                if s.failed() {
+                    // Removed at D = 1 (all three points): no force, no further work.
+                    fo[i] = [[0.0; 3]; 6];
+                    s.recoverable = [0.0; 3];
+                    continue;
+                }
                 for k in 0..3 {
                     let p = &resp[3 * i + k];
                     let d = deltas[3 * i + k];
