@@ -50,10 +50,55 @@ pub fn grain_mesh(scene: &Scene) -> Result<(TetMesh, Vec<String>)> {
                 Vec::new(),
             ))
         }
+        Some(g) => generated_mesh(g),
         None => Err(Error::Model(
             "the grain has neither a mesh nor a generator".into(),
         )),
     }
+}
+
+/// Surface from a curved generator, meshed by the star-shaped mesher.
+fn generated_mesh(g: &Generator) -> Result<(TetMesh, Vec<String>)> {
+    use crate::geometry as geo;
+    let (surface, opts) = match g {
+        Generator::Sphere {
+            diameter,
+            surface_subdivisions,
+            mesh,
+        } => (geo::sphere_surface(*diameter, *surface_subdivisions)?, mesh),
+        Generator::Ellipsoid {
+            dimensions,
+            surface_subdivisions,
+            mesh,
+        } => (
+            geo::ellipsoid_surface(*dimensions, *surface_subdivisions)?,
+            mesh,
+        ),
+        Generator::ShFile {
+            path,
+            surface_subdivisions,
+            mesh,
+        } => (geo::sh_file_surface(path, *surface_subdivisions)?, mesh),
+        Generator::Synthetic {
+            seed,
+            spectrum,
+            surface_subdivisions,
+            mesh,
+        } => (
+            geo::synthetic_surface(*seed, &spectrum.unwrap_or_default(), *surface_subdivisions)?,
+            mesh,
+        ),
+        Generator::Box { .. } => unreachable!("boxes are structured meshes"),
+    };
+    let centre = geo::surface_mass_properties(&surface).centre;
+    let (mesh, q) = crate::mesh::mesher::mesh_star_surface(&surface, centre, opts)?;
+    let note = format!(
+        "generated mesh: {} tets, min dihedral {:.1} deg, volume error {:.2} %",
+        q.tets,
+        q.min_dihedral_deg,
+        100.0 * q.volume_error
+    );
+    Ok((mesh, vec![note]))
 }
 
 fn centroid(mesh: &TetMesh, t: usize) -> [f64; 3] {

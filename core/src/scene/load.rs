@@ -29,6 +29,11 @@ pub fn load_str(text: &str, path: &Path, registry: &Arc<Registry>) -> Result<Sce
             scene.grain.mesh = Some(base.join(m));
         }
     }
+    if let Some(super::Generator::ShFile { path: p, .. }) = &mut scene.grain.generator {
+        if p.is_relative() {
+            *p = base.join(&*p);
+        }
+    }
     Ok(scene)
 }
 

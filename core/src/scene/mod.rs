@@ -95,10 +95,60 @@ pub struct Grain {
     pub generator: Option<Generator>,
 }
 
-/// Built-in grain generators.
+fn default_subdivisions() -> u32 {
+    3
+}
+
+/// Built-in grain generators. The curved ones build a surface (an icosphere of
+/// 20 4^k triangles, `surface_subdivisions` = k, mapped through the shape's radius
+/// function) and mesh it with the built-in star-shaped mesher (`mesh` options, `h` at
+/// least).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Generator {
+    /// A sphere of the given diameter [m], centred at the origin.
+    Sphere {
+        /// Diameter [m].
+        diameter: f64,
+        /// Surface triangles 20 4^k (3: 1,280; 4: 5,120).
+        #[serde(default = "default_subdivisions")]
+        surface_subdivisions: u32,
+        /// Mesher options.
+        mesh: crate::mesh::mesher::MesherOptions,
+    },
+    /// An ellipsoid with principal dimensions (full lengths) along x, y, z [m].
+    Ellipsoid {
+        /// Principal dimensions [m].
+        dimensions: [f64; 3],
+        /// Surface triangles 20 4^k.
+        #[serde(default = "default_subdivisions")]
+        surface_subdivisions: u32,
+        /// Mesher options.
+        mesh: crate::mesh::mesher::MesherOptions,
+    },
+    /// A spherical-harmonic grain from a coefficient file (relative to the config).
+    ShFile {
+        /// Coefficient file.
+        path: PathBuf,
+        /// Surface triangles 20 4^k.
+        #[serde(default = "default_subdivisions")]
+        surface_subdivisions: u32,
+        /// Mesher options.
+        mesh: crate::mesh::mesher::MesherOptions,
+    },
+    /// A synthetic sand-like SH grain from a seed and a spectrum.
+    Synthetic {
+        /// Seed of the random phases.
+        seed: u64,
+        /// Shape spectrum (defaults: sub-angular 1 mm sand grain).
+        #[serde(default)]
+        spectrum: Option<crate::geometry::SyntheticSpectrum>,
+        /// Surface triangles 20 4^k.
+        #[serde(default = "default_subdivisions")]
+        surface_subdivisions: u32,
+        /// Mesher options.
+        mesh: crate::mesh::mesher::MesherOptions,
+    },
     /// A box of `cells` hexahedra per axis, each split into 6 tets [m].
     Box {
         /// Lower corner [m].
