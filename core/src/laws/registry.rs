@@ -217,8 +217,9 @@ impl Registry {
             params,
             origin: "built-in".into(),
         };
-        let build: Builder<T> =
-            Arc::new(|v: toml::Value| Box::<T>::deserialize(v).map_err(|e| e.to_string()));
+        let build: Builder<T> = Arc::new(|v: toml::Value| {
+            Box::<T>::deserialize(v.clone()).map_err(|e| name_the_key::<T>(&v, e.to_string()))
+        });
         self.add::<T>(info, build)
             .expect("built-in law names are unique");
     }
@@ -280,6 +281,34 @@ impl Registry {
         CURRENT.with(|c| *c.borrow_mut() = prev);
         out
     }
+}
+
+/// Errors from deserializing a `toml::Value` name no key ("invalid type: string \"x\",
+/// expected f64"): find the key whose value alone reproduces `message` and prefix it as
+/// "`key` = value: ". Messages that already name something in backquotes (unknown or
+/// missing fields, nested laws) are returned as they are. Runs on the error path only.
+fn name_the_key<T>(value: &toml::Value, message: String) -> String
+where
+    T: ?Sized + 'static,
+    Box<T>: DeserializeOwned,
+{
+    let (Some(table), false) = (value.as_table(), message.contains('`')) else {
+        return message;
+    };
+    let Some(ty) = table.get("type") else {
+        return message;
+    };
+    for (key, v) in table.iter().filter(|(k, _)| k.as_str() != "type") {
+        let mut one = toml::Table::new();
+        one.insert("type".into(), ty.clone());
+        one.insert(key.clone(), v.clone());
+        if let Err(e) = Box::<T>::deserialize(toml::Value::Table(one)) {
+            if e.to_string() == message {
+                return format!("`{key}` = {v}: {message}");
+            }
+        }
+    }
+    message
 }
 
 /// serde `deserialize_with` for a `Box<dyn Law>` field: resolves the table's `type`

@@ -37,10 +37,38 @@ pub struct BuildReport {
     pub warnings: Vec<String>,
 }
 
-/// The grain's tet mesh: read from file or generated.
+/// The grain's tet mesh: read from file or generated (coordinates in metres).
+///
+/// A mesh file that cannot be read is an error of the config ([`Error::Config`] at the
+/// `mesh` line, naming the path); one that cannot be parsed stays an [`Error::Mesh`] at
+/// its own line, with the config line appended.
 pub fn grain_mesh(scene: &Scene) -> Result<(TetMesh, Vec<String>)> {
     if let Some(path) = &scene.grain.mesh {
-        return crate::io::read_mesh(path, scene.grain.units.to_metres());
+        let line = scene.line("[grain]", 0, Some("mesh"));
+        let at = scene
+            .source
+            .as_ref()
+            .map(|s| {
+                let l = line.map(|l| format!(":{l}")).unwrap_or_default();
+                format!(" (grain.mesh of {}{l})", s.path.display())
+            })
+            .unwrap_or_default();
+        return crate::io::read_mesh(path, scene.grain.units.to_metres()).map_err(|e| match e {
+            Error::Io { path: p, source } => scene.error_at(
+                line,
+                format!("grain.mesh: cannot read {}: {source}", p.display()),
+            ),
+            Error::Mesh {
+                path,
+                location,
+                message,
+            } => Error::Mesh {
+                path,
+                location,
+                message: format!("{message}{at}"),
+            },
+            other => other,
+        });
     }
     match &scene.grain.generator {
         Some(Generator::Box { min, max, cells }) => {
@@ -75,8 +103,15 @@ fn unit(v: [f64; 3]) -> [f64; 3] {
     v.map(|c| c / n)
 }
 
+/// A scene value as the user would write it in TOML (inline), else its Debug form.
+fn as_toml<T: serde::Serialize + std::fmt::Debug>(x: &T) -> String {
+    toml::Value::try_from(x)
+        .map(|v| v.to_string())
+        .unwrap_or_else(|_| format!("{x:?}"))
+}
+
 /// Membership of an element set given by name, or by tag when the name is a number.
-fn element_set(mesh: &TetMesh, name: &str) -> Result<Vec<bool>> {
+fn element_set(mesh: &TetMesh, name: &str) -> std::result::Result<Vec<bool>, String> {
     let mut member = vec![false; mesh.tets.len()];
     if let Some(set) = mesh.element_sets.get(name) {
         for &t in set {
@@ -90,20 +125,24 @@ fn element_set(mesh: &TetMesh, name: &str) -> Result<Vec<bool>> {
         }
     } else {
         let known: Vec<_> = mesh.element_sets.keys().cloned().collect();
-        return Err(Error::Model(format!(
-            "cohesive.region: element set {name:?} is not in the mesh; its sets are {known:?}"
-        )));
+        return Err(format!(
+            "cohesive.region: element set {name:?} is not in the mesh; its sets are {known:?} (or give a tet tag as a number)"
+        ));
     }
     if !member.iter().any(|&m| m) {
-        return Err(Error::Model(format!(
+        return Err(format!(
             "cohesive.region: element set {name:?} holds no tet"
-        )));
+        ));
     }
     Ok(member)
 }
 
 /// Which interior facets carry a CIE.
-fn cracked_facets(mesh: &TetMesh, facets: &Facets, region: &Region) -> Result<Vec<bool>> {
+fn cracked_facets(
+    mesh: &TetMesh,
+    facets: &Facets,
+    region: &Region,
+) -> std::result::Result<Vec<bool>, String> {
     let n = facets.interior.len();
     let in_region: Box<dyn Fn(usize) -> bool> = match region {
         Region::All => return Ok(vec![true; n]),
@@ -130,9 +169,10 @@ fn cracked_facets(mesh: &TetMesh, facets: &Facets, region: &Region) -> Result<Ve
             return if cracked.iter().any(|&c| c) {
                 Ok(cracked)
             } else {
-                Err(Error::Model(format!(
-                    "cohesive.region = {region:?} selects no interior facet (of {n})"
-                )))
+                Err(format!(
+                    "cohesive.region = {} selects no interior facet (of {n})",
+                    as_toml(region)
+                ))
             };
         }
     };
@@ -142,9 +182,10 @@ fn cracked_facets(mesh: &TetMesh, facets: &Facets, region: &Region) -> Result<Ve
         .map(|f| in_region(f.tet_a) && in_region(f.tet_b))
         .collect();
     if !cracked.iter().any(|&c| c) {
-        return Err(Error::Model(format!(
-            "cohesive.region = {region:?} selects no interior facet (of {n})"
-        )));
+        return Err(format!(
+            "cohesive.region = {} selects no interior facet (of {n}): no interior facet has both tet centroids inside it",
+            as_toml(region)
+        ));
     }
     Ok(cracked)
 }
@@ -174,7 +215,8 @@ pub fn build_model(scene: &Scene, mesh: &TetMesh) -> Result<(Model, BuildReport)
         )));
     }
     let facets = Facets::of(mesh).map_err(Error::Model)?;
-    let cracked = cracked_facets(mesh, &facets, &scene.cohesive.region)?;
+    let cracked = cracked_facets(mesh, &facets, &scene.cohesive.region)
+        .map_err(|m| scene.error_at(scene.line("[cohesive]", 0, Some("region")), m))?;
     let split = split_nodes(mesh, &facets, &cracked);
     let nn = split.origin.len();
     let rho = scene.material.density;
@@ -289,7 +331,7 @@ pub fn build_model(scene: &Scene, mesh: &TetMesh) -> Result<(Model, BuildReport)
 fn place_tools(scene: &Scene, m: &mut Model, report: &mut BuildReport) -> Result<()> {
     let c = m.mass_centre();
     let surf: Vec<[f64; 3]> = m.surface_nodes.iter().map(|&v| m.x0[v as usize]).collect();
-    for tool in &scene.tools {
+    for (ti, tool) in scene.tools.iter().enumerate() {
         let geometry = match &tool.shape {
             ToolShape::Platen { point, normal } => {
                 let n = unit(*normal);
@@ -355,10 +397,20 @@ fn place_tools(scene: &Scene, m: &mut Model, report: &mut BuildReport) -> Result
             .map(|(i, x)| (i, t.gap(x).0))
             .find(|&(_, g)| g < -tol)
         {
-            return Err(Error::Model(format!(
-                "tool `{}` starts inside the grain: surface node {} (mesh node {}) at gap {g:.3e} m",
-                t.name, m.surface_nodes[i], m.node_origin[m.surface_nodes[i] as usize]
-            )));
+            let p = surf[i];
+            return Err(scene.error_at(
+                scene.line("[[tools]]", ti, Some("shape")),
+                format!(
+                    "tool `{}` starts inside the grain: surface node {} (mesh node {}) at [{:.4e}, {:.4e}, {:.4e}] m has gap {g:.3e} m; \
+                     move the tool out or omit its position to place it touching the grain",
+                    t.name,
+                    m.surface_nodes[i],
+                    m.node_origin[m.surface_nodes[i] as usize],
+                    p[0],
+                    p[1],
+                    p[2]
+                ),
+            ));
         }
         m.tools.push(t);
     }
@@ -406,10 +458,11 @@ fn contact_coordinate(t: &RigidTool, c: &[f64; 3], axis: &[f64; 3], far_side: bo
 
 fn add_constraints(scene: &Scene, mesh: &TetMesh, m: &mut Model) -> Result<()> {
     for (ci, c) in scene.constraints.iter().enumerate() {
+        let line = scene.line("[[constraints]]", ci, Some("nodes"));
         let selected: Vec<u32> = match &c.nodes {
             NodeSelector::NodeSet(name) => {
                 let set = mesh.node_sets.get(name).ok_or_else(|| {
-                    Error::Model(format!(
+                    scene.error_at(line, format!(
                         "constraint {ci} `{}`: node set {name:?} is not in the mesh; its sets are {:?}",
                         c.name,
                         mesh.node_sets.keys().collect::<Vec<_>>()
@@ -430,10 +483,14 @@ fn add_constraints(scene: &Scene, mesh: &TetMesh, m: &mut Model) -> Result<()> {
                 .collect(),
         };
         if selected.is_empty() {
-            return Err(Error::Model(format!(
-                "constraint {ci} `{}`: nodes = {:?} selects no node",
-                c.name, c.nodes
-            )));
+            return Err(scene.error_at(
+                line,
+                format!(
+                    "constraint {ci} `{}`: nodes = {} selects no node",
+                    c.name,
+                    as_toml(&c.nodes)
+                ),
+            ));
         }
         let motion = m.constraint_motions.len();
         m.constraint_motions.push(c.motion.clone());

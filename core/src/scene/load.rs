@@ -33,6 +33,10 @@ pub fn load_str(text: &str, path: &Path, registry: &Arc<Registry>) -> Result<Sce
             *p = base.join(&*p);
         }
     }
+    scene.source = Some(super::Source {
+        path: path.to_path_buf(),
+        text: text.to_string(),
+    });
     Ok(scene)
 }
 
@@ -48,14 +52,36 @@ pub fn parse_with_registry<T: DeserializeOwned>(
 }
 
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
-    let line = e
-        .span()
-        .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+    let line_at = |byte: usize| text[..byte.min(text.len())].matches('\n').count() + 1;
+    // The root table (empty span at 0, or the whole file: a missing top-level table or
+    // key) names no line.
+    let whole = |s: &std::ops::Range<usize>| {
+        s.start == 0 && (s.end == 0 || s.end >= text.trim_end().len())
+    };
+    let line = e.span().filter(|s| !whole(s)).map(|s| {
+        let first = line_at(s.start);
+        let last = table_end(text, first).max(line_at(s.end.saturating_sub(1)));
+        // A whole table (a law) was rejected: point at the line the message is about.
+        if last > first {
+            line_named_in(e.message(), text, first, last).unwrap_or(first)
+        } else {
+            first
+        }
+    });
     let snippet = line
         .and_then(|l| text.lines().nth(l - 1))
         .map(str::trim)
         .filter(|s| !s.is_empty());
-    let mut message = e.message().trim().to_string();
+    let mut message = plain_types(e.message().trim());
+    // serde's type errors name no key: name the one on the line, with its table.
+    if ["invalid type", "invalid value", "invalid length"]
+        .iter()
+        .any(|p| message.starts_with(p))
+    {
+        if let Some(key) = line.and_then(|l| dotted_key(text, l)) {
+            message = format!("{key}: {message}");
+        }
+    }
     if let Some(s) = snippet {
         message.push_str(&format!(" (at `{s}`)"));
     }
@@ -64,6 +90,106 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
         line,
         message,
     }
+}
+
+/// serde's Rust type names in "expected ..." replaced by what a config author writes.
+fn plain_types(message: &str) -> String {
+    let mut m = message.to_string();
+    for (rust, plain) in [
+        ("expected f64", "expected a number"),
+        ("expected usize", "expected an integer >= 0"),
+        ("expected u64", "expected an integer >= 0"),
+        ("expected u32", "expected an integer >= 0"),
+        ("expected i64", "expected an integer"),
+    ] {
+        m = m.replace(rust, plain);
+    }
+    m
+}
+
+/// `table.key` for a `key = value` line `line` (1-based), the table taken from the
+/// nearest header above it (`[[tools]]` gives `tools`); `None` for other lines.
+fn dotted_key(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let (key, _) = lines.get(line.checked_sub(1)?)?.split_once('=')?;
+    let key = key.trim();
+    let bare = |k: &str| {
+        !k.is_empty()
+            && k.chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.')
+    };
+    if !bare(key) {
+        return None;
+    }
+    let table = lines[..line - 1]
+        .iter()
+        .rev()
+        .map(|l| l.trim())
+        .find(|l| l.starts_with('['))
+        .map(|h| h.trim_matches(|c| c == '[' || c == ']').trim());
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
+    })
+}
+
+/// When line `first` is a table header `[name]` or `[[name]]`, the last line of that
+/// table and its sub-tables `[name.sub]`; else `first`.
+fn table_end(text: &str, first: usize) -> usize {
+    let lines: Vec<&str> = text.lines().collect();
+    let Some(header) = lines.get(first.wrapping_sub(1)).map(|l| l.trim()) else {
+        return first;
+    };
+    if !header.starts_with('[') {
+        return first;
+    }
+    let name = header.trim_matches(|c| c == '[' || c == ']').trim();
+    let sub = format!("{name}.");
+    let mut last = first;
+    for (i, l) in lines.iter().enumerate().skip(first) {
+        let t = l.trim();
+        if t.starts_with('[') {
+            let n = t.trim_matches(|c| c == '[' || c == ']').trim();
+            if !n.starts_with(&sub) {
+                break;
+            }
+        }
+        last = i + 1;
+    }
+    last
+}
+
+/// The line, within `first..=last`, that the message is about: of the names the message
+/// puts in backquotes (before any list of alternatives), the last one that is assigned
+/// there as a key (`key =` at a line start or inside an inline table; for a dotted name
+/// like `initiation.n_max`, its last part) or given as a quoted value (a law name).
+/// Messages go from the outer law to the inner one, so the last name is the most precise.
+fn line_named_in(message: &str, text: &str, first: usize, last: usize) -> Option<usize> {
+    let lines: Vec<&str> = text.lines().collect();
+    let own = [", expected", "; known:"]
+        .iter()
+        .filter_map(|cut| message.find(cut))
+        .fold(message.len(), usize::min);
+    let is_key = |line: &str, key: &str| {
+        line.match_indices(key).any(|(i, _)| {
+            let before = line[..i].trim_end();
+            let after = line[i + key.len()..].trim_start();
+            (before.is_empty() || before.ends_with('{') || before.ends_with(','))
+                && after.starts_with('=')
+        })
+    };
+    let names: Vec<&str> = message[..own]
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .filter(|k| !k.is_empty())
+        .collect();
+    names.iter().rev().find_map(|k| {
+        let key = k.rsplit('.').next().unwrap_or(k);
+        let quoted = format!("\"{k}\"");
+        (first..=last.min(lines.len()))
+            .find(|&l| is_key(lines[l - 1], key) || lines[l - 1].contains(&quoted))
+    })
 }
 
 /// 1-based line of the first `key = ...` assignment in `text` at or after line `from`.

@@ -53,6 +53,53 @@ pub struct Scene {
     /// What to write, how often, where.
     #[serde(default)]
     pub output: OutputSettings,
+    /// The config file this scene was read from (set by [`load`] and [`load_str`]; not
+    /// part of the TOML), so later stages can point their messages into it.
+    #[serde(skip)]
+    pub source: Option<Source>,
+}
+
+/// The text of a config file and its path, for messages that name a line of it.
+#[derive(Debug, Clone, Default)]
+pub struct Source {
+    /// The config file as given.
+    pub path: PathBuf,
+    /// Its text.
+    pub text: String,
+}
+
+impl Source {
+    /// 1-based line of the `n`-th (0-based) table header `header` (e.g. `[[tools]]`),
+    /// then of the first `key = ...` at or after it when `key` is given (falling back to
+    /// the header's line); `None` where the text does not spell it that way.
+    pub fn line(&self, header: &str, n: usize, key: Option<&str>) -> Option<usize> {
+        let at = load::line_of_header(&self.text, header, n);
+        match key {
+            Some(k) => load::line_of_key(&self.text, k, at.unwrap_or(1)).or(at),
+            None => at,
+        }
+    }
+}
+
+impl Scene {
+    /// An error about this scene found after parsing (an empty region, a tool inside the
+    /// grain...): [`Error::Config`] naming the config file and `line` when the scene was
+    /// read from one, else [`Error::Model`].
+    pub fn error_at(&self, line: Option<usize>, message: String) -> crate::error::Error {
+        match &self.source {
+            Some(s) => crate::error::Error::Config {
+                file: s.path.clone(),
+                line,
+                message,
+            },
+            None => crate::error::Error::Model(message),
+        }
+    }
+
+    /// Line of `key` in the `n`-th `header` table of the config, if known (see [`Source::line`]).
+    pub fn line(&self, header: &str, n: usize, key: Option<&str>) -> Option<usize> {
+        self.source.as_ref().and_then(|s| s.line(header, n, key))
+    }
 }
 
 /// Length unit of a mesh file.
@@ -114,7 +161,7 @@ pub enum Generator {
 #[serde(deny_unknown_fields)]
 pub struct Material {
     /// Mass density [kg/m^3].
-    #[serde(deserialize_with = "positive")]
+    #[serde(deserialize_with = "density")]
     pub density: f64,
     /// Elastic law of the tets.
     #[serde(deserialize_with = "deserialize_law")]
@@ -304,7 +351,7 @@ pub struct EndCondition {
 #[serde(deny_unknown_fields)]
 pub struct SolverSettings {
     /// Fraction of the stable step used, in (0, 1].
-    #[serde(default = "default_safety", deserialize_with = "fraction_0_1")]
+    #[serde(default = "default_safety", deserialize_with = "safety_factor")]
     pub safety_factor: f64,
     /// Explicit time step [s], overriding the computed one (a warning if above the limit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -314,7 +361,7 @@ pub struct SolverSettings {
     pub end: EndCondition,
     /// The run stops when |energy balance error| exceeds this fraction of the external
     /// work (checked once the work exceeds `energy_check_floor`).
-    #[serde(default = "default_energy_tol", deserialize_with = "positive")]
+    #[serde(default = "default_energy_tol", deserialize_with = "energy_tolerance")]
     pub energy_tolerance: f64,
     /// Work [J] below which the balance is not checked (noise at the start).
     #[serde(default = "default_energy_floor")]
@@ -400,27 +447,43 @@ impl Default for OutputSettings {
     }
 }
 
-fn positive<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    let v = f64::deserialize(d)?;
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(serde::de::Error::custom(format!(
-            "value {v} must be a finite number > 0"
-        )))
-    }
+/// A `deserialize_with` fn for an `f64` field that must satisfy `ok`; its error names the
+/// field and the value, e.g. "material.density = -1: must be a finite number > 0".
+macro_rules! checked_f64 {
+    ($fn_name:ident, $field:literal, $ok:expr, $expected:literal) => {
+        fn $fn_name<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+            let v = f64::deserialize(d)?;
+            let ok: fn(f64) -> bool = $ok;
+            if ok(v) {
+                Ok(v)
+            } else {
+                Err(serde::de::Error::custom(format!(
+                    "{} = {v}: {}",
+                    $field, $expected
+                )))
+            }
+        }
+    };
 }
 
-fn fraction_0_1<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    let v = f64::deserialize(d)?;
-    if v.is_finite() && v > 0.0 && v <= 1.0 {
-        Ok(v)
-    } else {
-        Err(serde::de::Error::custom(format!(
-            "value {v} must lie in (0, 1]"
-        )))
-    }
-}
+checked_f64!(
+    density,
+    "material.density",
+    |v| v.is_finite() && v > 0.0,
+    "must be a finite number > 0 [kg/m^3]"
+);
+checked_f64!(
+    energy_tolerance,
+    "solver.energy_tolerance",
+    |v| v.is_finite() && v > 0.0,
+    "must be a finite number > 0"
+);
+checked_f64!(
+    safety_factor,
+    "solver.safety_factor",
+    |v| v.is_finite() && v > 0.0 && v <= 1.0,
+    "must lie in (0, 1]"
+);
 
 fn optional_law<'de, D, T>(d: D) -> Result<Option<Box<T>>, D::Error>
 where
