@@ -432,7 +432,7 @@ fn cases() -> Vec<Case> {
     let mut g = case(
         "garbage_mesh_file",
         c.clone(),
-        None,
+        Some(line_of(&c, "mesh =")),
         &["garbage.msh", "(line 1)", "$MeshFormat"],
     );
     g.files
@@ -445,7 +445,7 @@ fn cases() -> Vec<Case> {
     let mut g = case(
         "zero_volume_tet",
         c.clone(),
-        None,
+        Some(line_of(&c, "mesh =")),
         &["bad_tets.msh", "degenerate", "element ids 9"],
     );
     g.files.push((
@@ -515,7 +515,10 @@ fn judge(c: &Case, dir: &Path) -> Option<String> {
     if !stderr.contains(&file) {
         wrong.push(format!("no config file name `{file}`"));
     }
-    if c.line.is_none() && stderr.contains(&format!("{file}:")) {
+    let names_a_line = stderr
+        .match_indices(&format!("{file}:"))
+        .any(|(i, m)| stderr[i + m.len()..].starts_with(|ch: char| ch.is_ascii_digit()));
+    if c.line.is_none() && names_a_line {
         wrong.push("names a line where none applies".into());
     }
     if let Some(l) = c.line {
