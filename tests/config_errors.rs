@@ -469,7 +469,11 @@ fn cases() -> Vec<Case> {
         "shape = { type = \"platen\", normal = [0, 0, 1] }",
         "shape = { type = \"platen\", point = [0, 0, 5e-5], normal = [0, 0, 1] }",
         Some("point = [0, 0, 5e-5]"),
-        &["tool `bottom`", "starts inside the grain", "gap -1.500e-4 m"],
+        &[
+            "tool `bottom`",
+            "starts inside the grain",
+            "gap -1.500e-4 m",
+        ],
     );
     r.command = "run";
     v.push(r);
@@ -522,8 +526,7 @@ fn judge(c: &Case, dir: &Path) -> Option<String> {
         wrong.push("names a line where none applies".into());
     }
     if let Some(l) = c.line {
-        if !stderr.contains(&format!("{file}:{l}:")) && !stderr.contains(&format!("{file}:{l})"))
-        {
+        if !stderr.contains(&format!("{file}:{l}:")) && !stderr.contains(&format!("{file}:{l})")) {
             wrong.push(format!("no line `{file}:{l}`"));
         }
     }
@@ -533,7 +536,10 @@ fn judge(c: &Case, dir: &Path) -> Option<String> {
         }
     }
     if stderr.lines().count() > 3 {
-        wrong.push(format!("{} lines (keep it to one or two)", stderr.lines().count()));
+        wrong.push(format!(
+            "{} lines (keep it to one or two)",
+            stderr.lines().count()
+        ));
     }
     if c.command == "run" && out_dir.join("history.csv").exists() {
         wrong.push("the run wrote a history: it did not stop before the first step".into());
@@ -587,7 +593,10 @@ fn missing_config_file_names_the_path() {
     let out = fdem(&["check".as_ref(), path.as_os_str()], dir.path());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("nowhere.toml") && stderr.contains("cannot read"), "{stderr}");
+    assert!(
+        stderr.contains("nowhere.toml") && stderr.contains("cannot read"),
+        "{stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
 

@@ -87,8 +87,8 @@ pub fn grain_mesh(scene: &Scene) -> Result<(TetMesh, Vec<String>)> {
 fn centroid(mesh: &TetMesh, t: usize) -> [f64; 3] {
     let mut c = [0.0; 3];
     for &v in &mesh.tets[t] {
-        for k in 0..3 {
-            c[k] += 0.25 * mesh.points[v][k];
+        for (ck, pk) in c.iter_mut().zip(mesh.points[v]) {
+            *ck += 0.25 * pk;
         }
     }
     c

@@ -55,9 +55,8 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
     let line_at = |byte: usize| text[..byte.min(text.len())].matches('\n').count() + 1;
     // The root table (empty span at 0, or the whole file: a missing top-level table or
     // key) names no line.
-    let whole = |s: &std::ops::Range<usize>| {
-        s.start == 0 && (s.end == 0 || s.end >= text.trim_end().len())
-    };
+    let whole =
+        |s: &std::ops::Range<usize>| s.start == 0 && (s.end == 0 || s.end >= text.trim_end().len());
     let line = e.span().filter(|s| !whole(s)).map(|s| {
         let first = line_at(s.start);
         let last = table_end(text, first).max(line_at(s.end.saturating_sub(1)));

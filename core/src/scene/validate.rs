@@ -104,7 +104,7 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
                 ),
             ));
         }
-        if cells.iter().any(|&c| c == 0) {
+        if cells.contains(&0) {
             return Err(ctx.err(
                 ctx.key("generator", grain_line),
                 format!("grain.generator box: cells = {cells:?} must all be >= 1"),
