@@ -12,7 +12,8 @@ use std::process::{Command, Output};
 
 /// A small valid scene: a 0.2 mm box of 8 cells (48 tets) with CIEs on every interior
 /// facet between two platens. Every malformed case below is one edit of it.
-const BASE: &str = r#"title = "malformed-config test base"
+/// The non-ASCII title checks that locating lines never slices inside a character.
+const BASE: &str = r#"title = "malformed-config test base: Quarzkörner, 0.2 mm → ≈ 48 tets"
 
 [grain]
 generator = { type = "box", min = [-1e-4, -1e-4, -1e-4], max = [1e-4, 1e-4, 1e-4], cells = [2, 2, 2] }
@@ -438,6 +439,21 @@ fn cases() -> Vec<Case> {
     g.files
         .push(("garbage.msh", "this is not a mesh\n\u{1}\u{2}\n".into()));
     v.push(g);
+    let c = mesh_scene("grain.stl");
+    let mut g = case(
+        "surface_mesh_as_grain",
+        c.clone(),
+        Some(line_of(&c, "mesh =")),
+        &["grain.stl", "unknown mesh extension `.stl`", "msh"],
+    );
+    g.files.push(("grain.stl", "solid s\nendsolid s\n".into()));
+    v.push(g);
+    v.push(case(
+        "empty_config",
+        String::new(),
+        None,
+        &["missing field `grain`"],
+    ));
     // Element 7 is inverted (nodes 1 3 2 4), element 9 has zero volume (four nodes in
     // the plane z = 0). The reader re-orients inverted tets with a warning (tested in
     // `inverted_tet_is_reoriented_with_a_warning`) but rejects degenerate ones by id.
@@ -595,6 +611,18 @@ fn missing_config_file_names_the_path() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
         stderr.contains("nowhere.toml") && stderr.contains("cannot read"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+
+    // A config that is not UTF-8 text.
+    let path = dir.path().join("binary.toml");
+    std::fs::write(&path, [0x74u8, 0x69, 0xff, 0xfe, 0x00, 0x3d]).unwrap();
+    let out = fdem(&["check".as_ref(), path.as_os_str()], dir.path());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("binary.toml") && stderr.contains("UTF-8"),
         "{stderr}"
     );
     assert!(!stderr.contains("panicked"), "{stderr}");

@@ -52,7 +52,15 @@ pub fn parse_with_registry<T: DeserializeOwned>(
 }
 
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
-    let line_at = |byte: usize| text[..byte.min(text.len())].matches('\n').count() + 1;
+    // Bytes, not str: a span inside a multi-byte character must not panic.
+    let line_at = |byte: usize| {
+        let b = text.as_bytes();
+        b[..byte.min(b.len())]
+            .iter()
+            .filter(|&&c| c == b'\n')
+            .count()
+            + 1
+    };
     // The root table (empty span at 0, or the whole file: a missing top-level table or
     // key) names no line.
     let whole =
