@@ -454,6 +454,13 @@ fn cases() -> Vec<Case> {
         None,
         &["missing field `grain`"],
     ));
+    let c = format!("plugins = [\"libfdem_no_such_plugin.so\"]\n{BASE}");
+    v.push(case(
+        "missing_plugin_library",
+        c.clone(),
+        Some(1),
+        &["libfdem_no_such_plugin.so", "not found"],
+    ));
     // Element 7 is inverted (nodes 1 3 2 4), element 9 has zero volume (four nodes in
     // the plane z = 0). The reader re-orients inverted tets with a warning (tested in
     // `inverted_tet_is_reoriented_with_a_warning`) but rejects degenerate ones by id.
@@ -655,7 +662,43 @@ fn inverted_tet_is_reoriented_with_a_warning() {
     assert!(stdout.contains("volume 5.0000e-1 m^3"), "{stdout}");
 }
 
-/// Every config shipped in configs/ is accepted by `fdem check`.
+/// Build the example plugin with the cargo (and target directory) running this test and
+/// return the folder holding its shared library (as tests/plugin_run.rs does).
+fn plugin_dir() -> PathBuf {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR")).args([
+        "build",
+        "--message-format=json-render-diagnostics",
+        "-p",
+        "fdem-plugin-example",
+    ]);
+    if !cfg!(debug_assertions) {
+        cmd.arg("--release");
+    }
+    let out = cmd
+        .stderr(std::process::Stdio::inherit())
+        .output()
+        .expect("run cargo");
+    assert!(out.status.success(), "building the example plugin failed");
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let Ok(msg) = serde_json::from_str::<serde_json::Value>(line) else {
+            continue;
+        };
+        if msg["reason"] == "compiler-artifact" && msg["target"]["name"] == "fdem_plugin_example" {
+            for f in msg["filenames"].as_array().into_iter().flatten() {
+                let f = PathBuf::from(f.as_str().unwrap_or_default());
+                if f.to_string_lossy().ends_with(std::env::consts::DLL_SUFFIX) {
+                    return f.parent().unwrap().to_path_buf();
+                }
+            }
+        }
+    }
+    panic!("cargo reported no library for fdem-plugin-example");
+}
+
+/// Every config shipped in configs/ is accepted by `fdem check` (configs naming run-time
+/// plugins find the example plugin through FDEM_PLUGIN_PATH, as their comments say).
 #[test]
 fn every_shipped_config_checks() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -666,8 +709,20 @@ fn every_shipped_config_checks() {
         .collect();
     configs.sort();
     assert!(!configs.is_empty());
+    let needs_plugins = |c: &Path| {
+        std::fs::read_to_string(c)
+            .unwrap()
+            .lines()
+            .any(|l| l.trim_start().starts_with("plugins"))
+    };
+    let plugins = configs.iter().any(|c| needs_plugins(c)).then(plugin_dir);
     for c in &configs {
-        let out = fdem(&["check".as_ref(), c.as_os_str()], &root);
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_fdem"));
+        cmd.arg("check").arg(c).current_dir(&root);
+        if let Some(p) = &plugins {
+            cmd.env("FDEM_PLUGIN_PATH", p);
+        }
+        let out = cmd.output().expect("the fdem binary runs");
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert!(
             out.status.success() && stdout.lines().any(|l| l.trim() == "ok"),

@@ -69,7 +69,21 @@ pub fn load_with_plugins(path: &Path, mut registry: Registry) -> Result<Loaded> 
             message: format!("`plugins` must be a list of library paths: {}", e.message()),
         })?;
     let dir = path.parent().unwrap_or(Path::new(""));
-    let plugins = crate::laws::dynamic::load_plugins(&pre.plugins, dir, &mut registry)?;
+    let plugins = crate::laws::dynamic::load_plugins(&pre.plugins, dir, &mut registry).map_err(
+        |e| match e {
+            // Point at the config's `plugins` line too.
+            Error::Plugin { library, message } => {
+                let line = line_of_key(&text, "plugins", 1)
+                    .map(|l| format!(":{l}"))
+                    .unwrap_or_default();
+                Error::Plugin {
+                    library,
+                    message: format!("{message} (plugins of {}{line})", path.display()),
+                }
+            }
+            other => other,
+        },
+    )?;
     let registry = Arc::new(registry);
     let scene = load_str(&text, path, &registry)?;
     Ok(Loaded {
