@@ -5,7 +5,8 @@
 //! accepted config), print no panic, and name on stderr the config file, the line where
 //! the parser knows it, the field and the offending value (or the known names for an
 //! unknown law, or the path for a mesh file). All cases run and the failures are reported
-//! together, so one run shows every unclear message.
+//! together, so one run shows every unclear message. `FDEM_SHOW_MESSAGES=1 cargo test
+//! --test config_errors -- --nocapture` prints every message.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
