@@ -7,6 +7,7 @@
 //! * 4: an I/O error while writing results;
 //! * 130: interrupted (SIGINT) after writing what was computed.
 
+mod bench;
 mod commands;
 
 use clap::{Parser, Subcommand};
@@ -42,6 +43,21 @@ enum Command {
         /// The config file.
         config: PathBuf,
     },
+    /// Time the explicit step on the reference sphere crush (CIEs everywhere).
+    Bench {
+        /// Grain mesh [m] (default data/meshes/sphere_h75um.msh).
+        #[arg(long)]
+        mesh: Option<PathBuf>,
+        /// Steps timed per thread count.
+        #[arg(long, default_value_t = 1000)]
+        steps: u64,
+        /// Untimed steps first, to get tool contact and CIE loading going.
+        #[arg(long, default_value_t = 500)]
+        warmup: u64,
+        /// Thread counts, comma-separated.
+        #[arg(long, default_value = "1,2")]
+        threads: String,
+    },
     /// List every law (built-in and from the config's plugins) with its parameters.
     Plugins {
         /// Also load the plugins named in this config.
@@ -65,6 +81,12 @@ fn main() -> ExitCode {
             threads,
         } => commands::run(&config, out, threads, cli.quiet),
         Command::Check { config } => commands::check(&config),
+        Command::Bench {
+            mesh,
+            steps,
+            warmup,
+            threads,
+        } => bench::bench(mesh, steps, warmup, &threads),
         Command::Plugins { config } => commands::plugins(config.as_deref()),
     };
     match result {

@@ -329,6 +329,17 @@ impl<'s> Simulation<'s> {
             });
     }
 
+    /// Advance `n` steps on the simulation's own worker threads (no output, no stopping
+    /// rule: for benchmarks and tests).
+    pub fn advance(&mut self, n: u64) {
+        let pool = self.pool.clone();
+        pool.install(|| {
+            for _ in 0..n {
+                self.step();
+            }
+        });
+    }
+
     /// Advance one step.
     pub fn step(&mut self) {
         let dt = self.dt;

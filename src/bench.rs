@@ -1,0 +1,240 @@
+//! `fdem bench`: time the explicit step on the reference scene.
+//!
+//! The scene is the reference crush of `configs/sphere_crush.toml` built in code: a
+//! grain mesh (default the 1 mm sphere at 0.075 mm), CIEs on every interior facet, the
+//! reference quartz and bilinear parameters, two flat platens closing at 0.2 m/s each.
+//! For each thread count a fresh simulation is advanced `warmup` steps (so tool contact
+//! is active and the CIE laws see loading), then `steps` steps are timed. The final
+//! positions of every thread count are compared bit for bit with the first one.
+
+use fdem_core::error::{Error, Result};
+use fdem_core::model::{build_model, grain_mesh};
+use fdem_core::scene::{load_str, Scene};
+use fdem_core::solver::Simulation;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Default mesh, relative to the working directory (falls back to the source tree).
+pub const DEFAULT_MESH: &str = "data/meshes/sphere_h75um.msh";
+
+/// The reference scene text (`configs/sphere_crush.toml` without outputs and criteria)
+/// on `mesh` (metres) with `threads` worker threads.
+pub fn reference_scene_text(mesh: &Path, threads: usize) -> String {
+    let mesh = toml::Value::String(mesh.display().to_string()).to_string();
+    format!(
+        r#"
+title = "bench: sphere between flat platens, CIEs everywhere"
+[grain]
+mesh = {mesh}
+units = "m"
+[material]
+density = 2650.0
+[material.solid]
+type = "linear_elastic"
+youngs_modulus = 94.4e9
+poisson_ratio = 0.118
+[cohesive]
+region = "all"
+[cohesive.law]
+type = "bilinear"
+k_n = 9.44e13
+k_s = 4.22e13
+k_t = 4.22e13
+g_nc = 100.0
+g_sc = 200.0
+initiation = {{ type = "max_nominal_stress", n_max = 25.3e6, s_max = 12.6e6, t_max = 12.6e6 }}
+mixed_mode = {{ type = "bk", eta = 2.0 }}
+[contact.law]
+type = "penalty_coulomb"
+friction = 0.5
+[[tools]]
+name = "top"
+shape = {{ type = "platen", normal = [0, 0, -1] }}
+motion = {{ type = "ramp", velocity = [0, 0, -0.2], ramp_time = 2e-6 }}
+[[tools]]
+name = "bottom"
+shape = {{ type = "platen", normal = [0, 0, 1] }}
+motion = {{ type = "ramp", velocity = [0, 0, 0.2], ramp_time = 2e-6 }}
+[solver]
+safety_factor = 0.9
+threads = {threads}
+end = {{ travel = 60e-6 }}
+[output]
+snapshots = false
+"#
+    )
+}
+
+/// Parse the reference scene on `mesh` with `threads` worker threads.
+pub fn reference_scene(mesh: &Path, threads: usize) -> Result<Scene> {
+    let registry = Arc::new(fdem_plugins::builtin_registry());
+    load_str(
+        &reference_scene_text(mesh, threads),
+        Path::new("bench.toml"),
+        &registry,
+    )
+}
+
+/// Build a ready-to-step simulation of `scene`.
+pub fn simulation(scene: &Scene) -> Result<Simulation<'_>> {
+    let (mesh, _warnings) = grain_mesh(scene)?;
+    let (model, report) = build_model(scene, &mesh)?;
+    Simulation::new(scene, model, report)
+}
+
+/// Resolve the mesh argument: as given, else the default in the working directory or,
+/// failing that, in the source tree.
+pub fn mesh_path(mesh: Option<PathBuf>) -> PathBuf {
+    mesh.unwrap_or_else(|| {
+        let here = PathBuf::from(DEFAULT_MESH);
+        if here.exists() {
+            here
+        } else {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_MESH)
+        }
+    })
+}
+
+/// Peak resident memory of this process (VmHWM) [bytes], if the OS reports it.
+pub fn peak_memory_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Parse a thread list such as `1,2`.
+pub fn parse_threads(list: &str) -> Result<Vec<usize>> {
+    let mut out = Vec::new();
+    for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        match item.parse::<usize>() {
+            Ok(n) if n > 0 => out.push(n),
+            _ => {
+                return Err(Error::Other(format!(
+                    "--threads: `{item}` is not a positive thread count (expected a list such as 1,2)"
+                )))
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(Error::Other(
+            "--threads: the list is empty (expected e.g. 1,2)".into(),
+        ));
+    }
+    Ok(out)
+}
+
+/// One timed configuration.
+struct Timing {
+    threads: usize,
+    ms_per_step: f64,
+    element_steps_per_s: f64,
+    identical: bool,
+}
+
+/// `fdem bench`: print ms per step, element-steps per second, thread scaling and peak
+/// memory for each thread count in `threads`.
+pub fn bench(
+    mesh: Option<PathBuf>,
+    steps: u64,
+    warmup: u64,
+    threads: &str,
+) -> Result<std::process::ExitCode> {
+    let threads = parse_threads(threads)?;
+    if steps == 0 {
+        return Err(Error::Other("--steps must be at least 1".into()));
+    }
+    let mesh = mesh_path(mesh);
+    let mut reference_x: Option<Vec<[f64; 3]>> = None;
+    let mut rows: Vec<Timing> = Vec::new();
+    for &n in &threads {
+        let scene = reference_scene(&mesh, n)?;
+        let t_setup = Instant::now();
+        let mut sim = simulation(&scene)?;
+        let setup = t_setup.elapsed().as_secs_f64();
+        sim.advance(warmup);
+        let t0 = Instant::now();
+        sim.advance(steps);
+        let wall = t0.elapsed().as_secs_f64();
+        let elements = sim.model.tets.len() + sim.model.cie_nodes.len();
+        if rows.is_empty() {
+            let active = sim.ws.contact_slots.iter().filter(|s| s.active).count();
+            let damaged = sim
+                .ws
+                .cie_slots
+                .iter()
+                .filter(|s| s.damage.iter().any(|&d| d > 0.0))
+                .count();
+            let loaded = sim
+                .ws
+                .cie_slots
+                .iter()
+                .filter(|s| s.traction.iter().any(|t| t[0] != 0.0))
+                .count();
+            println!("mesh          {}", mesh.display());
+            println!(
+                "model         {} nodes, {} tets, {} CIEs, {} surface nodes; dt {:.4e} s; setup {:.2} s",
+                sim.model.n_nodes(),
+                sim.model.tets.len(),
+                sim.model.cie_nodes.len(),
+                sim.model.surface_nodes.len(),
+                sim.dt,
+                setup
+            );
+            println!(
+                "state         after {} steps: {} tool contacts active, {} CIEs loaded, {} damaged",
+                warmup + steps,
+                active,
+                loaded,
+                damaged
+            );
+        }
+        let identical = match &reference_x {
+            None => {
+                reference_x = Some(sim.model.x.clone());
+                true
+            }
+            Some(x) => x
+                .iter()
+                .zip(&sim.model.x)
+                .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)),
+        };
+        rows.push(Timing {
+            threads: n,
+            ms_per_step: wall * 1e3 / steps as f64,
+            element_steps_per_s: elements as f64 * steps as f64 / wall,
+            identical,
+        });
+    }
+    let base = rows
+        .iter()
+        .find(|r| r.threads == 1)
+        .map(|r| r.ms_per_step)
+        .unwrap_or(rows[0].ms_per_step);
+    println!(
+        "{:>7}  {:>10}  {:>18}  {:>8}  {:>18}",
+        "threads", "ms/step", "element-steps/s", "speed-up", "identical to first"
+    );
+    for r in &rows {
+        println!(
+            "{:>7}  {:>10.4}  {:>18.4e}  {:>8.2}  {:>18}",
+            r.threads,
+            r.ms_per_step,
+            r.element_steps_per_s,
+            base / r.ms_per_step,
+            if r.identical { "yes" } else { "NO" }
+        );
+    }
+    match peak_memory_bytes() {
+        Some(b) => println!("peak memory   {:.1} MB (VmHWM)", b as f64 / 1e6),
+        None => println!("peak memory   unknown (no /proc/self/status)"),
+    }
+    if rows.iter().all(|r| r.identical) {
+        Ok(std::process::ExitCode::SUCCESS)
+    } else {
+        Err(Error::Other(
+            "results differ between thread counts: the step is not deterministic".into(),
+        ))
+    }
+}
