@@ -104,6 +104,33 @@ pub fn peak_memory_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// CPU time used so far by all threads of this process [s] (from the scheduler's
+/// per-thread run times), if the OS reports it.
+pub fn cpu_seconds() -> Option<f64> {
+    let mut ns: u64 = 0;
+    for t in std::fs::read_dir("/proc/self/task").ok()? {
+        let p = t.ok()?.path().join("schedstat");
+        let s = std::fs::read_to_string(p).ok()?;
+        ns += s.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(ns as f64 * 1e-9)
+}
+
+/// FNV-1a digest of the bits of the positions and velocities: equal digests mean
+/// bit-identical states (to compare thread counts, builds and versions).
+pub fn state_digest(sim: &Simulation) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in sim.model.x.iter().chain(&sim.model.v) {
+        for c in p {
+            for b in c.to_bits().to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    }
+    h
+}
+
 /// Parse a thread list such as `1,2`.
 pub fn parse_threads(list: &str) -> Result<Vec<usize>> {
     let mut out = Vec::new();
@@ -129,7 +156,9 @@ pub fn parse_threads(list: &str) -> Result<Vec<usize>> {
 struct Timing {
     threads: usize,
     ms_per_step: f64,
+    cpu_ms_per_step: f64,
     element_steps_per_s: f64,
+    digest: u64,
     identical: bool,
 }
 
@@ -154,9 +183,11 @@ pub fn bench(
         let mut sim = simulation(&scene)?;
         let setup = t_setup.elapsed().as_secs_f64();
         sim.advance(warmup);
+        let c0 = cpu_seconds().unwrap_or(f64::NAN);
         let t0 = Instant::now();
         sim.advance(steps);
         let wall = t0.elapsed().as_secs_f64();
+        let cpu = cpu_seconds().unwrap_or(f64::NAN) - c0;
         let elements = sim.model.tets.len() + sim.model.cie_nodes.len();
         if rows.is_empty() {
             let active = sim.ws.contact_slots.iter().filter(|s| s.active).count();
@@ -203,7 +234,9 @@ pub fn bench(
         rows.push(Timing {
             threads: n,
             ms_per_step: wall * 1e3 / steps as f64,
+            cpu_ms_per_step: cpu * 1e3 / steps as f64,
             element_steps_per_s: elements as f64 * steps as f64 / wall,
+            digest: state_digest(&sim),
             identical,
         });
     }
@@ -213,19 +246,28 @@ pub fn bench(
         .map(|r| r.ms_per_step)
         .unwrap_or(rows[0].ms_per_step);
     println!(
-        "{:>7}  {:>10}  {:>18}  {:>8}  {:>18}",
-        "threads", "ms/step", "element-steps/s", "speed-up", "identical to first"
+        "{:>7}  {:>10}  {:>14}  {:>16}  {:>8}  {:>9}  {:>16}",
+        "threads",
+        "ms/step",
+        "CPU ms/step",
+        "element-steps/s",
+        "speed-up",
+        "identical",
+        "state digest"
     );
     for r in &rows {
         println!(
-            "{:>7}  {:>10.4}  {:>18.4e}  {:>8.2}  {:>18}",
+            "{:>7}  {:>10.4}  {:>14.4}  {:>16.4e}  {:>8.2}  {:>9}  {:>16x}",
             r.threads,
             r.ms_per_step,
+            r.cpu_ms_per_step,
             r.element_steps_per_s,
             base / r.ms_per_step,
-            if r.identical { "yes" } else { "NO" }
+            if r.identical { "yes" } else { "NO" },
+            r.digest
         );
     }
+    println!("              ms/step is wall time (noisy on a shared machine); CPU ms/step sums all threads (idle workers spin, so it is not a scaling measure)");
     match peak_memory_bytes() {
         Some(b) => println!("peak memory   {:.1} MB (VmHWM)", b as f64 / 1e6),
         None => println!("peak memory   unknown (no /proc/self/status)"),

@@ -89,8 +89,38 @@ pub fn frame(m: &Model, x: &[[f64; 3]], c: usize) -> [[f64; 3]; 3] {
     [n, s, t]
 }
 
+const ZERO_RESPONSE: CohesiveResponse = CohesiveResponse {
+    traction: [0.0; 3],
+    damage: 0.0,
+    recoverable: 0.0,
+    mode_mix: 0.0,
+};
+
+/// Scratch of one law batch: the law sees only the first `3 n` points, all written first.
+struct Scratch {
+    frames: [[[f64; 3]; 3]; CHUNK],
+    deltas: [[f64; 3]; 3 * CHUNK],
+    resp: [CohesiveResponse; 3 * CHUNK],
+}
+
+impl Scratch {
+    const ZERO: Scratch = Scratch {
+        frames: [[[0.0; 3]; 3]; CHUNK],
+        deltas: [[0.0; 3]; 3 * CHUNK],
+        resp: [ZERO_RESPONSE; 3 * CHUNK],
+    };
+}
+
+thread_local! {
+    /// One scratch per worker thread, in static thread-local storage: no allocation, no
+    /// zeroing per batch, and it stays in the worker's cache.
+    static SCRATCH: std::cell::RefCell<Scratch> = const { std::cell::RefCell::new(Scratch::ZERO) };
+}
+
 /// Evaluate every CIE: element forces into `out` (6 nodes per CIE), history and
-/// per-point work updated in place.
+/// per-point work updated in place. CIEs go to the law in batches of [`CHUNK`] (one
+/// `update_batch` call of `3 CHUNK` points); the result does not depend on the number
+/// of worker threads.
 pub fn cie_forces(
     law: &dyn CohesiveLaw,
     m: &Model,
@@ -109,54 +139,93 @@ pub fn cie_forces(
         .zip(out.par_chunks_mut(CHUNK))
         .enumerate()
         .for_each(|(ci, ((st, sl), fo))| {
-            let start = ci * CHUNK;
-            let n = sl.len();
-            let mut frames = [[[0.0; 3]; 3]; CHUNK];
-            let mut deltas = [[0.0; 3]; 3 * CHUNK];
-            let mut resp = [CohesiveResponse::default(); 3 * CHUNK];
-            for i in 0..n {
-                let c = start + i;
-                let r = frame(m, x, c);
-                frames[i] = r;
-                let nd = m.cie_nodes[c];
-                for k in 0..3 {
-                    let d = sub(&x[nd[k + 3] as usize], &x[nd[k] as usize]);
-                    deltas[3 * i + k] = [
-                        r[0][0] * d[0] + r[0][1] * d[1] + r[0][2] * d[2],
-                        r[1][0] * d[0] + r[1][1] * d[1] + r[1][2] * d[2],
-                        r[2][0] * d[0] + r[2][1] * d[1] + r[2][2] * d[2],
-                    ];
+            SCRATCH.with(|cell| match cell.try_borrow_mut() {
+                Ok(mut s) => batch(law, ns, m, x, ci * CHUNK, st, sl, fo, &mut s),
+                // Re-entered on this thread (a law that itself runs parallel work):
+                // use a scratch on the stack.
+                Err(_) => {
+                    let mut s = Scratch::ZERO;
+                    batch(law, ns, m, x, ci * CHUNK, st, sl, fo, &mut s)
                 }
-            }
-            law.update_batch(&deltas[..3 * n], &mut st[..3 * n * ns], &mut resp[..3 * n]);
-            for i in 0..n {
-                let c = start + i;
-                let w = m.cie_area[c] / 3.0;
-                let r = frames[i];
-                let s = &mut sl[i];
-                for k in 0..3 {
-                    let p = &resp[3 * i + k];
-                    let d = deltas[3 * i + k];
-                    let t = p.traction;
-                    let dw = 0.5
-                        * ((t[0] + s.traction[k][0]) * (d[0] - s.delta[k][0])
-                            + (t[1] + s.traction[k][1]) * (d[1] - s.delta[k][1])
-                            + (t[2] + s.traction[k][2]) * (d[2] - s.delta[k][2]));
-                    s.work[k] += w * dw;
-                    s.traction[k] = t;
-                    s.delta[k] = d;
-                    s.damage[k] = p.damage;
-                    s.recoverable[k] = w * p.recoverable;
-                    s.chi[k] = p.mode_mix;
-                    // Global force on the b node (pulls it back to a); a gets the opposite.
-                    let g = [
-                        -w * (t[0] * r[0][0] + t[1] * r[1][0] + t[2] * r[2][0]),
-                        -w * (t[0] * r[0][1] + t[1] * r[1][1] + t[2] * r[2][1]),
-                        -w * (t[0] * r[0][2] + t[1] * r[1][2] + t[2] * r[2][2]),
-                    ];
-                    fo[i][k + 3] = g;
-                    fo[i][k] = [-g[0], -g[1], -g[2]];
-                }
-            }
+            })
         });
+}
+
+/// One batch of CIEs `start..start + sl.len()`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn batch(
+    law: &dyn CohesiveLaw,
+    ns: usize,
+    m: &Model,
+    x: &[[f64; 3]],
+    start: usize,
+    st: &mut [f64],
+    sl: &mut [CieSlot],
+    fo: &mut [[[f64; 3]; 6]],
+    s: &mut Scratch,
+) {
+    let n = sl.len();
+    let nodes = &m.cie_nodes[start..start + n];
+    let frames = &mut s.frames[..n];
+    let deltas = &mut s.deltas[..3 * n];
+    let resp = &mut s.resp[..3 * n];
+    for i in 0..n {
+        let nd = nodes[i];
+        let p = nd.map(|v| x[v as usize]);
+        let mid = |k: usize| {
+            let (a, b) = (p[k], p[k + 3]);
+            [
+                0.5 * (a[0] + b[0]),
+                0.5 * (a[1] + b[1]),
+                0.5 * (a[2] + b[2]),
+            ]
+        };
+        let (m0, m1, m2) = (mid(0), mid(1), mid(2));
+        let e1 = sub(&m1, &m0);
+        let nv = unit(cross(&e1, &sub(&m2, &m0)));
+        let sv = unit(e1);
+        let tv = cross(&nv, &sv);
+        let r = [nv, sv, tv];
+        frames[i] = r;
+        for k in 0..3 {
+            let d = sub(&p[k + 3], &p[k]);
+            deltas[3 * i + k] = [
+                r[0][0] * d[0] + r[0][1] * d[1] + r[0][2] * d[2],
+                r[1][0] * d[0] + r[1][1] * d[1] + r[1][2] * d[2],
+                r[2][0] * d[0] + r[2][1] * d[1] + r[2][2] * d[2],
+            ];
+        }
+    }
+    law.update_batch(deltas, &mut st[..3 * n * ns], resp);
+    let area = &m.cie_area[start..start + n];
+    for i in 0..n {
+        let w = area[i] / 3.0;
+        let r = frames[i];
+        let s = &mut sl[i];
+        let f = &mut fo[i];
+        for k in 0..3 {
+            let p = &resp[3 * i + k];
+            let d = deltas[3 * i + k];
+            let t = p.traction;
+            let dw = 0.5
+                * ((t[0] + s.traction[k][0]) * (d[0] - s.delta[k][0])
+                    + (t[1] + s.traction[k][1]) * (d[1] - s.delta[k][1])
+                    + (t[2] + s.traction[k][2]) * (d[2] - s.delta[k][2]));
+            s.work[k] += w * dw;
+            s.traction[k] = t;
+            s.delta[k] = d;
+            s.damage[k] = p.damage;
+            s.recoverable[k] = w * p.recoverable;
+            s.chi[k] = p.mode_mix;
+            // Global force on the b node (pulls it back to a); a gets the opposite.
+            let g = [
+                -w * (t[0] * r[0][0] + t[1] * r[1][0] + t[2] * r[2][0]),
+                -w * (t[0] * r[0][1] + t[1] * r[1][1] + t[2] * r[2][1]),
+                -w * (t[0] * r[0][2] + t[1] * r[1][2] + t[2] * r[2][2]),
+            ];
+            f[k + 3] = g;
+            f[k] = [-g[0], -g[1], -g[2]];
+        }
+    }
 }

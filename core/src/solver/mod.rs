@@ -27,6 +27,9 @@ use cohesive::CieSlot;
 use rayon::prelude::*;
 use tool_contact::ContactSlot;
 
+/// Nodes per parallel task in the node loops (amortises the task overhead).
+const NODES_PER_TASK: usize = 2048;
+
 /// Buffers the step loop writes into.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
@@ -54,6 +57,8 @@ pub struct Workspace {
     pub tool_force_prev: Vec<[f64; 3]>,
     /// Map node -> surface index (or u32::MAX).
     pub surface_index: Vec<u32>,
+    /// Inverse lumped masses [1/kg].
+    pub inv_mass: Vec<f64>,
     /// Reaction of each prescribed node at the current step [N].
     pub reaction: Vec<[f64; 3]>,
     /// ... and at the previous step.
@@ -195,6 +200,7 @@ impl<'s> Simulation<'s> {
             dx_tool: vec![[0.0; 3]; nt],
             tool_force_prev: vec![[0.0; 3]; nt],
             surface_index,
+            inv_mass: model.mass.iter().map(|&m| 1.0 / m).collect(),
             reaction: vec![[0.0; 3]; model.constraints.len()],
             reaction_prev: vec![[0.0; 3]; model.constraints.len()],
         };
@@ -247,36 +253,46 @@ impl<'s> Simulation<'s> {
         let scene = self.scene;
         let m = &mut self.model;
         let ws = &mut self.ws;
-        solid::tet_forces(
-            scene.material.solid.as_ref(),
-            m,
-            &m.x,
-            &mut ws.tet_force,
-            &mut ws.tet_energy,
-        );
-        if let Some(law) = scene.cohesive.law.as_deref() {
-            cohesive::cie_forces(
-                law,
-                m,
-                &m.x,
-                &mut ws.cie_state,
-                &mut ws.cie_slots,
-                &mut ws.cie_force,
-            );
-        }
         let nt = m.tools.len();
-        if let Some(c) = &scene.contact {
-            if nt > 0 {
-                tool_contact::tool_contact(
-                    c.law.as_ref(),
-                    m,
-                    &m.x,
-                    &ws.x_prev,
-                    &ws.dx_tool,
-                    &mut ws.contact_state,
-                    &mut ws.contact_slots,
-                );
-            }
+        {
+            // The three element terms write disjoint buffers: run them side by side so
+            // that one parallel region (one join) covers all of them.
+            let mr: &Model = m;
+            let (tet_force, tet_energy) = (&mut ws.tet_force, &mut ws.tet_energy);
+            let (cie_state, cie_slots, cie_force) =
+                (&mut ws.cie_state, &mut ws.cie_slots, &mut ws.cie_force);
+            let (x_prev, dx_tool) = (&ws.x_prev, &ws.dx_tool);
+            let (contact_state, contact_slots) = (&mut ws.contact_state, &mut ws.contact_slots);
+            let solids = || {
+                solid::tet_forces(
+                    scene.material.solid.as_ref(),
+                    mr,
+                    &mr.x,
+                    tet_force,
+                    tet_energy,
+                )
+            };
+            let cies = || {
+                if let Some(law) = scene.cohesive.law.as_deref() {
+                    cohesive::cie_forces(law, mr, &mr.x, cie_state, cie_slots, cie_force);
+                }
+            };
+            let contact = || {
+                if let Some(c) = &scene.contact {
+                    if nt > 0 {
+                        tool_contact::tool_contact(
+                            c.law.as_ref(),
+                            mr,
+                            &mr.x,
+                            x_prev,
+                            dx_tool,
+                            contact_state,
+                            contact_slots,
+                        );
+                    }
+                }
+            };
+            rayon::join(cies, || rayon::join(solids, contact));
         }
         // Tool reactions, summed in a fixed order.
         for t in 0..nt {
@@ -290,26 +306,29 @@ impl<'s> Simulation<'s> {
             m.tools[t].force = f;
         }
         let g = scene.solver.gravity;
-        let (tf, cf, slots, sidx) = (
-            &ws.tet_force,
-            &ws.cie_force,
+        // Element buffers seen flat: entry 4 t + k (6 c + k) is the gather list's index.
+        let (tf, cf, slots, sidx, inv_mass) = (
+            ws.tet_force.as_flattened(),
+            ws.cie_force.as_flattened(),
             &ws.contact_slots,
             &ws.surface_index,
+            &ws.inv_mass,
         );
         let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
         m.f.par_iter_mut()
             .zip(m.a.par_iter_mut())
             .enumerate()
+            .with_min_len(NODES_PER_TASK)
             .for_each(|(v, (f, a))| {
                 let mut s = [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]];
                 for &e in node_tets.of(v) {
-                    let fe = tf[(e / 4) as usize][(e % 4) as usize];
+                    let fe = tf[e as usize];
                     s[0] += fe[0];
                     s[1] += fe[1];
                     s[2] += fe[2];
                 }
                 for &e in node_cies.of(v) {
-                    let fe = cf[(e / 6) as usize][(e % 6) as usize];
+                    let fe = cf[e as usize];
                     s[0] += fe[0];
                     s[1] += fe[1];
                     s[2] += fe[2];
@@ -324,7 +343,7 @@ impl<'s> Simulation<'s> {
                     }
                 }
                 *f = s;
-                let im = 1.0 / mass[v];
+                let im = inv_mass[v];
                 *a = [s[0] * im, s[1] * im, s[2] * im];
             });
     }
@@ -347,12 +366,24 @@ impl<'s> Simulation<'s> {
         let t1 = t0 + dt;
         {
             let m = &mut self.model;
-            // 1. Velocities, then prescribed components (exact displacement increments).
-            m.v.par_iter_mut().zip(m.a.par_iter()).for_each(|(v, a)| {
-                v[0] += dt * a[0];
-                v[1] += dt * a[1];
-                v[2] += dt * a[2];
-            });
+            let x_prev = &mut self.ws.x_prev;
+            // 1.-2. Velocities and positions in one pass (x_prev keeps x_n).
+            m.x.par_iter_mut()
+                .zip(m.v.par_iter_mut())
+                .zip(m.a.par_iter())
+                .zip(x_prev.par_iter_mut())
+                .with_min_len(NODES_PER_TASK)
+                .for_each(|(((x, v), a), xp)| {
+                    v[0] += dt * a[0];
+                    v[1] += dt * a[1];
+                    v[2] += dt * a[2];
+                    *xp = *x;
+                    x[0] += dt * v[0];
+                    x[1] += dt * v[1];
+                    x[2] += dt * v[2];
+                });
+            // Prescribed components (exact displacement increments), and their positions
+            // redone from x_n: the same operations as if v had been set before x moved.
             for c in &m.constraints {
                 let mo = &m.constraint_motions[c.motion];
                 let u0 = tools::displacement(mo, t0);
@@ -361,16 +392,11 @@ impl<'s> Simulation<'s> {
                 for k in 0..3 {
                     if c.components[k] {
                         m.v[i][k] = (u1[k] - u0[k]) / dt;
+                        m.x[i][k] = x_prev[i][k] + dt * m.v[i][k];
                     }
                 }
             }
-            // 2. Positions and tools.
-            self.ws.x_prev.copy_from_slice(&m.x);
-            m.x.par_iter_mut().zip(m.v.par_iter()).for_each(|(x, v)| {
-                x[0] += dt * v[0];
-                x[1] += dt * v[1];
-                x[2] += dt * v[2];
-            });
+            // Tools.
             for (t, tool) in m.tools.iter_mut().enumerate() {
                 let u1 = tools::displacement(&tool.motion, t1);
                 let du = [0, 1, 2].map(|k| u1[k] - tool.displacement[k]);
@@ -516,7 +542,11 @@ impl<'s> Simulation<'s> {
 
     /// One history row (in [`Simulation::history_header`] order).
     pub fn history_row(&self) -> Vec<f64> {
-        let e = self.energies();
+        self.history_row_with(&self.energies())
+    }
+
+    /// The history row given the energies at the current step.
+    fn history_row_with(&self, e: &Energies) -> Vec<f64> {
         let (damaged, failed) = ledger::cie_counts(&self.ws.cie_slots);
         let mut r = vec![
             self.step as f64,
@@ -664,8 +694,8 @@ impl<'s> Simulation<'s> {
     }
 
     fn record(&mut self, obs: &mut dyn Observer) -> Result<Energies> {
-        let row = self.history_row();
         let e = self.energies();
+        let row = self.history_row_with(&e);
         self.check_state(&e)?;
         self.hist.push(&row, e.strain + e.cie_recoverable);
         obs.row(self, &row)?;

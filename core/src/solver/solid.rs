@@ -29,8 +29,30 @@ pub fn deformation_gradient(m: &Model, x: &[[f64; 3]], e: usize) -> Matrix3<f64>
     ds * m.tet_dm_inv[e]
 }
 
-/// Element forces [N] into `out` (4 nodes per tet) and strain energies [J] into `energy`;
-/// optionally the Cauchy-like stress P (for output) into `stress`.
+const ZERO: Matrix3<f64> = Matrix3::from_array_storage(nalgebra::ArrayStorage([[0.0; 3]; 3]));
+
+/// Scratch of one law batch: the law sees only the first `n` entries, all written first.
+struct Scratch {
+    f: [Matrix3<f64>; CHUNK],
+    p: [Matrix3<f64>; CHUNK],
+}
+
+impl Scratch {
+    const ZERO: Scratch = Scratch {
+        f: [ZERO; CHUNK],
+        p: [ZERO; CHUNK],
+    };
+}
+
+thread_local! {
+    /// One scratch per worker thread, in static thread-local storage: no allocation, no
+    /// zeroing per batch, and it stays in the worker's cache.
+    static SCRATCH: std::cell::RefCell<Scratch> = const { std::cell::RefCell::new(Scratch::ZERO) };
+}
+
+/// Element forces [N] into `out` (4 nodes per tet) and strain energies [J] into `energy`.
+/// Tets go to the law in batches of [`CHUNK`]; the result does not depend on the number
+/// of worker threads.
 pub fn tet_forces(
     law: &dyn SolidLaw,
     m: &Model,
@@ -42,34 +64,55 @@ pub fn tet_forces(
         .zip(energy.par_chunks_mut(CHUNK))
         .enumerate()
         .for_each(|(ci, (fch, wch))| {
-            let start = ci * CHUNK;
-            let n = fch.len();
-            let mut fs = [Matrix3::<f64>::zeros(); CHUNK];
-            let mut ps = [Matrix3::<f64>::zeros(); CHUNK];
-            for i in 0..n {
-                fs[i] = deformation_gradient(m, x, start + i);
-            }
-            law.stress_batch(&fs[..n], &mut ps[..n], wch);
-            for i in 0..n {
-                let e = start + i;
-                let v0 = m.tet_volume[e];
-                let h = -(ps[i] * m.tet_dm_inv[e].transpose()) * v0;
-                let c1 = [h[(0, 0)], h[(1, 0)], h[(2, 0)]];
-                let c2 = [h[(0, 1)], h[(1, 1)], h[(2, 1)]];
-                let c3 = [h[(0, 2)], h[(1, 2)], h[(2, 2)]];
-                fch[i] = [
-                    [
-                        -(c1[0] + c2[0] + c3[0]),
-                        -(c1[1] + c2[1] + c3[1]),
-                        -(c1[2] + c2[2] + c3[2]),
-                    ],
-                    c1,
-                    c2,
-                    c3,
-                ];
-                wch[i] *= v0;
-            }
+            SCRATCH.with(|cell| match cell.try_borrow_mut() {
+                Ok(mut s) => batch(law, m, x, ci * CHUNK, fch, wch, &mut s),
+                // Re-entered on this thread (a law that itself runs parallel work):
+                // use a scratch on the stack.
+                Err(_) => {
+                    let mut s = Scratch::ZERO;
+                    batch(law, m, x, ci * CHUNK, fch, wch, &mut s)
+                }
+            })
         });
+}
+
+/// One batch of tets `start..start + fch.len()`.
+#[inline]
+fn batch(
+    law: &dyn SolidLaw,
+    m: &Model,
+    x: &[[f64; 3]],
+    start: usize,
+    fch: &mut [[[f64; 3]; 4]],
+    wch: &mut [f64],
+    s: &mut Scratch,
+) {
+    let n = fch.len();
+    let (fs, ps) = (&mut s.f[..n], &mut s.p[..n]);
+    for (i, f) in fs.iter_mut().enumerate() {
+        *f = deformation_gradient(m, x, start + i);
+    }
+    law.stress_batch(fs, ps, wch);
+    let dm = &m.tet_dm_inv[start..start + n];
+    let vol = &m.tet_volume[start..start + n];
+    for i in 0..n {
+        let v0 = vol[i];
+        let h = -(ps[i] * dm[i].transpose()) * v0;
+        let c1 = [h[(0, 0)], h[(1, 0)], h[(2, 0)]];
+        let c2 = [h[(0, 1)], h[(1, 1)], h[(2, 1)]];
+        let c3 = [h[(0, 2)], h[(1, 2)], h[(2, 2)]];
+        fch[i] = [
+            [
+                -(c1[0] + c2[0] + c3[0]),
+                -(c1[1] + c2[1] + c3[1]),
+                -(c1[2] + c2[2] + c3[2]),
+            ],
+            c1,
+            c2,
+            c3,
+        ];
+        wch[i] *= v0;
+    }
 }
 
 /// Von Mises equivalent of the Cauchy stress of tet `e` [Pa] (for output).

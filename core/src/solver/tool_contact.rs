@@ -18,9 +18,14 @@ pub struct ContactSlot {
     pub active: bool,
 }
 
+/// Surface nodes per parallel task.
+const CHUNK: usize = 256;
+
 /// Evaluate contact of every surface node against every tool at positions `x`, given
-/// each node's displacement increment `dx_node` and each tool's displacement increment
+/// the positions `x_prev` at the previous step and each tool's displacement increment
 /// `dx_tool` over the step. `state` holds `n_state` values per (node, tool), node-major.
+/// A (node, tool) pair out of contact costs one gap test; its slot is written only when
+/// it leaves contact.
 #[allow(clippy::too_many_arguments)]
 pub fn tool_contact(
     law: &dyn ContactLaw,
@@ -35,55 +40,57 @@ pub fn tool_contact(
     if nt == 0 {
         return;
     }
-    let ns = law.n_state().max(1);
+    let n_state = law.n_state();
+    let ns = n_state.max(1);
     state
-        .par_chunks_mut(nt * ns)
-        .zip(slots.par_chunks_mut(nt))
+        .par_chunks_mut(CHUNK * nt * ns)
+        .zip(slots.par_chunks_mut(CHUNK * nt))
         .enumerate()
-        .for_each(|(i, (st, sl))| {
-            let v = m.surface_nodes[i] as usize;
-            let p = x[v];
-            let dn = [
-                p[0] - x_prev[v][0],
-                p[1] - x_prev[v][1],
-                p[2] - x_prev[v][2],
-            ];
-            for (t, tool) in m.tools.iter().enumerate() {
-                let (gap, normal) = tool.gap(&p);
-                let s = &mut sl[t];
-                let hist = &mut st[t * ns..t * ns + law.n_state()];
-                if gap >= 0.0 {
-                    if s.active {
-                        law.release(hist);
-                        s.active = false;
+        .for_each(|(ci, (st, sl))| {
+            let start = ci * CHUNK;
+            for j in 0..sl.len() / nt {
+                let i = start + j;
+                let v = m.surface_nodes[i] as usize;
+                let p = x[v];
+                for (t, tool) in m.tools.iter().enumerate() {
+                    let (gap, normal) = tool.gap(&p);
+                    let s = &mut sl[j * nt + t];
+                    let o = (j * nt + t) * ns;
+                    let hist = &mut st[o..o + n_state];
+                    if gap >= 0.0 {
+                        if s.active {
+                            law.release(hist);
+                            s.active = false;
+                            s.force = [0.0; 3];
+                            s.stored = 0.0;
+                        }
+                        continue;
                     }
-                    s.force = [0.0; 3];
-                    s.stored = 0.0;
-                    continue;
+                    let q = x_prev[v];
+                    let rel = [
+                        (p[0] - q[0]) - dx_tool[t][0],
+                        (p[1] - q[1]) - dx_tool[t][1],
+                        (p[2] - q[2]) - dx_tool[t][2],
+                    ];
+                    let rn = rel[0] * normal[0] + rel[1] * normal[1] + rel[2] * normal[2];
+                    let slip = [
+                        rel[0] - rn * normal[0],
+                        rel[1] - rn * normal[1],
+                        rel[2] - rn * normal[2],
+                    ];
+                    let k = ContactKinematics {
+                        gap,
+                        normal,
+                        slip,
+                        area: m.surface_area[i],
+                        default_penalty: m.surface_penalty[i],
+                    };
+                    let r = law.evaluate(&k, hist);
+                    s.active = true;
+                    s.force = r.force;
+                    s.dissipated += r.dissipated;
+                    s.stored = r.stored;
                 }
-                let rel = [
-                    dn[0] - dx_tool[t][0],
-                    dn[1] - dx_tool[t][1],
-                    dn[2] - dx_tool[t][2],
-                ];
-                let rn = rel[0] * normal[0] + rel[1] * normal[1] + rel[2] * normal[2];
-                let slip = [
-                    rel[0] - rn * normal[0],
-                    rel[1] - rn * normal[1],
-                    rel[2] - rn * normal[2],
-                ];
-                let k = ContactKinematics {
-                    gap,
-                    normal,
-                    slip,
-                    area: m.surface_area[i],
-                    default_penalty: m.surface_penalty[i],
-                };
-                let r = law.evaluate(&k, hist);
-                s.active = true;
-                s.force = r.force;
-                s.dissipated += r.dissipated;
-                s.stored = r.stored;
             }
         });
 }
