@@ -139,8 +139,8 @@ pub fn parse_threads(list: &str) -> Result<Vec<usize>> {
             Ok(n) if n > 0 => out.push(n),
             _ => {
                 return Err(Error::Other(format!(
-                    "--threads: `{item}` is not a positive thread count (expected a list such as 1,2)"
-                )))
+                "--threads: `{item}` is not a positive thread count (expected a list such as 1,2)"
+            )))
             }
         }
     }

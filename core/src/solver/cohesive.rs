@@ -172,7 +172,14 @@ fn batch(
     let resp = &mut s.resp[..3 * n];
     for i in 0..n {
         let nd = nodes[i];
-        let p = nd.map(|v| x[v as usize]);
+        let p = [
+            x[nd[0] as usize],
+            x[nd[1] as usize],
+            x[nd[2] as usize],
+            x[nd[3] as usize],
+            x[nd[4] as usize],
+            x[nd[5] as usize],
+        ];
         let mid = |k: usize| {
             let (a, b) = (p[k], p[k + 3]);
             [

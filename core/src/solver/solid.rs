@@ -13,8 +13,13 @@ pub const CHUNK: usize = 128;
 /// Deformation gradient of tet `e` at positions `x`.
 #[inline]
 pub fn deformation_gradient(m: &Model, x: &[[f64; 3]], e: usize) -> Matrix3<f64> {
-    let [a, b, c, d] = m.tets[e].map(|v| v as usize);
-    let (p0, p1, p2, p3) = (x[a], x[b], x[c], x[d]);
+    let t = m.tets[e];
+    let (p0, p1, p2, p3) = (
+        x[t[0] as usize],
+        x[t[1] as usize],
+        x[t[2] as usize],
+        x[t[3] as usize],
+    );
     let ds = Matrix3::new(
         p1[0] - p0[0],
         p2[0] - p0[0],
