@@ -117,8 +117,8 @@ thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = const { std::cell::RefCell::new(Scratch::ZERO) };
 }
 
-/// Evaluate every CIE: element forces into `out` (6 nodes per CIE), history and
-/// per-point work updated in place. CIEs go to the law in batches of [`CHUNK`] (one
+/// Evaluate every CIE: into `out` the force [N] on the b node of each of its three node
+/// pairs (the a node receives the opposite), history and per-point work updated in place. CIEs go to the law in batches of [`CHUNK`] (one
 /// `update_batch` call of `3 CHUNK` points); the result does not depend on the number
 /// of worker threads.
 pub fn cie_forces(
@@ -127,7 +127,7 @@ pub fn cie_forces(
     x: &[[f64; 3]],
     state: &mut [f64],
     slots: &mut [CieSlot],
-    out: &mut [[[f64; 3]; 6]],
+    out: &mut [[[f64; 3]; 3]],
 ) {
     let ns = law.n_state();
     if slots.is_empty() {
@@ -162,7 +162,7 @@ fn batch(
     start: usize,
     st: &mut [f64],
     sl: &mut [CieSlot],
-    fo: &mut [[[f64; 3]; 6]],
+    fo: &mut [[[f64; 3]; 3]],
     s: &mut Scratch,
 ) {
     let n = sl.len();
@@ -226,13 +226,11 @@ fn batch(
             s.recoverable[k] = w * p.recoverable;
             s.chi[k] = p.mode_mix;
             // Global force on the b node (pulls it back to a); a gets the opposite.
-            let g = [
+            f[k] = [
                 -w * (t[0] * r[0][0] + t[1] * r[1][0] + t[2] * r[2][0]),
                 -w * (t[0] * r[0][1] + t[1] * r[1][1] + t[2] * r[2][1]),
                 -w * (t[0] * r[0][2] + t[1] * r[1][2] + t[2] * r[2][2]),
             ];
-            f[k + 3] = g;
-            f[k] = [-g[0], -g[1], -g[2]];
         }
     }
 }

@@ -37,8 +37,8 @@ pub struct Workspace {
     pub tet_force: Vec<[[f64; 3]; 4]>,
     /// Tet strain energies [J].
     pub tet_energy: Vec<f64>,
-    /// CIE element forces.
-    pub cie_force: Vec<[[f64; 3]; 6]>,
+    /// CIE forces on the b node of each node pair (the a node gets the opposite).
+    pub cie_force: Vec<[[f64; 3]; 3]>,
     /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
     pub cie_state: Vec<f64>,
     /// CIE running data.
@@ -190,7 +190,7 @@ impl<'s> Simulation<'s> {
         let ws = Workspace {
             tet_force: vec![[[0.0; 3]; 4]; model.tets.len()],
             tet_energy: vec![0.0; model.tets.len()],
-            cie_force: vec![[[0.0; 3]; 6]; nc],
+            cie_force: vec![[[0.0; 3]; 3]; nc],
             cie_state,
             cie_slots,
             contact_state: vec![0.0; nsurf * nt * cns],
@@ -299,17 +299,19 @@ impl<'s> Simulation<'s> {
             let mut f = [0.0; 3];
             for i in 0..m.surface_nodes.len() {
                 let s = &ws.contact_slots[i * nt + t];
-                for k in 0..3 {
-                    f[k] += s.force[k];
+                for (fk, sk) in f.iter_mut().zip(s.force) {
+                    *fk += sk;
                 }
             }
             m.tools[t].force = f;
         }
         let g = scene.solver.gravity;
-        // Element buffers seen flat: entry 4 t + k (6 c + k) is the gather list's index.
+        // Tet forces seen flat: entry 4 t + k is the gather list's index. A CIE entry
+        // 6 c + k is node k of CIE c: pair k % 3, on side a (k < 3, the opposite of the
+        // stored b force: s - f is exactly s + (-f)) or b.
         let (tf, cf, slots, sidx, inv_mass) = (
             ws.tet_force.as_flattened(),
-            ws.cie_force.as_flattened(),
+            &ws.cie_force,
             &ws.contact_slots,
             &ws.surface_index,
             &ws.inv_mass,
@@ -328,10 +330,18 @@ impl<'s> Simulation<'s> {
                     s[2] += fe[2];
                 }
                 for &e in node_cies.of(v) {
-                    let fe = cf[e as usize];
-                    s[0] += fe[0];
-                    s[1] += fe[1];
-                    s[2] += fe[2];
+                    let (c, k) = ((e / 6) as usize, (e % 6) as usize);
+                    if k < 3 {
+                        let fe = cf[c][k];
+                        s[0] -= fe[0];
+                        s[1] -= fe[1];
+                        s[2] -= fe[2];
+                    } else {
+                        let fe = cf[c][k - 3];
+                        s[0] += fe[0];
+                        s[1] += fe[1];
+                        s[2] += fe[2];
+                    }
                 }
                 let si = sidx[v];
                 if si != u32::MAX {
@@ -421,9 +431,9 @@ impl<'s> Simulation<'s> {
         if g != [0.0; 3] {
             let m = &self.model;
             let mut w = 0.0;
-            for i in 0..m.n_nodes() {
+            for ((mi, x), xp) in m.mass.iter().zip(&m.x).zip(&self.ws.x_prev) {
                 for k in 0..3 {
-                    w += m.mass[i] * g[k] * (m.x[i][k] - self.ws.x_prev[i][k]);
+                    w += mi * g[k] * (x[k] - xp[k]);
                 }
             }
             self.work.gravity += w;
