@@ -27,6 +27,9 @@ use cohesive::CieSlot;
 use rayon::prelude::*;
 use tool_contact::ContactSlot;
 
+/// Flag in [`Workspace::cie_gather`]: the node is on side a and takes the opposite force.
+pub const A_SIDE: u32 = 1 << 31;
+
 /// Nodes per parallel task in the node loops (amortises the task overhead).
 const NODES_PER_TASK: usize = 2048;
 
@@ -59,6 +62,9 @@ pub struct Workspace {
     pub surface_index: Vec<u32>,
     /// Inverse lumped masses [1/kg].
     pub inv_mass: Vec<f64>,
+    /// The CIE gather lists (`Model::node_cies` order) recoded as indices into the
+    /// flat `cie_force` (3 c + pair), with [`A_SIDE`] set for a-side nodes.
+    pub cie_gather: Vec<u32>,
     /// Reaction of each prescribed node at the current step [N].
     pub reaction: Vec<[f64; 3]>,
     /// ... and at the previous step.
@@ -201,6 +207,19 @@ impl<'s> Simulation<'s> {
             tool_force_prev: vec![[0.0; 3]; nt],
             surface_index,
             inv_mass: model.mass.iter().map(|&m| 1.0 / m).collect(),
+            cie_gather: model
+                .node_cies
+                .idx
+                .iter()
+                .map(|&e| {
+                    let (c, k) = (e / 6, e % 6);
+                    if k < 3 {
+                        (3 * c + k) | A_SIDE
+                    } else {
+                        3 * c + k - 3
+                    }
+                })
+                .collect(),
             reaction: vec![[0.0; 3]; model.constraints.len()],
             reaction_prev: vec![[0.0; 3]; model.constraints.len()],
         };
@@ -306,17 +325,18 @@ impl<'s> Simulation<'s> {
             m.tools[t].force = f;
         }
         let g = scene.solver.gravity;
-        // Tet forces seen flat: entry 4 t + k is the gather list's index. A CIE entry
-        // 6 c + k is node k of CIE c: pair k % 3, on side a (k < 3, the opposite of the
-        // stored b force: s - f is exactly s + (-f)) or b.
+        // Element forces seen flat: a tet entry 4 t + k and a recoded CIE entry 3 c + pair
+        // index them directly. An a-side node takes the opposite of the stored b force
+        // (a multiplication by -1, exact).
         let (tf, cf, slots, sidx, inv_mass) = (
             ws.tet_force.as_flattened(),
-            &ws.cie_force,
+            ws.cie_force.as_flattened(),
             &ws.contact_slots,
             &ws.surface_index,
             &ws.inv_mass,
         );
         let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
+        let cie_gather = &ws.cie_gather;
         m.f.par_iter_mut()
             .zip(m.a.par_iter_mut())
             .enumerate()
@@ -329,19 +349,13 @@ impl<'s> Simulation<'s> {
                     s[1] += fe[1];
                     s[2] += fe[2];
                 }
-                for &e in node_cies.of(v) {
-                    let (c, k) = ((e / 6) as usize, (e % 6) as usize);
-                    if k < 3 {
-                        let fe = cf[c][k];
-                        s[0] -= fe[0];
-                        s[1] -= fe[1];
-                        s[2] -= fe[2];
-                    } else {
-                        let fe = cf[c][k - 3];
-                        s[0] += fe[0];
-                        s[1] += fe[1];
-                        s[2] += fe[2];
-                    }
+                let range = node_cies.ptr[v] as usize..node_cies.ptr[v + 1] as usize;
+                for &e in &cie_gather[range] {
+                    let fe = cf[(e & !A_SIDE) as usize];
+                    let sign = if e & A_SIDE != 0 { -1.0 } else { 1.0 };
+                    s[0] += sign * fe[0];
+                    s[1] += sign * fe[1];
+                    s[2] += sign * fe[2];
                 }
                 let si = sidx[v];
                 if si != u32::MAX {
