@@ -27,6 +27,12 @@ use cohesive::CieSlot;
 use rayon::prelude::*;
 use tool_contact::ContactSlot;
 
+/// Flag in [`Workspace::cie_gather`]: the node is on side a and takes the opposite force.
+pub const A_SIDE: u32 = 1 << 31;
+
+/// Nodes per parallel task in the node loops (amortises the task overhead).
+const NODES_PER_TASK: usize = 2048;
+
 /// Buffers the step loop writes into.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
@@ -34,8 +40,8 @@ pub struct Workspace {
     pub tet_force: Vec<[[f64; 3]; 4]>,
     /// Tet strain energies [J].
     pub tet_energy: Vec<f64>,
-    /// CIE element forces.
-    pub cie_force: Vec<[[f64; 3]; 6]>,
+    /// CIE forces on the b node of each node pair (the a node gets the opposite).
+    pub cie_force: Vec<[[f64; 3]; 3]>,
     /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
     pub cie_state: Vec<f64>,
     /// CIE running data.
@@ -54,6 +60,11 @@ pub struct Workspace {
     pub tool_force_prev: Vec<[f64; 3]>,
     /// Map node -> surface index (or u32::MAX).
     pub surface_index: Vec<u32>,
+    /// Inverse lumped masses [1/kg].
+    pub inv_mass: Vec<f64>,
+    /// The CIE gather lists (`Model::node_cies` order) recoded as indices into the
+    /// flat `cie_force` (3 c + pair), with [`A_SIDE`] set for a-side nodes.
+    pub cie_gather: Vec<u32>,
     /// Reaction of each prescribed node at the current step [N].
     pub reaction: Vec<[f64; 3]>,
     /// ... and at the previous step.
@@ -187,7 +198,7 @@ impl<'s> Simulation<'s> {
         let ws = Workspace {
             tet_force: vec![[[0.0; 3]; 4]; model.tets.len()],
             tet_energy: vec![0.0; model.tets.len()],
-            cie_force: vec![[[0.0; 3]; 6]; nc],
+            cie_force: vec![[[0.0; 3]; 3]; nc],
             cie_state,
             cie_slots,
             contact_state: vec![0.0; nsurf * nt * cns],
@@ -197,6 +208,20 @@ impl<'s> Simulation<'s> {
             dx_tool: vec![[0.0; 3]; nt],
             tool_force_prev: vec![[0.0; 3]; nt],
             surface_index,
+            inv_mass: model.mass.iter().map(|&m| 1.0 / m).collect(),
+            cie_gather: model
+                .node_cies
+                .idx
+                .iter()
+                .map(|&e| {
+                    let (c, k) = (e / 6, e % 6);
+                    if k < 3 {
+                        (3 * c + k) | A_SIDE
+                    } else {
+                        3 * c + k - 3
+                    }
+                })
+                .collect(),
             reaction: vec![[0.0; 3]; model.constraints.len()],
             reaction_prev: vec![[0.0; 3]; model.constraints.len()],
         };
@@ -250,72 +275,90 @@ impl<'s> Simulation<'s> {
         let scene = self.scene;
         let m = &mut self.model;
         let ws = &mut self.ws;
-        solid::tet_forces(
-            scene.material.solid.as_ref(),
-            m,
-            &m.x,
-            &mut ws.tet_force,
-            &mut ws.tet_energy,
-        );
-        if let Some(law) = scene.cohesive.law.as_deref() {
-            cohesive::cie_forces(
-                law,
-                m,
-                &m.x,
-                &mut ws.cie_state,
-                &mut ws.cie_slots,
-                &mut ws.cie_force,
-            );
-        }
         let nt = m.tools.len();
-        if let Some(c) = &scene.contact {
-            if nt > 0 {
-                tool_contact::tool_contact(
-                    c.law.as_ref(),
-                    m,
-                    &m.x,
-                    &ws.x_prev,
-                    &ws.dx_tool,
-                    &mut ws.contact_state,
-                    &mut ws.contact_slots,
-                );
-            }
+        {
+            // The three element terms write disjoint buffers: run them side by side so
+            // that one parallel region (one join) covers all of them.
+            let mr: &Model = m;
+            let (tet_force, tet_energy) = (&mut ws.tet_force, &mut ws.tet_energy);
+            let (cie_state, cie_slots, cie_force) =
+                (&mut ws.cie_state, &mut ws.cie_slots, &mut ws.cie_force);
+            let (x_prev, dx_tool) = (&ws.x_prev, &ws.dx_tool);
+            let (contact_state, contact_slots) = (&mut ws.contact_state, &mut ws.contact_slots);
+            let solids = || {
+                solid::tet_forces(
+                    scene.material.solid.as_ref(),
+                    mr,
+                    &mr.x,
+                    tet_force,
+                    tet_energy,
+                )
+            };
+            let cies = || {
+                if let Some(law) = scene.cohesive.law.as_deref() {
+                    cohesive::cie_forces(law, mr, &mr.x, cie_state, cie_slots, cie_force);
+                }
+            };
+            let contact = || {
+                if let Some(c) = &scene.contact {
+                    if nt > 0 {
+                        tool_contact::tool_contact(
+                            c.law.as_ref(),
+                            mr,
+                            &mr.x,
+                            x_prev,
+                            dx_tool,
+                            contact_state,
+                            contact_slots,
+                        );
+                    }
+                }
+            };
+            rayon::join(cies, || rayon::join(solids, contact));
         }
         // Tool reactions, summed in a fixed order.
         for t in 0..nt {
             let mut f = [0.0; 3];
             for i in 0..m.surface_nodes.len() {
                 let s = &ws.contact_slots[i * nt + t];
-                for k in 0..3 {
-                    f[k] += s.force[k];
+                for (fk, sk) in f.iter_mut().zip(s.force) {
+                    *fk += sk;
                 }
             }
             m.tools[t].force = f;
         }
         let g = scene.solver.gravity;
-        let (tf, cf, slots, sidx) = (
-            &ws.tet_force,
-            &ws.cie_force,
+        // Element forces seen flat: a tet entry 4 t + k and a recoded CIE entry 3 c + pair
+        // index them directly. An a-side node takes the opposite of the stored b force
+        // (a multiplication by -1, exact).
+        let (tf, cf, slots, sidx, inv_mass) = (
+            ws.tet_force.as_flattened(),
+            ws.cie_force.as_flattened(),
             &ws.contact_slots,
             &ws.surface_index,
+            &ws.inv_mass,
         );
         let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
+        let cie_gather = &ws.cie_gather;
         m.f.par_iter_mut()
             .zip(m.a.par_iter_mut())
             .enumerate()
+            .with_min_len(NODES_PER_TASK)
             .for_each(|(v, (f, a))| {
                 let mut s = [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]];
                 for &e in node_tets.of(v) {
-                    let fe = tf[(e / 4) as usize][(e % 4) as usize];
+                    let fe = tf[e as usize];
                     s[0] += fe[0];
                     s[1] += fe[1];
                     s[2] += fe[2];
                 }
-                for &e in node_cies.of(v) {
-                    let fe = cf[(e / 6) as usize][(e % 6) as usize];
-                    s[0] += fe[0];
-                    s[1] += fe[1];
-                    s[2] += fe[2];
+                let range = node_cies.ptr[v] as usize..node_cies.ptr[v + 1] as usize;
+                for &e in &cie_gather[range] {
+                    let fe = cf[(e & !A_SIDE) as usize];
+                    let sign = if e & A_SIDE != 0 { -1.0 } else { 1.0 };
+                    s[0] += sign * fe[0];
+                    s[1] += sign * fe[1];
+                    s[2] += sign * fe[2];
                 }
                 let si = sidx[v];
                 if si != u32::MAX {
@@ -327,9 +370,20 @@ impl<'s> Simulation<'s> {
                     }
                 }
                 *f = s;
-                let im = 1.0 / mass[v];
+                let im = inv_mass[v];
                 *a = [s[0] * im, s[1] * im, s[2] * im];
             });
+    }
+
+    /// Advance `n` steps on the simulation's own worker threads (no output, no stopping
+    /// rule: for benchmarks and tests).
+    pub fn advance(&mut self, n: u64) {
+        let pool = self.pool.clone();
+        pool.install(|| {
+            for _ in 0..n {
+                self.step();
+            }
+        });
     }
 
     /// Advance one step.
@@ -339,12 +393,24 @@ impl<'s> Simulation<'s> {
         let t1 = t0 + dt;
         {
             let m = &mut self.model;
-            // 1. Velocities, then prescribed components (exact displacement increments).
-            m.v.par_iter_mut().zip(m.a.par_iter()).for_each(|(v, a)| {
-                v[0] += dt * a[0];
-                v[1] += dt * a[1];
-                v[2] += dt * a[2];
-            });
+            let x_prev = &mut self.ws.x_prev;
+            // 1.-2. Velocities and positions in one pass (x_prev keeps x_n).
+            m.x.par_iter_mut()
+                .zip(m.v.par_iter_mut())
+                .zip(m.a.par_iter())
+                .zip(x_prev.par_iter_mut())
+                .with_min_len(NODES_PER_TASK)
+                .for_each(|(((x, v), a), xp)| {
+                    v[0] += dt * a[0];
+                    v[1] += dt * a[1];
+                    v[2] += dt * a[2];
+                    *xp = *x;
+                    x[0] += dt * v[0];
+                    x[1] += dt * v[1];
+                    x[2] += dt * v[2];
+                });
+            // Prescribed components (exact displacement increments), and their positions
+            // redone from x_n: the same operations as if v had been set before x moved.
             for c in &m.constraints {
                 let mo = &m.constraint_motions[c.motion];
                 let u0 = tools::displacement(mo, t0);
@@ -353,16 +419,11 @@ impl<'s> Simulation<'s> {
                 for k in 0..3 {
                     if c.components[k] {
                         m.v[i][k] = (u1[k] - u0[k]) / dt;
+                        m.x[i][k] = x_prev[i][k] + dt * m.v[i][k];
                     }
                 }
             }
-            // 2. Positions and tools.
-            self.ws.x_prev.copy_from_slice(&m.x);
-            m.x.par_iter_mut().zip(m.v.par_iter()).for_each(|(x, v)| {
-                x[0] += dt * v[0];
-                x[1] += dt * v[1];
-                x[2] += dt * v[2];
-            });
+            // Tools.
             for (t, tool) in m.tools.iter_mut().enumerate() {
                 let u1 = tools::displacement(&tool.motion, t1);
                 let du = [0, 1, 2].map(|k| u1[k] - tool.displacement[k]);
@@ -387,9 +448,9 @@ impl<'s> Simulation<'s> {
         if g != [0.0; 3] {
             let m = &self.model;
             let mut w = 0.0;
-            for i in 0..m.n_nodes() {
+            for ((mi, x), xp) in m.mass.iter().zip(&m.x).zip(&self.ws.x_prev) {
                 for k in 0..3 {
-                    w += m.mass[i] * g[k] * (m.x[i][k] - self.ws.x_prev[i][k]);
+                    w += mi * g[k] * (x[k] - xp[k]);
                 }
             }
             self.work.gravity += w;
@@ -508,7 +569,11 @@ impl<'s> Simulation<'s> {
 
     /// One history row (in [`Simulation::history_header`] order).
     pub fn history_row(&self) -> Vec<f64> {
-        let e = self.energies();
+        self.history_row_with(&self.energies())
+    }
+
+    /// The history row given the energies at the current step.
+    fn history_row_with(&self, e: &Energies) -> Vec<f64> {
         let (damaged, failed) = ledger::cie_counts(&self.ws.cie_slots);
         let mut r = vec![
             self.step as f64,
@@ -657,8 +722,8 @@ impl<'s> Simulation<'s> {
 
     fn record(&mut self, obs: &mut dyn Observer) -> Result<Energies> {
         crate::laws::dynamic::check_plugins(&self.plugins)?;
-        let row = self.history_row();
         let e = self.energies();
+        let row = self.history_row_with(&e);
         self.check_state(&e)?;
         self.hist.push(&row, e.strain + e.cie_recoverable);
         obs.row(self, &row)?;
