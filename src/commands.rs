@@ -281,3 +281,106 @@ pub fn plugins(config: Option<&Path>) -> Result<ExitCode> {
     }
     Ok(ExitCode::SUCCESS)
 }
+
+/// The outer surface of a tet mesh, with its own compact vertex numbering.
+fn boundary_surface(mesh: &fdem_core::mesh::TetMesh) -> Result<fdem_core::mesh::SurfaceMesh> {
+    use fdem_core::mesh::topology::{Facets, LOCAL_FACES};
+    let facets = Facets::of(mesh).map_err(Error::Model)?;
+    let mut map = vec![usize::MAX; mesh.points.len()];
+    let mut s = fdem_core::mesh::SurfaceMesh::default();
+    for &(t, f) in &facets.boundary {
+        let tri = LOCAL_FACES[f].map(|l| mesh.tets[t][l]);
+        let tri = tri.map(|v| {
+            if map[v] == usize::MAX {
+                map[v] = s.points.len();
+                s.points.push(mesh.points[v]);
+            }
+            map[v]
+        });
+        s.triangles.push(tri);
+    }
+    Ok(s)
+}
+
+/// `fdem shape`.
+pub fn shape(input: &Path, directions: usize, out: Option<&Path>, units: &str) -> Result<ExitCode> {
+    let scale = match units {
+        "m" => 1.0,
+        "mm" => 1e-3,
+        "um" => 1e-6,
+        other => {
+            return Err(Error::Other(format!(
+                "--units {other:?}: expected m, mm or um"
+            )))
+        }
+    };
+    let ext = input
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    let surface = match ext.as_str() {
+        "stl" | "obj" | "ply" | "off" => fdem_core::io::read_surface(input, scale)?,
+        "toml" => {
+            let Loaded { scene, .. } = load(input)?;
+            boundary_surface(&grain_mesh(&scene)?.0)?
+        }
+        _ => boundary_surface(&fdem_core::io::read_mesh(input, scale)?.0)?,
+    };
+    let r = fdem_core::geometry::shape_report(&surface, directions);
+    println!("input                {}", input.display());
+    println!(
+        "surface              {} vertices, {} triangles",
+        r.vertices, r.triangles
+    );
+    println!(
+        "volume               {:.6e} m^3 (equivalent diameter {:.6e} m)",
+        r.volume, r.equivalent_diameter
+    );
+    println!("surface area         {:.6e} m^2", r.surface_area);
+    println!("mass centre          {:?} m", r.centre);
+    println!(
+        "principal dimensions {:.6e} {:.6e} {:.6e} m (elongation {:.4}, flatness {:.4})",
+        r.principal_dimensions[0],
+        r.principal_dimensions[1],
+        r.principal_dimensions[2],
+        r.elongation,
+        r.flatness
+    );
+    for (k, a) in r.principal_axes.iter().enumerate() {
+        println!(
+            "principal axis {k}     [{:.5}, {:.5}, {:.5}]",
+            a[0], a[1], a[2]
+        );
+    }
+    println!(
+        "curvedness           min {:.4e} mean {:.4e} max {:.4e} 1/m; Gauss-Bonnet check {:.9}",
+        r.curvedness.min, r.curvedness.mean, r.curvedness.max, r.gauss_bonnet
+    );
+    println!(
+        "diameters            {} vertex-antipodal diameters",
+        r.diameters.len()
+    );
+    println!(
+        "loading directions   (label, direction, contact vertices, distance d [m], k_com [1/m])"
+    );
+    for d in &r.directions {
+        println!(
+            "  {:<10} [{:+.4}, {:+.4}, {:+.4}]  {:>6} {:>6}  {:.6e}  {:.4e}",
+            d.label,
+            d.direction[0],
+            d.direction[1],
+            d.direction[2],
+            d.vertex_a,
+            d.vertex_b,
+            d.distance,
+            d.k_com
+        );
+    }
+    if let Some(p) = out {
+        let json = serde_json::to_string_pretty(&r)
+            .map_err(|e| Error::Other(format!("cannot serialize the shape report: {e}")))?;
+        fdem_core::io::atomic_write(p, json.as_bytes())?;
+        println!("report written to {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

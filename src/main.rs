@@ -44,6 +44,20 @@ enum Command {
         config: PathBuf,
     },
     /// Time the explicit step on the reference sphere crush (CIEs everywhere).
+    /// Shape measures of a grain: a surface (.stl .obj .ply .off), a tet mesh, or a config.
+    Shape {
+        /// Surface file, mesh file or config (.toml).
+        input: PathBuf,
+        /// Loading directions spread by equal spherical angles (plus the 3 principal axes).
+        #[arg(long, default_value_t = 30)]
+        directions: usize,
+        /// Write the full report (every vertex and diameter) as JSON here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Length unit of a mesh or surface file: m, mm or um.
+        #[arg(long, default_value = "m")]
+        units: String,
+    },
     Bench {
         /// Grain mesh [m] (default data/meshes/sphere_h75um.msh).
         #[arg(long)]
@@ -81,6 +95,12 @@ fn main() -> ExitCode {
             threads,
         } => commands::run(&config, out, threads, cli.quiet),
         Command::Check { config } => commands::check(&config),
+        Command::Shape {
+            input,
+            directions,
+            out,
+            units,
+        } => commands::shape(&input, directions, out.as_deref(), &units),
         Command::Bench {
             mesh,
             steps,
