@@ -8,6 +8,9 @@
 //! together, so one run shows every unclear message. `FDEM_SHOW_MESSAGES=1 cargo test
 //! --test config_errors -- --nocapture` prints every message.
 
+mod common;
+
+use common::plugin_dir;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -661,41 +664,6 @@ fn inverted_tet_is_reoriented_with_a_warning() {
     // 5 nodes, 2 tets; the printed volume 1/2 m^3 to the 4 decimals `check` prints.
     assert!(stdout.contains("2 tets"), "{stdout}");
     assert!(stdout.contains("volume 5.0000e-1 m^3"), "{stdout}");
-}
-
-/// Build the example plugin with the cargo (and target directory) running this test and
-/// return the folder holding its shared library (as tests/plugin_run.rs does).
-fn plugin_dir() -> PathBuf {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.current_dir(env!("CARGO_MANIFEST_DIR")).args([
-        "build",
-        "--message-format=json-render-diagnostics",
-        "-p",
-        "fdem-plugin-example",
-    ]);
-    if !cfg!(debug_assertions) {
-        cmd.arg("--release");
-    }
-    let out = cmd
-        .stderr(std::process::Stdio::inherit())
-        .output()
-        .expect("run cargo");
-    assert!(out.status.success(), "building the example plugin failed");
-    for line in String::from_utf8_lossy(&out.stdout).lines() {
-        let Ok(msg) = serde_json::from_str::<serde_json::Value>(line) else {
-            continue;
-        };
-        if msg["reason"] == "compiler-artifact" && msg["target"]["name"] == "fdem_plugin_example" {
-            for f in msg["filenames"].as_array().into_iter().flatten() {
-                let f = PathBuf::from(f.as_str().unwrap_or_default());
-                if f.to_string_lossy().ends_with(std::env::consts::DLL_SUFFIX) {
-                    return f.parent().unwrap().to_path_buf();
-                }
-            }
-        }
-    }
-    panic!("cargo reported no library for fdem-plugin-example");
 }
 
 /// Every config shipped in configs/ is accepted by `fdem check` (configs naming run-time

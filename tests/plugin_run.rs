@@ -1,40 +1,11 @@
 //! Run-time plugins end to end: the example plugin is built as a shared library, found
 //! through FDEM_PLUGIN_PATH and used by configs through the `fdem` command.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+mod common;
 
-/// Build the example plugin with the cargo (and target directory) running this test and
-/// return the folder holding the library.
-fn plugin_dir() -> PathBuf {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.current_dir(env!("CARGO_MANIFEST_DIR")).args([
-        "build",
-        "--message-format=json-render-diagnostics",
-        "-p",
-        "fdem-plugin-example",
-    ]);
-    if !cfg!(debug_assertions) {
-        cmd.arg("--release");
-    }
-    let out = cmd.stderr(Stdio::inherit()).output().expect("run cargo");
-    assert!(out.status.success(), "building the example plugin failed");
-    for line in String::from_utf8_lossy(&out.stdout).lines() {
-        let Ok(msg) = serde_json::from_str::<serde_json::Value>(line) else {
-            continue;
-        };
-        if msg["reason"] == "compiler-artifact" && msg["target"]["name"] == "fdem_plugin_example" {
-            for f in msg["filenames"].as_array().into_iter().flatten() {
-                let f = PathBuf::from(f.as_str().unwrap_or_default());
-                if f.to_string_lossy().ends_with(std::env::consts::DLL_SUFFIX) {
-                    return f.parent().unwrap().to_path_buf();
-                }
-            }
-        }
-    }
-    panic!("cargo reported no library for fdem-plugin-example");
-}
+use common::plugin_dir;
+use std::path::Path;
+use std::process::Command;
 
 fn fdem(args: &[&str], plugin_path: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_fdem"))

@@ -71,3 +71,38 @@ pub fn split_box(lo: [f64; 3], hi: [f64; 3], cells: [usize; 3]) -> TetMesh {
     m.element_sets.insert("bottom".into(), bottom);
     m
 }
+
+/// Build the example plugin with the cargo (and target directory) running this test and
+/// return the folder holding the library.
+pub fn plugin_dir() -> std::path::PathBuf {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = std::process::Command::new(cargo);
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR")).args([
+        "build",
+        "--message-format=json-render-diagnostics",
+        "-p",
+        "fdem-plugin-example",
+    ]);
+    if !cfg!(debug_assertions) {
+        cmd.arg("--release");
+    }
+    let out = cmd
+        .stderr(std::process::Stdio::inherit())
+        .output()
+        .expect("run cargo");
+    assert!(out.status.success(), "building the example plugin failed");
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let Ok(msg) = serde_json::from_str::<serde_json::Value>(line) else {
+            continue;
+        };
+        if msg["reason"] == "compiler-artifact" && msg["target"]["name"] == "fdem_plugin_example" {
+            for f in msg["filenames"].as_array().into_iter().flatten() {
+                let f = std::path::PathBuf::from(f.as_str().unwrap_or_default());
+                if f.to_string_lossy().ends_with(std::env::consts::DLL_SUFFIX) {
+                    return f.parent().unwrap().to_path_buf();
+                }
+            }
+        }
+    }
+    panic!("cargo reported no library for fdem-plugin-example");
+}

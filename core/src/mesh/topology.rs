@@ -143,14 +143,14 @@ pub fn split_nodes(mesh: &TetMesh, facets: &Facets, cracked: &[bool]) -> SplitNo
     let mut new_id = vec![usize::MAX; nslots];
     let mut origin = Vec::new();
     let mut tets = vec![[0usize; 4]; mesh.tets.len()];
-    for t in 0..mesh.tets.len() {
-        for k in 0..4 {
+    for (t, (tet, out)) in mesh.tets.iter().zip(tets.iter_mut()).enumerate() {
+        for (k, (&v, slot)) in tet.iter().zip(out.iter_mut()).enumerate() {
             let r = find(&mut parent, 4 * t + k);
             if new_id[r] == usize::MAX {
                 new_id[r] = origin.len();
-                origin.push(mesh.tets[t][k]);
+                origin.push(v);
             }
-            tets[t][k] = new_id[r];
+            *slot = new_id[r];
         }
     }
     SplitNodes { origin, tets }
