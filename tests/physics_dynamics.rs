@@ -255,3 +255,57 @@ history_every = 5
         "onset displacement ratio quadratic/max = {r:.4} (expected 1/sqrt 2)"
     );
 }
+
+/// Bulk viscosity on the struck bar: the dissipated energy E_V enters the ledger (the
+/// balance closes within 1 % of the external work, as without it), it is positive, and
+/// it damps the numerical ringing behind the front: the peak particle velocity at the far
+/// station overshoots the impact velocity (numerical ringing: +21 % undamped) by less
+/// (+3 % with b1 = 0.5).
+#[test]
+fn bulk_viscosity_damps_ringing_and_closes_the_ledger() {
+    let run = |bv: &str| {
+        let sc = scene(&format!(
+            r#"
+[grain]
+generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1] }}
+[material]
+density = 2650.0
+[material.solid]
+type = "linear_elastic"
+youngs_modulus = 94.4e9
+poisson_ratio = 0.25
+[[constraints]]
+name = "struck end"
+nodes = {{ box = {{ min = [-1, -1, -1], max = [1e-9, 1, 1] }} }}
+motion = {{ type = "ramp", velocity = [1.0, 0, 0], ramp_time = 0.0 }}
+components = [true, false, false]
+[solver]
+end = {{ time = 2.5e-6 }}
+{bv}
+"#
+        ));
+        let mesh = box_mesh([0.0, 0.0, 0.0], [20e-3, 0.5e-3, 0.5e-3], [80, 2, 2]);
+        let mut sim = simulation(&sc, &mesh);
+        let station: Vec<usize> = (0..sim.model.n_nodes())
+            .filter(|&i| (sim.model.x0[i][0] - 10e-3).abs() < 1e-9)
+            .collect();
+        let mut vmax: f64 = 0.0;
+        while sim.time < 2.5e-6 {
+            sim.step();
+            let v = station.iter().map(|&i| sim.model.v[i][0]).sum::<f64>() / station.len() as f64;
+            vmax = vmax.max(v);
+        }
+        (vmax, sim.energies(), sim.dt_report.clone())
+    };
+    let (v_plain, e_plain, _) = run("");
+    let (v_visc, e_visc, dt) = run("bulk_viscosity = { linear = 0.5, quadratic = 1.2 }");
+    eprintln!(
+        "peak velocity at 10 mm: {v_plain:.3} m/s undamped, {v_visc:.3} m/s with bulk viscosity; E_V = {:.3e} J of E_W {:.3e} J, balance {:.2e}; dt {:.3e} s",
+        e_visc.viscous, e_visc.external_work, e_visc.balance_error, dt.used
+    );
+    assert_eq!(e_plain.viscous, 0.0);
+    assert!(e_visc.viscous > 0.0);
+    assert!(e_visc.balance_error.abs() < 0.01 * e_visc.external_work);
+    assert!(e_plain.balance_error.abs() < 0.01 * e_plain.external_work);
+    assert!(v_visc < v_plain, "{v_visc} vs {v_plain}");
+}

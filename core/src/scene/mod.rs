@@ -423,6 +423,28 @@ pub struct SolverSettings {
     /// Worker threads (0: all cores).
     #[serde(default)]
     pub threads: usize,
+    /// Bulk viscosity (omitted: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bulk_viscosity: Option<BulkViscosity>,
+}
+
+/// Linear and quadratic bulk viscosity coefficients (see `solver::viscous`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BulkViscosity {
+    /// Linear coefficient b1 [-] (about the fraction of critical damping of the highest mode).
+    #[serde(default = "default_b1")]
+    pub linear: f64,
+    /// Quadratic coefficient b2 [-] (compression only).
+    #[serde(default = "default_b2")]
+    pub quadratic: f64,
+}
+
+fn default_b1() -> f64 {
+    0.06
+}
+fn default_b2() -> f64 {
+    1.2
 }
 
 fn default_safety() -> f64 {
@@ -445,6 +467,7 @@ impl Default for SolverSettings {
             energy_check_floor: default_energy_floor(),
             gravity: [0.0; 3],
             threads: 0,
+            bulk_viscosity: None,
         }
     }
 }

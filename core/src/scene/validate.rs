@@ -254,6 +254,16 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
             ));
         }
     }
+    if let Some(bv) = &s.solver.bulk_viscosity {
+        for (key, v) in [("linear", bv.linear), ("quadratic", bv.quadratic)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ctx.err(
+                    ctx.key(key, solver_line),
+                    format!("solver.bulk_viscosity.{key} = {v} must be a finite number >= 0"),
+                ));
+            }
+        }
+    }
     if !finite3(&s.solver.gravity) {
         return Err(ctx.err(
             ctx.key("gravity", solver_line),

@@ -1,11 +1,11 @@
 //! The energy ledger (PHYSICS.md section 6).
 //!
-//! E_W = E_K + E_S + E_E + E_D + E_F + E_contact, where E_W is the work of the tools,
+//! E_W = E_K + E_S + E_E + E_D + E_F + E_contact + E_V, where E_W is the work of the tools,
 //! of gravity and of the prescribed nodes (each integrated by the trapezoidal rule over
 //! every step), E_K the kinetic energy at the full step, E_S the tets' strain energy,
 //! E_E and E_D the CIEs' recoverable and dissipated energy (the work done on each CIE
 //! point minus what it would give back), E_F friction and E_contact the energy held in
-//! contact penalty springs. The balance error is what is left over.
+//! contact penalty springs, E_V the bulk-viscous dissipation. The balance error is what is left over.
 
 use super::cohesive::CieSlot;
 use super::Simulation;
@@ -61,6 +61,8 @@ pub struct Energies {
     pub friction: f64,
     /// Energy in contact penalty springs.
     pub contact: f64,
+    /// Energy dissipated by bulk viscosity E_V.
+    pub viscous: f64,
     /// E_W minus everything else.
     pub balance_error: f64,
 }
@@ -167,6 +169,7 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
         friction += s.dissipated;
         contact += s.stored;
     }
+    let viscous: f64 = ws.tet_viscous.iter().sum();
     let external_work =
         sim.work.tools.iter().sum::<f64>() + sim.work.gravity + sim.work.constraints;
     let dissipated = cie_work - recoverable;
@@ -178,7 +181,8 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
         cie_dissipated: dissipated,
         friction,
         contact,
+        viscous,
         balance_error: external_work
-            - (kinetic + strain + recoverable + dissipated + friction + contact),
+            - (kinetic + strain + recoverable + dissipated + friction + contact + viscous),
     }
 }

@@ -15,6 +15,7 @@ mod ledger;
 pub mod solid;
 pub mod timestep;
 pub mod tool_contact;
+pub mod viscous;
 
 pub use ledger::{Energies, FailureShares};
 pub use timestep::{stable_time_step, TimeStepReport};
@@ -40,6 +41,8 @@ pub struct Workspace {
     pub tet_force: Vec<[[f64; 3]; 4]>,
     /// Tet strain energies [J].
     pub tet_energy: Vec<f64>,
+    /// Energy dissipated by bulk viscosity in each tet so far [J].
+    pub tet_viscous: Vec<f64>,
     /// CIE forces on the b node of each node pair (the a node gets the opposite).
     pub cie_force: Vec<[[f64; 3]; 3]>,
     /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
@@ -155,7 +158,7 @@ impl<'s> Simulation<'s> {
         );
         let law = scene.cohesive.law.as_deref();
         let contact = scene.contact.as_ref().map(|c| c.law.as_ref());
-        let dt_report = pool.install(|| {
+        let mut dt_report = pool.install(|| {
             stable_time_step(
                 &model,
                 scene.material.solid.as_ref(),
@@ -166,6 +169,15 @@ impl<'s> Simulation<'s> {
                 scene.solver.time_step,
             )
         });
+        if let Some(bv) = &scene.solver.bulk_viscosity {
+            // Damping of the highest mode by the linear term: dt (sqrt(1 + b1^2) - b1).
+            let f = (1.0 + bv.linear * bv.linear).sqrt() - bv.linear;
+            dt_report.critical *= f;
+            dt_report.solids *= f;
+            if scene.solver.time_step.is_none() {
+                dt_report.used = dt_report.safety_factor * dt_report.critical;
+            }
+        }
         if !(dt_report.used.is_finite() && dt_report.used > 0.0) {
             return Err(Error::Model(format!(
                 "the stable time step is {} s: check the material and the mesh",
@@ -198,6 +210,7 @@ impl<'s> Simulation<'s> {
         let ws = Workspace {
             tet_force: vec![[[0.0; 3]; 4]; model.tets.len()],
             tet_energy: vec![0.0; model.tets.len()],
+            tet_viscous: vec![0.0; model.tets.len()],
             cie_force: vec![[[0.0; 3]; 3]; nc],
             cie_state,
             cie_slots,
@@ -280,7 +293,9 @@ impl<'s> Simulation<'s> {
             // The three element terms write disjoint buffers: run them side by side so
             // that one parallel region (one join) covers all of them.
             let mr: &Model = m;
-            let (tet_force, tet_energy) = (&mut ws.tet_force, &mut ws.tet_energy);
+            let (tet_force, tet_energy, tet_viscous) =
+                (&mut ws.tet_force, &mut ws.tet_energy, &mut ws.tet_viscous);
+            let dt = self.dt;
             let (cie_state, cie_slots, cie_force) =
                 (&mut ws.cie_state, &mut ws.cie_slots, &mut ws.cie_force);
             let (x_prev, dx_tool) = (&ws.x_prev, &ws.dx_tool);
@@ -292,7 +307,22 @@ impl<'s> Simulation<'s> {
                     &mr.x,
                     tet_force,
                     tet_energy,
-                )
+                );
+                if let Some(bv) = &scene.solver.bulk_viscosity {
+                    let rho = scene.material.density;
+                    let c = (scene.material.solid.wave_modulus() / rho).sqrt();
+                    viscous::add_bulk_viscosity(
+                        bv,
+                        rho,
+                        c,
+                        mr,
+                        &mr.x,
+                        &mr.v,
+                        dt,
+                        tet_force,
+                        tet_viscous,
+                    );
+                }
             };
             let cies = || {
                 if let Some(law) = scene.cohesive.law.as_deref() {
@@ -529,6 +559,7 @@ impl<'s> Simulation<'s> {
             h.push(format!("{}_displacement_axial [m]", t.name));
             h.push(format!("{}_work [J]", t.name));
         }
+        h.push("E_V [J]".into());
         h
     }
 
@@ -601,6 +632,7 @@ impl<'s> Simulation<'s> {
             r.push(u[0] * a[0] + u[1] * a[1] + u[2] * a[2]);
             r.push(self.work.tools[i]);
         }
+        r.push(e.viscous);
         r
     }
 
