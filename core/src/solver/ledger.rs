@@ -169,7 +169,7 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
         friction += s.dissipated;
         contact += s.stored;
     }
-    let viscous: f64 = ws.tet_viscous.iter().sum();
+    let viscous: f64 = ws.tet_viscous.iter().map(|s| s.dissipated).sum();
     let external_work =
         sim.work.tools.iter().sum::<f64>() + sim.work.gravity + sim.work.constraints;
     let dissipated = cie_work - recoverable;

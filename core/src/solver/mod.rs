@@ -41,8 +41,8 @@ pub struct Workspace {
     pub tet_force: Vec<[[f64; 3]; 4]>,
     /// Tet strain energies [J].
     pub tet_energy: Vec<f64>,
-    /// Energy dissipated by bulk viscosity in each tet so far [J].
-    pub tet_viscous: Vec<f64>,
+    /// Bulk-viscosity state of each tet.
+    pub tet_viscous: Vec<viscous::ViscousSlot>,
     /// CIE forces on the b node of each node pair (the a node gets the opposite).
     pub cie_force: Vec<[[f64; 3]; 3]>,
     /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
@@ -210,7 +210,7 @@ impl<'s> Simulation<'s> {
         let ws = Workspace {
             tet_force: vec![[[0.0; 3]; 4]; model.tets.len()],
             tet_energy: vec![0.0; model.tets.len()],
-            tet_viscous: vec![0.0; model.tets.len()],
+            tet_viscous: vec![viscous::ViscousSlot::default(); model.tets.len()],
             cie_force: vec![[[0.0; 3]; 3]; nc],
             cie_state,
             cie_slots,

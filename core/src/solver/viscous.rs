@@ -5,11 +5,17 @@
 //!
 //!     s = b1 rho c_d L e_vol - rho (b2 L)^2 e_vol^2   (quadratic term only when e_vol < 0)
 //!
-//! added to the stress as s I (small-strain: P += s I), with c_d = sqrt(M / rho) the
+//! added to the Cauchy stress as s I (P += J s F^-T, objective), with c_d = sqrt(M / rho) the
 //! dilatational wave speed and L the tet's smallest height. It damps the volumetric
 //! ringing of the highest modes (b1 = 0.06 is about 6 % of critical damping there) and the
-//! quadratic term smears shock fronts. The dissipated energy s e_vol V dt >= 0 enters the
-//! ledger as E_V; the stable step shrinks to dt_crit (sqrt(1 + b1^2) - b1).
+//! quadratic term smears shock fronts. The stable step shrinks to
+//! dt_crit (sqrt(1 + b1^2) - b1).
+//!
+//! Energy: the viscous force of step n, computed from v_{n-1/2}, acts over the central
+//! displacement dt (v_{n-1/2} + v_{n+1/2}) / 2, so its work is booked one step later, when
+//! v_{n+1/2} is known: dE_V = J V s_n (e_vol(v_{n-1/2}) + e_vol(v_{n+1/2})) / 2 dt. This is the
+//! same central-difference accounting as the reactions of prescribed nodes; booking
+//! s e_vol dt at once instead errs by the sign flips of the highest modes.
 
 use super::solid::deformation_gradient;
 use crate::model::Model;
@@ -17,8 +23,20 @@ use crate::scene::BulkViscosity;
 use nalgebra::Matrix3;
 use rayon::prelude::*;
 
-/// Add the bulk-viscous forces at velocities `v` to the tet forces and the energy
-/// dissipated over a step `dt` to `dissipated` (per tet, J).
+/// Per-tet state of the viscous term: the last viscous stress [Pa], the volumetric strain
+/// rate it came from [1/s], and the energy dissipated so far [J].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ViscousSlot {
+    /// Viscous stress s of the last evaluation [Pa].
+    pub stress: f64,
+    /// Volumetric strain rate of the last evaluation [1/s].
+    pub rate: f64,
+    /// Energy dissipated so far [J].
+    pub dissipated: f64,
+}
+
+/// Add the bulk-viscous forces at velocities `v` to the tet forces, booking the work of
+/// the previous evaluation's forces over the step `dt`.
 #[allow(clippy::too_many_arguments)]
 pub fn add_bulk_viscosity(
     bv: &BulkViscosity,
@@ -29,10 +47,10 @@ pub fn add_bulk_viscosity(
     v: &[[f64; 3]],
     dt: f64,
     out: &mut [[[f64; 3]; 4]],
-    dissipated: &mut [f64],
+    slots: &mut [ViscousSlot],
 ) {
     out.par_iter_mut()
-        .zip(dissipated.par_iter_mut())
+        .zip(slots.par_iter_mut())
         .enumerate()
         .for_each(|(e, (fe, de))| {
             let [a, b, c, d] = m.tets[e].map(|i| i as usize);
@@ -60,23 +78,22 @@ pub fn add_bulk_viscosity(
                 s -= rho * (bv.quadratic * h * e_vol).powi(2);
             }
             let vol = m.tet_volume[e];
-            // P_v = s I: node forces -V0 s grad N_a, grad N_a the rows of Dm^-1.
-            let g = m.tet_dm_inv[e];
+            let j = f.determinant();
+            de.dissipated += vol * j * de.stress * 0.5 * (de.rate + e_vol) * dt;
+            de.stress = s;
+            de.rate = e_vol;
+            // Cauchy s I as first Piola-Kirchhoff P = J s F^-T (objective: no force under
+            // rigid rotation); node forces -V0 P grad N_a = columns of -V0 P Dm^-T.
+            let h = -(finv.transpose() * m.tet_dm_inv[e].transpose()) * (vol * j * s);
             let mut sum = [0.0; 3];
             for k in 0..3 {
-                let fk = [
-                    -vol * s * g[(k, 0)],
-                    -vol * s * g[(k, 1)],
-                    -vol * s * g[(k, 2)],
-                ];
-                for j in 0..3 {
-                    fe[k + 1][j] += fk[j];
-                    sum[j] += fk[j];
+                for jj in 0..3 {
+                    fe[k + 1][jj] += h[(jj, k)];
+                    sum[jj] += h[(jj, k)];
                 }
             }
-            for j in 0..3 {
-                fe[0][j] -= sum[j];
+            for jj in 0..3 {
+                fe[0][jj] -= sum[jj];
             }
-            *de += s * e_vol * vol * dt;
         });
 }
