@@ -3,7 +3,9 @@
 //! Each tet gets a viscous pressure from its volumetric strain rate e_vol = tr(D),
 //! D = sym(Fdot F^-1) with Fdot from the half-step velocities:
 //!
-//!     s = b1 rho c_d L e_vol - rho (b2 L)^2 e_vol^2   (quadratic term only when e_vol < 0)
+//! ```text
+//! s = b1 rho c_d L e_vol - rho (b2 L)^2 e_vol^2   (quadratic term only when e_vol < 0)
+//! ```
 //!
 //! added to the Cauchy stress as s I (P += J s F^-T, objective), with c_d = sqrt(M / rho) the
 //! dilatational wave speed and L the tet's smallest height. It damps the volumetric
