@@ -13,14 +13,21 @@ pub const CHUNK: usize = 128;
 /// Deformation gradient of tet `e` at positions `x`.
 #[inline]
 pub fn deformation_gradient(m: &Model, x: &[[f64; 3]], e: usize) -> Matrix3<f64> {
+    edge_matrix(m, x, e) * m.tet_dm_inv[e]
+}
+
+/// Columns p_k - p_0 (k = 1, 2, 3) of a nodal field `p` (positions or velocities) over
+/// tet `e`: Ds for positions, Ds-dot for velocities.
+#[inline]
+pub fn edge_matrix(m: &Model, p: &[[f64; 3]], e: usize) -> Matrix3<f64> {
     let t = m.tets[e];
     let (p0, p1, p2, p3) = (
-        x[t[0] as usize],
-        x[t[1] as usize],
-        x[t[2] as usize],
-        x[t[3] as usize],
+        p[t[0] as usize],
+        p[t[1] as usize],
+        p[t[2] as usize],
+        p[t[3] as usize],
     );
-    let ds = Matrix3::new(
+    Matrix3::new(
         p1[0] - p0[0],
         p2[0] - p0[0],
         p3[0] - p0[0],
@@ -30,8 +37,7 @@ pub fn deformation_gradient(m: &Model, x: &[[f64; 3]], e: usize) -> Matrix3<f64>
         p1[2] - p0[2],
         p2[2] - p0[2],
         p3[2] - p0[2],
-    );
-    ds * m.tet_dm_inv[e]
+    )
 }
 
 const ZERO: Matrix3<f64> = Matrix3::from_array_storage(nalgebra::ArrayStorage([[0.0; 3]; 3]));

@@ -19,7 +19,7 @@
 //! same central-difference accounting as the reactions of prescribed nodes; booking
 //! s e_vol dt at once instead errs by the sign flips of the highest modes.
 
-use super::solid::deformation_gradient;
+use super::solid::{deformation_gradient, edge_matrix};
 use crate::model::Model;
 use crate::scene::BulkViscosity;
 use nalgebra::Matrix3;
@@ -55,19 +55,7 @@ pub fn add_bulk_viscosity(
         .zip(slots.par_iter_mut())
         .enumerate()
         .for_each(|(e, (fe, de))| {
-            let [a, b, c, d] = m.tets[e].map(|i| i as usize);
-            let (v0, v1, v2, v3) = (v[a], v[b], v[c], v[d]);
-            let vs = Matrix3::new(
-                v1[0] - v0[0],
-                v2[0] - v0[0],
-                v3[0] - v0[0],
-                v1[1] - v0[1],
-                v2[1] - v0[1],
-                v3[1] - v0[1],
-                v1[2] - v0[2],
-                v2[2] - v0[2],
-                v3[2] - v0[2],
-            );
+            let vs = edge_matrix(m, v, e);
             let f = deformation_gradient(m, x, e);
             let Some(finv) = f.try_inverse() else {
                 return;
