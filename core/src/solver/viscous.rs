@@ -22,7 +22,6 @@
 use super::solid::{deformation_gradient, edge_matrix};
 use crate::model::Model;
 use crate::scene::BulkViscosity;
-use nalgebra::Matrix3;
 use rayon::prelude::*;
 
 /// Per-tet state of the viscous term: the last viscous stress [Pa], the volumetric strain
