@@ -172,16 +172,7 @@ pub trait InitiationCriterion: Law {
     fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
         let index = self.index(t, state);
         let fraction = if index >= 1.0 {
-            let (mut lo, mut hi) = (0.0f64, 1.0f64);
-            for _ in 0..60 {
-                let mid = 0.5 * (lo + hi);
-                if self.index(&[t[0] * mid, t[1] * mid, t[2] * mid], state) >= 1.0 {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            hi
+            onset_fraction_by_bisection(|tm| self.index(tm, state), t)
         } else {
             1.0
         };
@@ -226,6 +217,22 @@ pub fn shear_ratio(t: &[f64; 3], delta: &[f64; 3]) -> f64 {
     } else {
         0.0
     }
+}
+
+/// The fraction s in (0, 1] of the trial traction `t` at which `index(s t)` reaches 1,
+/// by 60 halvings (1e-18 resolution); valid for any index that grows along the ray. The
+/// default of both the host's and the SDK's initiation traits.
+pub fn onset_fraction_by_bisection(index: impl Fn(&[f64; 3]) -> f64, t: &[f64; 3]) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if index(&[t[0] * mid, t[1] * mid, t[2] * mid]) >= 1.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
 }
 
 /// Export the plugin's laws: generates the `fdem_plugin_v1` entry point.

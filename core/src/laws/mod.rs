@@ -122,17 +122,7 @@ pub trait InitiationCriterion: Send + Sync + Debug {
     fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
         let index = self.index(t, state);
         let fraction = if index >= 1.0 {
-            let (mut lo, mut hi) = (0.0f64, 1.0f64);
-            for _ in 0..60 {
-                let mid = 0.5 * (lo + hi);
-                let tm = [t[0] * mid, t[1] * mid, t[2] * mid];
-                if self.index(&tm, state) >= 1.0 {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            hi
+            onset_fraction_by_bisection(|tm| self.index(tm, state), t)
         } else {
             1.0
         };
@@ -145,17 +135,10 @@ pub trait InitiationCriterion: Send + Sync + Debug {
 }
 
 /// Shear share G_shear / G_T of the energy split G_n = <t_n> <delta_n> / 2,
-/// G_s + G_t = (t_s delta_s + t_t delta_t) / 2. Zero when no energy is stored.
-pub fn shear_ratio(t: &[f64; 3], delta: &[f64; 3]) -> f64 {
-    let gn = 0.5 * t[0].max(0.0) * delta[0].max(0.0);
-    let gs = 0.5 * (t[1] * delta[1] + t[2] * delta[2]).abs();
-    let total = gn + gs;
-    if total > 0.0 {
-        gs / total
-    } else {
-        0.0
-    }
-}
+/// G_s + G_t = (t_s delta_s + t_t delta_t) / 2 (zero when no energy is stored), and the
+/// bisection of the onset fraction: one definition, shared with the plugin SDK so plugin
+/// and built-in laws compute the same numbers.
+pub use fdem_plugin_sdk::{onset_fraction_by_bisection, shear_ratio};
 
 /// Mixed-mode critical energy: the smaller seam used by cohesive laws.
 #[typetag::serde(tag = "type")]
