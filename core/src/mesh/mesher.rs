@@ -45,6 +45,15 @@
 //! The map is applied to every shell with a strength fading inwards, and the mesh is
 //! re-checked; `q` below 0.25 is rejected (quality would collapse).
 //!
+//! With `refinement_mode = "split"` the points refine by adding nodes instead (graded
+//! h-refinement, [`super::bisect`]): after the layout and smoothing, every tet whose
+//! longest edge exceeds the local target `size + refinement_growth (distance - radius)`
+//! (the smallest over the points; `size` inside the radius) is split by longest-edge
+//! bisection, new surface nodes are put on the true surface, and the mesh stays
+//! conforming. Any `size` in (0, h] is accepted (tet count capped at 5 million); this is
+//! how a Hertz contact zone gets several elements across its radius (tests
+//! `physics_hertz.rs`).
+//!
 //! # Measured quality (see tests `geo_mesher.rs`)
 //! | body | h | tets | min dihedral | min radius ratio | volume error |
 //! | --- | --- | --- | --- | --- | --- |
@@ -98,10 +107,34 @@ pub struct MesherOptions {
     /// Local refinement around contact poles.
     #[serde(default)]
     pub refinement: Vec<RefinementPoint>,
+    /// How the `refinement` points refine: `"move"` (default: r-refinement, sizes down to
+    /// h/4, topology unchanged) or `"split"` (graded h-refinement by longest-edge
+    /// bisection, any size > 0; see the module docs).
+    #[serde(default)]
+    pub refinement_mode: RefinementMode,
+    /// For `"split"`: growth of the target size with the distance beyond a point's radius
+    /// [-] (size + growth (distance - radius)); 0.5 doubles the size every two sizes.
+    #[serde(default = "default_growth")]
+    pub refinement_growth: f64,
     /// Exponent `γ` of the direction stretch (0 = icosphere directions, 1 = directions of the
     /// equivalent ellipsoid's affine map; see the module docs).
     #[serde(default = "default_stretch")]
     pub stretch: f64,
+}
+
+/// How refinement points refine (see [`MesherOptions::refinement_mode`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RefinementMode {
+    /// Move nodes towards the points (r-refinement).
+    #[default]
+    Move,
+    /// Split tets near the points (graded h-refinement).
+    Split,
+}
+
+fn default_growth() -> f64 {
+    0.5
 }
 
 fn default_grading() -> f64 {
@@ -119,6 +152,8 @@ impl MesherOptions {
             h,
             grading: default_grading(),
             refinement: Vec::new(),
+            refinement_mode: RefinementMode::Move,
+            refinement_growth: default_growth(),
             stretch: default_stretch(),
         }
     }
@@ -501,6 +536,13 @@ fn mesh_impl(
     let hier = Hierarchy::new(k_surf);
     // Refinement: per point (direction, q, psi1).
     let mut refs = Vec::new();
+    let split = opts.refinement_mode == RefinementMode::Split;
+    if split && !(opts.refinement_growth.is_finite() && opts.refinement_growth > 0.0) {
+        return Err(Error::Model(format!(
+            "mesher: `refinement_growth` = {}: must be a finite number > 0",
+            opts.refinement_growth
+        )));
+    }
     for (i, rp) in opts.refinement.iter().enumerate() {
         let d = sub(&rp.point, &centre);
         let dn = norm(&d);
@@ -511,7 +553,14 @@ fn mesh_impl(
                 rp.point
             )));
         }
-        if !(q.is_finite() && (0.25..=1.0).contains(&q)) {
+        if split {
+            if !(q.is_finite() && q > 0.0 && q <= 1.0) {
+                return Err(Error::Model(format!(
+                    "mesher: refinement[{i}].size = {} m: must be > 0 and at most h = {} m",
+                    rp.size, opts.h
+                )));
+            }
+        } else if !(q.is_finite() && (0.25..=1.0).contains(&q)) {
             return Err(Error::Model(format!(
                 "mesher: refinement[{i}].size = {} m: must be between h/4 and h ({} .. {} m)",
                 rp.size,
@@ -524,6 +573,9 @@ fn mesh_impl(
                 "mesher: refinement[{i}].radius = {}: must be > 0 [m]",
                 rp.radius
             )));
+        }
+        if split {
+            continue;
         }
         let p = normalize(&d);
         let psi1 = (3.0 * rp.radius / radius(&p)).min(1.5);
@@ -697,7 +749,7 @@ fn mesh_impl(
         "surface".to_string(),
         (o..o + Hierarchy::nverts(k_surf)).collect(),
     );
-    let mesh = TetMesh {
+    let mut mesh = TetMesh {
         points,
         tet_tags: vec![1; tets.len()],
         tets,
@@ -706,9 +758,23 @@ fn mesh_impl(
         node_sets,
         element_sets: BTreeMap::new(),
     };
+    if split && !opts.refinement.is_empty() {
+        // Graded h-refinement: target size grows linearly beyond each point's radius.
+        let g = opts.refinement_growth;
+        let size = |x: &Point| {
+            opts.refinement
+                .iter()
+                .map(|rp| rp.size + g * (norm(&sub(x, &rp.point)) - rp.radius).max(0.0))
+                .fold(f64::INFINITY, f64::min)
+        };
+        super::bisect::refine_longest_edge(&mut mesh, &size, &project, MAX_SPLIT_TETS)?;
+    }
     let q = mesh_quality(&mesh, reference_volume);
     Ok((mesh, q))
 }
+
+/// Largest mesh the split refinement may produce.
+const MAX_SPLIT_TETS: usize = 5_000_000;
 
 /// Sweeps of quality-guarded smoothing of the interior nodes.
 const SMOOTHING_SWEEPS: usize = 6;

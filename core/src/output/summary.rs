@@ -34,7 +34,7 @@ pub struct Summary {
     pub time: f64,
     /// Wall time [s].
     pub wall_seconds: f64,
-    /// Peak loading force F_max [N].
+    /// Peak loading force F_max [N], sampled at every step.
     pub f_max: f64,
     /// Tool approach at F_max [m].
     pub travel_at_f_max: f64,
@@ -68,15 +68,9 @@ pub struct Summary {
 pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Summary {
     let rows = &sim.rows;
     let h = &sim.hist;
-    let peak = h
-        .force
-        .iter()
-        .enumerate()
-        .fold(None, |best: Option<(usize, f64)>, (i, &f)| match best {
-            Some((_, b)) if b >= f => best,
-            _ => Some((i, f)),
-        });
-    let (ip, f_max) = peak.unwrap_or((0, 0.0));
+    // The peak is sampled at every step (solver::peak), not at history rows.
+    let peak = sim.peak;
+    let f_max = peak.value();
     let d = sim.loading_distance;
     let max_stored = h.stored.iter().cloned().fold(0.0, f64::max);
     // Column indices follow Simulation::history_header.
@@ -90,12 +84,12 @@ pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Sum
         })
         .fold(0.0, f64::max);
     let (mut max_bal, mut max_qs) = (0.0f64, 0.0f64);
-    for (i, r) in rows.iter().enumerate() {
+    for r in rows.iter() {
         let ew = r[4].abs();
         if ew > sim.scene.solver.energy_check_floor {
             max_bal = max_bal.max(r[12].abs() / ew);
         }
-        if i <= ip && r[1] >= ramp_end {
+        if r[1] <= peak.time && r[1] >= ramp_end {
             max_qs = max_qs.max(r[13]);
         }
     }
@@ -119,8 +113,8 @@ pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Sum
         time: sim.time,
         wall_seconds,
         f_max,
-        travel_at_f_max: h.travel.get(ip).copied().unwrap_or(0.0),
-        time_at_f_max: h.time.get(ip).copied().unwrap_or(0.0),
+        travel_at_f_max: peak.travel,
+        time_at_f_max: peak.time,
         loading_distance: d,
         sigma_f: f_max / (d * d),
         max_stored_elastic: max_stored,

@@ -426,6 +426,29 @@ pub struct SolverSettings {
     /// Bulk viscosity (omitted: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bulk_viscosity: Option<BulkViscosity>,
+    /// Mass scaling (omitted: none; see `solver::mass_scaling`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_scaling: Option<MassScaling>,
+    /// The run stops when a surface node is deeper inside a tool than this fraction of
+    /// its local element height (see `solver::health`).
+    #[serde(default = "default_max_penetration")]
+    pub max_penetration: f64,
+}
+
+/// Mass scaling: exactly one of the two fields.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MassScaling {
+    /// The time step to run at [s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_time_step: Option<f64>,
+    /// Or: the target as this multiple (> 1) of the unscaled step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub factor: Option<f64>,
+}
+
+fn default_max_penetration() -> f64 {
+    0.5
 }
 
 /// Linear and quadratic bulk viscosity coefficients (see `solver::viscous`).
@@ -468,6 +491,8 @@ impl Default for SolverSettings {
             gravity: [0.0; 3],
             threads: 0,
             bulk_viscosity: None,
+            mass_scaling: None,
+            max_penetration: default_max_penetration(),
         }
     }
 }

@@ -264,6 +264,40 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
             }
         }
     }
+    if let Some(ms) = &s.solver.mass_scaling {
+        let at = line_of_header(text, "[solver.mass_scaling]", 0).or(solver_line);
+        match (ms.target_time_step, ms.factor) {
+            (Some(dt), None) if dt.is_finite() && dt > 0.0 => {}
+            (None, Some(f)) if f.is_finite() && f > 1.0 => {}
+            (Some(dt), None) => {
+                return Err(ctx.err(
+                    ctx.key("target_time_step", at),
+                    format!(
+                        "solver.mass_scaling.target_time_step = {dt} must be a finite number > 0 [s]"
+                    ),
+                ))
+            }
+            (None, Some(f)) => {
+                return Err(ctx.err(
+                    ctx.key("factor", at),
+                    format!("solver.mass_scaling.factor = {f} must be a finite number > 1"),
+                ))
+            }
+            _ => {
+                return Err(ctx.err(
+                    ctx.key("mass_scaling", at),
+                    "solver.mass_scaling needs exactly one of target_time_step [s] or factor".into(),
+                ))
+            }
+        }
+    }
+    let mp = s.solver.max_penetration;
+    if !(mp.is_finite() && mp > 0.0) {
+        return Err(ctx.err(
+            ctx.key("max_penetration", solver_line),
+            format!("solver.max_penetration = {mp} must be a finite number > 0 (a fraction of the element height)"),
+        ));
+    }
     if !finite3(&s.solver.gravity) {
         return Err(ctx.err(
             ctx.key("gravity", solver_line),

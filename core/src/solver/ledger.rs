@@ -63,6 +63,9 @@ pub struct Energies {
     pub contact: f64,
     /// Energy dissipated by bulk viscosity E_V.
     pub viscous: f64,
+    /// Part of E_K carried by the mass added by mass scaling (0 without it).
+    #[serde(default)]
+    pub kinetic_added: f64,
     /// E_W minus everything else.
     pub balance_error: f64,
 }
@@ -139,6 +142,9 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
         let vn = [v[0] + half * a[0], v[1] + half * a[1], v[2] + half * a[2]];
         kinetic += 0.5 * m.mass[i] * (vn[0] * vn[0] + vn[1] * vn[1] + vn[2] * vn[2]);
     }
+    // Mass scaling: the share of E_K carried by the added masses (same velocities).
+    let dm = &sim.added_mass;
+    let mut kinetic_added = super::mass_scaling::added_kinetic(m, dm, sim.dt);
     // Prescribed components move exactly with their programs.
     let mut kinetic_fix = 0.0;
     for c in &m.constraints {
@@ -150,6 +156,9 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
             if c.components[k] {
                 let vn = v[k] + half * a[k];
                 kinetic_fix += 0.5 * m.mass[i] * (vp[k] * vp[k] - vn * vn);
+                if let Some(&d) = dm.get(i) {
+                    kinetic_added += 0.5 * d * (vp[k] * vp[k] - vn * vn);
+                }
             }
         }
     }
@@ -182,6 +191,7 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
         friction,
         contact,
         viscous,
+        kinetic_added,
         balance_error: external_work
             - (kinetic + strain + recoverable + dissipated + friction + contact + viscous),
     }

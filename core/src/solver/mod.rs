@@ -11,13 +11,18 @@
 //! No allocation happens in the step loop: every buffer lives in [`Workspace`].
 
 pub mod cohesive;
+pub mod health; // phys: solver health checks (issue 8 item 4)
 mod ledger;
+pub mod mass_scaling; // phys: optional mass scaling
+pub mod peak; // phys: per-step peak force
 pub mod solid;
 pub mod timestep;
 pub mod tool_contact;
 pub mod viscous;
 
 pub use ledger::{Energies, FailureShares};
+pub use mass_scaling::MassScalingReport;
+pub use peak::PeakForce;
 pub use timestep::{stable_time_step, TimeStepReport};
 
 use crate::error::{Error, Result};
@@ -144,12 +149,20 @@ pub struct Simulation<'s> {
     pub loading_distance: f64,
     /// Run-time plugins whose error slots are polled at every history row.
     pub plugins: Vec<crate::laws::dynamic::PluginInfo>,
+    // phys: peak force sampled every step; mass added per node by mass scaling [kg]
+    // (empty without it); local element height per surface node for the penetration check.
+    /// Peak loading force, updated at every step.
+    pub peak: PeakForce,
+    /// Mass added to each node by mass scaling [kg] (empty when off).
+    pub added_mass: Vec<f64>,
+    /// Local element height of each surface node [m] (`health::surface_heights`).
+    pub surface_heights: Vec<f64>,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
 impl<'s> Simulation<'s> {
     /// Prepare a simulation: buffers, time step, initial forces.
-    pub fn new(scene: &'s Scene, model: Model, build: BuildReport) -> Result<Self> {
+    pub fn new(scene: &'s Scene, mut model: Model, build: BuildReport) -> Result<Self> {
         let pool = std::sync::Arc::new(
             rayon::ThreadPoolBuilder::new()
                 .num_threads(scene.solver.threads)
@@ -169,14 +182,33 @@ impl<'s> Simulation<'s> {
                 scene.solver.time_step,
             )
         });
+        let mut f_bv = 1.0;
         if let Some(bv) = &scene.solver.bulk_viscosity {
             // Damping of the highest mode by the linear term: dt (sqrt(1 + b1^2) - b1).
             let f = (1.0 + bv.linear * bv.linear).sqrt() - bv.linear;
+            f_bv = f;
             dt_report.critical *= f;
             dt_report.solids *= f;
             if scene.solver.time_step.is_none() {
                 dt_report.used = dt_report.safety_factor * dt_report.critical;
             }
+        }
+        // phys: mass scaling (off by default) raises the masses before any buffer is made.
+        let mut added_mass = Vec::new();
+        if let Some(ms) = &scene.solver.mass_scaling {
+            let (_, added) = pool.install(|| {
+                mass_scaling::apply(
+                    ms,
+                    &mut model,
+                    scene.material.solid.as_ref(),
+                    scene.material.density,
+                    law,
+                    contact,
+                    f_bv,
+                    &mut dt_report,
+                )
+            })?;
+            added_mass = added;
         }
         if !(dt_report.used.is_finite() && dt_report.used > 0.0) {
             return Err(Error::Model(format!(
@@ -265,8 +297,12 @@ impl<'s> Simulation<'s> {
             axis,
             loading_distance,
             plugins: Vec::new(),
+            peak: PeakForce::default(),
+            added_mass,
+            surface_heights: Vec::new(),
             pool,
         };
+        sim.surface_heights = health::surface_heights(&sim.model);
         let pool = sim.pool.clone();
         pool.install(|| sim.compute_forces());
         // Start central differences: v_{-1/2} = v_0 - dt/2 a_0 (v_0 = 0).
@@ -280,6 +316,7 @@ impl<'s> Simulation<'s> {
         for t in 0..sim.model.tools.len() {
             sim.ws.tool_force_prev[t] = sim.model.tools[t].force;
         }
+        sim.peak.update(sim.loading_force(), sim.travel(), 0.0, 0);
         Ok(sim)
     }
 
@@ -487,6 +524,9 @@ impl<'s> Simulation<'s> {
         }
         self.time = t1;
         self.step += 1;
+        // phys: the peak force is sampled here, at every step.
+        self.peak
+            .update(self.loading_force(), self.travel(), self.time, self.step);
     }
 
     /// Reactions of the prescribed components at time `t` (forces at `t` must be current):
@@ -560,6 +600,7 @@ impl<'s> Simulation<'s> {
             h.push(format!("{}_work [J]", t.name));
         }
         h.push("E_V [J]".into());
+        h.push("E_K_added [J]".into()); // phys: mass scaling
         h
     }
 
@@ -633,6 +674,7 @@ impl<'s> Simulation<'s> {
             r.push(self.work.tools[i]);
         }
         r.push(e.viscous);
+        r.push(e.kinetic_added); // phys: mass scaling
         r
     }
 
@@ -728,6 +770,8 @@ impl<'s> Simulation<'s> {
                 self.dt, self.dt_report.critical, self.dt_report.limited_by
             )));
         }
+        // phys: inverted elements and penetration into tools (solver::health).
+        self.check_health()?;
         let scale = e.external_work.abs().max(e.strain + e.kinetic);
         if scale > self.scene.solver.energy_check_floor
             && e.balance_error.abs() > self.scene.solver.energy_tolerance * scale
@@ -739,6 +783,30 @@ impl<'s> Simulation<'s> {
                 e.external_work,
                 self.dt,
                 self.dt_report.critical
+            )));
+        }
+        Ok(())
+    }
+
+    /// Inverted tets and excessive penetration into a tool (see [`health`]).
+    fn check_health(&self) -> Result<()> {
+        let m = &self.model;
+        if let Some(inv) = health::first_inverted(m, &m.x) {
+            return Err(self.stop_error(format!(
+                "inverted element: tet {} has det F = {:.3e} (limit: det F > 0): the run is unstable or overloaded (time step {:.3e} s against a computed limit of {:.3e} s; limited by {})",
+                inv.tet, inv.det_f, self.dt, self.dt_report.critical, self.dt_report.limited_by
+            )));
+        }
+        let limit = self.scene.solver.max_penetration;
+        if let Some(p) = health::worst_penetration(m, &m.x, &self.surface_heights, limit) {
+            return Err(self.stop_error(format!(
+                "excessive penetration: node {} (mesh node {}) is {:.3e} m inside tool \"{}\", {:.3} of its element height {:.3e} m (limit solver.max_penetration = {limit}): the contact penalty is too soft for the loading (raise the contact law's penalty_scale or slow the tools)",
+                p.node,
+                m.node_origin[p.node],
+                p.depth,
+                m.tools[p.tool].name,
+                p.ratio(),
+                p.height
             )));
         }
         Ok(())

@@ -44,6 +44,9 @@ pub struct TimeStepReport {
     pub textbook_estimate: f64,
     /// Power iterations used for the whole system.
     pub iterations: usize,
+    /// Mass scaling, when configured: the target, the mass added and where.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mass_scaling: Option<super::mass_scaling::MassScalingReport>,
 }
 
 struct Operator<'a> {
@@ -251,5 +254,6 @@ pub fn stable_time_step(
         limited_by,
         textbook_estimate: hmin * (density / solid.wave_modulus()).sqrt(),
         iterations,
+        mass_scaling: None,
     }
 }
