@@ -133,7 +133,9 @@ impl Refiner<'_> {
             let old = self.mesh.triangles[f];
             self.mesh.triangles[f] = old.map(|v| if v == b { m } else { v });
             let nf = self.mesh.triangles.len();
-            self.mesh.triangles.push(old.map(|v| if v == a { m } else { v }));
+            self.mesh
+                .triangles
+                .push(old.map(|v| if v == a { m } else { v }));
             let tag = self.mesh.triangle_tags.get(f).copied();
             if let Some(tag) = tag {
                 self.mesh.triangle_tags.push(tag);
@@ -166,10 +168,7 @@ impl Refiner<'_> {
                 stack.pop();
                 continue;
             };
-            let longer = tets
-                .iter()
-                .map(|&t| self.longest(t))
-                .find(|&l| l != top);
+            let longer = tets.iter().map(|&t| self.longest(t)).find(|&l| l != top);
             match longer {
                 Some(l) if !stack.contains(&l) => stack.push(l),
                 _ => {
