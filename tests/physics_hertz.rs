@@ -174,6 +174,25 @@ end = {{ travel = 2.1e-6 }}
     );
     let e = sim.energies();
     eprintln!("E_K / E_int at the end {:.2e}", e.quasi_static_ratio());
+    // Cost of the health checks against a step (printed for the docs, not asserted).
+    let clock = std::time::Instant::now();
+    sim.advance(20);
+    let step = clock.elapsed().as_secs_f64() / 20.0;
+    let clock = std::time::Instant::now();
+    for _ in 0..20 {
+        let m = &sim.model;
+        assert!(fdem_core::solver::health::first_inverted(m, &m.x).is_none());
+        assert!(
+            fdem_core::solver::health::worst_penetration(m, &m.x, &sim.surface_heights, 0.5)
+                .is_none()
+        );
+    }
+    let check = clock.elapsed().as_secs_f64() / 20.0;
+    eprintln!(
+        "health checks {:.3} ms vs one step {:.3} ms",
+        check * 1e3,
+        step * 1e3
+    );
     for (d, f) in targets.iter().zip(&got) {
         let ratio = f / hertz(*d);
         assert!(

@@ -269,12 +269,14 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
         match (ms.target_time_step, ms.factor) {
             (Some(dt), None) if dt.is_finite() && dt > 0.0 => {}
             (None, Some(f)) if f.is_finite() && f > 1.0 => {}
-            (Some(dt), None) => return Err(ctx.err(
-                ctx.key("target_time_step", at),
-                format!(
+            (Some(dt), None) => {
+                return Err(ctx.err(
+                    ctx.key("target_time_step", at),
+                    format!(
                     "solver.mass_scaling.target_time_step = {dt} must be a finite number > 0 [s]"
                 ),
-            )),
+                ))
+            }
             (None, Some(f)) => {
                 return Err(ctx.err(
                     ctx.key("factor", at),

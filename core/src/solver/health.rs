@@ -3,8 +3,10 @@
 //!
 //! Both run where the energy balance is checked, at every history row (not every step):
 //! each is one pass over the tets (a 3x3 determinant per tet) or over the (surface node,
-//! tool) pairs (one gap test each), cheaper than one force evaluation, so at the default
-//! output interval (about 1,000 rows per run) their cost is below 0.1 % of the run.
+//! tool) pairs (one gap test each). Measured on the 10,616-tet Hertz sphere
+//! (`tests/physics_hertz.rs`): 0.09 ms for both against 2.6 ms per step, i.e. 3.6 % of a
+//! step per row, below 0.4 % of the run at a row every 10 steps or more (the default
+//! interval gives about 1,000 rows per run, hundreds of steps apart on real runs).
 //! An element that inverts and recovers between two rows goes unseen; a persistent
 //! instability does not (it grows until the next row).
 //!
