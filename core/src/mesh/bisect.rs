@@ -210,7 +210,7 @@ pub fn refine_longest_edge(
             let v = r.mesh.tets[t].map(|i| r.mesh.points[i]);
             let c = [0, 1, 2].map(|k| 0.25 * (v[0][k] + v[1][k] + v[2][k] + v[3][k]));
             let s = size(&c);
-            if !(s > 0.0) {
+            if s.is_nan() || s <= 0.0 {
                 return Err(Error::Model(format!(
                     "mesher: the refinement size at {c:?} is {s}: must be > 0 [m]"
                 )));

@@ -63,7 +63,7 @@ pub fn first_inverted(m: &Model, x: &[[f64; 3]]) -> Option<InvertedTet> {
         let six_v = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
             + a[2] * (b[0] * c[1] - b[1] * c[0]);
         let det_f = six_v / (6.0 * m.tet_volume[e]);
-        (!(det_f > 0.0)).then_some(InvertedTet { tet: e, det_f })
+        (det_f.is_nan() || det_f <= 0.0).then_some(InvertedTet { tet: e, det_f })
     })
 }
 
