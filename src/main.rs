@@ -9,6 +9,7 @@
 
 mod bench;
 mod commands;
+mod study_cmd;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -72,6 +73,41 @@ enum Command {
         #[arg(long, default_value = "1,2")]
         threads: String,
     },
+    /// Run a study (a base scene plus variations) case by case, in parallel, resumable;
+    /// then write its report.
+    Study {
+        /// The study config file.
+        config: PathBuf,
+        /// Study directory (default: the study's `dir`, else runs/<study name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Cases run at the same time (default: cores / threads-per-case).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Run only every n-th case, starting at case i (1-based): `--shard i/n`.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Worker threads of each case.
+        #[arg(long, default_value_t = 1)]
+        threads_per_case: usize,
+        /// Expand and validate every case, print them, run nothing.
+        #[arg(long)]
+        check: bool,
+        /// Run in a directory holding results of a different study config.
+        #[arg(long)]
+        force: bool,
+        /// Run failed cases again.
+        #[arg(long)]
+        retry_failed: bool,
+        /// Do not write the report after running.
+        #[arg(long)]
+        no_report: bool,
+    },
+    /// Build the report of a study directory (merging every finished case under it).
+    Report {
+        /// The study directory.
+        dir: PathBuf,
+    },
     /// List every law (built-in and from the config's plugins) with its parameters.
     Plugins {
         /// Also load the plugins named in this config.
@@ -107,6 +143,31 @@ fn main() -> ExitCode {
             warmup,
             threads,
         } => bench::bench(mesh, steps, warmup, &threads),
+        Command::Study {
+            config,
+            out,
+            jobs,
+            shard,
+            threads_per_case,
+            check,
+            force,
+            retry_failed,
+            no_report,
+        } => study_cmd::study(
+            study_cmd::StudyArgs {
+                config,
+                out,
+                jobs,
+                shard,
+                threads_per_case,
+                check,
+                force,
+                retry_failed,
+                no_report,
+            },
+            cli.quiet,
+        ),
+        Command::Report { dir } => study_cmd::report(&dir, cli.quiet),
         Command::Plugins { config } => commands::plugins(config.as_deref()),
     };
     match result {

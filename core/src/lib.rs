@@ -13,7 +13,8 @@
 //! * [`io`]: mesh formats (meshio-compatible) and VTU/PVD output;
 //! * [`geometry`]: shape generators and shape measures;
 //! * [`analysis`]: pure functions over results (fragments, statistics, breakage measures);
-//! * [`output`]: the run directory (resolved config, history CSV, summary JSON, snapshots).
+//! * [`output`]: the run directory (resolved config, history CSV, summary JSON, snapshots);
+//! * [`study`]: parameter sweeps and rotational loading as resumable parallel studies, and their report.
 //!
 //! Units are SI throughout (m, kg, s, Pa, N, J) unless a doc says otherwise.
 
@@ -28,5 +29,6 @@ pub mod model;
 pub mod output;
 pub mod scene;
 pub mod solver;
+pub mod study;
 
 pub use error::{Error, Result};

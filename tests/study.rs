@@ -1,0 +1,443 @@
+//! Studies: variation expansion, dotted-path errors, resume, shards, rotational geometry,
+//! and the report of a real 2-case study run by the `fdem` binary.
+
+mod common;
+
+use fdem_core::error::Error;
+use fdem_core::geometry::report::hemisphere_spiral;
+use fdem_core::study::rotational::{apply, cap_centre, rotational_cases, RotationalSpec};
+use fdem_core::study::runner::{read_done, CaseStatus};
+use fdem_core::study::{rotation_onto_z, run_study, shard_indices, Outcome, RunOptions, Study};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// A tiny box scene (one hex cell, 6 tets, CIEs everywhere) between platens, 40 steps.
+const BASE: &str = r#"
+[base]
+title = "tiny box"
+[base.grain]
+generator = { type = "box", min = [0, 0, 0], max = [1e-3, 1e-3, 1e-3], cells = [1, 1, 1] }
+[base.material]
+density = 2650.0
+[base.material.solid]
+type = "linear_elastic"
+youngs_modulus = 94.4e9
+poisson_ratio = 0.118
+[base.cohesive]
+region = "all"
+[base.cohesive.law]
+type = "bilinear"
+[base.contact.law]
+type = "penalty_coulomb"
+friction = 0.5
+[[base.tools]]
+name = "top"
+shape = { type = "platen", normal = [0, 0, -1] }
+motion = { type = "ramp", velocity = [0, 0, -0.2], ramp_time = 0.0 }
+[[base.tools]]
+name = "bottom"
+shape = { type = "platen", normal = [0, 0, 1] }
+motion = { type = "ramp", velocity = [0, 0, 0.2], ramp_time = 0.0 }
+[base.solver]
+end = { steps = 40 }
+[base.output]
+snapshots = false
+"#;
+
+fn load(text: &str, dir: &Path) -> Result<Study, Error> {
+    let file = dir.join("s.toml");
+    std::fs::write(&file, text).expect("temp file");
+    let mut s = Study::load(&file, &common::registry())?;
+    s.dir = dir.join("out");
+    Ok(s)
+}
+
+fn study(text: &str, dir: &Path) -> Study {
+    load(text, dir).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn scene_value(case_text: &str, path: &str) -> toml::Value {
+    let t: toml::Table = toml::from_str(case_text).expect("case text is TOML");
+    fdem_core::study::path::get(&t, path)
+        .unwrap_or_else(|| panic!("{path} missing"))
+        .clone()
+}
+
+#[test]
+fn product_and_list_axes_expand_to_the_expected_cases() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let text = format!(
+        r#"
+[[vary]]
+path = "material.density"
+values = [2000.0, 2650.0]
+[[vary]]
+set = [{{ "solver.safety_factor" = 0.5, "cohesive.law.g_nc" = 50.0 }},
+       {{ "solver.safety_factor" = 0.6, "cohesive.law.g_nc" = 60.0 }},
+       {{ "solver.safety_factor" = 0.7, "cohesive.law.g_nc" = 70.0 }}]
+{BASE}"#
+    );
+    let s = study(&text, tmp.path());
+    // A product of a 2-value axis and a 3-entry list axis: 2 x 3 cases, first axis slowest.
+    assert_eq!(s.cases.len(), 6);
+    for (k, c) in s.cases.iter().enumerate() {
+        assert_eq!(c.index, k);
+        let density = [2000.0, 2650.0][k / 3];
+        let sf = [0.5, 0.6, 0.7][k % 3];
+        assert_eq!(
+            scene_value(&c.scene_text, "material.density").as_float(),
+            Some(density)
+        );
+        assert_eq!(
+            scene_value(&c.scene_text, "solver.safety_factor").as_float(),
+            Some(sf)
+        );
+        // The list axis sets its parameters together.
+        assert_eq!(
+            scene_value(&c.scene_text, "cohesive.law.g_nc").as_float(),
+            Some(sf * 100.0)
+        );
+        assert_eq!(c.params.len(), 3);
+    }
+    let mut ids: Vec<&str> = s.cases.iter().map(|c| c.id.as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), 6, "case ids are unique");
+    // Stable: expanding again gives the same ids.
+    let again = study(&text, tmp.path());
+    assert!(s.cases.iter().zip(&again.cases).all(|(a, b)| a.id == b.id));
+    // No [[vary]]: the base is the one case.
+    assert_eq!(study(BASE, tmp.path()).cases.len(), 1);
+}
+
+#[test]
+fn bad_parameter_paths_name_the_study_file_the_case_and_the_path() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let cases = [
+        // An index past the end of `tools` (2 tools).
+        ("tools.5.shape.radius", "1e-4", "index 5 is past the end of `tools`"),
+        // A key into a number.
+        ("material.density.x", "1.0", "`material.density` is the value"),
+        // A field the scene does not have: rejected by the scene's own deserialization.
+        ("solver.no_such_field", "1.0", "no_such_field"),
+    ];
+    for (path, value, expected) in cases {
+        let text = format!("[[vary]]\npath = \"{path}\"\nvalues = [{value}]\n{BASE}");
+        let e = load(&text, tmp.path()).expect_err(path);
+        let msg = e.to_string();
+        match &e {
+            Error::Config { file, .. } => assert!(file.ends_with("s.toml"), "{msg}"),
+            other => panic!("expected a config error, got {other:?}"),
+        }
+        assert!(msg.contains(expected), "{path}: {msg}");
+        let last = path.rsplit('.').next().unwrap_or(path);
+        assert!(msg.contains(&format!("case [{last}=")), "names the case: {msg}");
+    }
+    // An empty value list is an empty study.
+    let text = format!("[[vary]]\npath = \"material.density\"\nvalues = []\n{BASE}");
+    let msg = load(&text, tmp.path()).expect_err("empty").to_string();
+    assert!(msg.contains("empty"), "{msg}");
+}
+
+fn three_cases(dir: &Path) -> Study {
+    let text = format!(
+        "[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2300.0, 2650.0]\n{BASE}"
+    );
+    study(&text, dir)
+}
+
+/// A run function that counts its calls and writes a marker file (no simulation).
+fn counting(counter: &AtomicUsize) -> impl Fn(&fdem_core::study::Case, &Path, &Path) -> fdem_core::Result<Outcome> + Sync + '_ {
+    move |_c, toml, dir| {
+        assert!(toml.exists(), "case.toml is written before the run");
+        counter.fetch_add(1, Ordering::SeqCst);
+        std::fs::write(dir.join("ran"), b"1").map_err(|e| Error::io(dir, e))?;
+        Ok(Outcome::Finished)
+    }
+}
+
+#[test]
+fn resume_runs_only_unfinished_cases() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let s = three_cases(tmp.path());
+    let n = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let opts = RunOptions { jobs: 2, ..Default::default() };
+    let r = run_study(&s, &opts, &counting(&n), &|_| {}, &stop).expect("run");
+    assert_eq!((r.ok, r.skipped, n.load(Ordering::SeqCst)), (3, 0, 3));
+    for c in &s.cases {
+        let m = read_done(&s.case_dir(c)).expect("done marker");
+        assert_eq!(m.status, CaseStatus::Ok);
+    }
+    // Everything done: nothing runs again.
+    let r = run_study(&s, &opts, &counting(&n), &|_| {}, &stop).expect("rerun");
+    assert_eq!((r.ok, r.skipped, n.load(Ordering::SeqCst)), (0, 3, 3));
+    // A case left half-written (its marker gone, a stale file inside) is emptied and rerun.
+    let d1 = s.case_dir(&s.cases[1]);
+    std::fs::remove_file(d1.join("done")).expect("rm done");
+    std::fs::write(d1.join("stale"), b"x").expect("stale");
+    let r = run_study(&s, &opts, &counting(&n), &|_| {}, &stop).expect("resume");
+    assert_eq!((r.ok, r.skipped, n.load(Ordering::SeqCst)), (1, 2, 4));
+    assert!(!d1.join("stale").exists(), "the half-written directory was cleared");
+    // A failing case is recorded with its message and the study goes on.
+    std::fs::remove_file(d1.join("done")).expect("rm done");
+    let fail = |c: &fdem_core::study::Case, _: &Path, _: &Path| -> fdem_core::Result<Outcome> {
+        Err(Error::Other(format!("diverged in {}", c.id)))
+    };
+    let r = run_study(&s, &opts, &fail, &|_| {}, &stop).expect("failing run");
+    assert_eq!((r.failed, r.skipped), (1, 2));
+    let m = read_done(&d1).expect("marker");
+    assert_eq!(m.status, CaseStatus::Failed);
+    assert!(m.message.unwrap_or_default().contains("diverged in"));
+}
+
+#[test]
+fn a_directory_of_another_study_is_refused_unless_forced() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let s = three_cases(tmp.path());
+    let n = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    run_study(&s, &RunOptions::default(), &counting(&n), &|_| {}, &stop).expect("run");
+    let other = {
+        let text = format!("[[vary]]\npath = \"material.density\"\nvalues = [2100.0]\n{BASE}");
+        study(&text, tmp.path())
+    };
+    let e = run_study(&other, &RunOptions::default(), &counting(&n), &|_| {}, &stop)
+        .expect_err("different fingerprint");
+    assert!(e.to_string().contains("different study config"), "{e}");
+    assert_eq!(n.load(Ordering::SeqCst), 3, "no case ran");
+    let forced = RunOptions { force: true, ..Default::default() };
+    run_study(&other, &forced, &counting(&n), &|_| {}, &stop).expect("forced");
+}
+
+#[test]
+fn shards_partition_the_cases_exactly() {
+    for n_cases in [1usize, 5, 10, 33] {
+        for n in 1..=4usize.min(n_cases) {
+            let mut all: Vec<usize> = (1..=n)
+                .flat_map(|i| shard_indices(n_cases, i, n).expect("shard"))
+                .collect();
+            // Each shard takes every n-th case: sizes differ by at most one.
+            let sizes: Vec<usize> = (1..=n).map(|i| shard_indices(n_cases, i, n).unwrap().len()).collect();
+            assert!(sizes.iter().max().unwrap() - sizes.iter().min().unwrap() <= 1);
+            all.sort();
+            assert_eq!(all, (0..n_cases).collect::<Vec<_>>(), "{n_cases} cases, {n} shards");
+        }
+    }
+    assert!(shard_indices(5, 0, 2).is_err());
+    assert!(shard_indices(5, 3, 2).is_err());
+    assert!(shard_indices(2, 3, 3).is_err(), "a shard with no case");
+    assert!(fdem_core::study::parse_shard("2/1").is_err());
+    assert_eq!(fdem_core::study::parse_shard("2/4").unwrap(), (2, 4));
+    // Two shards run separately finish every case exactly once.
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let s = three_cases(tmp.path());
+    let n = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    for i in 1..=2 {
+        let o = RunOptions { shard: Some((i, 2)), ..Default::default() };
+        run_study(&s, &o, &counting(&n), &|_| {}, &stop).expect("shard run");
+    }
+    assert_eq!(n.load(Ordering::SeqCst), 3);
+    assert!(s.cases.iter().all(|c| read_done(&s.case_dir(c)).is_some()));
+}
+
+fn angle_between_diameters(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let d = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).abs();
+    d.min(1.0).acos()
+}
+
+#[test]
+fn spiral_directions_are_spread_by_equal_spherical_angles() {
+    let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for n in [10usize, 30, 100, 300] {
+        let dirs = hemisphere_spiral(n, &id);
+        assert_eq!(dirs.len(), n);
+        for d in &dirs {
+            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            assert!((len - 1.0).abs() < 1e-14, "unit");
+            assert!(d[2] > 0.0, "on the hemisphere");
+        }
+        // Equal-area bands: the share of directions with z > t is the share of the
+        // hemisphere's area above t, 1 - t (Archimedes), to within one direction.
+        for t in [0.25, 0.5, 0.75] {
+            let above = dirs.iter().filter(|d| d[2] > t).count() as f64;
+            assert!((above / n as f64 - (1.0 - t)).abs() <= 1.0 / n as f64, "n {n}, t {t}");
+        }
+        // Separation of diameters. Closed form: n caps packed hexagonally on the
+        // hemisphere's 2 pi sr have spacing s = sqrt(4 pi / (sqrt(3) n)), and no set of n
+        // diameters can be farther apart (packing density <= pi/sqrt(12)); the spiral
+        // reaches at least 0.4 s (its worst pairs are near the equator, where a diameter's
+        // two ends meet), so no two directions are the same diameter.
+        let s = (4.0 * std::f64::consts::PI / (3f64.sqrt() * n as f64)).sqrt();
+        let mut min = f64::INFINITY;
+        for i in 0..n {
+            for j in i + 1..n {
+                min = min.min(angle_between_diameters(&dirs[i], &dirs[j]));
+            }
+        }
+        assert!(min >= 0.4 * s && min <= 1.05 * s, "n {n}: min {min}, s {s}");
+    }
+}
+
+#[test]
+fn the_rotation_maps_the_diameter_onto_z() {
+    let mut rng = fdem_core::geometry::rng::SplitMix64::new(3);
+    for _ in 0..200 {
+        let v = [rng.normal(), rng.normal(), rng.normal()];
+        let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        let u = v.map(|x| x / l);
+        let r = rotation_onto_z(&u);
+        let z = apply(&r, &u);
+        // The sign of a diameter is free: u or -u goes to +z. 1e-12 is ~10^4 ulp.
+        let s = z[2].signum();
+        assert!(z[0].abs() < 1e-12 && z[1].abs() < 1e-12 && (z[2] - s).abs() < 1e-12, "{z:?}");
+        // A proper rotation: R R^T = I, det R = 1.
+        for i in 0..3 {
+            for j in 0..3 {
+                let d: f64 = (0..3).map(|k| r[i][k] * r[j][k]).sum();
+                assert!((d - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
+            }
+        }
+        let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
+            - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+            + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+        assert!((det - 1.0).abs() < 1e-12);
+    }
+    // Exactly +z and -z.
+    assert_eq!(apply(&rotation_onto_z(&[0.0, 0.0, 1.0]), &[0.0, 0.0, 1.0]), [0.0, 0.0, 1.0]);
+    assert_eq!(apply(&rotation_onto_z(&[0.0, 0.0, -1.0]), &[0.0, 0.0, -1.0]), [0.0, 0.0, 1.0]);
+}
+
+#[test]
+fn rotational_cases_put_each_diameter_on_z_with_touching_caps() {
+    let surface = fdem_core::geometry::ellipsoid_surface([2.6e-3, 1.3e-3, 0.65e-3], 2).expect("surface");
+    let (mesh, _) = fdem_core::mesh::mesher::mesh_star_surface(
+        &surface,
+        [0.0; 3],
+        &fdem_core::mesh::mesher::MesherOptions::new(2.5e-4),
+    )
+    .expect("mesh");
+    let spec = RotationalSpec { directions: 8, ..Default::default() };
+    let cases = rotational_cases(&mesh, &spec).expect("cases");
+    assert_eq!(cases.len(), 8 + 3);
+    let surf = fdem_core::study::rotational::boundary_surface(&mesh).expect("surface");
+    for c in &cases {
+        let [top, bottom] = c.contacts;
+        // The chord between the contact vertices is parallel to z (to round-off of
+        // coordinates ~1e-3 m: 1e-12 relative).
+        assert!((top[0] - bottom[0]).abs() < 1e-15 && (top[1] - bottom[1]).abs() < 1e-15, "{}", c.label);
+        assert!(((top[2] - bottom[2]) - c.distance).abs() < 1e-12 * c.distance);
+        // The curvedness combination of PHYSICS.md section 8.
+        let k = ((c.curvedness[0].powi(2) + c.curvedness[1].powi(2)) / 2.0).sqrt();
+        assert!((k - c.k_com).abs() <= 1e-12 * k);
+        // Caps: no surface vertex inside, and touching (closest vertex on the sphere).
+        let pts: Vec<[f64; 3]> = surf
+            .points
+            .iter()
+            .map(|p| apply(&c.rotation, &[p[0] - c.centre[0], p[1] - c.centre[1], p[2] - c.centre[2]]))
+            .collect();
+        for (k, centre) in c.cap_centres.iter().enumerate() {
+            let gap = pts
+                .iter()
+                .map(|p| ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2) + (p[2] - centre[2]).powi(2)).sqrt() - c.cap_radius)
+                .fold(f64::INFINITY, f64::min);
+            assert!(gap.abs() < 1e-12, "{} cap {k}: gap {gap}", c.label);
+            assert_eq!(centre[2] > 0.0, k == 0, "tool 0 on top");
+        }
+    }
+    // The principal-S case of an ellipsoid: d is the short dimension, 0.65 mm (the mesh
+    // vertex on the axis is exact for the icosphere's polar vertices only: 2 % tolerance).
+    let s = cases.iter().find(|c| c.label == "principal-S").expect("principal-S");
+    assert!((s.distance - 0.65e-3).abs() < 0.02 * 0.65e-3, "{}", s.distance);
+    // A cap placed by cap_centre on a flat patch below the vertex touches at the vertex.
+    let c = cap_centre(&[[0.0, 0.0, 0.0], [1e-4, 0.0, -1e-5]], &[0.0, 0.0, 0.0], 2e-4, true);
+    assert_eq!(c, [0.0, 0.0, 2e-4]);
+}
+
+#[test]
+fn the_report_of_a_two_case_study_holds_the_cases_values() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let text = format!("[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2650.0]\n{BASE}");
+    let file = tmp.path().join("two.toml");
+    std::fs::write(&file, text).expect("write");
+    let out = tmp.path().join("out");
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .args(["--quiet", "study"])
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .args(["--jobs", "2"])
+        .status()
+        .expect("fdem study");
+    assert!(st.success());
+    let csv = std::fs::read_to_string(out.join("cases.csv")).expect("cases.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    for col in fdem_core::study::report::CSV_COLUMNS {
+        assert!(header.contains(&col), "column {col}");
+    }
+    assert!(header.contains(&"material.density"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2);
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    for r in &rows {
+        let id = r[col("id")];
+        let s: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join("cases").join(id).join("summary.json")).expect("summary"),
+        )
+        .expect("json");
+        // Written in shortest round-trip form: equal to the bit.
+        for (c, k) in [
+            ("F_max [N]", "f_max"),
+            ("sigma_f [Pa]", "sigma_f"),
+            ("d [m]", "loading_distance"),
+            ("max_stored_elastic [J]", "max_stored_elastic"),
+            ("travel_at_F_max [m]", "travel_at_f_max"),
+        ] {
+            let v: f64 = r[col(c)].parse().unwrap_or_else(|_| panic!("{c} = {}", r[col(c)]));
+            assert_eq!(v, s[k].as_f64().expect(k), "{id}: {c}");
+        }
+        assert_eq!(r[col("failed_cies")].parse::<f64>().unwrap(), s["failures"]["failed"].as_f64().unwrap());
+        assert_eq!(r[col("status")], "ok");
+        // No fragment analysis in these runs: shown as n/a.
+        if s.get("fragments").is_none() {
+            assert_eq!(r[col("pattern")], "n/a");
+        }
+    }
+    assert_ne!(rows[0][col("material.density")], rows[1][col("material.density")]);
+    let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(md.contains("## Breakage criteria compared") && md.contains("2 finished cases"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json")).expect("json");
+    assert_eq!(json["cases"].as_array().map(|a| a.len()), Some(2));
+    assert!(out.join("charts/force_travel.svg").exists());
+    // Running again skips both cases (their `done` markers are unchanged).
+    let m0 = std::fs::metadata(out.join("cases").join(rows[0][col("id")]).join("done")).unwrap().modified().unwrap();
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .args(["--quiet", "study"])
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .expect("fdem study again");
+    assert!(st.success());
+    let m1 = std::fs::metadata(out.join("cases").join(rows[0][col("id")]).join("done")).unwrap().modified().unwrap();
+    assert_eq!(m0, m1);
+}
+
+#[test]
+fn every_shipped_study_config_expands_and_validates() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/studies");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).expect("configs/studies") {
+        let p = e.expect("entry").path();
+        if p.extension().and_then(|x| x.to_str()) != Some("toml") {
+            continue;
+        }
+        let s = Study::load(&p, &common::registry()).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert!(!s.cases.is_empty());
+        n += 1;
+    }
+    assert!(n >= 5, "mesh_sensitivity, sphere_indenters, ellipsoid_rotational, grain_rotational, quickstart");
+}
