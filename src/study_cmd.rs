@@ -67,7 +67,9 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
         let _ = ctrlc::set_handler(move || {
             if presses.fetch_add(1, Ordering::SeqCst) == 0 {
                 flag.store(true, Ordering::SeqCst);
-                eprintln!("\nfdem study: stopping after the running cases (Ctrl-C again to quit now)");
+                eprintln!(
+                    "\nfdem study: stopping after the running cases (Ctrl-C again to quit now)"
+                );
             } else {
                 std::process::exit(130);
             }
@@ -113,7 +115,10 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
                     marker.message.clone().unwrap_or_default()
                 ));
             } else if !quiet {
-                bar.println(format!("case {} done in {:.1} s", case.id, marker.wall_seconds));
+                bar.println(format!(
+                    "case {} done in {:.1} s",
+                    case.id, marker.wall_seconds
+                ));
             }
             bar.set_message(format!("{} failed", failed.load(Ordering::Relaxed)));
         }

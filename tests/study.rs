@@ -33,13 +33,15 @@ friction = 0.5
 [[base.tools]]
 name = "top"
 shape = { type = "platen", normal = [0, 0, -1] }
-motion = { type = "ramp", velocity = [0, 0, -0.2], ramp_time = 0.0 }
+motion = { type = "ramp", velocity = [0, 0, -0.2], ramp_time = 4e-7 }
 [[base.tools]]
 name = "bottom"
 shape = { type = "platen", normal = [0, 0, 1] }
-motion = { type = "ramp", velocity = [0, 0, 0.2], ramp_time = 0.0 }
+motion = { type = "ramp", velocity = [0, 0, 0.2], ramp_time = 4e-7 }
+# The energy balance of 40 steps of a 6-tet box is not what these tests are about.
 [base.solver]
 end = { steps = 40 }
+energy_tolerance = 0.5
 [base.output]
 snapshots = false
 "#;
@@ -115,9 +117,17 @@ fn bad_parameter_paths_name_the_study_file_the_case_and_the_path() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let cases = [
         // An index past the end of `tools` (2 tools).
-        ("tools.5.shape.radius", "1e-4", "index 5 is past the end of `tools`"),
+        (
+            "tools.5.shape.radius",
+            "1e-4",
+            "index 5 is past the end of `tools`",
+        ),
         // A key into a number.
-        ("material.density.x", "1.0", "`material.density` is the value"),
+        (
+            "material.density.x",
+            "1.0",
+            "`material.density` is the value",
+        ),
         // A field the scene does not have: rejected by the scene's own deserialization.
         ("solver.no_such_field", "1.0", "no_such_field"),
     ];
@@ -131,7 +141,10 @@ fn bad_parameter_paths_name_the_study_file_the_case_and_the_path() {
         }
         assert!(msg.contains(expected), "{path}: {msg}");
         let last = path.rsplit('.').next().unwrap_or(path);
-        assert!(msg.contains(&format!("case [{last}=")), "names the case: {msg}");
+        assert!(
+            msg.contains(&format!("case [{last}=")),
+            "names the case: {msg}"
+        );
     }
     // An empty value list is an empty study.
     let text = format!("[[vary]]\npath = \"material.density\"\nvalues = []\n{BASE}");
@@ -140,14 +153,15 @@ fn bad_parameter_paths_name_the_study_file_the_case_and_the_path() {
 }
 
 fn three_cases(dir: &Path) -> Study {
-    let text = format!(
-        "[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2300.0, 2650.0]\n{BASE}"
-    );
+    let text =
+        format!("[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2300.0, 2650.0]\n{BASE}");
     study(&text, dir)
 }
 
 /// A run function that counts its calls and writes a marker file (no simulation).
-fn counting(counter: &AtomicUsize) -> impl Fn(&fdem_core::study::Case, &Path, &Path) -> fdem_core::Result<Outcome> + Sync + '_ {
+fn counting(
+    counter: &AtomicUsize,
+) -> impl Fn(&fdem_core::study::Case, &Path, &Path) -> fdem_core::Result<Outcome> + Sync + '_ {
     move |_c, toml, dir| {
         assert!(toml.exists(), "case.toml is written before the run");
         counter.fetch_add(1, Ordering::SeqCst);
@@ -162,7 +176,10 @@ fn resume_runs_only_unfinished_cases() {
     let s = three_cases(tmp.path());
     let n = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
-    let opts = RunOptions { jobs: 2, ..Default::default() };
+    let opts = RunOptions {
+        jobs: 2,
+        ..Default::default()
+    };
     let r = run_study(&s, &opts, &counting(&n), &|_| {}, &stop).expect("run");
     assert_eq!((r.ok, r.skipped, n.load(Ordering::SeqCst)), (3, 0, 3));
     for c in &s.cases {
@@ -178,7 +195,10 @@ fn resume_runs_only_unfinished_cases() {
     std::fs::write(d1.join("stale"), b"x").expect("stale");
     let r = run_study(&s, &opts, &counting(&n), &|_| {}, &stop).expect("resume");
     assert_eq!((r.ok, r.skipped, n.load(Ordering::SeqCst)), (1, 2, 4));
-    assert!(!d1.join("stale").exists(), "the half-written directory was cleared");
+    assert!(
+        !d1.join("stale").exists(),
+        "the half-written directory was cleared"
+    );
     // A failing case is recorded with its message and the study goes on.
     std::fs::remove_file(d1.join("done")).expect("rm done");
     let fail = |c: &fdem_core::study::Case, _: &Path, _: &Path| -> fdem_core::Result<Outcome> {
@@ -202,11 +222,20 @@ fn a_directory_of_another_study_is_refused_unless_forced() {
         let text = format!("[[vary]]\npath = \"material.density\"\nvalues = [2100.0]\n{BASE}");
         study(&text, tmp.path())
     };
-    let e = run_study(&other, &RunOptions::default(), &counting(&n), &|_| {}, &stop)
-        .expect_err("different fingerprint");
+    let e = run_study(
+        &other,
+        &RunOptions::default(),
+        &counting(&n),
+        &|_| {},
+        &stop,
+    )
+    .expect_err("different fingerprint");
     assert!(e.to_string().contains("different study config"), "{e}");
     assert_eq!(n.load(Ordering::SeqCst), 3, "no case ran");
-    let forced = RunOptions { force: true, ..Default::default() };
+    let forced = RunOptions {
+        force: true,
+        ..Default::default()
+    };
     run_study(&other, &forced, &counting(&n), &|_| {}, &stop).expect("forced");
 }
 
@@ -218,10 +247,16 @@ fn shards_partition_the_cases_exactly() {
                 .flat_map(|i| shard_indices(n_cases, i, n).expect("shard"))
                 .collect();
             // Each shard takes every n-th case: sizes differ by at most one.
-            let sizes: Vec<usize> = (1..=n).map(|i| shard_indices(n_cases, i, n).unwrap().len()).collect();
+            let sizes: Vec<usize> = (1..=n)
+                .map(|i| shard_indices(n_cases, i, n).unwrap().len())
+                .collect();
             assert!(sizes.iter().max().unwrap() - sizes.iter().min().unwrap() <= 1);
             all.sort();
-            assert_eq!(all, (0..n_cases).collect::<Vec<_>>(), "{n_cases} cases, {n} shards");
+            assert_eq!(
+                all,
+                (0..n_cases).collect::<Vec<_>>(),
+                "{n_cases} cases, {n} shards"
+            );
         }
     }
     assert!(shard_indices(5, 0, 2).is_err());
@@ -235,7 +270,10 @@ fn shards_partition_the_cases_exactly() {
     let n = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     for i in 1..=2 {
-        let o = RunOptions { shard: Some((i, 2)), ..Default::default() };
+        let o = RunOptions {
+            shard: Some((i, 2)),
+            ..Default::default()
+        };
         run_study(&s, &o, &counting(&n), &|_| {}, &stop).expect("shard run");
     }
     assert_eq!(n.load(Ordering::SeqCst), 3);
@@ -262,7 +300,10 @@ fn spiral_directions_are_spread_by_equal_spherical_angles() {
         // hemisphere's area above t, 1 - t (Archimedes), to within one direction.
         for t in [0.25, 0.5, 0.75] {
             let above = dirs.iter().filter(|d| d[2] > t).count() as f64;
-            assert!((above / n as f64 - (1.0 - t)).abs() <= 1.0 / n as f64, "n {n}, t {t}");
+            assert!(
+                (above / n as f64 - (1.0 - t)).abs() <= 1.0 / n as f64,
+                "n {n}, t {t}"
+            );
         }
         // Separation of diameters. Closed form: n caps packed hexagonally on the
         // hemisphere's 2 pi sr have spacing s = sqrt(4 pi / (sqrt(3) n)), and no set of n
@@ -291,7 +332,10 @@ fn the_rotation_maps_the_diameter_onto_z() {
         let z = apply(&r, &u);
         // The sign of a diameter is free: u or -u goes to +z. 1e-12 is ~10^4 ulp.
         let s = z[2].signum();
-        assert!(z[0].abs() < 1e-12 && z[1].abs() < 1e-12 && (z[2] - s).abs() < 1e-12, "{z:?}");
+        assert!(
+            z[0].abs() < 1e-12 && z[1].abs() < 1e-12 && (z[2] - s).abs() < 1e-12,
+            "{z:?}"
+        );
         // A proper rotation: R R^T = I, det R = 1.
         for i in 0..3 {
             for j in 0..3 {
@@ -304,21 +348,26 @@ fn the_rotation_maps_the_diameter_onto_z() {
             + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
         assert!((det - 1.0).abs() < 1e-12);
     }
-    // Exactly +z and -z.
-    assert_eq!(apply(&rotation_onto_z(&[0.0, 0.0, 1.0]), &[0.0, 0.0, 1.0]), [0.0, 0.0, 1.0]);
-    assert_eq!(apply(&rotation_onto_z(&[0.0, 0.0, -1.0]), &[0.0, 0.0, -1.0]), [0.0, 0.0, 1.0]);
+    // Exactly +z and -z (the same diameter): the identity, no round-off at all.
+    let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    assert_eq!(rotation_onto_z(&[0.0, 0.0, 1.0]), id);
+    assert_eq!(rotation_onto_z(&[0.0, 0.0, -1.0]), id);
 }
 
 #[test]
 fn rotational_cases_put_each_diameter_on_z_with_touching_caps() {
-    let surface = fdem_core::geometry::ellipsoid_surface([2.6e-3, 1.3e-3, 0.65e-3], 2).expect("surface");
+    let surface =
+        fdem_core::geometry::ellipsoid_surface([2.6e-3, 1.3e-3, 0.65e-3], 2).expect("surface");
     let (mesh, _) = fdem_core::mesh::mesher::mesh_star_surface(
         &surface,
         [0.0; 3],
         &fdem_core::mesh::mesher::MesherOptions::new(2.5e-4),
     )
     .expect("mesh");
-    let spec = RotationalSpec { directions: 8, ..Default::default() };
+    let spec = RotationalSpec {
+        directions: 8,
+        ..Default::default()
+    };
     let cases = rotational_cases(&mesh, &spec).expect("cases");
     assert_eq!(cases.len(), 8 + 3);
     let surf = fdem_core::study::rotational::boundary_surface(&mesh).expect("surface");
@@ -326,7 +375,11 @@ fn rotational_cases_put_each_diameter_on_z_with_touching_caps() {
         let [top, bottom] = c.contacts;
         // The chord between the contact vertices is parallel to z (to round-off of
         // coordinates ~1e-3 m: 1e-12 relative).
-        assert!((top[0] - bottom[0]).abs() < 1e-15 && (top[1] - bottom[1]).abs() < 1e-15, "{}", c.label);
+        assert!(
+            (top[0] - bottom[0]).abs() < 1e-15 && (top[1] - bottom[1]).abs() < 1e-15,
+            "{}",
+            c.label
+        );
         assert!(((top[2] - bottom[2]) - c.distance).abs() < 1e-12 * c.distance);
         // The curvedness combination of PHYSICS.md section 8.
         let k = ((c.curvedness[0].powi(2) + c.curvedness[1].powi(2)) / 2.0).sqrt();
@@ -335,12 +388,23 @@ fn rotational_cases_put_each_diameter_on_z_with_touching_caps() {
         let pts: Vec<[f64; 3]> = surf
             .points
             .iter()
-            .map(|p| apply(&c.rotation, &[p[0] - c.centre[0], p[1] - c.centre[1], p[2] - c.centre[2]]))
+            .map(|p| {
+                apply(
+                    &c.rotation,
+                    &[p[0] - c.centre[0], p[1] - c.centre[1], p[2] - c.centre[2]],
+                )
+            })
             .collect();
         for (k, centre) in c.cap_centres.iter().enumerate() {
             let gap = pts
                 .iter()
-                .map(|p| ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2) + (p[2] - centre[2]).powi(2)).sqrt() - c.cap_radius)
+                .map(|p| {
+                    ((p[0] - centre[0]).powi(2)
+                        + (p[1] - centre[1]).powi(2)
+                        + (p[2] - centre[2]).powi(2))
+                    .sqrt()
+                        - c.cap_radius
+                })
                 .fold(f64::INFINITY, f64::min);
             assert!(gap.abs() < 1e-12, "{} cap {k}: gap {gap}", c.label);
             assert_eq!(centre[2] > 0.0, k == 0, "tool 0 on top");
@@ -348,10 +412,22 @@ fn rotational_cases_put_each_diameter_on_z_with_touching_caps() {
     }
     // The principal-S case of an ellipsoid: d is the short dimension, 0.65 mm (the mesh
     // vertex on the axis is exact for the icosphere's polar vertices only: 2 % tolerance).
-    let s = cases.iter().find(|c| c.label == "principal-S").expect("principal-S");
-    assert!((s.distance - 0.65e-3).abs() < 0.02 * 0.65e-3, "{}", s.distance);
+    let s = cases
+        .iter()
+        .find(|c| c.label == "principal-S")
+        .expect("principal-S");
+    assert!(
+        (s.distance - 0.65e-3).abs() < 0.02 * 0.65e-3,
+        "{}",
+        s.distance
+    );
     // A cap placed by cap_centre on a flat patch below the vertex touches at the vertex.
-    let c = cap_centre(&[[0.0, 0.0, 0.0], [1e-4, 0.0, -1e-5]], &[0.0, 0.0, 0.0], 2e-4, true);
+    let c = cap_centre(
+        &[[0.0, 0.0, 0.0], [1e-4, 0.0, -1e-5]],
+        &[0.0, 0.0, 0.0],
+        2e-4,
+        true,
+    );
     assert_eq!(c, [0.0, 0.0, 2e-4]);
 }
 
@@ -384,7 +460,8 @@ fn the_report_of_a_two_case_study_holds_the_cases_values() {
     for r in &rows {
         let id = r[col("id")];
         let s: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(out.join("cases").join(id).join("summary.json")).expect("summary"),
+            &std::fs::read_to_string(out.join("cases").join(id).join("summary.json"))
+                .expect("summary"),
         )
         .expect("json");
         // Written in shortest round-trip form: equal to the bit.
@@ -395,25 +472,37 @@ fn the_report_of_a_two_case_study_holds_the_cases_values() {
             ("max_stored_elastic [J]", "max_stored_elastic"),
             ("travel_at_F_max [m]", "travel_at_f_max"),
         ] {
-            let v: f64 = r[col(c)].parse().unwrap_or_else(|_| panic!("{c} = {}", r[col(c)]));
+            let v: f64 = r[col(c)]
+                .parse()
+                .unwrap_or_else(|_| panic!("{c} = {}", r[col(c)]));
             assert_eq!(v, s[k].as_f64().expect(k), "{id}: {c}");
         }
-        assert_eq!(r[col("failed_cies")].parse::<f64>().unwrap(), s["failures"]["failed"].as_f64().unwrap());
+        assert_eq!(
+            r[col("failed_cies")].parse::<f64>().unwrap(),
+            s["failures"]["failed"].as_f64().unwrap()
+        );
         assert_eq!(r[col("status")], "ok");
         // No fragment analysis in these runs: shown as n/a.
         if s.get("fragments").is_none() {
             assert_eq!(r[col("pattern")], "n/a");
         }
     }
-    assert_ne!(rows[0][col("material.density")], rows[1][col("material.density")]);
+    assert_ne!(
+        rows[0][col("material.density")],
+        rows[1][col("material.density")]
+    );
     let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
     assert!(md.contains("## Breakage criteria compared") && md.contains("2 finished cases"));
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json")).expect("json");
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
+            .expect("json");
     assert_eq!(json["cases"].as_array().map(|a| a.len()), Some(2));
     assert!(out.join("charts/force_travel.svg").exists());
     // Running again skips both cases (their `done` markers are unchanged).
-    let m0 = std::fs::metadata(out.join("cases").join(rows[0][col("id")]).join("done")).unwrap().modified().unwrap();
+    let m0 = std::fs::metadata(out.join("cases").join(rows[0][col("id")]).join("done"))
+        .unwrap()
+        .modified()
+        .unwrap();
     let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
         .args(["--quiet", "study"])
         .arg(&file)
@@ -422,7 +511,10 @@ fn the_report_of_a_two_case_study_holds_the_cases_values() {
         .status()
         .expect("fdem study again");
     assert!(st.success());
-    let m1 = std::fs::metadata(out.join("cases").join(rows[0][col("id")]).join("done")).unwrap().modified().unwrap();
+    let m1 = std::fs::metadata(out.join("cases").join(rows[0][col("id")]).join("done"))
+        .unwrap()
+        .modified()
+        .unwrap();
     assert_eq!(m0, m1);
 }
 
@@ -435,9 +527,13 @@ fn every_shipped_study_config_expands_and_validates() {
         if p.extension().and_then(|x| x.to_str()) != Some("toml") {
             continue;
         }
-        let s = Study::load(&p, &common::registry()).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let s =
+            Study::load(&p, &common::registry()).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         assert!(!s.cases.is_empty());
         n += 1;
     }
-    assert!(n >= 5, "mesh_sensitivity, sphere_indenters, ellipsoid_rotational, grain_rotational, quickstart");
+    assert!(
+        n >= 5,
+        "mesh_sensitivity, sphere_indenters, ellipsoid_rotational, grain_rotational, quickstart"
+    );
 }

@@ -282,9 +282,8 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
     let info: CaseInfo = std::fs::read_to_string(&info_path)
         .map_err(|e| Error::io(&info_path, e))
         .and_then(|t| {
-            serde_json::from_str(&t).map_err(|e| {
-                Error::Other(format!("{}: not a case.json: {e}", info_path.display()))
-            })
+            serde_json::from_str(&t)
+                .map_err(|e| Error::Other(format!("{}: not a case.json: {e}", info_path.display())))
         })?;
     let mut row = CaseRow {
         index: info.index,
@@ -320,7 +319,10 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
     if let Some(s) = &summary {
-        row.stop_reason = s.get("stop_reason").and_then(Json::as_str).map(str::to_string);
+        row.stop_reason = s
+            .get("stop_reason")
+            .and_then(Json::as_str)
+            .map(str::to_string);
         row.steps = f(s, "steps");
         row.wall_seconds = f(s, "wall_seconds").or(row.wall_seconds);
         row.d = f(s, "loading_distance");
@@ -331,7 +333,8 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
         row.volume = s.get("model").and_then(|m| f(m, "volume"));
         if let Some(fl) = s.get("failures") {
             row.failed_cies = f(fl, "failed");
-            if let (Some(t), Some(sh), Some(m)) = (f(fl, "tension"), f(fl, "shear"), f(fl, "mixed")) {
+            if let (Some(t), Some(sh), Some(m)) = (f(fl, "tension"), f(fl, "shear"), f(fl, "mixed"))
+            {
                 row.failure_shares = Some([t, sh, m]);
             }
         }
@@ -457,7 +460,10 @@ const QUANTITIES: [(&str, &str, Getter); 7] = [
 ];
 
 fn values(rows: &[&CaseRow], g: Getter) -> Vec<f64> {
-    rows.iter().filter_map(|r| g(r)).filter(|v| v.is_finite()).collect()
+    rows.iter()
+        .filter_map(|r| g(r))
+        .filter(|v| v.is_finite())
+        .collect()
 }
 
 fn pairs(rows: &[&CaseRow], x: Getter, y: Getter) -> (Vec<f64>, Vec<f64>) {
@@ -479,12 +485,16 @@ pub fn study_stats(rows: &[CaseRow]) -> StudyStats {
         ("sigma_f_vs_d", |r| r.d, |r| r.sigma_f),
         ("sigma_f_vs_k_com", |r| r.k_com, |r| r.sigma_f),
         ("sigma_f_vs_r_star", |r| r.r_star, |r| r.sigma_f),
-        ("input_energy_vs_r_star", |r| r.r_star, |r| {
-            r.at_breakage.map(|e| e.e_w)
-        }),
-        ("input_energy_density_vs_r_star", |r| r.r_star, |r| {
-            Some(r.at_breakage?.e_w / r.volume?)
-        }),
+        (
+            "input_energy_vs_r_star",
+            |r| r.r_star,
+            |r| r.at_breakage.map(|e| e.e_w),
+        ),
+        (
+            "input_energy_density_vs_r_star",
+            |r| r.r_star,
+            |r| Some(r.at_breakage?.e_w / r.volume?),
+        ),
     ];
     for (name, x, y) in laws {
         let (xs, ys) = pairs(&ok, x, y);
@@ -492,10 +502,17 @@ pub fn study_stats(rows: &[CaseRow]) -> StudyStats {
     }
     let mut energy_ratios = BTreeMap::new();
     for (when, g) in [
-        ("at_breakage", (|r: &CaseRow| r.at_breakage) as fn(&CaseRow) -> Option<EnergySet>),
+        (
+            "at_breakage",
+            (|r: &CaseRow| r.at_breakage) as fn(&CaseRow) -> Option<EnergySet>,
+        ),
         ("end", |r: &CaseRow| r.at_end),
     ] {
-        let sets: Vec<EnergySet> = ok.iter().filter_map(|r| g(r)).filter(|e| e.e_w > 0.0).collect();
+        let sets: Vec<EnergySet> = ok
+            .iter()
+            .filter_map(|r| g(r))
+            .filter(|e| e.e_w > 0.0)
+            .collect();
         for (name, k) in [("E_E/E_W", 3), ("E_D/E_W", 4), ("E_F/E_W", 5)] {
             let v: Vec<f64> = sets.iter().map(|e| e.values()[k] / e.e_w).collect();
             energy_ratios.insert(format!("{name} {when}"), mean(&v).ok());
@@ -655,7 +672,11 @@ pub fn cases_csv(rows: &[CaseRow]) -> String {
     let _ = writeln!(
         out,
         "{}",
-        header.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(",")
+        header
+            .iter()
+            .map(|h| csv_field(h))
+            .collect::<Vec<_>>()
+            .join(",")
     );
     for r in rows {
         let line: Vec<String> = csv_row(r, &params).iter().map(|s| csv_field(s)).collect();
@@ -692,6 +713,16 @@ pub fn write_report(dir: &Path) -> Result<Report> {
     Ok(report)
 }
 
+/// A log-log scatter chart of two case quantities.
+struct Scatter {
+    stem: &'static str,
+    title: &'static str,
+    x_label: &'static str,
+    y_label: &'static str,
+    x: Getter,
+    y: Getter,
+}
+
 /// A chart written (its file stem under `charts/`) or why not.
 type ChartResult = (String, String, std::result::Result<PathBuf, String>);
 
@@ -718,7 +749,11 @@ fn write_charts(dir: &Path, rep: &Report) -> Vec<ChartResult> {
     } else {
         (0..8).map(|k| k * (n - 1) / 7).collect()
     };
-    let mut c = Chart::new("Force against tool approach", "tool approach δ [mm]", "force F [N]");
+    let mut c = Chart::new(
+        "Force against tool approach",
+        "tool approach δ [mm]",
+        "force F [N]",
+    );
     for &k in &pick {
         let r = with_curves[k];
         let x: Vec<f64> = r.curve.iter().map(|p| p.0 * 1e3).collect();
@@ -737,7 +772,11 @@ fn write_charts(dir: &Path, rep: &Report) -> Vec<ChartResult> {
         .copied()
         .filter(|r| r.sigma_f.is_some())
         .collect();
-    by_sigma.sort_by(|a, b| a.sigma_f.partial_cmp(&b.sigma_f).unwrap_or(std::cmp::Ordering::Equal));
+    by_sigma.sort_by(|a, b| {
+        a.sigma_f
+            .partial_cmp(&b.sigma_f)
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     if let Some(r) = by_sigma.get(by_sigma.len() / 2) {
         let x: Vec<f64> = r.energy_curve.iter().map(|p| p.0 * 1e3).collect();
         let mut c = Chart::new(
@@ -745,13 +784,19 @@ fn write_charts(dir: &Path, rep: &Report) -> Vec<ChartResult> {
             "tool approach δ [mm]",
             "energy [J]",
         );
-        for (k, name) in ["E_W", "E_K", "E_S", "E_E", "E_D", "E_F"].iter().enumerate() {
+        for (k, name) in ["E_W", "E_K", "E_S", "E_E", "E_D", "E_F"]
+            .iter()
+            .enumerate()
+        {
             let y: Vec<f64> = r.energy_curve.iter().map(|p| p.1.values()[k]).collect();
             c = c.series(name, &x, &y, Style::Line);
         }
         put(
             "energy_evolution",
-            &format!("Energy evolution of case `{}` ({}), the case of median σ_f.", r.id, r.label),
+            &format!(
+                "Energy evolution of case `{}` ({}), the case of median σ_f.",
+                r.id, r.label
+            ),
             Ok(c),
         );
     }
@@ -760,7 +805,11 @@ fn write_charts(dir: &Path, rep: &Report) -> Vec<ChartResult> {
     put(
         "sigma_f_cumulative",
         "Cumulative distribution of the breakage stress.",
-        Chart::cumulative("Breakage stress: cumulative distribution", "σ_f [MPa]", &[("σ_f", &sig_mpa)]),
+        Chart::cumulative(
+            "Breakage stress: cumulative distribution",
+            "σ_f [MPa]",
+            &[("σ_f", &sig_mpa)],
+        ),
     );
     put(
         "sigma_f_weibull",
@@ -769,42 +818,102 @@ fn write_charts(dir: &Path, rep: &Report) -> Vec<ChartResult> {
     );
     let energy_groups: Vec<(&str, Vec<f64>)> = QUANTITIES[1..]
         .iter()
-        .map(|(n, _, g)| (*n, values(&ok, *g).into_iter().map(|v| v * 1e6).collect::<Vec<f64>>()))
+        .map(|(n, _, g)| {
+            (
+                *n,
+                values(&ok, *g)
+                    .into_iter()
+                    .map(|v| v * 1e6)
+                    .collect::<Vec<f64>>(),
+            )
+        })
         .filter(|(_, v)| v.len() >= 2 && v.iter().all(|x| *x > 0.0))
         .collect();
-    let groups: Vec<(&str, &[f64])> = energy_groups.iter().map(|(n, v)| (*n, v.as_slice())).collect();
+    let groups: Vec<(&str, &[f64])> = energy_groups
+        .iter()
+        .map(|(n, v)| (*n, v.as_slice()))
+        .collect();
     put(
         "energies_cumulative",
         "Cumulative distributions of the energies (groups with a non-positive value are left out).",
-        Chart::cumulative("Energies: cumulative distributions", "energy [µJ]", &groups).map(|c| c.log_x()),
+        Chart::cumulative("Energies: cumulative distributions", "energy [µJ]", &groups)
+            .map(|c| c.log_x()),
     );
     put(
         "energies_weibull",
         "Weibull plots of the energies, with fitted modulus, scale and R².",
         Chart::weibull("Energies: Weibull plots", "energy [µJ]", &groups),
     );
-    let scatter = |title: &str, xl: &str, yl: &str, xs: &[f64], ys: &[f64], fit: Option<&PowerLawFit>| {
-        let mut c = Chart::new(title, xl, yl).log_x().log_y().series("cases", xs, ys, Style::Markers);
-        if let Some(f) = fit {
-            c = c.power_law_fit(
-                &format!("fit: y = {:.3e} x^{:.3}, R² = {:.3}", f.a, f.b, f.r_squared),
-                f,
-            );
-        }
-        c
-    };
+    let scatter =
+        |title: &str, xl: &str, yl: &str, xs: &[f64], ys: &[f64], fit: Option<&PowerLawFit>| {
+            let mut c =
+                Chart::new(title, xl, yl)
+                    .log_x()
+                    .log_y()
+                    .series("cases", xs, ys, Style::Markers);
+            if let Some(f) = fit {
+                c = c.power_law_fit(
+                    &format!("fit: y = {:.3e} x^{:.3}, R² = {:.3}", f.a, f.b, f.r_squared),
+                    f,
+                );
+            }
+            c
+        };
     let fit_of = |name: &str| match rep.stats.power_laws.get(name) {
         Some(Fitted::Fit(f)) => Some(*f),
         _ => None,
     };
-    let xy: [(&str, &str, &str, &str, Getter, Getter, f64, f64); 5] = [
-        ("sigma_f_vs_d", "Breakage stress against loading distance", "d [m]", "σ_f [Pa]", |r| r.d, |r| r.sigma_f, 1.0, 1.0),
-        ("sigma_f_vs_k_com", "Breakage stress against combined curvedness", "k_com [1/m]", "σ_f [Pa]", |r| r.k_com, |r| r.sigma_f, 1.0, 1.0),
-        ("sigma_f_vs_r_star", "Breakage stress against relative contact radius", "R* [m]", "σ_f [Pa]", |r| r.r_star, |r| r.sigma_f, 1.0, 1.0),
-        ("input_energy_vs_r_star", "Input energy at breakage against R*", "R* [m]", "E_W at breakage [J]", |r| r.r_star, |r| r.at_breakage.map(|e| e.e_w), 1.0, 1.0),
-        ("input_energy_density_vs_r_star", "Input energy per unit volume against R*", "R* [m]", "E_W / V [J/m³]", |r| r.r_star, |r| Some(r.at_breakage?.e_w / r.volume?), 1.0, 1.0),
+    let xy: [Scatter; 5] = [
+        Scatter {
+            stem: "sigma_f_vs_d",
+            title: "Breakage stress against loading distance",
+            x_label: "d [m]",
+            y_label: "σ_f [Pa]",
+            x: |r| r.d,
+            y: |r| r.sigma_f,
+        },
+        Scatter {
+            stem: "sigma_f_vs_k_com",
+            title: "Breakage stress against combined curvedness",
+            x_label: "k_com [1/m]",
+            y_label: "σ_f [Pa]",
+            x: |r| r.k_com,
+            y: |r| r.sigma_f,
+        },
+        Scatter {
+            stem: "sigma_f_vs_r_star",
+            title: "Breakage stress against relative contact radius",
+            x_label: "R* [m]",
+            y_label: "σ_f [Pa]",
+            x: |r| r.r_star,
+            y: |r| r.sigma_f,
+        },
+        Scatter {
+            stem: "input_energy_vs_r_star",
+            title: "Input energy at breakage against R*",
+            x_label: "R* [m]",
+            y_label: "E_W at breakage [J]",
+            x: |r| r.r_star,
+            y: |r| r.at_breakage.map(|e| e.e_w),
+        },
+        Scatter {
+            stem: "input_energy_density_vs_r_star",
+            title: "Input energy per unit volume against R*",
+            x_label: "R* [m]",
+            y_label: "E_W / V [J/m³]",
+            x: |r| r.r_star,
+            y: |r| Some(r.at_breakage?.e_w / r.volume?),
+        },
     ];
-    for (stem, title, xl, yl, gx, gy, _, _) in xy {
+    for Scatter {
+        stem,
+        title,
+        x_label: xl,
+        y_label: yl,
+        x: gx,
+        y: gy,
+    } in xy
+    {
         let (xs, ys) = pairs(&ok, gx, gy);
         // Charts of a quantity that does not vary (a study without tools of several radii,
         // without rotational cases) say nothing: skip them.
@@ -813,7 +922,11 @@ fn write_charts(dir: &Path, rep: &Report) -> Vec<ChartResult> {
             continue;
         }
         let fit = fit_of(stem);
-        put(stem, &format!("{title} (log-log) with the fitted power law."), Ok(scatter(title, xl, yl, &xs, &ys, fit.as_ref())));
+        put(
+            stem,
+            &format!("{title} (log-log) with the fitted power law."),
+            Ok(scatter(title, xl, yl, &xs, &ys, fit.as_ref())),
+        );
     }
     out
 }
@@ -845,7 +958,10 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
     );
     let _ = writeln!(s, "## Cases\n");
     let _ = writeln!(s, "| id | label | stop | d [m] | F_max [N] | σ_f [Pa] | k_com [1/m] | E_W at breakage [J] | max E_S+E_E [J] | failed CIEs | tension/shear/mixed | fragments | pattern | D_f (R²) |");
-    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let _ = writeln!(
+        s,
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
     for r in &rep.cases {
         let shares = r
             .failure_shares
@@ -871,9 +987,14 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
             opt(r.k_com, 4),
             opt(r.at_breakage.map(|e| e.e_w), 3),
             opt(r.max_stored_elastic, 3),
-            r.failed_cies.map(|v| format!("{v}")).unwrap_or_else(|| "n/a".into()),
+            r.failed_cies
+                .map(|v| format!("{v}"))
+                .unwrap_or_else(|| "n/a".into()),
             shares,
-            r.fragments.count.map(|v| format!("{v}")).unwrap_or_else(|| "n/a".into()),
+            r.fragments
+                .count
+                .map(|v| format!("{v}"))
+                .unwrap_or_else(|| "n/a".into()),
             r.fragments.pattern.clone().unwrap_or_else(|| "n/a".into()),
             frac
         );
@@ -882,15 +1003,28 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
     if !failed_rows.is_empty() {
         let _ = writeln!(s, "\n## Failed cases\n");
         for r in failed_rows {
-            let _ = writeln!(s, "- `{}` ({}): {}", r.id, r.label, r.message.clone().unwrap_or_default().replace('\n', " "));
+            let _ = writeln!(
+                s,
+                "- `{}` ({}): {}",
+                r.id,
+                r.label,
+                r.message.clone().unwrap_or_default().replace('\n', " ")
+            );
         }
     }
     let _ = writeln!(s, "\n## Distributions over the ok cases\n");
-    let _ = writeln!(s, "| quantity | n | mean | CV | Weibull m | Weibull x0 | R² |");
+    let _ = writeln!(
+        s,
+        "| quantity | n | mean | CV | Weibull m | Weibull x0 | R² |"
+    );
     let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- |");
     for d in &rep.stats.distributions {
         let (m, x0, r2) = match &d.weibull {
-            Fitted::Fit(w) => (format!("{:.3}", w.modulus), format!("{:.4e} {}", w.scale, d.unit), format!("{:.3}", w.r_squared)),
+            Fitted::Fit(w) => (
+                format!("{:.3}", w.modulus),
+                format!("{:.4e} {}", w.scale, d.unit),
+                format!("{:.3}", w.r_squared),
+            ),
             Fitted::NotAvailable { .. } => ("n/a".into(), "n/a".into(), "n/a".into()),
         };
         let _ = writeln!(
@@ -900,7 +1034,8 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
             d.unit,
             d.n,
             opt(d.mean, 4),
-            d.cv.map(|c| format!("{c:.3}")).unwrap_or_else(|| "n/a".into())
+            d.cv.map(|c| format!("{c:.3}"))
+                .unwrap_or_else(|| "n/a".into())
         );
     }
     let _ = writeln!(s, "\n## Power laws y = a x^b\n");
@@ -909,17 +1044,29 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
     for (name, f) in &rep.stats.power_laws {
         match f {
             Fitted::Fit(p) => {
-                let _ = writeln!(s, "| {name} | {:.4e} | {:.4} | {:.4} | {} |", p.a, p.b, p.r_squared, p.n);
+                let _ = writeln!(
+                    s,
+                    "| {name} | {:.4e} | {:.4} | {:.4} | {} |",
+                    p.a, p.b, p.r_squared, p.n
+                );
             }
             Fitted::NotAvailable { not_available } => {
-                let _ = writeln!(s, "| {name} | n/a | n/a | n/a | {} |", not_available.replace('|', "/"));
+                let _ = writeln!(
+                    s,
+                    "| {name} | n/a | n/a | n/a | {} |",
+                    not_available.replace('|', "/")
+                );
             }
         }
     }
     let _ = writeln!(s, "\n## Average energy ratios\n");
     let _ = writeln!(s, "| ratio | mean over cases |\n| --- | --- |");
     for (k, v) in &rep.stats.energy_ratios {
-        let _ = writeln!(s, "| {k} | {} |", v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "n/a".into()));
+        let _ = writeln!(
+            s,
+            "| {k} | {} |",
+            v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "n/a".into())
+        );
     }
     let _ = writeln!(s, "\n## Breakage criteria compared\n");
     match &rep.stats.criteria {
@@ -931,7 +1078,15 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
                 let _ = writeln!(
                     s,
                     "| {} | {} | {:.4e} {} | {:.3} | {:.3} | {:.3} ({:.3}) | {:.3} |",
-                    c.name, c.n, c.mean, c.unit, c.cv, c.weibull.modulus, c.split_half.ks_distance, c.split_half.ks_critical_95, c.split_half.mean_log_likelihood
+                    c.name,
+                    c.n,
+                    c.mean,
+                    c.unit,
+                    c.cv,
+                    c.weibull.modulus,
+                    c.split_half.ks_distance,
+                    c.split_half.ks_critical_95,
+                    c.split_half.mean_log_likelihood
                 );
             }
         }
@@ -948,7 +1103,10 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
     for (stem, caption, r) in charts {
         match r {
             Ok(_) => {
-                let _ = writeln!(s, "{caption} ([PNG](charts/{stem}.png))\n\n![{stem}](charts/{stem}.svg)\n");
+                let _ = writeln!(
+                    s,
+                    "{caption} ([PNG](charts/{stem}.png))\n\n![{stem}](charts/{stem}.svg)\n"
+                );
             }
             Err(e) => {
                 let _ = writeln!(s, "- `{stem}` not drawn: {e}\n");

@@ -137,7 +137,11 @@ pub fn cap_centre(points: &[Point], vertex: &Point, radius: f64, up: bool) -> Po
         let mut moved = false;
         for x in points {
             // Coordinates relative to vertex + s (radius + e) z, the vertical one outward.
-            let w = [x[0] - vertex[0], x[1] - vertex[1], s * (x[2] - vertex[2]) - radius];
+            let w = [
+                x[0] - vertex[0],
+                x[1] - vertex[1],
+                s * (x[2] - vertex[2]) - radius,
+            ];
             let dz = w[2] - e;
             let d2 = w[0] * w[0] + w[1] * w[1] + dz * dz;
             // Relative slack: round-off of a point exactly on the sphere is not inside.

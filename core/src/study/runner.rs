@@ -76,7 +76,11 @@ pub fn write_done(dir: &Path, marker: &DoneMarker) -> Result<()> {
 
 /// Parse `--shard i/n` (1-based `i`, `1 <= i <= n`).
 pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let bad = |why: &str| Error::Other(format!("--shard {s:?}: {why}; expected i/n with 1 <= i <= n, e.g. 2/4"));
+    let bad = |why: &str| {
+        Error::Other(format!(
+            "--shard {s:?}: {why}; expected i/n with 1 <= i <= n, e.g. 2/4"
+        ))
+    };
     let (i, n) = s.split_once('/').ok_or_else(|| bad("no `/`"))?;
     let i: usize = i.trim().parse().map_err(|_| bad("i is not an integer"))?;
     let n: usize = n.trim().parse().map_err(|_| bad("n is not an integer"))?;
@@ -255,7 +259,10 @@ pub fn run_study(
                     } else {
                         failed.fetch_add(1, Ordering::Relaxed);
                     }
-                    on_event(Event::Finished { case, marker: &marker });
+                    on_event(Event::Finished {
+                        case,
+                        marker: &marker,
+                    });
                 }
                 Ok(None) => {
                     unfinished.fetch_add(1, Ordering::Relaxed);
