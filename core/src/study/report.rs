@@ -164,6 +164,13 @@ impl CaseRow {
     fn ok(&self) -> bool {
         self.status == CaseStatus::Ok
     }
+
+    /// Finished and at least one CIE failed: its F_max is a breakage force. A run in which
+    /// no CIE failed (the grain slipped out, or the run ended before breakage) says
+    /// nothing about strength and is left out of the statistics over the cases.
+    pub fn broke(&self) -> bool {
+        self.ok() && self.failed_cies.is_some_and(|n| n > 0.0)
+    }
 }
 
 /// A fit, or why it is not available.
@@ -190,7 +197,7 @@ impl<T> Fitted<T> {
     }
 }
 
-/// Distribution of one quantity over the ok cases.
+/// Distribution of one quantity over the cases that broke ([`CaseRow::broke`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct Distribution {
     /// Quantity name.
@@ -214,7 +221,7 @@ pub struct StudyStats {
     pub distributions: Vec<Distribution>,
     /// Power-law fits `y = a x^b`, by name (`sigma_f_vs_d`, ...).
     pub power_laws: BTreeMap<String, Fitted<PowerLawFit>>,
-    /// Mean energy ratios over the ok cases with E_W > 0, at breakage and at the end.
+    /// Mean energy ratios over the cases that broke with E_W > 0, at breakage and at the end.
     pub energy_ratios: BTreeMap<String, Option<f64>>,
     /// Breakage criteria compared.
     pub criteria: Fitted<Vec<CriterionReport>>,
@@ -473,9 +480,9 @@ fn pairs(rows: &[&CaseRow], x: Getter, y: Getter) -> (Vec<f64>, Vec<f64>) {
         .unzip()
 }
 
-/// The statistics of the ok cases.
+/// The statistics over the cases that broke ([`CaseRow::broke`]); patterns over all ok cases.
 pub fn study_stats(rows: &[CaseRow]) -> StudyStats {
-    let ok: Vec<&CaseRow> = rows.iter().filter(|r| r.ok()).collect();
+    let ok: Vec<&CaseRow> = rows.iter().filter(|r| r.broke()).collect();
     let distributions = QUANTITIES
         .iter()
         .map(|(n, u, g)| distribution(n, u, &values(&ok, *g)))
@@ -530,7 +537,7 @@ pub fn study_stats(rows: &[CaseRow]) -> StudyStats {
         ]))
     };
     let mut patterns = BTreeMap::new();
-    for r in &ok {
+    for r in rows.iter().filter(|r| r.ok()) {
         let p = r.fragments.pattern.clone().unwrap_or_else(|| "n/a".into());
         *patterns.entry(p).or_insert(0) += 1;
     }
@@ -800,6 +807,8 @@ fn write_charts(dir: &Path, rep: &Report) -> Vec<ChartResult> {
             Ok(c),
         );
     }
+    // Statistics over the cases that broke (see CaseRow::broke).
+    let ok: Vec<&CaseRow> = rep.cases.iter().filter(|r| r.broke()).collect();
     let sig = values(&ok, |r| r.sigma_f);
     let sig_mpa: Vec<f64> = sig.iter().map(|s| s / 1e6).collect();
     put(
@@ -999,6 +1008,15 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
             frac
         );
     }
+    let unbroken: Vec<&CaseRow> = rep.cases.iter().filter(|r| r.ok() && !r.broke()).collect();
+    if !unbroken.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nNo CIE failed in {} finished case(s) ({}): the grain slipped out between the tools or the run ended before breakage; they are left out of the statistics below.",
+            unbroken.len(),
+            unbroken.iter().map(|r| format!("`{}`", r.id)).collect::<Vec<_>>().join(", ")
+        );
+    }
     let failed_rows: Vec<&CaseRow> = rep.cases.iter().filter(|r| !r.ok()).collect();
     if !failed_rows.is_empty() {
         let _ = writeln!(s, "\n## Failed cases\n");
@@ -1012,7 +1030,7 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
             );
         }
     }
-    let _ = writeln!(s, "\n## Distributions over the ok cases\n");
+    let _ = writeln!(s, "\n## Distributions over the cases that broke\n");
     let _ = writeln!(
         s,
         "| quantity | n | mean | CV | Weibull m | Weibull x0 | R² |"
