@@ -273,9 +273,19 @@ pub struct Cohesive {
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Contact {
-    /// Contact law for tool-grain contact.
+    /// Contact law for tool-grain contact, and for fragment contact.
     #[serde(deserialize_with = "deserialize_law")]
     pub law: Box<dyn ContactLaw>,
+    /// Node-to-face contact between fragments, between the crack faces of one fragment and
+    /// between separate bodies of one mesh (`solver::fragment_contact`). Omitted: on when
+    /// the model has CIEs or the mesh holds more than one body, off otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fragments: Option<bool>,
+    /// Verlet margin of the fragment-contact broad phase [m] (> 0): candidate pairs are
+    /// rebuilt when a contact node has moved more than half of it. Omitted: a quarter of
+    /// the smallest tet height.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search_margin: Option<f64>,
 }
 
 /// A rigid tool.

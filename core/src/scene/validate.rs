@@ -202,6 +202,16 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
                 .into(),
         ));
     }
+    // ---- fragment contact settings (fcontact)
+    if let Some(m) = s.contact.as_ref().and_then(|c| c.search_margin) {
+        if !(m.is_finite() && m > 0.0) {
+            let at = line_of_header(text, "[contact]", 0);
+            return Err(ctx.err(
+                ctx.key("search_margin", at),
+                format!("contact.search_margin = {m} must be a finite length > 0 [m]"),
+            ));
+        }
+    }
     for (i, c) in s.constraints.iter().enumerate() {
         let at = line_of_header(text, "[[constraints]]", i);
         let what = format!("constraint {i} `{}`", c.name);

@@ -169,6 +169,12 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
         friction += s.dissipated;
         contact += s.stored;
     }
+    // Fragment contact (friction and released penalty energy; penalty energy now).
+    if let Some(fc) = &ws.fragments {
+        let (f, e) = fc.energies();
+        friction += f;
+        contact += e;
+    }
     let viscous: f64 = ws.tet_viscous.iter().map(|s| s.dissipated).sum();
     let external_work =
         sim.work.tools.iter().sum::<f64>() + sim.work.gravity + sim.work.constraints;

@@ -10,7 +10,9 @@
 //!
 //! No allocation happens in the step loop: every buffer lives in [`Workspace`].
 
+pub mod broad_phase;
 pub mod cohesive;
+pub mod fragment_contact;
 mod ledger;
 pub mod solid;
 pub mod timestep;
@@ -72,6 +74,9 @@ pub struct Workspace {
     pub reaction: Vec<[f64; 3]>,
     /// ... and at the previous step.
     pub reaction_prev: Vec<[f64; 3]>,
+    // ---- fcontact: fragment contact (None when off)
+    /// Contact between fragments, crack faces and bodies ([`fragment_contact`]).
+    pub fragments: Option<fragment_contact::FragmentContact>,
 }
 
 /// Why a run ended.
@@ -158,17 +163,36 @@ impl<'s> Simulation<'s> {
         );
         let law = scene.cohesive.law.as_deref();
         let contact = scene.contact.as_ref().map(|c| c.law.as_ref());
+        // ---- fcontact: fragment contact and its springs in the stable step
+        let youngs = scene.material.solid.youngs_modulus();
+        let fragments = scene
+            .contact
+            .as_ref()
+            .filter(|c| fragment_contact::enabled(c.fragments, &model))
+            .map(|c| {
+                let fc = fragment_contact::FragmentContact::new(
+                    &model,
+                    c.law.as_ref(),
+                    youngs,
+                    c.search_margin,
+                );
+                let springs = fragment_contact::potential_springs(&model, c.law.as_ref(), youngs);
+                (fc, springs)
+            });
+        let extra_springs = fragments.as_ref().map(|f| &f.1[..]).unwrap_or(&[]);
         let mut dt_report = pool.install(|| {
-            stable_time_step(
+            timestep::stable_time_step_with(
                 &model,
                 scene.material.solid.as_ref(),
                 scene.material.density,
                 law,
                 contact,
+                extra_springs,
                 scene.solver.safety_factor,
                 scene.solver.time_step,
             )
         });
+        let fragments = fragments.map(|f| f.0);
         if let Some(bv) = &scene.solver.bulk_viscosity {
             // Damping of the highest mode by the linear term: dt (sqrt(1 + b1^2) - b1).
             let f = (1.0 + bv.linear * bv.linear).sqrt() - bv.linear;
@@ -237,6 +261,7 @@ impl<'s> Simulation<'s> {
                 .collect(),
             reaction: vec![[0.0; 3]; model.constraints.len()],
             reaction_prev: vec![[0.0; 3]; model.constraints.len()],
+            fragments,
         };
         let axis = build.loading_axis.unwrap_or([0.0, 0.0, 1.0]);
         let loading_distance = scene
@@ -346,6 +371,10 @@ impl<'s> Simulation<'s> {
             };
             rayon::join(cies, || rayon::join(solids, contact));
         }
+        // ---- fcontact: fragment contact, after the CIEs (their failures add faces)
+        if let (Some(fc), Some(c)) = (ws.fragments.as_mut(), scene.contact.as_ref()) {
+            fc.update(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots);
+        }
         // Tool reactions, summed in a fixed order.
         for t in 0..nt {
             let mut f = [0.0; 3];
@@ -370,6 +399,7 @@ impl<'s> Simulation<'s> {
         );
         let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
         let cie_gather = &ws.cie_gather;
+        let frag_force = ws.fragments.as_ref().map(|f| &f.force[..]); // fcontact
         m.f.par_iter_mut()
             .zip(m.a.par_iter_mut())
             .enumerate()
@@ -398,6 +428,13 @@ impl<'s> Simulation<'s> {
                         s[1] += fc[1];
                         s[2] += fc[2];
                     }
+                }
+                if let Some(ff) = frag_force {
+                    // fcontact: fragment contact (own contact and face reactions)
+                    let fc = ff[v];
+                    s[0] += fc[0];
+                    s[1] += fc[1];
+                    s[2] += fc[2];
                 }
                 *f = s;
                 let im = inv_mass[v];

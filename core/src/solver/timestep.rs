@@ -10,7 +10,8 @@
 //! * the CIE springs, each node pair an isotropic spring max(k_n, k_s, k_t) A / 3 (an
 //!   upper bound of the diagonal interface stiffness in any frame);
 //! * the contact penalties, an isotropic spring max(k_n, k_t) A to the rigid tool at
-//!   every outer surface node (any of them may touch a tool).
+//!   every outer surface node (any of them may touch a tool), plus the fragment-contact
+//!   springs of [`super::fragment_contact::potential_springs`] when that is on.
 //!
 //! The power iteration's Rayleigh quotient approaches lambda_max from below; a 2 %
 //! margin is added before the safety factor. Each term is also iterated alone to report
@@ -50,7 +51,8 @@ struct Operator<'a> {
     m: &'a Model,
     solid: Option<&'a dyn SolidLaw>,
     cie_k: f64,
-    contact_k: Vec<f64>,
+    /// Springs to ground (node, stiffness N/m).
+    contact_k: Vec<(u32, f64)>,
 }
 
 impl Operator<'_> {
@@ -99,8 +101,8 @@ impl Operator<'_> {
                 }
             }
         }
-        for (i, &k) in self.contact_k.iter().enumerate() {
-            let v = m.surface_nodes[i] as usize;
+        for &(v, k) in &self.contact_k {
+            let v = v as usize;
             for d in 0..3 {
                 y[v][d] += k * u[v][d];
             }
@@ -180,6 +182,31 @@ pub fn stable_time_step(
     safety_factor: f64,
     explicit: Option<f64>,
 ) -> TimeStepReport {
+    stable_time_step_with(
+        m,
+        solid,
+        density,
+        cohesive,
+        contact,
+        &[],
+        safety_factor,
+        explicit,
+    )
+}
+
+/// [`stable_time_step`] with further contact springs to ground `extra` [(node, N/m)]
+/// (fragment contact).
+#[allow(clippy::too_many_arguments)]
+pub fn stable_time_step_with(
+    m: &Model,
+    solid: &dyn SolidLaw,
+    density: f64,
+    cohesive: Option<&dyn CohesiveLaw>,
+    contact: Option<&dyn ContactLaw>,
+    extra: &[(u32, f64)],
+    safety_factor: f64,
+    explicit: Option<f64>,
+) -> TimeStepReport {
     let cie_k = match cohesive {
         Some(l) if !m.cie_nodes.is_empty() => {
             let k = l.max_stiffness();
@@ -187,15 +214,16 @@ pub fn stable_time_step(
         }
         _ => 0.0,
     };
-    let contact_k: Vec<f64> = match contact {
+    let mut contact_k: Vec<(u32, f64)> = match contact {
         Some(l) if !m.tools.is_empty() => (0..m.surface_nodes.len())
             .map(|i| {
                 let (kn, kt) = l.stiffness(m.surface_penalty[i]);
-                kn.max(kt) * m.surface_area[i]
+                (m.surface_nodes[i], kn.max(kt) * m.surface_area[i])
             })
             .collect(),
         _ => Vec::new(),
     };
+    contact_k.extend_from_slice(extra);
     let full = Operator {
         m,
         solid: Some(solid),
@@ -223,11 +251,15 @@ pub fn stable_time_step(
     } else {
         0.0
     };
-    // The contact term alone is diagonal: lambda = max k / m.
-    let con = contact_k
+    // The contact term alone is diagonal: lambda = max (sum of k at a node) / m.
+    let mut k_node = vec![0.0; m.n_nodes()];
+    for &(v, k) in &contact_k {
+        k_node[v as usize] += k;
+    }
+    let con = k_node
         .iter()
-        .enumerate()
-        .map(|(i, k)| k / m.mass[m.surface_nodes[i] as usize])
+        .zip(&m.mass)
+        .map(|(k, mi)| k / mi)
         .fold(0.0, f64::max);
     let critical = dt_of(lam);
     let terms = [

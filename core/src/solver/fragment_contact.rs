@@ -1,0 +1,649 @@
+//! Contact between fragments, between the crack faces of one fragment, and between
+//! separate bodies of one mesh: node-to-face penalty contact with the scene's
+//! [`ContactLaw`] (PHYSICS.md section 5).
+//!
+//! **Contact surface.** The outer surface faces ([`Model::surface_faces`]) from the
+//! start, plus both facets of every CIE once it has failed (all three points at D = 1,
+//! [`CieSlot::failed`]), added at the step it fails. Every face is stored oriented
+//! outward from its own tet (checked against the tet's fourth node). The contact nodes
+//! are the corners of the contact faces. Before a CIE fails, its compression penalty
+//! keeps its faces apart (PHYSICS.md section 4); after, this module does.
+//!
+//! **Exclusion rule.** A node `v` is never tested against a face that has a corner `w`
+//! with `node_origin[w] == node_origin[v]`. That excludes the faces of `v`'s own tet
+//! (which contain `v`), the faces of its twins across intact CIEs, and the faces around
+//! the same mesh node in a body with shared nodes. All of them touch `v` in the
+//! reference configuration, so their gap starts at 0 and their projection sits on a
+//! corner: a penalty there would fight the solid and the CIEs instead of modelling
+//! contact. A node can still touch any other face, including faces of its own fragment
+//! (a crack that closes) a few elements away. Any face that does not touch `v` is at
+//! least about an element size away from it in a valid mesh, beyond the depth limit.
+//!
+//! **Narrow phase.** For node p and face (a, b, c) with unit outward normal n: the gap
+//! g = (p - a) . n; the node penetrates when -depth < g < 0, depth = [`DEPTH_FRACTION`]
+//! of the face's tet height, and p projects onto the face (barycentric coordinates of
+//! its projection >= -[`EDGE_TOLERANCE`]). Of the valid faces the one with the smallest
+//! penetration |g| wins (the surface the node crossed last; ties: lowest face index).
+//! The reaction acts at the exact closest point of the triangle, shared by its corners
+//! with the closest point's barycentric weights: the node gets F, corner i gets
+//! -w_i F, so linear momentum is conserved exactly.
+//!
+//! **Slip and history.** The slip increment is the node's motion minus the closest
+//! point's motion over the step (x - x_prev), projected on the face's tangent plane.
+//! History (the law's state, e.g. the stick force) is kept per node, so it survives
+//! every rebuild of the candidate list. It is carried over when the node moves to a
+//! face adjacent to its previous one (sharing a mesh node: sliding across an edge), and
+//! reset when it jumps to a non-adjacent face or leaves contact. At a reset, the energy
+//! left in the penalty springs is released without being given back to the bodies; it
+//! is counted as dissipated (E_F), so the ledger stays closed.
+//!
+//! **Broad phase.** [`super::broad_phase`]: a hashed uniform grid with a Verlet margin.
+//! Candidate pairs are those within reach = depth + margin (+ the edge tolerance) at
+//! the last build; they stay complete until some contact node has moved more than half
+//! the margin since that build (a node and a face corner can then close by at most one
+//! margin), or new faces appear.
+//!
+//! **Determinism.** Each node's contact is evaluated by one task that writes only that
+//! node's slot; the forces are then scattered in ascending node order, on one thread.
+
+use super::broad_phase::{candidates, Aabb};
+use super::cohesive::CieSlot;
+use crate::laws::{ContactKinematics, ContactLaw};
+use crate::model::{Csr, Model};
+use rayon::prelude::*;
+
+/// Depth limit of a face as a fraction of its tet's smallest height [-]. Real contacts
+/// penetrate by about strain x h (the default penalty is E / h per unit area), three
+/// orders below this; nodes of the same body that are not excluded stay farther away.
+pub const DEPTH_FRACTION: f64 = 0.5;
+
+/// How far (in barycentric units) the projection may fall outside a face and still
+/// count as on it: round-off at shared edges and corners.
+pub const EDGE_TOLERANCE: f64 = 1e-6;
+
+/// Default Verlet margin as a fraction of the smallest tet height [-].
+pub const DEFAULT_MARGIN_FRACTION: f64 = 0.25;
+
+/// Marker of "no face".
+pub const NO_FACE: u32 = u32::MAX;
+
+/// Running data of one node's contact.
+#[derive(Debug, Clone, Copy)]
+pub struct FaceContactSlot {
+    /// Face the node touches, or [`NO_FACE`].
+    pub face: u32,
+    /// Barycentric weights of the contact point on that face.
+    pub weights: [f64; 3],
+    /// Force on the node [N] (the face's corners take -w_i times it).
+    pub force: [f64; 3],
+    /// Normal force magnitude [N].
+    pub normal_force: f64,
+    /// Friction dissipated so far, plus penalty energy released at resets [J].
+    pub dissipated: f64,
+    /// Penalty energy stored now [J].
+    pub stored: f64,
+}
+
+impl Default for FaceContactSlot {
+    fn default() -> Self {
+        FaceContactSlot {
+            face: NO_FACE,
+            weights: [0.0; 3],
+            force: [0.0; 3],
+            normal_force: 0.0,
+            dissipated: 0.0,
+            stored: 0.0,
+        }
+    }
+}
+
+/// Facts about the broad phase, for benchmarks and logs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct SearchStats {
+    /// Candidate-list builds so far.
+    pub builds: u64,
+    /// Candidate (node, face) pairs in the current list.
+    pub pairs: usize,
+    /// Nodes in contact at the last evaluation.
+    pub active: usize,
+}
+
+/// Fragment contact: the contact surface, the broad phase and per-node histories.
+#[derive(Debug, Clone, Default)]
+pub struct FragmentContact {
+    /// Contact faces (node ids), outward from their own tet.
+    pub faces: Vec<[u32; 3]>,
+    /// Mesh nodes (`node_origin`) of each face's corners.
+    face_origin: Vec<[u32; 3]>,
+    /// Penetration depth limit of each face [m].
+    pub face_depth: Vec<f64>,
+    /// Faces that come from the outer surface (the first ones).
+    pub n_surface_faces: usize,
+    /// CIEs whose facets have joined the contact surface.
+    cie_added: Vec<bool>,
+    /// Contact nodes, ascending.
+    pub nodes: Vec<u32>,
+    /// Is node i a contact node?
+    is_node: Vec<bool>,
+    /// Tributary contact area of each node [m^2].
+    pub area: Vec<f64>,
+    /// Default penalty per unit area E / h of each node [Pa/m].
+    pub penalty: Vec<f64>,
+    /// Verlet margin [m].
+    pub margin: f64,
+    /// Node positions at the last build [m].
+    x_build: Vec<[f64; 3]>,
+    /// Candidate faces per node.
+    cand: Csr,
+    /// The candidate list must be rebuilt.
+    dirty: bool,
+    /// Per-node contact, indexed by node id.
+    pub slots: Vec<FaceContactSlot>,
+    /// Law history, `max(n_state, 1)` per node.
+    state: Vec<f64>,
+    /// Net contact force on each node (own contact plus reactions) [N].
+    pub force: Vec<[f64; 3]>,
+    /// Broad-phase counters.
+    pub stats: SearchStats,
+}
+
+#[inline]
+fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline]
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+#[inline]
+fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Barycentric weights of the exact closest point of triangle (a, b, c) to p
+/// (Ericson, Real-Time Collision Detection, 5.1.5): non-negative, summing to 1.
+pub fn closest_point_weights(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3], c: &[f64; 3]) -> [f64; 3] {
+    let ab = sub(b, a);
+    let ac = sub(c, a);
+    let ap = sub(p, a);
+    let d1 = dot(&ab, &ap);
+    let d2 = dot(&ac, &ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return [1.0, 0.0, 0.0];
+    }
+    let bp = sub(p, b);
+    let d3 = dot(&ab, &bp);
+    let d4 = dot(&ac, &bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return [0.0, 1.0, 0.0];
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return [1.0 - v, v, 0.0];
+    }
+    let cp = sub(p, c);
+    let d5 = dot(&ab, &cp);
+    let d6 = dot(&ac, &cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return [0.0, 0.0, 1.0];
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return [1.0 - w, 0.0, w];
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return [0.0, 1.0 - w, w];
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let v = vb * denom;
+    let w = vc * denom;
+    [1.0 - v - w, v, w]
+}
+
+/// The tet holding all three nodes of `tri`, with its fourth node.
+fn face_tet(m: &Model, tri: &[u32; 3]) -> Option<(usize, u32)> {
+    for &e in m.node_tets.of(tri[0] as usize) {
+        let t = (e / 4) as usize;
+        let tet = m.tets[t];
+        if tet.contains(&tri[1]) && tet.contains(&tri[2]) {
+            let opp = tet.iter().copied().find(|v| !tri.contains(v))?;
+            return Some((t, opp));
+        }
+    }
+    None
+}
+
+/// Number of separate bodies: connected components of nodes linked by tets and by
+/// the node pairs of CIEs.
+pub fn count_bodies(m: &Model) -> usize {
+    let n = m.n_nodes();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(p: &mut [u32], mut i: u32) -> u32 {
+        while p[i as usize] != i {
+            p[i as usize] = p[p[i as usize] as usize];
+            i = p[i as usize];
+        }
+        i
+    }
+    let union = |p: &mut Vec<u32>, a: u32, b: u32| {
+        let (ra, rb) = (find(p, a), find(p, b));
+        if ra != rb {
+            p[ra.max(rb) as usize] = ra.min(rb);
+        }
+    };
+    for t in &m.tets {
+        for k in 1..4 {
+            union(&mut parent, t[0], t[k]);
+        }
+    }
+    for c in &m.cie_nodes {
+        for k in 0..3 {
+            union(&mut parent, c[k], c[k + 3]);
+        }
+    }
+    let used: Vec<bool> = {
+        let mut u = vec![false; n];
+        for t in &m.tets {
+            for &v in t {
+                u[v as usize] = true;
+            }
+        }
+        u
+    };
+    (0..n as u32)
+        .filter(|&i| used[i as usize] && find(&mut parent, i) == i)
+        .count()
+}
+
+/// Is fragment contact on for this model? `setting` is `[contact] fragments`; omitted,
+/// it is on when the model has CIEs or more than one body.
+pub fn enabled(setting: Option<bool>, m: &Model) -> bool {
+    setting.unwrap_or_else(|| !m.cie_nodes.is_empty() || count_bodies(m) > 1)
+}
+
+/// Default penalty per unit area of each node: max over its tets of E / h [Pa/m].
+fn node_penalty(m: &Model, youngs_modulus: f64) -> Vec<f64> {
+    (0..m.n_nodes())
+        .map(|v| {
+            m.node_tets
+                .of(v)
+                .iter()
+                .map(|&e| youngs_modulus / m.tet_height[(e / 4) as usize])
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+fn reference_area(m: &Model, tri: &[u32; 3]) -> f64 {
+    let p = tri.map(|v| m.x0[v as usize]);
+    let n = cross(&sub(&p[1], &p[0]), &sub(&p[2], &p[0]));
+    0.5 * dot(&n, &n).sqrt()
+}
+
+/// The two facets of CIE `c`, each as its own tet's face: (a0 a1 a2), (b0 b1 b2).
+fn cie_facets(m: &Model, c: usize) -> [[u32; 3]; 2] {
+    let n = m.cie_nodes[c];
+    [[n[0], n[1], n[2]], [n[3], n[4], n[5]]]
+}
+
+/// Springs to ground bounding the fragment-contact stiffness in the stable step
+/// [(node, stiffness N/m)]: every node that can ever touch (outer surface and CIE
+/// nodes) gets 2 max(k_n, k_t) A, A its tributary area once every CIE around it has
+/// failed. The factor 2 covers a node-to-face spring k between the node and the face
+/// corners: its row sum of |K| is k (1 + sum w_i) = 2 k (Gershgorin).
+pub fn potential_springs(m: &Model, law: &dyn ContactLaw, youngs_modulus: f64) -> Vec<(u32, f64)> {
+    let n = m.n_nodes();
+    let mut area = vec![0.0; n];
+    let mut add = |tri: &[u32; 3], a: f64| {
+        for &v in tri {
+            area[v as usize] += a / 3.0;
+        }
+    };
+    for f in &m.surface_faces {
+        add(f, reference_area(m, f));
+    }
+    for c in 0..m.cie_nodes.len() {
+        for f in cie_facets(m, c) {
+            add(&f, m.cie_area[c]);
+        }
+    }
+    let pen = node_penalty(m, youngs_modulus);
+    (0..n)
+        .filter(|&v| area[v] > 0.0)
+        .map(|v| {
+            let (kn, kt) = law.stiffness(pen[v]);
+            (v as u32, 2.0 * kn.max(kt) * area[v])
+        })
+        .collect()
+}
+
+impl FragmentContact {
+    /// Set up on the outer surface of `m`. `margin` is the Verlet margin [m] (omitted:
+    /// [`DEFAULT_MARGIN_FRACTION`] of the smallest tet height); `youngs_modulus` [Pa]
+    /// gives the default penalty E / h.
+    pub fn new(
+        m: &Model,
+        law: &dyn ContactLaw,
+        youngs_modulus: f64,
+        margin: Option<f64>,
+    ) -> FragmentContact {
+        let n = m.n_nodes();
+        let hmin = m.tet_height.iter().cloned().fold(f64::INFINITY, f64::min);
+        let ns = law.n_state().max(1);
+        let mut fc = FragmentContact {
+            cie_added: vec![false; m.cie_nodes.len()],
+            is_node: vec![false; n],
+            area: vec![0.0; n],
+            penalty: node_penalty(m, youngs_modulus),
+            margin: margin.unwrap_or(DEFAULT_MARGIN_FRACTION * hmin),
+            x_build: m.x.clone(),
+            cand: Csr {
+                ptr: vec![0; n + 1],
+                idx: Vec::new(),
+            },
+            dirty: true,
+            slots: vec![FaceContactSlot::default(); n],
+            state: vec![0.0; n * ns],
+            force: vec![[0.0; 3]; n],
+            ..Default::default()
+        };
+        for f in &m.surface_faces {
+            fc.add_face(m, *f);
+        }
+        fc.n_surface_faces = fc.faces.len();
+        fc.collect_nodes();
+        fc
+    }
+
+    /// Add one face, oriented outward from its own tet.
+    fn add_face(&mut self, m: &Model, tri: [u32; 3]) {
+        let Some((t, opp)) = face_tet(m, &tri) else {
+            return;
+        };
+        let p = tri.map(|v| m.x0[v as usize]);
+        let nrm = cross(&sub(&p[1], &p[0]), &sub(&p[2], &p[0]));
+        let tri = if dot(&sub(&m.x0[opp as usize], &p[0]), &nrm) > 0.0 {
+            [tri[0], tri[2], tri[1]]
+        } else {
+            tri
+        };
+        let a = reference_area(m, &tri);
+        for &v in &tri {
+            let v = v as usize;
+            self.area[v] += a / 3.0;
+            self.is_node[v] = true;
+        }
+        self.face_origin
+            .push(tri.map(|v| m.node_origin[v as usize]));
+        self.face_depth.push(DEPTH_FRACTION * m.tet_height[t]);
+        self.faces.push(tri);
+        self.dirty = true;
+    }
+
+    /// Add the facets of CIEs that failed since the last call; true when any did.
+    pub fn add_failed_cies(&mut self, m: &Model, cie_slots: &[CieSlot]) -> bool {
+        if !cie_slots
+            .par_iter()
+            .zip(self.cie_added.par_iter())
+            .any(|(s, &added)| !added && s.failed())
+        {
+            return false;
+        }
+        for c in 0..cie_slots.len() {
+            if !self.cie_added[c] && cie_slots[c].failed() {
+                self.cie_added[c] = true;
+                for f in cie_facets(m, c) {
+                    self.add_face(m, f);
+                }
+            }
+        }
+        self.collect_nodes();
+        true
+    }
+
+    fn collect_nodes(&mut self) {
+        self.nodes = (0..self.is_node.len() as u32)
+            .filter(|&v| self.is_node[v as usize])
+            .collect();
+    }
+
+    /// Rebuild the candidate pairs at positions `x` [m].
+    pub fn rebuild(&mut self, m: &Model, x: &[[f64; 3]]) {
+        let margin = self.margin;
+        let boxes: Vec<Aabb> = self
+            .faces
+            .par_iter()
+            .zip(self.face_depth.par_iter())
+            .map(|(f, &d)| {
+                let p = f.map(|v| x[v as usize]);
+                let edge = (0..3)
+                    .map(|k| {
+                        let e = sub(&p[(k + 1) % 3], &p[k]);
+                        dot(&e, &e).sqrt()
+                    })
+                    .fold(0.0, f64::max);
+                Aabb::of_triangle(&p, 1.01 * d + margin + 2.0 * EDGE_TOLERANCE * edge)
+            })
+            .collect();
+        let (origin, fo) = (&m.node_origin, &self.face_origin);
+        self.cand = candidates(x, &self.is_node, &boxes, |v, f| {
+            !fo[f].contains(&origin[v])
+        });
+        self.x_build.copy_from_slice(x);
+        self.dirty = false;
+        self.stats.builds += 1;
+        self.stats.pairs = self.cand.idx.len();
+    }
+
+    /// Has any contact node moved more than half the margin since the last build?
+    fn moved_too_far(&self, x: &[[f64; 3]]) -> bool {
+        let lim2 = 0.25 * self.margin * self.margin;
+        self.nodes.par_iter().with_min_len(1024).any(|&v| {
+            let d = sub(&x[v as usize], &self.x_build[v as usize]);
+            dot(&d, &d) > lim2
+        })
+    }
+
+    /// Contact forces at positions `x` [m], given the positions `x_prev` [m] one step
+    /// before, after the CIEs of this step were evaluated (`cie_slots`). Fills
+    /// [`FragmentContact::force`] for every contact node.
+    pub fn update(
+        &mut self,
+        law: &dyn ContactLaw,
+        m: &Model,
+        x: &[[f64; 3]],
+        x_prev: &[[f64; 3]],
+        cie_slots: &[CieSlot],
+    ) {
+        self.add_failed_cies(m, cie_slots);
+        if self.dirty || self.moved_too_far(x) {
+            self.rebuild(m, x);
+        }
+        let n_state = law.n_state();
+        let ns = n_state.max(1);
+        let (faces, fo, depth) = (&self.faces, &self.face_origin, &self.face_depth);
+        let (cand, is_node, area, penalty) = (&self.cand, &self.is_node, &self.area, &self.penalty);
+        self.slots
+            .par_iter_mut()
+            .zip(self.state.par_chunks_mut(ns))
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(v, (s, st))| {
+                if !is_node[v] {
+                    return;
+                }
+                let hist = &mut st[..n_state];
+                let p = x[v];
+                // (penetration, face, normal, gap)
+                let mut best: Option<(f64, u32, [f64; 3], f64)> = None;
+                for &f in cand.of(v) {
+                    let tri = faces[f as usize];
+                    let (a, b, c) = (x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]);
+                    let nr = cross(&sub(&b, &a), &sub(&c, &a));
+                    let len2 = dot(&nr, &nr);
+                    if len2 <= 0.0 {
+                        continue;
+                    }
+                    let len = len2.sqrt();
+                    let n = nr.map(|k| k / len);
+                    let gap = dot(&sub(&p, &a), &n);
+                    if !(gap < 0.0 && gap > -depth[f as usize]) {
+                        continue;
+                    }
+                    if best.is_some_and(|bb| -gap >= bb.0) {
+                        continue;
+                    }
+                    // Barycentric coordinates of the projection q = p - gap n.
+                    let q = [p[0] - gap * n[0], p[1] - gap * n[1], p[2] - gap * n[2]];
+                    let l0 = dot(&cross(&sub(&b, &q), &sub(&c, &q)), &n) / len;
+                    let l1 = dot(&cross(&sub(&c, &q), &sub(&a, &q)), &n) / len;
+                    let l2 = 1.0 - l0 - l1;
+                    if l0 < -EDGE_TOLERANCE || l1 < -EDGE_TOLERANCE || l2 < -EDGE_TOLERANCE {
+                        continue;
+                    }
+                    best = Some((-gap, f, n, gap));
+                }
+                let release = |s: &mut FaceContactSlot, hist: &mut [f64]| {
+                    s.dissipated += s.stored;
+                    s.stored = 0.0;
+                    s.force = [0.0; 3];
+                    s.normal_force = 0.0;
+                    s.face = NO_FACE;
+                    law.release(hist);
+                };
+                let Some((_, f, n, gap)) = best else {
+                    if s.face != NO_FACE {
+                        release(s, hist);
+                    }
+                    return;
+                };
+                if s.face != NO_FACE && s.face != f {
+                    let (o_old, o_new) = (fo[s.face as usize], fo[f as usize]);
+                    if !o_old.iter().any(|o| o_new.contains(o)) {
+                        release(s, hist);
+                    }
+                }
+                let tri = faces[f as usize];
+                let t = tri.map(|i| x[i as usize]);
+                let w = closest_point_weights(&p, &t[0], &t[1], &t[2]);
+                let mut rel = sub(&p, &x_prev[v]);
+                for k in 0..3 {
+                    let (xi, pi) = (x[tri[k] as usize], x_prev[tri[k] as usize]);
+                    for d in 0..3 {
+                        rel[d] -= w[k] * (xi[d] - pi[d]);
+                    }
+                }
+                let rn = dot(&rel, &n);
+                let kin = ContactKinematics {
+                    gap,
+                    normal: n,
+                    slip: [rel[0] - rn * n[0], rel[1] - rn * n[1], rel[2] - rn * n[2]],
+                    area: area[v],
+                    default_penalty: penalty[v],
+                };
+                let r = law.evaluate(&kin, hist);
+                s.face = f;
+                s.weights = w;
+                s.force = r.force;
+                s.normal_force = r.normal_force;
+                s.dissipated += r.dissipated;
+                s.stored = r.stored;
+            });
+        // Scatter in ascending node order (one thread: fixed summation order).
+        for &v in &self.nodes {
+            self.force[v as usize] = [0.0; 3];
+        }
+        let mut active = 0;
+        for &v in &self.nodes {
+            let s = &self.slots[v as usize];
+            if s.face == NO_FACE {
+                continue;
+            }
+            active += 1;
+            let fv = s.force;
+            let tri = self.faces[s.face as usize];
+            let nf = &mut self.force;
+            for d in 0..3 {
+                nf[v as usize][d] += fv[d];
+            }
+            for k in 0..3 {
+                for d in 0..3 {
+                    nf[tri[k] as usize][d] -= s.weights[k] * fv[d];
+                }
+            }
+        }
+        self.stats.active = active;
+    }
+
+    /// (friction dissipated so far, penalty energy stored now) [J], summed in node order.
+    pub fn energies(&self) -> (f64, f64) {
+        let mut f = 0.0;
+        let mut e = 0.0;
+        for s in &self.slots {
+            f += s.dissipated;
+            e += s.stored;
+        }
+        (f, e)
+    }
+
+    /// Total normal force of the contacts now [N].
+    pub fn total_normal_force(&self) -> f64 {
+        self.nodes
+            .iter()
+            .map(|&v| self.slots[v as usize].normal_force)
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closest point from the weights is never farther than any point of a dense
+    /// barycentric sampling of the triangle, and no sample is closer by more than the
+    /// sampling resolution allows (h^2 with h the sample spacing times the edge).
+    #[test]
+    fn closest_point_beats_sampling() {
+        let tri = [[0.1, -0.2, 0.05], [1.3, 0.1, -0.2], [0.2, 0.9, 0.4]];
+        let mut seed: u64 = 99;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+        };
+        let k = 200;
+        for _ in 0..200 {
+            let p = [rnd(), rnd(), rnd()];
+            let w = closest_point_weights(&p, &tri[0], &tri[1], &tri[2]);
+            assert!(w.iter().all(|&c| c >= -1e-15) && (w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            let at = |w: [f64; 3]| {
+                [0, 1, 2].map(|d| w[0] * tri[0][d] + w[1] * tri[1][d] + w[2] * tri[2][d])
+            };
+            let c = at(w);
+            let dc = sub(&p, &c);
+            let d_best = dot(&dc, &dc).sqrt();
+            let mut d_min = f64::INFINITY;
+            for i in 0..=k {
+                for j in 0..=(k - i) {
+                    let (u, v) = (i as f64 / k as f64, j as f64 / k as f64);
+                    let q = at([1.0 - u - v, u, v]);
+                    let d = sub(&p, &q);
+                    d_min = d_min.min(dot(&d, &d).sqrt());
+                }
+            }
+            // Never beaten by a sample; a sample lies within 1.5 edge / k of the exact
+            // point, so d_min <= d_best + that (triangle inequality).
+            assert!(d_best <= d_min + 1e-12, "{d_best} > {d_min}");
+            assert!(d_min <= d_best + 1.5 * 1.5 / k as f64, "{d_min} vs {d_best}");
+        }
+    }
+}

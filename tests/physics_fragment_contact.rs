@@ -1,0 +1,414 @@
+//! Fragment contact (node-to-face penalty with Coulomb friction) between separate bodies
+//! of one mesh and between the faces of a failed CIE plane, against closed forms.
+//!
+//! Geometry: a lower block 0.2 x 0.2 x 0.1 mm (fixed at its base) and an upper block
+//! 0.1 x 0.1 x 0.1 mm on it, meshed independently (non-matching interface), quartz.
+//! Smallest tet height h_min = 1.44e-5 m (reported by each test).
+
+mod common;
+
+use common::*;
+use fdem_core::mesh::structured::box_mesh;
+use fdem_core::mesh::TetMesh;
+use fdem_core::solver::Simulation;
+
+const L: f64 = 2e-4;
+
+/// Two boxes in one mesh (tags 1 = lower, 2 = upper): two separate bodies.
+fn two_blocks(gap: f64) -> TetMesh {
+    let lower = box_mesh([0.0, 0.0, -0.5 * L], [L, L, 0.0], [4, 4, 2]);
+    let upper = box_mesh(
+        [0.25 * L, 0.25 * L, gap],
+        [0.75 * L, 0.75 * L, 0.5 * L + gap],
+        [3, 3, 3],
+    );
+    let mut m = lower.clone();
+    let off = m.points.len();
+    m.points.extend_from_slice(&upper.points);
+    m.tets
+        .extend(upper.tets.iter().map(|t| t.map(|v| v + off)));
+    m.tet_tags = (0..m.tets.len())
+        .map(|t| if t < lower.tets.len() { 1 } else { 2 })
+        .collect();
+    m
+}
+
+/// A displacement program sampled every `dt_s` from a function of time.
+fn program(t_end: f64, n: usize, u: impl Fn(f64) -> [f64; 3]) -> String {
+    let times: Vec<String> = (0..=n)
+        .map(|i| format!("{:.9e}", t_end * i as f64 / n as f64))
+        .collect();
+    let values: Vec<String> = (0..=n)
+        .map(|i| {
+            let v = u(t_end * i as f64 / n as f64);
+            format!("[{:.9e}, {:.9e}, {:.9e}]", v[0], v[1], v[2])
+        })
+        .collect();
+    format!(
+        "{{ type = \"displacement\", times = [{}], values = [{}] }}",
+        times.join(", "),
+        values.join(", ")
+    )
+}
+
+/// Smooth step 0 -> 1 over [a, b] (C1).
+fn smooth(t: f64, a: f64, b: f64) -> f64 {
+    let s = ((t - a) / (b - a)).clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
+/// Integral of `smooth` from a: the displacement of a velocity that rises smoothly to 1.
+fn smooth_travel(t: f64, a: f64, b: f64) -> f64 {
+    if t <= a {
+        return 0.0;
+    }
+    let w = b - a;
+    let s = ((t - a) / w).min(1.0);
+    let ramp = w * (s * s * s - 0.5 * s * s * s * s);
+    ramp + (t - b).max(0.0)
+}
+
+fn h_min(sim: &Simulation) -> f64 {
+    sim.model
+        .tet_height
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Largest penetration [m] of the upper body's base nodes (z0 = `z_base`) into the
+/// lower body's top surface (z0 = 0), measured vertically: each base node is located
+/// in the lower top triangle under it (barycentric in x-y) and compared with the
+/// triangle's interpolated height. Independent of the contact module's projection.
+fn max_penetration(sim: &Simulation, lower_top: &[[u32; 3]], base: &[usize]) -> f64 {
+    let x = &sim.model.x;
+    let mut worst = 0.0f64;
+    for &u in base {
+        let p = x[u];
+        for f in lower_top {
+            let [a, b, c] = f.map(|v| x[v as usize]);
+            let det = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+            let l1 = ((p[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (p[1] - a[1])) / det;
+            let l2 = ((b[0] - a[0]) * (p[1] - a[1]) - (p[0] - a[0]) * (b[1] - a[1])) / det;
+            let l0 = 1.0 - l1 - l2;
+            if l0 >= -1e-9 && l1 >= -1e-9 && l2 >= -1e-9 {
+                let z = l0 * a[2] + l1 * b[2] + l2 * c[2];
+                worst = worst.max(z - p[2]);
+                break;
+            }
+        }
+    }
+    worst
+}
+
+/// The lower body's top faces (all corners at z0 = 0 and tag 1) and the upper body's
+/// base nodes (z0 = `z_base`, in tag-2 tets).
+fn interface(sim: &Simulation, z_base: f64) -> (Vec<[u32; 3]>, Vec<usize>) {
+    let m = &sim.model;
+    let lower_node: Vec<bool> = {
+        let mut l = vec![false; m.n_nodes()];
+        for (t, tet) in m.tets.iter().enumerate() {
+            if m.tet_tag[t] == 1 {
+                for &v in tet {
+                    l[v as usize] = true;
+                }
+            }
+        }
+        l
+    };
+    let top: Vec<[u32; 3]> = m
+        .surface_faces
+        .iter()
+        .filter(|f| {
+            f.iter()
+                .all(|&v| lower_node[v as usize] && m.x0[v as usize][2].abs() < 1e-12)
+        })
+        .copied()
+        .collect();
+    let base: Vec<usize> = (0..m.n_nodes())
+        .filter(|&v| !lower_node[v] && (m.x0[v][2] - z_base).abs() < 1e-12)
+        .collect();
+    (top, base)
+}
+
+const PRESS: f64 = 4e-7;
+const T_PRESS: f64 = 3e-6;
+const T_DRAG0: f64 = 4e-6;
+const T_DRAG1: f64 = 8e-6;
+const T_STEADY: f64 = 9e-6;
+const V_DRAG: f64 = 1.0;
+
+/// Scene of a press (the top face goes down by PRESS over T_PRESS) and a drag in x
+/// (speed rising smoothly to V_DRAG over [T_DRAG0, T_DRAG1]), bottom face fixed.
+fn press_and_shear_scene(extra: &str, top_z: f64, bottom_z: f64, t_end: f64) -> String {
+    let motion = program(t_end, 400, |t| {
+        [
+            V_DRAG * smooth_travel(t, T_DRAG0, T_DRAG1),
+            0.0,
+            -PRESS * smooth(t, 0.0, T_PRESS),
+        ]
+    });
+    format!(
+        r#"
+[grain]
+generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1] }}
+{QUARTZ}
+{extra}
+[contact]
+[contact.law]
+type = "penalty_coulomb"
+friction = 0.5
+
+[[constraints]]
+name = "top"
+nodes = {{ box = {{ min = [-1, -1, {top:.6e}], max = [1, 1, 1] }} }}
+motion = {motion}
+[[constraints]]
+name = "bottom"
+nodes = {{ box = {{ min = [-1, -1, -1], max = [1, 1, {bot:.6e}] }} }}
+
+[solver]
+bulk_viscosity = {{ linear = 0.5, quadratic = 1.2 }}
+end = {{ time = {t_end:.6e} }}
+"#,
+        top = top_z - 1e-9,
+        bot = bottom_z + 1e-9,
+    )
+}
+
+/// Two separate bodies pressed together and sheared for 1e4 steps.
+///
+/// * No interpenetration: the penalty k_n = E / h per unit area lets a contact sink by
+///   p h / E; at the interface pressure here (about 3e8 Pa at the punch edges) that is
+///   ~ 0.003 h. The tolerance 0.01 h_min is above it, and 25 times below the press depth
+///   (which is what unopposed bodies would overlap by) and 50 times below the depth
+///   limit (which a tunnelling node would have passed).
+/// * Friction: over the steady sliding part, E_F grows by mu sum_n N_n ds_n, N the total
+///   normal force of the contacts and ds the relative x motion of the upper base nodes
+///   and the lower top nodes (kinematics, not the law's plastic slip). 2 % covers the
+///   elastic (stick) share of the slip, the normal force changing along the drag, and
+///   the nodes at the punch edge whose slip differs from the mean.
+#[test]
+fn separate_bodies_pressed_and_sheared() {
+    let steps = 10_000u64;
+    let text = press_and_shear_scene("", 0.5 * L, -0.5 * L, 1.0);
+    let sc = scene(&text);
+    let mut sim = simulation(&sc, &two_blocks(0.0));
+    let h = h_min(&sim);
+    assert!(sim.ws.fragments.is_some(), "two bodies: fragment contact on by default");
+    let (top, base) = interface(&sim, 0.0);
+    assert!(!top.is_empty() && base.len() == 16, "{} base nodes", base.len());
+    let lower_top: Vec<usize> = (0..sim.model.n_nodes())
+        .filter(|&v| sim.model.tet_tag[0] == 1 && sim.model.x0[v][2].abs() < 1e-12)
+        .filter(|&v| !base.contains(&v))
+        .collect();
+    let mean_dx = |sim: &Simulation, set: &[usize]| {
+        set.iter()
+            .map(|&v| sim.model.x[v][0] - sim.model.x0[v][0])
+            .sum::<f64>()
+            / set.len() as f64
+    };
+    // Lower top nodes under the punch (they slide against the upper base).
+    let under: Vec<usize> = lower_top
+        .iter()
+        .copied()
+        .filter(|&v| {
+            let p = sim.model.x0[v];
+            p[0] > 0.3 * L && p[0] < 0.7 * L && p[1] > 0.3 * L && p[1] < 0.7 * L
+        })
+        .collect();
+    let mut worst: f64 = 0.0;
+    let mut expected = 0.0;
+    let (mut prev_rel, mut prev_n) = (0.0, 0.0);
+    let mut f_start = None;
+    let mut e_max_err: f64 = 0.0;
+    for _ in 0..steps {
+        sim.step();
+        if sim.step % 10 == 0 {
+            worst = worst.max(max_penetration(&sim, &top, &base));
+        }
+        let fc = sim.ws.fragments.as_ref().unwrap();
+        let n = fc.total_normal_force();
+        let rel = mean_dx(&sim, &base) - mean_dx(&sim, &under);
+        if sim.time > T_STEADY {
+            f_start.get_or_insert_with(|| sim.energies().friction);
+            expected += 0.5 * 0.5 * (n + prev_n) * (rel - prev_rel);
+        }
+        prev_rel = rel;
+        prev_n = n;
+        if sim.step % 100 == 0 {
+            let e = sim.energies();
+            e_max_err = e_max_err.max(e.balance_error.abs() / e.external_work.abs().max(1e-300));
+        }
+    }
+    let e = sim.energies();
+    let fc = sim.ws.fragments.as_ref().unwrap();
+    eprintln!(
+        "h_min {h:.3e} m, max penetration {worst:.3e} m = {:.2e} h_min; N = {:.3} N; builds {} pairs {}",
+        worst / h,
+        fc.total_normal_force(),
+        fc.stats.builds,
+        fc.stats.pairs
+    );
+    assert!(sim.time > T_STEADY + 5e-6, "drag too short: t = {}", sim.time);
+    assert!(worst < 0.01 * h, "penetration {worst:.3e} m vs h_min {h:.3e} m");
+    let f_start = f_start.unwrap();
+    let df = e.friction - f_start;
+    eprintln!("E_F steady {df:.5e} J, mu N slip {expected:.5e} J, balance err max {e_max_err:.2e} of E_W");
+    assert!(expected > 0.0);
+    assert!(
+        (df - expected).abs() < 0.02 * expected,
+        "E_F = {df:.5e} J vs mu N slip = {expected:.5e} J"
+    );
+    // The energy balance stays closed with fragment contact on (1 % of E_W).
+    assert!(e_max_err < 0.01, "balance error {e_max_err:.3e} of E_W");
+}
+
+/// A block released 0.005 h above another falls under gravity (1e6 m/s^2: the 0.45 m/s
+/// impact of a 1e-7 m fall within a few hundred steps), bounces and comes to rest:
+/// bulk viscosity damps the ringing. At rest its mass centre velocity is below 1 % of
+/// the impact speed sqrt(2 g H), its base sits on the lower block within 0.001 h (the
+/// static penetration m g / K is ~1e-11 m; a tunnelled block would be > 0.5 h below,
+/// past the depth limit), and the energy balance closes within 1 % of E_W.
+#[test]
+fn dropped_block_comes_to_rest() {
+    let g = 1e6;
+    let drop = 1e-7;
+    let text = format!(
+        r#"
+[grain]
+generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1] }}
+{QUARTZ}
+[contact.law]
+type = "penalty_coulomb"
+friction = 0.5
+
+[[constraints]]
+name = "bottom"
+nodes = {{ box = {{ min = [-1, -1, -1], max = [1, 1, {bot:.6e}] }} }}
+
+[solver]
+gravity = [0, 0, {gz}]
+bulk_viscosity = {{ linear = 0.5, quadratic = 1.2 }}
+end = {{ steps = 10000 }}
+"#,
+        bot = -0.5 * L + 1e-9,
+        gz = -g
+    );
+    let sc = scene(&text);
+    let mut sim = simulation(&sc, &two_blocks(drop));
+    let h = h_min(&sim);
+    let (top, base) = interface(&sim, drop);
+    let upper: Vec<usize> = (0..sim.model.n_nodes())
+        .filter(|&v| {
+            let m = &sim.model;
+            m.node_tets
+                .of(v)
+                .iter()
+                .any(|&e| m.tet_tag[(e / 4) as usize] == 2)
+        })
+        .collect();
+    let mass: f64 = upper.iter().map(|&v| sim.model.mass[v]).sum();
+    let v_cm = |sim: &Simulation| {
+        let m = &sim.model;
+        upper
+            .iter()
+            .map(|&v| m.mass[v] * (m.v[v][2] + 0.5 * sim.dt * m.a[v][2]))
+            .sum::<f64>()
+            / mass
+    };
+    let v_impact = (2.0 * g * drop).sqrt();
+    let mut worst: f64 = 0.0;
+    let mut e_max_err: f64 = 0.0;
+    for _ in 0..10_000 {
+        sim.step();
+        worst = worst.max(max_penetration(&sim, &top, &base));
+        if sim.step % 100 == 0 {
+            let e = sim.energies();
+            if e.external_work > 0.0 {
+                e_max_err = e_max_err.max(e.balance_error.abs() / e.external_work);
+            }
+        }
+    }
+    let v_end = v_cm(&sim);
+    // Vertical gap of the base nodes to the lower block (negative: penetration).
+    let pen_end = max_penetration(&sim, &top, &base);
+    let mean_base_z: f64 =
+        base.iter().map(|&v| sim.model.x[v][2]).sum::<f64>() / base.len() as f64;
+    eprintln!(
+        "h_min {h:.3e}; v_impact {v_impact:.3} m/s, v_end {v_end:.3e} m/s; max penetration {worst:.3e} m, at end {pen_end:.3e} m; base z {mean_base_z:.3e} m; balance err {e_max_err:.2e}"
+    );
+    assert!(v_end.abs() < 0.01 * v_impact, "still moving: {v_end} m/s");
+    assert!(worst < 0.001 * h, "penetration {worst:.3e} m vs h_min {h:.3e} m");
+    // Resting on it, not floating above: the base is within 0.001 h of z = 0 (the lower
+    // block itself compresses by m g / (E A / H) ~ 1e-12 m).
+    assert!(mean_base_z.abs() < 0.001 * h, "base at z = {mean_base_z:.3e} m");
+    assert!(e_max_err < 0.01, "balance error {e_max_err:.3e} of E_W");
+}
+
+/// A box pre-cut by a failed CIE plane at z = 0 (crack faces of one body), pressed and
+/// sheared: the fragment contact keeps the crack faces apart (same tolerance and
+/// reasoning as for separate bodies), the balance closes within 1 % of E_W, and the
+/// same run with `fragments = false` lets the faces pass through each other (the
+/// control: its overlap exceeds the tolerance many times).
+#[test]
+fn precut_box_faces_stay_apart() {
+    let run = |fragments: bool, steps: u64| {
+        let extra = format!(
+            "[cohesive]\nregion = {{ between = {{ a = \"top\", b = \"bottom\" }} }}\n[cohesive.law]\ntype = \"bilinear\"\n"
+        );
+        let text = press_and_shear_scene(&extra, 0.5 * L, -0.5 * L, 1.0)
+            .replace("[contact]\n", &format!("[contact]\nfragments = {fragments}\n"));
+        let sc = scene(&text);
+        let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
+        let mut sim = simulation(&sc, &mesh);
+        assert_eq!(sim.ws.fragments.is_some(), fragments);
+        for s in sim.ws.cie_slots.iter_mut() {
+            s.damage = [1.0; 3];
+        }
+        let h = h_min(&sim);
+        let m = &sim.model;
+        // Lower crack face: the b or a facets below z = 0 are CIE facets, not surface
+        // faces; take the bottom tets' facets at z = 0 from the CIEs.
+        let mut lower_top = Vec::new();
+        let mut base = Vec::new();
+        for (c, nd) in m.cie_nodes.iter().enumerate() {
+            let [ta, tb] = m.cie_tets[c];
+            let below = |t: u32| m.tet_tag[t as usize] == 1;
+            let (lo, hi) = if below(ta) { (0, 3) } else { (3, 0) };
+            let _ = tb;
+            lower_top.push([nd[lo], nd[lo + 1], nd[lo + 2]]);
+            for k in 0..3 {
+                base.push(nd[hi + k] as usize);
+            }
+        }
+        base.sort_unstable();
+        base.dedup();
+        let mut worst: f64 = 0.0;
+        let mut e_max_err: f64 = 0.0;
+        for _ in 0..steps {
+            sim.step();
+            if sim.step % 10 == 0 {
+                worst = worst.max(max_penetration(&sim, &lower_top, &base));
+            }
+            if sim.step % 100 == 0 {
+                let e = sim.energies();
+                e_max_err = e_max_err.max(e.balance_error.abs() / e.external_work.abs().max(1e-300));
+            }
+        }
+        (h, worst, e_max_err, sim.energies())
+    };
+    let (h, worst, err, e) = run(true, 10_000);
+    eprintln!(
+        "pre-cut: h_min {h:.3e}, max penetration {worst:.3e} m = {:.2e} h; balance err {err:.2e}; E_W {:.3e} J, E_F {:.3e} J",
+        worst / h,
+        e.external_work,
+        e.friction
+    );
+    assert!(worst < 0.01 * h, "penetration {worst:.3e} m vs h_min {h:.3e}");
+    assert!(err < 0.01, "balance error {err:.3e} of E_W");
+    assert!(e.friction > 0.1 * e.external_work, "friction {:.3e} J", e.friction);
+    let (_, worst_off, _, _) = run(false, 2_000);
+    eprintln!("without fragment contact: max overlap {worst_off:.3e} m");
+    assert!(worst_off > 0.1 * h, "control overlap {worst_off:.3e} m");
+}
