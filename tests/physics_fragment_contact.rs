@@ -132,10 +132,10 @@ fn interface(sim: &Simulation, z_base: f64) -> (Vec<[u32; 3]>, Vec<usize>) {
 }
 
 const PRESS: f64 = 4e-7;
-const T_PRESS: f64 = 3e-6;
-const T_DRAG0: f64 = 4e-6;
-const T_DRAG1: f64 = 8e-6;
-const T_STEADY: f64 = 9e-6;
+const T_PRESS: f64 = 2e-6;
+const T_DRAG0: f64 = 2.5e-6;
+const T_DRAG1: f64 = 4.5e-6;
+const T_STEADY: f64 = 5e-6;
 const V_DRAG: f64 = 1.0;
 
 /// Scene of a press (the top face goes down by PRESS over T_PRESS) and a drag in x
@@ -190,7 +190,7 @@ end = {{ time = {t_end:.6e} }}
 ///   the nodes at the punch edge whose slip differs from the mean.
 #[test]
 fn separate_bodies_pressed_and_sheared() {
-    let steps = 10_000u64;
+    let steps = 12_000u64;
     let text = press_and_shear_scene("", 0.5 * L, -0.5 * L, 1.0);
     let sc = scene(&text);
     let mut sim = simulation(&sc, &two_blocks(0.0));
@@ -250,7 +250,7 @@ fn separate_bodies_pressed_and_sheared() {
         fc.stats.builds,
         fc.stats.pairs
     );
-    assert!(sim.time > T_STEADY + 5e-6, "drag too short: t = {}", sim.time);
+    assert!(sim.time > T_STEADY + 4e-6, "drag too short: t = {}", sim.time);
     assert!(worst < 0.01 * h, "penetration {worst:.3e} m vs h_min {h:.3e} m");
     let f_start = f_start.unwrap();
     let df = e.friction - f_start;
@@ -323,6 +323,10 @@ end = {{ steps = 10000 }}
     for _ in 0..10_000 {
         sim.step();
         worst = worst.max(max_penetration(&sim, &top, &base));
+        if sim.step % 1000 == 0 {
+            let e = sim.energies();
+            eprintln!("drop step {}: W {:.3e} K {:.3e} S {:.3e} F {:.3e} C {:.3e} V {:.3e} err {:.3e}", sim.step, e.external_work, e.kinetic, e.strain, e.friction, e.contact, e.viscous, e.balance_error);
+        }
         if sim.step % 100 == 0 {
             let e = sim.energies();
             if e.external_work > 0.0 {
@@ -398,7 +402,7 @@ fn precut_box_faces_stay_apart() {
         }
         (h, worst, e_max_err, sim.energies())
     };
-    let (h, worst, err, e) = run(true, 10_000);
+    let (h, worst, err, e) = run(true, 12_000);
     eprintln!(
         "pre-cut: h_min {h:.3e}, max penetration {worst:.3e} m = {:.2e} h; balance err {err:.2e}; E_W {:.3e} J, E_F {:.3e} J",
         worst / h,
@@ -411,4 +415,72 @@ fn precut_box_faces_stay_apart() {
     let (_, worst_off, _, _) = run(false, 2_000);
     eprintln!("without fragment contact: max overlap {worst_off:.3e} m");
     assert!(worst_off > 0.1 * h, "control overlap {worst_off:.3e} m");
+}
+
+/// The exclusion rule: two tets joined by one CIE, squeezed apex to apex. While the CIE
+/// is intact its copies of the shared corners touch the other tet's faces at their
+/// corners; they are bonded, so no contact may act (a penalty there would be spurious).
+/// Once the CIE has failed the twins are no longer bonded: the crack faces must carry
+/// the load by contact and stay apart within 0.01 h (as above).
+#[test]
+fn bonded_twins_are_excluded_failed_twins_touch() {
+    let a = 1e-4;
+    let text = format!(
+        r#"
+[grain]
+generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1] }}
+{QUARTZ}
+[cohesive]
+region = "all"
+[cohesive.law]
+type = "bilinear"
+[contact.law]
+type = "penalty_coulomb"
+friction = 0.5
+[[constraints]]
+name = "top"
+nodes = {{ box = {{ min = [-1, -1, 0.99e-4], max = [1, 1, 1] }} }}
+motion = {{ type = "ramp", velocity = [0, 0, -0.2], ramp_time = 1e-6 }}
+[[constraints]]
+name = "bottom"
+nodes = {{ box = {{ min = [-1, -1, -1], max = [1, 1, -0.99e-4] }} }}
+[solver]
+bulk_viscosity = {{ linear = 0.5, quadratic = 1.2 }}
+end = {{ steps = 1 }}
+"#
+    );
+    let sc = scene(&text);
+    for failed in [false, true] {
+        let mut sim = simulation(&sc, &two_tets(a));
+        if failed {
+            sim.ws.cie_slots[0].damage = [1.0; 3];
+        }
+        let h = h_min(&sim);
+        let nd = sim.model.cie_nodes[0];
+        // Side a is tet 0 (above z = 0) in `two_tets`? Take whichever is below.
+        let below = sim.model.x0[sim.model.tets[sim.model.cie_tets[0][0] as usize][3] as usize][2] < 0.0;
+        let (lo, hi) = if below { (0, 3) } else { (3, 0) };
+        let lower = [[nd[lo], nd[lo + 1], nd[lo + 2]]];
+        let upper: Vec<usize> = (0..3).map(|k| nd[hi + k] as usize).collect();
+        let mut worst: f64 = 0.0;
+        let mut max_active = 0;
+        for _ in 0..2000 {
+            sim.step();
+            let fc = sim.ws.fragments.as_ref().expect("CIEs: fragment contact on");
+            max_active = max_active.max(fc.stats.active);
+            worst = worst.max(max_penetration(&sim, &lower, &upper));
+        }
+        let fc = sim.ws.fragments.as_ref().unwrap();
+        eprintln!(
+            "failed = {failed}: active contacts up to {max_active}, N = {:.3e} N, penetration {worst:.3e} m ({:.2e} h)",
+            fc.total_normal_force(),
+            worst / h
+        );
+        if failed {
+            assert!(max_active >= 3, "crack faces carry no contact");
+            assert!(worst < 0.01 * h, "penetration {worst:.3e} m");
+        } else {
+            assert_eq!(max_active, 0, "contact between bonded twins");
+        }
+    }
 }

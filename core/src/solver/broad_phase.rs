@@ -95,11 +95,15 @@ where
         .par_iter()
         .enumerate()
         .map(|(f, b)| {
-            let (lo, hi) = (cell_of(&b.lo, inv), cell_of(&b.hi, inv));
-            let n: i64 = (0..3).map(|k| hi[k] - lo[k] + 1).product();
-            if !(1..=MAX_CELLS_PER_FACE).contains(&n) {
+            // Cells per axis, counted in f64 (no overflow for far or non-finite boxes).
+            let span: f64 = (0..3)
+                .map(|k| (b.hi[k] * inv).floor() - (b.lo[k] * inv).floor() + 1.0)
+                .product();
+            if !(span.is_finite() && span >= 1.0 && span <= MAX_CELLS_PER_FACE as f64) {
                 return (Vec::new(), true);
             }
+            let (lo, hi) = (cell_of(&b.lo, inv), cell_of(&b.hi, inv));
+            let n: i64 = (0..3).map(|k| hi[k] - lo[k] + 1).product();
             let mut v = Vec::with_capacity(n as usize);
             for i in lo[0]..=hi[0] {
                 for j in lo[1]..=hi[1] {

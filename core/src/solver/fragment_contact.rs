@@ -9,20 +9,28 @@
 //! are the corners of the contact faces. Before a CIE fails, its compression penalty
 //! keeps its faces apart (PHYSICS.md section 4); after, this module does.
 //!
-//! **Exclusion rule.** A node `v` is never tested against a face that has a corner `w`
-//! with `node_origin[w] == node_origin[v]`. That excludes the faces of `v`'s own tet
-//! (which contain `v`), the faces of its twins across intact CIEs, and the faces around
-//! the same mesh node in a body with shared nodes. All of them touch `v` in the
-//! reference configuration, so their gap starts at 0 and their projection sits on a
-//! corner: a penalty there would fight the solid and the CIEs instead of modelling
-//! contact. A node can still touch any other face, including faces of its own fragment
-//! (a crack that closes) a few elements away. Any face that does not touch `v` is at
-//! least about an element size away from it in a valid mesh, beyond the depth limit.
+//! **Exclusion rule.** The copies of one mesh node (same `node_origin`) fall into
+//! *bond clusters*: copies joined by the node pair of an intact CIE, directly or through
+//! other copies, are one cluster; a node shared by several tets is its own cluster.
+//! A node `v` is never tested against a face with a corner in `v`'s cluster. That
+//! excludes the faces of `v`'s own tet (which contain `v`), the faces of its twins
+//! across intact CIEs, and the faces around the same mesh node in a body with shared
+//! nodes. All of them touch `v` and stay bonded to it, so their gap is 0 up to the
+//! CIE's elastic opening and the projection sits on a corner: a penalty there would
+//! fight the solid and the CIEs instead of modelling contact. Twins whose CIEs have all
+//! failed are in different clusters: the two faces of a crack press on each other
+//! from the moment it opens. A node can also touch any other face, including faces of
+//! its own fragment (a crack that closes) a few elements away; a face that does not
+//! touch `v` is about an element size away from it in a valid mesh, beyond the depth
+//! limit. Clusters are recomputed when CIEs fail.
 //!
 //! **Narrow phase.** For node p and face (a, b, c) with unit outward normal n: the gap
 //! g = (p - a) . n; the node penetrates when -depth < g < 0, depth = [`DEPTH_FRACTION`]
 //! of the face's tet height, and p projects onto the face (barycentric coordinates of
-//! its projection >= -[`EDGE_TOLERANCE`]). Of the valid faces the one with the smallest
+//! its projection >= -[`EDGE_TOLERANCE`]). The two surfaces must face each other: the
+//! node's own normal (area-weighted sum of its contact faces' normals) and n point in
+//! opposite directions (negative dot product); this drops the faces of the node's own
+//! body at convex edges and corners. Of the valid faces the one with the smallest
 //! penetration |g| wins (the surface the node crossed last; ties: lowest face index).
 //! The reaction acts at the exact closest point of the triangle, shared by its corners
 //! with the closest point's barycentric weights: the node gets F, corner i gets
@@ -33,9 +41,9 @@
 //! History (the law's state, e.g. the stick force) is kept per node, so it survives
 //! every rebuild of the candidate list. It is carried over when the node moves to a
 //! face adjacent to its previous one (sharing a mesh node: sliding across an edge), and
-//! reset when it jumps to a non-adjacent face or leaves contact. At a reset, the energy
-//! left in the penalty springs is released without being given back to the bodies; it
-//! is counted as dissipated (E_F), so the ledger stays closed.
+//! reset when it jumps to a non-adjacent face or leaves contact (as for tool contact,
+//! the penalty energy of the last step in contact is dropped: it was mostly given back
+//! by that step's force; counting it as dissipated double-counted it).
 //!
 //! **Broad phase.** [`super::broad_phase`]: a hashed uniform grid with a Verlet margin.
 //! Candidate pairs are those within reach = depth + margin (+ the edge tolerance) at
@@ -78,7 +86,7 @@ pub struct FaceContactSlot {
     pub force: [f64; 3],
     /// Normal force magnitude [N].
     pub normal_force: f64,
-    /// Friction dissipated so far, plus penalty energy released at resets [J].
+    /// Friction dissipated so far [J].
     pub dissipated: f64,
     /// Penalty energy stored now [J].
     pub stored: f64,
@@ -115,6 +123,8 @@ pub struct FragmentContact {
     pub faces: Vec<[u32; 3]>,
     /// Mesh nodes (`node_origin`) of each face's corners.
     face_origin: Vec<[u32; 3]>,
+    /// Bond cluster of each node (see the module docs): the smallest node id in it.
+    pub cluster: Vec<u32>,
     /// Penetration depth limit of each face [m].
     pub face_depth: Vec<f64>,
     /// Faces that come from the outer surface (the first ones).
@@ -135,6 +145,8 @@ pub struct FragmentContact {
     x_build: Vec<[f64; 3]>,
     /// Candidate faces per node.
     cand: Csr,
+    /// Contact faces around each node (for the node normal).
+    node_faces: Csr,
     /// The candidate list must be rebuilt.
     dirty: bool,
     /// Per-node contact, indexed by node id.
@@ -263,6 +275,33 @@ pub fn count_bodies(m: &Model) -> usize {
         .count()
 }
 
+/// Bond cluster of every node: the smallest node id among the copies of its mesh node
+/// joined to it through node pairs of CIEs that have not failed (`failed[c]`).
+pub fn bond_clusters(m: &Model, failed: &[bool]) -> Vec<u32> {
+    let mut parent: Vec<u32> = (0..m.n_nodes() as u32).collect();
+    fn find(p: &mut [u32], mut i: u32) -> u32 {
+        while p[i as usize] != i {
+            p[i as usize] = p[p[i as usize] as usize];
+            i = p[i as usize];
+        }
+        i
+    }
+    for (c, nd) in m.cie_nodes.iter().enumerate() {
+        if failed.get(c).copied().unwrap_or(false) {
+            continue;
+        }
+        for k in 0..3 {
+            let (ra, rb) = (find(&mut parent, nd[k]), find(&mut parent, nd[k + 3]));
+            if ra != rb {
+                parent[ra.max(rb) as usize] = ra.min(rb);
+            }
+        }
+    }
+    (0..m.n_nodes() as u32)
+        .map(|i| find(&mut parent, i))
+        .collect()
+}
+
 /// Is fragment contact on for this model? `setting` is `[contact] fragments`; omitted,
 /// it is on when the model has CIEs or more than one body.
 pub fn enabled(setting: Option<bool>, m: &Model) -> bool {
@@ -295,10 +334,15 @@ fn cie_facets(m: &Model, c: usize) -> [[u32; 3]; 2] {
 }
 
 /// Springs to ground bounding the fragment-contact stiffness in the stable step
-/// [(node, stiffness N/m)]: every node that can ever touch (outer surface and CIE
-/// nodes) gets 2 max(k_n, k_t) A, A its tributary area once every CIE around it has
-/// failed. The factor 2 covers a node-to-face spring k between the node and the face
-/// corners: its row sum of |K| is k (1 + sum w_i) = 2 k (Gershgorin).
+/// [(node, stiffness N/m)]. Every node that can ever touch (outer surface and CIE
+/// nodes) has its own node-to-face spring k_v = max(k_n, k_t) A_v (A_v its tributary
+/// area once every CIE around it has failed), and other nodes press on the faces around
+/// it with weights up to 1. By Gershgorin its row of M^-1 K is at most
+/// (2 k_v + 2 k_max) / m_v: k_v (1 + sum w_i) = 2 k_v for its own spring and, for a node
+/// of stiffness up to k_max (the largest k over the model) pressing on one of its
+/// corners, 2 k_max. The bound holds for non-matching meshes (a large node pressing on
+/// a small corner node), which a purely local bound does not; it is conservative when
+/// element sizes vary a lot.
 pub fn potential_springs(m: &Model, law: &dyn ContactLaw, youngs_modulus: f64) -> Vec<(u32, f64)> {
     let n = m.n_nodes();
     let mut area = vec![0.0; n];
@@ -316,12 +360,16 @@ pub fn potential_springs(m: &Model, law: &dyn ContactLaw, youngs_modulus: f64) -
         }
     }
     let pen = node_penalty(m, youngs_modulus);
-    (0..n)
+    let k: Vec<(u32, f64)> = (0..n)
         .filter(|&v| area[v] > 0.0)
         .map(|v| {
             let (kn, kt) = law.stiffness(pen[v]);
-            (v as u32, 2.0 * kn.max(kt) * area[v])
+            (v as u32, kn.max(kt) * area[v])
         })
+        .collect();
+    let k_max = k.iter().map(|e| e.1).fold(0.0, f64::max);
+    k.into_iter()
+        .map(|(v, kv)| (v, 2.0 * kv + 2.0 * k_max))
         .collect()
 }
 
@@ -433,10 +481,21 @@ impl FragmentContact {
                 Aabb::of_triangle(&p, 1.01 * d + margin + 2.0 * EDGE_TOLERANCE * edge)
             })
             .collect();
-        let (origin, fo) = (&m.node_origin, &self.face_origin);
-        self.cand = candidates(x, &self.is_node, &boxes, |v, f| {
-            !fo[f].contains(&origin[v])
-        });
+        self.cluster = bond_clusters(m, &self.cie_added);
+        let pairs: Vec<(u32, u32)> = self
+            .faces
+            .iter()
+            .enumerate()
+            .flat_map(|(f, t)| t.iter().map(move |&v| (v, f as u32)))
+            .collect();
+        self.node_faces = Csr::from_pairs(m.n_nodes(), &pairs);
+        let cl = &self.cluster;
+        let fcl: Vec<[u32; 3]> = self
+            .faces
+            .iter()
+            .map(|f| f.map(|v| cl[v as usize]))
+            .collect();
+        self.cand = candidates(x, &self.is_node, &boxes, |v, f| !fcl[f].contains(&cl[v]));
         self.x_build.copy_from_slice(x);
         self.dirty = false;
         self.stats.builds += 1;
@@ -471,6 +530,20 @@ impl FragmentContact {
         let ns = n_state.max(1);
         let (faces, fo, depth) = (&self.faces, &self.face_origin, &self.face_depth);
         let (cand, is_node, area, penalty) = (&self.cand, &self.is_node, &self.area, &self.penalty);
+        let node_faces = &self.node_faces;
+        // Area-weighted outward normal of node v's own contact faces (not normalised).
+        let node_normal = |v: usize| {
+            let mut s = [0.0; 3];
+            for &f in node_faces.of(v) {
+                let t = faces[f as usize];
+                let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+                let nr = cross(&sub(&b, &a), &sub(&c, &a));
+                for d in 0..3 {
+                    s[d] += nr[d];
+                }
+            }
+            s
+        };
         self.slots
             .par_iter_mut()
             .zip(self.state.par_chunks_mut(ns))
@@ -484,6 +557,7 @@ impl FragmentContact {
                 let p = x[v];
                 // (penetration, face, normal, gap)
                 let mut best: Option<(f64, u32, [f64; 3], f64)> = None;
+                let mut nv: Option<[f64; 3]> = None;
                 for &f in cand.of(v) {
                     let tri = faces[f as usize];
                     let (a, b, c) = (x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]);
@@ -509,10 +583,14 @@ impl FragmentContact {
                     if l0 < -EDGE_TOLERANCE || l1 < -EDGE_TOLERANCE || l2 < -EDGE_TOLERANCE {
                         continue;
                     }
+                    // The surfaces must face each other.
+                    let nvv = *nv.get_or_insert_with(|| node_normal(v));
+                    if dot(&nvv, &n) >= 0.0 {
+                        continue;
+                    }
                     best = Some((-gap, f, n, gap));
                 }
                 let release = |s: &mut FaceContactSlot, hist: &mut [f64]| {
-                    s.dissipated += s.stored;
                     s.stored = 0.0;
                     s.force = [0.0; 3];
                     s.normal_force = 0.0;
