@@ -64,9 +64,11 @@ fn search(c: &mut Criterion) {
             fc.nodes.len(),
             fc.stats.pairs
         );
-        group.bench_with_input(BenchmarkId::new("broad_phase_rebuild", faces), &n, |b, _| {
-            b.iter(|| fc.rebuild(m, &m.x))
-        });
+        group.bench_with_input(
+            BenchmarkId::new("broad_phase_rebuild", faces),
+            &n,
+            |b, _| b.iter(|| fc.rebuild(m, &m.x)),
+        );
         let (x_prev, cie) = (ws.x_prev.clone(), ws.cie_slots.clone());
         group.bench_with_input(BenchmarkId::new("evaluate", faces), &n, |b, _| {
             b.iter(|| fc.update(law, m, &m.x, &x_prev, &cie))

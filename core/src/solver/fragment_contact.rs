@@ -721,7 +721,10 @@ mod tests {
             // Never beaten by a sample; a sample lies within 1.5 edge / k of the exact
             // point, so d_min <= d_best + that (triangle inequality).
             assert!(d_best <= d_min + 1e-12, "{d_best} > {d_min}");
-            assert!(d_min <= d_best + 1.5 * 1.5 / k as f64, "{d_min} vs {d_best}");
+            assert!(
+                d_min <= d_best + 1.5 * 1.5 / k as f64,
+                "{d_min} vs {d_best}"
+            );
         }
     }
 }
