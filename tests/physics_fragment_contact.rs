@@ -455,7 +455,16 @@ fn precut_box_faces_stay_apart() {
     );
     let (_, worst_off, _, _) = run(false, 2_000);
     eprintln!("without fragment contact: max overlap {worst_off:.3e} m");
-    assert!(worst_off > 0.1 * h, "control overlap {worst_off:.3e} m");
+    // Unopposed, the upper half follows its top face down: the faces overlap by the
+    // press depth (0.01 h here), less 10 % for the elastic shortening.
+    assert!(worst_off > 0.9 * PRESS, "control overlap {worst_off:.3e} m");
+    // With contact the overlap is well below the unopposed one. (The penalty estimate is
+    // ~0.1 PRESS; the measured ~0.5 PRESS includes the ringing fed by the edge effect
+    // described above.)
+    assert!(
+        worst < 0.6 * worst_off,
+        "{worst:.3e} m vs unopposed {worst_off:.3e} m"
+    );
 }
 
 /// The exclusion rule: two tets joined by one CIE, squeezed apex to apex. While the CIE

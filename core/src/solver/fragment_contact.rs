@@ -445,8 +445,8 @@ impl FragmentContact {
         {
             return false;
         }
-        for c in 0..cie_slots.len() {
-            if !self.cie_added[c] && cie_slots[c].failed() {
+        for (c, slot) in cie_slots.iter().enumerate() {
+            if !self.cie_added[c] && slot.failed() {
                 self.cie_added[c] = true;
                 for f in cie_facets(m, c) {
                     self.add_face(m, f);
