@@ -484,6 +484,8 @@ generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1]
 region = "all"
 [cohesive.law]
 type = "bilinear"
+[contact]
+fragments = true
 [contact.law]
 type = "penalty_coulomb"
 friction = 0.5
@@ -517,11 +519,7 @@ end = {{ steps = 1 }}
         let mut max_active = 0;
         for _ in 0..2000 {
             sim.step();
-            let fc = sim
-                .ws
-                .fragments
-                .as_ref()
-                .expect("CIEs: fragment contact on");
+            let fc = sim.ws.fragments.as_ref().expect("fragments = true");
             max_active = max_active.max(fc.stats.active);
             worst = worst.max(max_penetration(&sim, &lower, &upper));
         }

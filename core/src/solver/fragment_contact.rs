@@ -303,9 +303,12 @@ pub fn bond_clusters(m: &Model, failed: &[bool]) -> Vec<u32> {
 }
 
 /// Is fragment contact on for this model? `setting` is `[contact] fragments`; omitted,
-/// it is on when the model has CIEs or more than one body.
+/// it is on when the mesh holds more than one body. It is not yet on by default for a
+/// single body with CIEs: on the coarse reference crush the edge effect described in
+/// docs/STATUS.md (contacts switching on at finite penetration) took the balance error
+/// past the 5 % stop after the peak; give `fragments = true` to use it there.
 pub fn enabled(setting: Option<bool>, m: &Model) -> bool {
-    setting.unwrap_or_else(|| !m.cie_nodes.is_empty() || count_bodies(m) > 1)
+    setting.unwrap_or_else(|| count_bodies(m) > 1)
 }
 
 /// Default penalty per unit area of each node: max over its tets of E / h [Pa/m].
