@@ -153,7 +153,8 @@ pub fn added_kinetic(m: &Model, added: &[f64], dt: f64) -> f64 {
 }
 
 /// Apply `settings` to `m` given the unscaled step report `dt` (already reduced by the
-/// bulk viscosity factor `f_bv`): scale the masses, recompute the stable step of the
+/// bulk viscosity factor `f_bv`; `extra_springs` are the fragment-contact springs per
+/// node, as in [`super::timestep::stable_time_step_with`]): scale the masses, recompute the stable step of the
 /// scaled model and set `dt.used` to the target. Returns the report and the mass added
 /// per node [kg]. Errors when the target cannot be reached by scaling tets (CIE springs
 /// or contact penalties hold the step below it).
@@ -165,6 +166,7 @@ pub fn apply(
     density: f64,
     cohesive: Option<&dyn crate::laws::CohesiveLaw>,
     contact: Option<&dyn crate::laws::ContactLaw>,
+    extra_springs: &[(u32, f64)],
     f_bv: f64,
     dt: &mut super::TimeStepReport,
 ) -> crate::error::Result<(MassScalingReport, Vec<f64>)> {
@@ -179,7 +181,16 @@ pub fn apply(
     let smallest = steps.iter().cloned().fold(f64::INFINITY, f64::min);
     let element_target = target * super::timestep::EIGEN_MARGIN.sqrt() / (sf * f_bv);
     let (added, scaled) = scale_masses(m, &steps, density, element_target);
-    let mut after = super::stable_time_step(m, solid, density, cohesive, contact, sf, None);
+    let mut after = super::timestep::stable_time_step_with(
+        m,
+        solid,
+        density,
+        cohesive,
+        contact,
+        extra_springs,
+        sf,
+        None,
+    );
     for t in [&mut after.critical, &mut after.solids] {
         *t *= f_bv;
     }
