@@ -9,6 +9,7 @@
 
 mod bench;
 mod commands;
+mod ct_cmd;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -72,6 +73,35 @@ enum Command {
         #[arg(long, default_value = "1,2")]
         threads: String,
     },
+    /// CT scan to grain: filter, segment, surface, SH fit; writes the intermediate results
+    /// (filtered and label slices, STL surfaces, SH coefficients, a JSON report per grain).
+    Ct {
+        /// A config whose grain is `[grain.ct]`, or an image: a folder of TIFF slices, a
+        /// multi-page TIFF or a raw volume's .toml header.
+        input: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Voxel edge of an image, with its unit (e.g. "3.3 um") or in metres.
+        #[arg(long)]
+        voxel: Option<String>,
+        /// Grey threshold: "otsu" (default) or a grey value.
+        #[arg(long)]
+        threshold: Option<String>,
+        /// Which grain: "largest" (default), "all" or a voxel "i,j,k".
+        #[arg(long)]
+        pick: Option<String>,
+        /// Median filter half-width per slice [voxels] (default 1; 0: none).
+        #[arg(long)]
+        median: Option<usize>,
+        /// SH fit degree (default 15).
+        #[arg(long)]
+        sh_degree: Option<usize>,
+        /// Largest accepted radial fit error or fold depth, relative to the mean radius
+        /// (default 0.1).
+        #[arg(long)]
+        max_error: Option<f64>,
+    },
     /// List every law (built-in and from the config's plugins) with its parameters.
     Plugins {
         /// Also load the plugins named in this config.
@@ -108,6 +138,27 @@ fn main() -> ExitCode {
             threads,
         } => bench::bench(mesh, steps, warmup, &threads),
         Command::Plugins { config } => commands::plugins(config.as_deref()),
+        Command::Ct {
+            input,
+            out,
+            voxel,
+            threshold,
+            pick,
+            median,
+            sh_degree,
+            max_error,
+        } => ct_cmd::ct(
+            &input,
+            &out,
+            &ct_cmd::CtArgs {
+                voxel,
+                threshold,
+                pick,
+                median,
+                sh_degree,
+                max_error,
+            },
+        ),
     };
     match result {
         Ok(code) => code,

@@ -2,6 +2,8 @@
 //!
 //! * [`icosphere`]: unit icospheres with antipodal vertex pairs;
 //! * [`sh`]: spherical-harmonic surfaces (evaluation, least-squares fit, descriptors, files);
+//! * [`radial`]: fast ray casting from a centre and the least-squares SH fit of a closed
+//!   surface (scan surfaces), with fit error and star-shape (fold) detection;
 //! * [`synthetic`]: seeded synthetic sand grains from a target SH spectrum ([`rng`]:
 //!   a built-in SplitMix64 generator, so no random-number crate is needed);
 //! * [`generators`]: sphere, ellipsoid and SH grain surfaces in metres;
@@ -18,6 +20,7 @@ pub mod curvature;
 pub mod generators;
 pub mod icosphere;
 pub mod measures;
+pub mod radial;
 pub mod report;
 pub mod rng;
 pub mod sh;
@@ -30,6 +33,7 @@ pub use measures::{
     principal_frame, surface_mass_properties, surface_volume, tet_mass_properties, MassProperties,
     PrincipalFrame,
 };
+pub use radial::{fit_surface_sh, RadialIndex, SurfaceShFit};
 pub use report::{shape_report, ShapeReport};
 pub use sh::{fit_sh, FitReport, ShSurface};
 pub use synthetic::{synthetic_grain, SyntheticSpectrum};

@@ -5,6 +5,7 @@
 //! `(b-a)·((c-a)×(d-a))/6 > 0`), optional boundary triangles, tags and named sets.
 //! FDEM node duplication and cohesive interfaces are built from it in [`topology`].
 
+pub mod gmsh_run;
 pub mod mesher;
 pub mod structured;
 pub mod topology;

@@ -37,7 +37,8 @@ pub struct BuildReport {
     pub warnings: Vec<String>,
 }
 
-/// The grain's tet mesh: read from file or generated (coordinates in metres).
+/// The grain's tet mesh: read from file, generated, or built from a CT scan or a surface
+/// file (see [`super::grain_source`]); coordinates in metres.
 ///
 /// A mesh file that cannot be read is an error of the config ([`Error::Config`] at the
 /// `mesh` line, naming the path); one that cannot be parsed stays an [`Error::Mesh`] at
@@ -70,6 +71,12 @@ pub fn grain_mesh(scene: &Scene) -> Result<(TetMesh, Vec<String>)> {
             other => other,
         });
     }
+    if let Some(ct) = &scene.grain.ct {
+        return super::grain_source::ct_grain_mesh(scene, ct);
+    }
+    if let Some(s) = &scene.grain.surface {
+        return super::grain_source::surface_grain_mesh(scene, s, scene.grain.units.to_metres());
+    }
     match &scene.grain.generator {
         Some(Generator::Box { min, max, cells }) => {
             let f = scene.grain.units.to_metres();
@@ -80,7 +87,7 @@ pub fn grain_mesh(scene: &Scene) -> Result<(TetMesh, Vec<String>)> {
         }
         Some(g) => generated_mesh(g),
         None => Err(Error::Model(
-            "the grain has neither a mesh nor a generator".into(),
+            "the grain has no mesh, generator, ct or surface".into(),
         )),
     }
 }

@@ -12,6 +12,7 @@
 //!   fixed order: no atomics, no data races, and results independent of the thread count.
 
 mod build;
+pub mod grain_source;
 pub mod tools;
 
 pub use build::{build_model, grain_mesh, BuildReport};

@@ -34,6 +34,17 @@ pub fn load_str(text: &str, path: &Path, registry: &Arc<Registry>) -> Result<Sce
             *p = base.join(&*p);
         }
     }
+    for p in [
+        scene.grain.ct.as_mut().map(|c| &mut c.path),
+        scene.grain.surface.as_mut().map(|c| &mut c.path),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        if p.is_relative() {
+            *p = base.join(&*p);
+        }
+    }
     scene.source = Some(super::Source {
         path: path.to_path_buf(),
         text: text.to_string(),

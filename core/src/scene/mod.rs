@@ -127,19 +127,272 @@ impl Units {
     }
 }
 
-/// The grain: exactly one of `mesh` or `generator`.
+/// The grain: exactly one of `mesh`, `generator`, `ct` or `surface`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Grain {
     /// Mesh file (Gmsh, VTU, Abaqus, ...), relative to the config file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mesh: Option<PathBuf>,
-    /// Unit of the mesh coordinates.
+    /// Unit of the mesh (or `surface`) coordinates.
     #[serde(default)]
     pub units: Units,
     /// A built-in generator instead of a file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub generator: Option<Generator>,
+    /// A grain segmented from an X-ray CT scan, SH-fitted and meshed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ct: Option<CtSource>,
+    /// A grain from a closed surface file (a scan surface), optionally SH-fitted, meshed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface: Option<SurfaceSource>,
+}
+
+/// Least-squares spherical-harmonic fit of a surface about its mass centre
+/// (`geometry::radial`): the SH surface replaces the scanned one before meshing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShFit {
+    /// Largest SH degree (0..=60); 15 resolves sand-grain roughness.
+    pub degree: usize,
+    /// Largest accepted radial error of the fit and depth of folds (rays crossing the
+    /// surface more than once), both relative to the mean radius. Above it the grain is
+    /// rejected as not representable (not star-shaped about its mass centre).
+    #[serde(default = "default_max_fit_error")]
+    pub max_error: f64,
+}
+
+fn default_max_fit_error() -> f64 {
+    0.1
+}
+
+fn default_ct_fit() -> ShFit {
+    ShFit {
+        degree: 15,
+        max_error: default_max_fit_error(),
+    }
+}
+
+fn default_scan_subdivisions() -> u32 {
+    4
+}
+
+/// Which tet mesher meshes a `ct` or `surface` grain.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MesherKind {
+    /// The built-in star-shaped mesher (`mesh::mesher`).
+    #[default]
+    Builtin,
+    /// Gmsh as a separate process (`mesh::gmsh_run`); any closed surface; only `mesh.h` is
+    /// used (the interior size cap).
+    Gmsh,
+}
+
+/// `[grain.surface]`: a closed triangle surface file (.stl, .obj, .ply, .off; coordinates
+/// in `grain.units`).
+///
+/// With `sh_fit` the surface is replaced by its SH fit, sampled on an icosphere of
+/// `20 4^surface_subdivisions` triangles, and meshed; without it the surface itself is
+/// meshed: the built-in mesher casts rays from the mass centre (the surface must be
+/// star-shaped), Gmsh keeps its triangles as the boundary.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceSource {
+    /// Surface file, relative to the config file.
+    pub path: PathBuf,
+    /// SH fit before meshing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sh_fit: Option<ShFit>,
+    /// Icosphere level of the fitted SH surface (4: 5,120 triangles).
+    #[serde(default = "default_scan_subdivisions")]
+    pub surface_subdivisions: u32,
+    /// Which mesher.
+    #[serde(default)]
+    pub mesher: MesherKind,
+    /// Mesher options (`h` at least).
+    pub mesh: crate::mesh::mesher::MesherOptions,
+}
+
+/// Grey threshold of a CT scan: `"otsu"` or a grey value (foreground is `value >= t`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub enum ThresholdSpec {
+    /// Otsu's method.
+    #[default]
+    Otsu,
+    /// A grey value in the image's units.
+    Value(f64),
+}
+
+/// Which components of a CT scan become the grain: `"largest"`, `"all"` (each a separate
+/// body of one mesh, tagged by label) or `[i, j, k]`, the component holding that voxel
+/// (0-based indices along x, y, z).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Pick {
+    /// The component with the most voxels.
+    #[default]
+    Largest,
+    /// Every component of at least `min_voxels` voxels.
+    All,
+    /// The component holding this voxel.
+    AtVoxel([usize; 3]),
+}
+
+/// `[grain.ct]`: a grain segmented from an X-ray CT scan (see `crate::ct`): read, median
+/// filter, threshold, label, pick, fill voids, surface, SH fit about the mass centre, mesh.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CtSource {
+    /// A folder of TIFF slices, one multi-page TIFF, or the TOML header of a raw volume
+    /// (`.toml`), relative to the config file.
+    pub path: PathBuf,
+    /// Voxel edge [m]: a number (metres), a length with its unit (`"3.3 um"`), or three of
+    /// either for x, y, z.
+    #[serde(deserialize_with = "voxel_size")]
+    pub voxel: [f64; 3],
+    /// Half-width of the median window [voxels]; 0 disables the filter.
+    #[serde(default = "one")]
+    pub median_radius: usize,
+    /// Median over a cube instead of per slice.
+    #[serde(default)]
+    pub median_3d: bool,
+    /// `"otsu"` or a grey value.
+    #[serde(default)]
+    pub threshold: ThresholdSpec,
+    /// `"largest"`, `"all"` or `[i, j, k]`.
+    #[serde(default)]
+    pub pick: Pick,
+    /// With `pick = "all"`: smaller components are noise and skipped.
+    #[serde(default = "default_min_voxels")]
+    pub min_voxels: u64,
+    /// Fill internal voids (pores not connected to the outside).
+    #[serde(default = "yes")]
+    pub fill_voids: bool,
+    /// Gaussian blur of the grain indicator before contouring [voxels] (0: staircase).
+    #[serde(default = "default_blur")]
+    pub surface_blur: f64,
+    /// Contour every `surface_step`-th voxel (1: full resolution).
+    #[serde(default = "one")]
+    pub surface_step: usize,
+    /// SH fit of the extracted surface (default degree 15, max_error 0.1).
+    #[serde(default = "default_ct_fit")]
+    pub sh_fit: ShFit,
+    /// Icosphere level of the fitted SH surface (4: 5,120 triangles).
+    #[serde(default = "default_scan_subdivisions")]
+    pub surface_subdivisions: u32,
+    /// Which mesher.
+    #[serde(default)]
+    pub mesher: MesherKind,
+    /// Mesher options (`h` at least).
+    pub mesh: crate::mesh::mesher::MesherOptions,
+}
+
+fn one() -> usize {
+    1
+}
+fn default_min_voxels() -> u64 {
+    1000
+}
+fn default_blur() -> f64 {
+    1.0
+}
+
+/// A length [m] from a TOML value: a number (metres) or a string with a unit.
+fn length_value(v: &toml::Value) -> std::result::Result<f64, String> {
+    let x = match v {
+        toml::Value::Float(f) => *f,
+        toml::Value::Integer(i) => *i as f64,
+        toml::Value::String(s) => crate::ct::parse_length(s)?,
+        other => return Err(format!("expected a length, found {}", other.type_str())),
+    };
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(format!("{x} m: must be a finite length > 0"))
+    }
+}
+
+fn voxel_size<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let v = toml::Value::deserialize(d)?;
+    let bad = |m: String| {
+        serde::de::Error::custom(format!(
+            "grain.ct.voxel = {v}: {m} (expected a number [m], a length such as \"3.3 um\", or \
+             three of them)"
+        ))
+    };
+    match &v {
+        toml::Value::Array(a) => {
+            if a.len() != 3 {
+                return Err(bad(format!("{} values", a.len())));
+            }
+            let mut h = [0.0; 3];
+            for (k, x) in a.iter().enumerate() {
+                h[k] = length_value(x).map_err(bad)?;
+            }
+            Ok(h)
+        }
+        x => length_value(x).map(|h| [h; 3]).map_err(bad),
+    }
+}
+
+impl<'de> Deserialize<'de> for ThresholdSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = toml::Value::deserialize(d)?;
+        match &v {
+            toml::Value::String(s) if s == "otsu" => Ok(ThresholdSpec::Otsu),
+            toml::Value::Float(f) if f.is_finite() => Ok(ThresholdSpec::Value(*f)),
+            toml::Value::Integer(i) => Ok(ThresholdSpec::Value(*i as f64)),
+            _ => Err(serde::de::Error::custom(format!(
+                "grain.ct.threshold = {v}: expected \"otsu\" or a grey value"
+            ))),
+        }
+    }
+}
+
+impl Serialize for ThresholdSpec {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            ThresholdSpec::Otsu => s.serialize_str("otsu"),
+            ThresholdSpec::Value(v) => s.serialize_f64(*v),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Pick {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = toml::Value::deserialize(d)?;
+        let bad = || {
+            serde::de::Error::custom(format!(
+                "grain.ct.pick = {v}: expected \"largest\", \"all\" or a voxel [i, j, k] \
+                 (0-based indices)"
+            ))
+        };
+        match &v {
+            toml::Value::String(s) if s == "largest" => Ok(Pick::Largest),
+            toml::Value::String(s) if s == "all" => Ok(Pick::All),
+            toml::Value::Array(a) if a.len() == 3 => {
+                let mut ijk = [0usize; 3];
+                for (k, x) in a.iter().enumerate() {
+                    ijk[k] = x
+                        .as_integer()
+                        .and_then(|i| usize::try_from(i).ok())
+                        .ok_or_else(bad)?;
+                }
+                Ok(Pick::AtVoxel(ijk))
+            }
+            _ => Err(bad()),
+        }
+    }
+}
+
+impl Serialize for Pick {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Pick::Largest => s.serialize_str("largest"),
+            Pick::All => s.serialize_str("all"),
+            Pick::AtVoxel(v) => v.serialize(s),
+        }
+    }
 }
 
 fn default_subdivisions() -> u32 {

@@ -77,23 +77,39 @@ fn check_motion(ctx: &Ctx, m: &Motion, what: &str, at: Option<usize>) -> Result<
 pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
     let ctx = Ctx { text, path };
     let grain_line = line_of_header(text, "[grain]", 0);
-    match (&s.grain.mesh, &s.grain.generator) {
-        (None, None) => {
+    let sources: Vec<&str> = [
+        ("mesh", s.grain.mesh.is_some()),
+        ("generator", s.grain.generator.is_some()),
+        ("ct", s.grain.ct.is_some()),
+        ("surface", s.grain.surface.is_some()),
+    ]
+    .iter()
+    .filter(|(_, set)| *set)
+    .map(|(k, _)| *k)
+    .collect();
+    match sources.len() {
+        0 => {
             return Err(ctx.err(
                 grain_line,
-                "[grain] needs either `mesh = \"file\"` or a `generator` table".into(),
+                "[grain] needs one of `mesh = \"file\"`, a `generator` table, a `ct` table \
+                 (a CT scan) or a `surface` table (a surface file)"
+                    .into(),
             ))
         }
-        (Some(m), Some(_)) => {
+        1 => {}
+        _ => {
             return Err(ctx.err(
                 grain_line,
                 format!(
-                    "[grain] has both `mesh = {:?}` and a `generator`: choose one",
-                    m.display()
+                    "[grain] has {}: choose one",
+                    sources
+                        .iter()
+                        .map(|k| format!("`{k}`"))
+                        .collect::<Vec<_>>()
+                        .join(" and ")
                 ),
             ))
         }
-        _ => {}
     }
     if let Some(Generator::Box { min, max, cells }) = &s.grain.generator {
         if !finite3(min) || !finite3(max) || (0..3).any(|k| max[k] <= min[k]) {
