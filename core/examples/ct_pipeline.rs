@@ -4,6 +4,9 @@
 //! cargo run --release -p fdem-core --example ct_pipeline             # 400^3 grain, timings
 //! cargo run --release -p fdem-core --example ct_pipeline -- 300      # other size
 //! cargo run --release -p fdem-core --example ct_pipeline -- sphere   # 0.5 mm ball, 3.3 um voxels
+//!
+//! After the surface, the grain is SH-fitted to degree 15 about its mass centre and meshed
+//! by the built-in mesher (the path of a `[grain.ct]` config).
 //! ```
 //!
 //! The scan is written as TIFF slices to a temporary folder and read back, so the timings
@@ -111,6 +114,24 @@ fn main() -> fdem_core::Result<()> {
     clock.lap("voxel moments");
     let surface = ct::mask_surface(&m, &opts.surface);
     clock.lap("surface (blur + MT + level)");
+    let centre = fdem_core::model::grain_source::surface_centre(&surface);
+    let fit = fdem_core::geometry::radial::fit_surface_sh(
+        &surface,
+        centre,
+        15,
+        fdem_core::geometry::radial::default_quadrature(15),
+    )?;
+    clock.lap("SH fit, degree 15");
+    let sh_file = tmp.join("grain.sh");
+    fit.sh.write(&sh_file)?;
+    let opts_mesh = fdem_core::mesh::mesher::MesherOptions::new(0.08 * exact_dims[2]);
+    let (tets, q) = fdem_core::model::grain_source::mesh_fitted(
+        &fit,
+        4,
+        fdem_core::scene::MesherKind::Builtin,
+        &opts_mesh,
+    )?;
+    clock.lap("mesh (built-in mesher)");
     let path_total = clock.1;
     fdem_core::io::write_stl(&tmp.join("grain.stl"), &surface)?;
     clock.lap("write STL");
@@ -130,6 +151,19 @@ fn main() -> fdem_core::Result<()> {
         100.0 * (moments.volume / exact_volume - 1.0),
         100.0 * (sm.volume / exact_volume - 1.0)
     );
+    println!(
+        "SH degree 15 about the mass centre: degree-0 radius {:.6} mm (error vs the \
+         equivalent-volume radius {:+.4} %), fit error RMS {:.4} % max {:.4} % of the mean \
+         radius ({:.3} voxels), {} of {} rays folded",
+        fit.mean_radius * 1e3,
+        100.0 * (fit.mean_radius / (3.0 * exact_volume / (4.0 * PI)).cbrt() - 1.0),
+        100.0 * fit.rms_rel(),
+        100.0 * fit.max_rel(),
+        fit.max_abs / h,
+        fit.folded_directions,
+        fit.directions
+    );
+    println!("mesh: {} tets, {q}", tets.tets.len());
     let (d, _) = moments.principal_dimensions();
     println!(
         "principal dimensions [mm]: {:.4} {:.4} {:.4} (exact {:.4} {:.4} {:.4})",

@@ -10,7 +10,7 @@ use fdem_core::ct::{
 use std::f64::consts::PI;
 
 /// Sphere of radius 0.5 mm through the whole path: TIFF slices on disk, median filter,
-/// Otsu, labelling, void filling, surface.
+/// Otsu, labelling, void filling, surface, SH fit (degree-0 radius).
 ///
 /// The brief asks for 3.3 um voxels, a 320^3 scan. In the dev profile that case took 28 s
 /// wall here (phantom, 2 x 320 slice files written with fsync, 2.6 M triangles), too slow
@@ -86,6 +86,21 @@ fn sphere_volume_within_half_a_percent() {
         "worst vertex {} voxels off the sphere",
         worst / h
     );
+
+    // SH fit about the mass centre (degree 4): the degree-0 radius a_0^0 / sqrt(4 pi) is the
+    // mean radius, within the brief's 0.5 % of R; the fit's residual is the sub-voxel
+    // scatter of the vertices (below one voxel, as above) and no ray crosses twice.
+    let fit = fdem_core::geometry::radial::fit_surface_sh(
+        &grain.surface,
+        fdem_core::model::grain_source::surface_centre(&grain.surface),
+        4,
+        fdem_core::geometry::radial::default_quadrature(4),
+    )
+    .unwrap();
+    let er = fit.mean_radius / r - 1.0;
+    assert!(er.abs() < 5e-3, "degree-0 radius error {er}");
+    assert!(fit.max_abs < h, "fit max error {} voxels", fit.max_abs / h);
+    assert_eq!(fit.folded_directions, 0);
 
     // The intermediate results for `fdem ct`.
     let out = dir.path().join("out");

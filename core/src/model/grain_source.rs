@@ -138,17 +138,15 @@ pub fn mesh_fitted(
                 opts.h,
                 &crate::mesh::gmsh_run::find_gmsh()?,
             )?;
-            Ok((
-                m.clone(),
-                format!(
-                    "SH-fitted grain (degree {}, fit error RMS {:.2} %, max {:.2} %) meshed by \
-                     gmsh: {} tets",
-                    sh.degree,
-                    100.0 * fit.rms_rel(),
-                    100.0 * fit.max_rel(),
-                    m.tets.len()
-                ),
-            ))
+            let note = format!(
+                "SH-fitted grain (degree {}, fit error RMS {:.2} %, max {:.2} %) meshed by \
+                 gmsh: {} tets",
+                sh.degree,
+                100.0 * fit.rms_rel(),
+                100.0 * fit.max_rel(),
+                m.tets.len()
+            );
+            Ok((m, note))
         }
     }
 }
