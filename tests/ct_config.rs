@@ -69,7 +69,7 @@ end = { travel = 1e-6 }
 fn ct_config(extra: &str) -> String {
     format!(
         "[grain.ct]\npath = \"slices\"\nvoxel = \"10 um\"\nsh_fit = {{ degree = 8 }}\n{extra}\
-         mesh = {{ h = 0.05e-3 }}\n{MATERIAL}"
+         mesh = {{ h = 0.03e-3 }}\n{MATERIAL}"
     )
 }
 
@@ -116,11 +116,11 @@ fn scan_to_grain_to_mesh_from_one_config() {
     let cfg = write(dir.path(), "grain.toml", &ct_config(""));
     let (mesh, notes) = mesh_of(&cfg).unwrap_or_else(|e| panic!("{e}"));
     assert!(min_tet_volume(&mesh) > 0.0, "a non-positive tet");
-    // Volume: voxelisation (the surface is matched to the voxel count, itself within
-    // ~0.5 % at 20+ voxels per semi-axis) plus the mesher's polyhedral loss (< 1 %, see
-    // mesh::mesher): within 1.5 % of the exact ellipsoid.
+    // Volume: voxelisation and fit (the .sh file's volume is checked within 1 % below) plus
+    // the mesher's polyhedral loss at h / R_min = 0.15 (-0.86 % on the sphere of the
+    // mesh::mesher table at the same ratio): within 2 % of the exact ellipsoid.
     let e = mesh.volume() / exact_volume() - 1.0;
-    assert!(e.abs() < 0.015, "mesh volume error {e}");
+    assert!(e.abs() < 0.02, "mesh volume error {e}");
     // The note reports the fit error (a smooth ellipsoid: degree 8 fits it to < 1 %).
     assert!(
         notes.iter().any(|n| n.contains("fit error RMS")),
