@@ -111,8 +111,24 @@ impl<'a> RadialIndex<'a> {
                     };
                     (b(lo[0]), b(hi[0]), b(lo[1]), b(hi[1]))
                 } else {
-                    // Straddles the face's horizon (a triangle spanning 90 degrees or more
-                    // seen from the centre): every bin of the face, conservatively.
+                    // Straddles the face's horizon plane. Its radial image lies in the
+                    // spherical cap about its centroid direction through its vertices; the
+                    // face square reaches at most acos(1/sqrt 3) from the face axis. Skip
+                    // the triangle when the cap cannot reach the square, else (only for
+                    // triangles spanning tens of degrees) take every bin of the face.
+                    let g = normalize(&[
+                        d[0][0] + d[1][0] + d[2][0],
+                        d[0][1] + d[1][1] + d[2][1],
+                        d[0][2] + d[1][2] + d[2][2],
+                    ]);
+                    let cap = d
+                        .iter()
+                        .map(|x| dot(&g, &normalize(x)).clamp(-1.0, 1.0).acos())
+                        .fold(0.0, f64::max);
+                    let from_axis = (s * g[axis]).clamp(-1.0, 1.0).acos();
+                    if from_axis - cap > (1.0f64 / 3f64.sqrt()).acos() + 1e-9 {
+                        continue;
+                    }
                     (0, n - 1, 0, n - 1)
                 };
                 out.push((f, i0, i1, j0, j1));

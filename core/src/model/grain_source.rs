@@ -100,7 +100,7 @@ pub fn mesh_fitted(
     let sh = &fit.sh;
     match kind {
         MesherKind::Builtin => {
-            let rmin = sh.min_radius(subdivisions.max(4));
+            let rmin = sh.min_radius(subdivisions.clamp(4, 6));
             if rmin <= 0.0 {
                 return Err(Error::Model(format!(
                     "the degree-{} SH fit has radius {rmin:e} m <= 0 in some direction",
@@ -335,7 +335,7 @@ pub struct CtGrainReport {
     pub sh_mean_radius_m: Option<f64>,
     /// Per-degree descriptors `D_n` [m].
     pub sh_descriptors_m: Vec<f64>,
-    /// RMS radial fit error [m] and relative to the mean radius.
+    /// RMS radial fit error [m].
     pub fit_rms_m: Option<f64>,
     /// RMS radial fit error relative to the mean radius.
     pub fit_rms_rel: Option<f64>,
