@@ -4,6 +4,7 @@
 //! cargo run --release -p fdem-core --example ct_pipeline             # 400^3 grain, timings
 //! cargo run --release -p fdem-core --example ct_pipeline -- 300      # other size
 //! cargo run --release -p fdem-core --example ct_pipeline -- sphere   # 0.5 mm ball, 3.3 um voxels
+//! ```
 //!
 //! After the surface, the grain is SH-fitted to degree 15 about its mass centre and meshed
 //! by the built-in mesher (the path of a `[grain.ct]` config).
@@ -11,7 +12,6 @@
 //! 320^3 voxels, 2.59 M surface triangles, volume error -0.0011 % (voxels) / -0.0012 %
 //! (surface), degree-0 radius 0.500001 mm (+0.0003 %), fit RMS 0.047 % / max 0.25 % of
 //! the radius (0.38 voxel), SH fit 1.6 s, mesher 0.24 s (7,760 tets, min dihedral 36.7 deg).
-//! ```
 //!
 //! The scan is written as TIFF slices to a temporary folder and read back, so the timings
 //! include the file path a real scan takes. Generating the phantom is not part of the path
