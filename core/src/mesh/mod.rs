@@ -6,6 +6,7 @@
 //! FDEM node duplication and cohesive interfaces are built from it in [`topology`].
 
 pub mod bisect;
+pub mod gmsh_run;
 pub mod mesher;
 pub mod structured;
 pub mod topology;
