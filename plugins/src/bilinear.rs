@@ -193,13 +193,34 @@ impl CohesiveLaw for Bilinear {
         [self.k_n, self.k_s, self.k_t]
     }
 
-    #[inline]
     fn update(&self, d: &[f64; 3], state: &mut [f64]) -> CohesiveResponse {
+        self.update_point(d, state)
+    }
+
+    /// The whole slice in one loop with the point update inlined: the only call left
+    /// per point is the criterion's `index` while the point is intact.
+    fn update_batch(&self, delta: &[[f64; 3]], state: &mut [f64], out: &mut [CohesiveResponse]) {
+        let n = self.n_state();
+        for ((d, st), o) in delta.iter().zip(state.chunks_exact_mut(n)).zip(out.iter_mut()) {
+            *o = self.update_point(d, st);
+        }
+    }
+}
+
+impl Bilinear {
+    /// One point (see [`CohesiveLaw::update`]); `state` holds this point's history.
+    ///
+    /// While a point is intact only the failure index is evaluated: the criterion's full
+    /// `check` (onset fraction, mode mix) is called once, on the step the index reaches
+    /// 1. By the trait's contract `check(t).index == index(t)`, so this is the same
+    /// response as calling `check` every step.
+    #[inline(always)]
+    fn update_point(&self, d: &[f64; 3], state: &mut [f64]) -> CohesiveResponse {
         let (own, crit) = state.split_at_mut(slot::COUNT);
         if own[slot::INITIATED] == 0.0 {
             let t = [self.k_n * d[0], self.k_s * d[1], self.k_t * d[2]];
-            let onset = self.initiation.check(&t, d, crit);
-            if onset.index < 1.0 {
+            // A NaN index is not below 1: it goes to the full check, as before.
+            if self.initiation.index(&t, crit) < 1.0 || !self.initiate(&t, d, own, crit) {
                 return CohesiveResponse {
                     traction: t,
                     damage: 0.0,
@@ -207,20 +228,38 @@ impl CohesiveLaw for Bilinear {
                     mode_mix: -1.0,
                 };
             }
-            // Initiate exactly where the criterion reached 1 on this increment's ray.
-            let s = onset.fraction;
-            let d0 = (sq(d[0].max(0.0)) + sq(d[1]) + sq(d[2])).sqrt() * s;
-            let sigma0 = (sq(t[0].max(0.0)) + sq(t[1]) + sq(t[2])).sqrt() * s;
-            let g_c = self
-                .mixed_mode
-                .critical_energy(self.g_nc, self.g_sc, onset.shear_ratio);
-            own[slot::INITIATED] = 1.0;
-            own[slot::DELTA_0] = d0;
-            own[slot::DELTA_SEP] = 2.0 * g_c / sigma0;
-            own[slot::DELTA_MAX] = d0;
-            own[slot::CHI] = onset.shear_ratio;
-            own[slot::G_C] = g_c;
         }
+        self.soften(d, own)
+    }
+
+    /// The full initiation check of an intact point whose index reached 1; on onset the
+    /// point's history is initialised and `true` returned.
+    #[cold]
+    #[inline(never)]
+    fn initiate(&self, t: &[f64; 3], d: &[f64; 3], own: &mut [f64], crit: &mut [f64]) -> bool {
+        let onset = self.initiation.check(t, d, crit);
+        if onset.index < 1.0 {
+            return false;
+        }
+        // Initiate exactly where the criterion reached 1 on this increment's ray.
+        let s = onset.fraction;
+        let d0 = (sq(d[0].max(0.0)) + sq(d[1]) + sq(d[2])).sqrt() * s;
+        let sigma0 = (sq(t[0].max(0.0)) + sq(t[1]) + sq(t[2])).sqrt() * s;
+        let g_c = self
+            .mixed_mode
+            .critical_energy(self.g_nc, self.g_sc, onset.shear_ratio);
+        own[slot::INITIATED] = 1.0;
+        own[slot::DELTA_0] = d0;
+        own[slot::DELTA_SEP] = 2.0 * g_c / sigma0;
+        own[slot::DELTA_MAX] = d0;
+        own[slot::CHI] = onset.shear_ratio;
+        own[slot::G_C] = g_c;
+        true
+    }
+
+    /// Softening of an initiated point.
+    #[inline]
+    fn soften(&self, d: &[f64; 3], own: &mut [f64]) -> CohesiveResponse {
         let dm = (sq(d[0].max(0.0)) + sq(d[1]) + sq(d[2])).sqrt();
         let d0 = own[slot::DELTA_0];
         let dsep = own[slot::DELTA_SEP];
