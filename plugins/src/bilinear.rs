@@ -197,32 +197,84 @@ impl CohesiveLaw for Bilinear {
         self.update_point(d, state)
     }
 
-    /// The whole slice in one loop with the point update inlined: the only call left
-    /// per point is the criterion's `index` while the point is intact.
+    /// The whole slice in sub-batches of [`SUB_BATCH`] points: trial tractions of the
+    /// intact points, one [`InitiationCriterion::index_batch`] call for all of them, then
+    /// the point update inlined. No dynamic call per point.
     fn update_batch(&self, delta: &[[f64; 3]], state: &mut [f64], out: &mut [CohesiveResponse]) {
         let n = self.n_state();
-        for ((d, st), o) in delta.iter().zip(state.chunks_exact_mut(n)).zip(out.iter_mut()) {
-            *o = self.update_point(d, st);
+        let mut trial = [[0.0; 3]; SUB_BATCH];
+        let mut index = [0.0; SUB_BATCH];
+        for ((dc, sc), oc) in delta
+            .chunks(SUB_BATCH)
+            .zip(state.chunks_mut(SUB_BATCH * n))
+            .zip(out.chunks_mut(SUB_BATCH))
+        {
+            let m = dc.len();
+            for ((d, st), t) in dc.iter().zip(sc.chunks_exact(n)).zip(trial.iter_mut()) {
+                // Initiated points get a zero trial traction: their index is not used.
+                *t = if st[slot::INITIATED] == 0.0 {
+                    self.trial(d)
+                } else {
+                    [0.0; 3]
+                };
+            }
+            self.initiation
+                .index_batch(&trial[..m], sc, n, slot::COUNT, &mut index[..m]);
+            for (((d, st), o), (t, &f)) in dc
+                .iter()
+                .zip(sc.chunks_exact_mut(n))
+                .zip(oc.iter_mut())
+                .zip(trial.iter().zip(&index))
+            {
+                *o = self.update_indexed(d, st, t, f);
+            }
         }
     }
 }
 
+/// Points per criterion batch in [`Bilinear`]'s `update_batch` (stack scratch of 2 KB).
+const SUB_BATCH: usize = 64;
+
 impl Bilinear {
+    /// Elastic trial traction K delta [Pa].
+    #[inline(always)]
+    fn trial(&self, d: &[f64; 3]) -> [f64; 3] {
+        [self.k_n * d[0], self.k_s * d[1], self.k_t * d[2]]
+    }
+
     /// One point (see [`CohesiveLaw::update`]); `state` holds this point's history.
+    #[inline(always)]
+    fn update_point(&self, d: &[f64; 3], state: &mut [f64]) -> CohesiveResponse {
+        let t = self.trial(d);
+        let index = if state[slot::INITIATED] == 0.0 {
+            self.initiation.index(&t, &state[slot::COUNT..])
+        } else {
+            0.0
+        };
+        self.update_indexed(d, state, &t, index)
+    }
+
+    /// One point given its trial traction `t` and the criterion's failure index of `t`
+    /// (used only while the point is intact).
     ///
     /// While a point is intact only the failure index is evaluated: the criterion's full
     /// `check` (onset fraction, mode mix) is called once, on the step the index reaches
     /// 1. By the trait's contract `check(t).index == index(t)`, so this is the same
     /// response as calling `check` every step.
     #[inline(always)]
-    fn update_point(&self, d: &[f64; 3], state: &mut [f64]) -> CohesiveResponse {
+    fn update_indexed(
+        &self,
+        d: &[f64; 3],
+        state: &mut [f64],
+        t: &[f64; 3],
+        index: f64,
+    ) -> CohesiveResponse {
         let (own, crit) = state.split_at_mut(slot::COUNT);
         if own[slot::INITIATED] == 0.0 {
-            let t = [self.k_n * d[0], self.k_s * d[1], self.k_t * d[2]];
             // A NaN index is not below 1: it goes to the full check, as before.
-            if self.initiation.index(&t, crit) < 1.0 || !self.initiate(&t, d, own, crit) {
+            if index < 1.0 || !self.initiate(t, d, own, crit) {
                 return CohesiveResponse {
-                    traction: t,
+                    traction: *t,
                     damage: 0.0,
                     recoverable: self.elastic_energy(d, 0.0),
                     mode_mix: -1.0,

@@ -92,6 +92,12 @@ impl InitiationCriterion for MaxNominalStress {
         let r = self.0.ratios(t);
         r[0].max(r[1]).max(r[2])
     }
+    /// The point formula in one loop (the criterion has no per-point history).
+    fn index_batch(&self, t: &[[f64; 3]], _state: &[f64], _stride: usize, _offset: usize, out: &mut [f64]) {
+        for (ti, o) in t.iter().zip(out.iter_mut()) {
+            *o = self.index(ti, &[]);
+        }
+    }
     #[inline]
     fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
         let index = self.index(t, state);
@@ -124,6 +130,12 @@ impl InitiationCriterion for QuadraticNominalStress {
     fn index(&self, t: &[f64; 3], _state: &[f64]) -> f64 {
         let r = self.0.ratios(t);
         r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    }
+    /// The point formula in one loop (the criterion has no per-point history).
+    fn index_batch(&self, t: &[[f64; 3]], _state: &[f64], _stride: usize, _offset: usize, out: &mut [f64]) {
+        for (ti, o) in t.iter().zip(out.iter_mut()) {
+            *o = self.index(ti, &[]);
+        }
     }
     #[inline]
     fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {

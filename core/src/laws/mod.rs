@@ -114,6 +114,26 @@ pub trait InitiationCriterion: Send + Sync + Debug {
     fn init_state(&self, _point: usize, _state: &mut [f64]) {}
     /// Failure index of traction `t` = (n, s, t) [Pa]; compression never initiates.
     fn index(&self, t: &[f64; 3], state: &[f64]) -> f64;
+    /// Failure indices of many points in one call: `out[i] = index(&t[i], h_i)` with the
+    /// history of point i at `h_i = state[i * stride + offset..][..n_state()]` (the layout
+    /// of a cohesive law that keeps the criterion's values after its own `offset` values,
+    /// `stride` per point). A built-in criterion runs an inlined loop here, so a cohesive
+    /// law avoids one dynamic call per point; the default calls
+    /// [`InitiationCriterion::index`] per point (what run-time plugins get).
+    fn index_batch(
+        &self,
+        t: &[[f64; 3]],
+        state: &[f64],
+        stride: usize,
+        offset: usize,
+        out: &mut [f64],
+    ) {
+        let n = self.n_state();
+        for (i, (ti, o)) in t.iter().zip(out.iter_mut()).enumerate() {
+            let s = i * stride + offset;
+            *o = self.index(ti, &state[s..s + n]);
+        }
+    }
     /// Full check: index, onset fraction along the proportional path and mode mix.
     ///
     /// The default finds the fraction by bisection (valid for any index that grows
