@@ -100,19 +100,41 @@ fn batch(
 ) {
     let n = fch.len();
     let (fs, ps) = (&mut s.f[..n], &mut s.p[..n]);
-    for (i, f) in fs.iter_mut().enumerate() {
-        *f = deformation_gradient(m, x, start + i);
+    let tets = &m.tets[start..start + n];
+    let dm = &m.tet_dm_inv[start..start + n];
+    for ((f, t), d) in fs.iter_mut().zip(tets).zip(dm) {
+        let (p0, p1, p2, p3) = (
+            x[t[0] as usize],
+            x[t[1] as usize],
+            x[t[2] as usize],
+            x[t[3] as usize],
+        );
+        let ds = Matrix3::new(
+            p1[0] - p0[0],
+            p2[0] - p0[0],
+            p3[0] - p0[0],
+            p1[1] - p0[1],
+            p2[1] - p0[1],
+            p3[1] - p0[1],
+            p1[2] - p0[2],
+            p2[2] - p0[2],
+            p3[2] - p0[2],
+        );
+        *f = ds * d;
     }
     law.stress_batch(fs, ps, wch);
-    let dm = &m.tet_dm_inv[start..start + n];
     let vol = &m.tet_volume[start..start + n];
-    for i in 0..n {
-        let v0 = vol[i];
-        let h = -(ps[i] * dm[i].transpose()) * v0;
+    for (((fe, w), (p, d)), &v0) in fch
+        .iter_mut()
+        .zip(wch.iter_mut())
+        .zip(ps.iter().zip(dm))
+        .zip(vol)
+    {
+        let h = -(p * d.transpose()) * v0;
         let c1 = [h[(0, 0)], h[(1, 0)], h[(2, 0)]];
         let c2 = [h[(0, 1)], h[(1, 1)], h[(2, 1)]];
         let c3 = [h[(0, 2)], h[(1, 2)], h[(2, 2)]];
-        fch[i] = [
+        *fe = [
             [
                 -(c1[0] + c2[0] + c3[0]),
                 -(c1[1] + c2[1] + c3[1]),
@@ -122,7 +144,7 @@ fn batch(
             c2,
             c3,
         ];
-        wch[i] *= v0;
+        *w *= v0;
     }
 }
 
