@@ -346,3 +346,112 @@ impl Bilinear {
 fn sq(x: f64) -> f64 {
     x * x
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::initiation::{QuadraticNominalStress, QUARTZ_N_MAX};
+    use fdem_core::laws::Onset;
+
+    /// A criterion with per-point history and no `index_batch` of its own, so the trait's
+    /// default (stride/offset layout) is exercised: max nominal stress with the strength
+    /// scaled per point by `state[0]`.
+    #[derive(Debug, Serialize, Deserialize)]
+    struct ScaledStrength;
+
+    #[typetag::serde(name = "test_scaled_strength")]
+    impl InitiationCriterion for ScaledStrength {
+        fn validate(&self) -> Result<(), ParamError> {
+            Ok(())
+        }
+        fn n_state(&self) -> usize {
+            1
+        }
+        fn init_state(&self, point: usize, state: &mut [f64]) {
+            state[0] = 1.0 + 0.1 * (point % 7) as f64;
+        }
+        fn index(&self, t: &[f64; 3], state: &[f64]) -> f64 {
+            let n = QUARTZ_N_MAX * state[0];
+            (t[0].max(0.0) / n)
+                .max(t[1].abs() / (0.5 * n))
+                .max(t[2].abs() / (0.5 * n))
+        }
+        fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
+            let index = self.index(t, state);
+            Onset {
+                index,
+                fraction: if index >= 1.0 { 1.0 / index } else { 1.0 },
+                shear_ratio: fdem_core::laws::shear_ratio(t, delta),
+            }
+        }
+    }
+
+    /// Separation of point `p` at increment `i`: directions spread over tension, shear,
+    /// mixed and compression, amplitudes from well below the onset to several times the
+    /// separation at failure.
+    fn separation(p: usize, i: usize) -> [f64; 3] {
+        let a = p as f64 * 0.7;
+        // Every fourth point stays below the strength (onset near 2.7e-7 m).
+        let amplitude = if p % 4 == 0 {
+            0.002
+        } else {
+            0.5 + (p % 5) as f64 * 0.3
+        };
+        let s = 4e-5 * i as f64 / 300.0 * amplitude;
+        [s * a.cos(), s * a.sin() * 0.8, s * (1.3 * a).sin() * 0.6]
+    }
+
+    /// `update_batch` over a slice (150 points: two full sub-batches and a partial one)
+    /// must give bit for bit what `update` gives point by point: responses and histories,
+    /// through onset, softening and full failure. Tolerance zero: both paths run the same
+    /// arithmetic, only the order of the calls differs.
+    fn batch_equals_points(law: &Bilinear) {
+        let (np, ns) = (150, law.n_state());
+        let mut s_point = vec![0.0; np * ns];
+        for (p, st) in s_point.chunks_exact_mut(ns).enumerate() {
+            law.init_state(p, st);
+        }
+        let mut s_batch = s_point.clone();
+        let mut out = vec![CohesiveResponse::default(); np];
+        let (mut initiated, mut failed, mut compressed) = (0, 0, 0);
+        for i in 0..=300 {
+            let d: Vec<[f64; 3]> = (0..np).map(|p| separation(p, i)).collect();
+            law.update_batch(&d, &mut s_batch, &mut out);
+            for (p, (dp, st)) in d.iter().zip(s_point.chunks_exact_mut(ns)).enumerate() {
+                let r = law.update(dp, st);
+                assert_eq!(r, out[p], "point {p}, increment {i}");
+            }
+            assert_eq!(
+                s_point.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                s_batch.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                "histories differ at increment {i}"
+            );
+            if i == 300 {
+                initiated = s_batch.chunks_exact(ns).filter(|s| s[slot::INITIATED] == 1.0).count();
+                failed = out.iter().filter(|r| r.damage >= 1.0).count();
+                compressed = d.iter().filter(|d| d[0] < 0.0).count();
+            }
+        }
+        // The comparison must have covered every branch of the law.
+        assert!(initiated > 0 && initiated < np, "{initiated} initiated");
+        assert!(failed > 0, "no point failed");
+        assert!(compressed > 0, "no point in compression");
+    }
+
+    #[test]
+    fn batch_equals_point_updates_builtin_criteria() {
+        batch_equals_points(&Bilinear::default());
+        batch_equals_points(&Bilinear {
+            initiation: Box::new(QuadraticNominalStress::default()),
+            ..Bilinear::default()
+        });
+    }
+
+    #[test]
+    fn batch_equals_point_updates_criterion_with_history() {
+        batch_equals_points(&Bilinear {
+            initiation: Box::new(ScaledStrength),
+            ..Bilinear::default()
+        });
+    }
+}
