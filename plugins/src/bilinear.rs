@@ -427,7 +427,10 @@ mod tests {
                 "histories differ at increment {i}"
             );
             if i == 300 {
-                initiated = s_batch.chunks_exact(ns).filter(|s| s[slot::INITIATED] == 1.0).count();
+                initiated = s_batch
+                    .chunks_exact(ns)
+                    .filter(|s| s[slot::INITIATED] == 1.0)
+                    .count();
                 failed = out.iter().filter(|r| r.damage >= 1.0).count();
                 compressed = d.iter().filter(|d| d[0] < 0.0).count();
             }

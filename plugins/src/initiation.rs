@@ -93,7 +93,14 @@ impl InitiationCriterion for MaxNominalStress {
         r[0].max(r[1]).max(r[2])
     }
     /// The point formula in one loop (the criterion has no per-point history).
-    fn index_batch(&self, t: &[[f64; 3]], _state: &[f64], _stride: usize, _offset: usize, out: &mut [f64]) {
+    fn index_batch(
+        &self,
+        t: &[[f64; 3]],
+        _state: &[f64],
+        _stride: usize,
+        _offset: usize,
+        out: &mut [f64],
+    ) {
         for (ti, o) in t.iter().zip(out.iter_mut()) {
             *o = self.index(ti, &[]);
         }
@@ -132,7 +139,14 @@ impl InitiationCriterion for QuadraticNominalStress {
         r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
     }
     /// The point formula in one loop (the criterion has no per-point history).
-    fn index_batch(&self, t: &[[f64; 3]], _state: &[f64], _stride: usize, _offset: usize, out: &mut [f64]) {
+    fn index_batch(
+        &self,
+        t: &[[f64; 3]],
+        _state: &[f64],
+        _stride: usize,
+        _offset: usize,
+        out: &mut [f64],
+    ) {
         for (ti, o) in t.iter().zip(out.iter_mut()) {
             *o = self.index(ti, &[]);
         }
