@@ -259,7 +259,7 @@ impl Bilinear {
     ///
     /// While a point is intact only the failure index is evaluated: the criterion's full
     /// `check` (onset fraction, mode mix) is called once, on the step the index reaches
-    /// 1. By the trait's contract `check(t).index == index(t)`, so this is the same
+    /// one. By the trait's contract `check(t).index == index(t)`, so this is the same
     /// response as calling `check` every step.
     #[inline(always)]
     fn update_indexed(
