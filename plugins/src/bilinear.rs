@@ -193,34 +193,125 @@ impl CohesiveLaw for Bilinear {
         [self.k_n, self.k_s, self.k_t]
     }
 
-    #[inline]
     fn update(&self, d: &[f64; 3], state: &mut [f64]) -> CohesiveResponse {
+        self.update_point(d, state)
+    }
+
+    /// The whole slice in sub-batches of [`SUB_BATCH`] points: trial tractions of the
+    /// intact points, one [`InitiationCriterion::index_batch`] call for all of them, then
+    /// the point update inlined. No dynamic call per point.
+    fn update_batch(&self, delta: &[[f64; 3]], state: &mut [f64], out: &mut [CohesiveResponse]) {
+        let n = self.n_state();
+        let mut trial = [[0.0; 3]; SUB_BATCH];
+        let mut index = [0.0; SUB_BATCH];
+        for ((dc, sc), oc) in delta
+            .chunks(SUB_BATCH)
+            .zip(state.chunks_mut(SUB_BATCH * n))
+            .zip(out.chunks_mut(SUB_BATCH))
+        {
+            let m = dc.len();
+            for ((d, st), t) in dc.iter().zip(sc.chunks_exact(n)).zip(trial.iter_mut()) {
+                // Initiated points get a zero trial traction: their index is not used.
+                *t = if st[slot::INITIATED] == 0.0 {
+                    self.trial(d)
+                } else {
+                    [0.0; 3]
+                };
+            }
+            self.initiation
+                .index_batch(&trial[..m], sc, n, slot::COUNT, &mut index[..m]);
+            for (((d, st), o), (t, &f)) in dc
+                .iter()
+                .zip(sc.chunks_exact_mut(n))
+                .zip(oc.iter_mut())
+                .zip(trial.iter().zip(&index))
+            {
+                *o = self.update_indexed(d, st, t, f);
+            }
+        }
+    }
+}
+
+/// Points per criterion batch in [`Bilinear`]'s `update_batch` (stack scratch of 2 KB).
+const SUB_BATCH: usize = 64;
+
+impl Bilinear {
+    /// Elastic trial traction K delta [Pa].
+    #[inline(always)]
+    fn trial(&self, d: &[f64; 3]) -> [f64; 3] {
+        [self.k_n * d[0], self.k_s * d[1], self.k_t * d[2]]
+    }
+
+    /// One point (see [`CohesiveLaw::update`]); `state` holds this point's history.
+    #[inline(always)]
+    fn update_point(&self, d: &[f64; 3], state: &mut [f64]) -> CohesiveResponse {
+        let t = self.trial(d);
+        let index = if state[slot::INITIATED] == 0.0 {
+            self.initiation.index(&t, &state[slot::COUNT..])
+        } else {
+            0.0
+        };
+        self.update_indexed(d, state, &t, index)
+    }
+
+    /// One point given its trial traction `t` and the criterion's failure index of `t`
+    /// (used only while the point is intact).
+    ///
+    /// While a point is intact only the failure index is evaluated: the criterion's full
+    /// `check` (onset fraction, mode mix) is called once, on the step the index reaches
+    /// one. By the trait's contract `check(t).index == index(t)`, so this is the same
+    /// response as calling `check` every step.
+    #[inline(always)]
+    fn update_indexed(
+        &self,
+        d: &[f64; 3],
+        state: &mut [f64],
+        t: &[f64; 3],
+        index: f64,
+    ) -> CohesiveResponse {
         let (own, crit) = state.split_at_mut(slot::COUNT);
         if own[slot::INITIATED] == 0.0 {
-            let t = [self.k_n * d[0], self.k_s * d[1], self.k_t * d[2]];
-            let onset = self.initiation.check(&t, d, crit);
-            if onset.index < 1.0 {
+            // A NaN index is not below 1: it goes to the full check, as before.
+            if index < 1.0 || !self.initiate(t, d, own, crit) {
                 return CohesiveResponse {
-                    traction: t,
+                    traction: *t,
                     damage: 0.0,
                     recoverable: self.elastic_energy(d, 0.0),
                     mode_mix: -1.0,
                 };
             }
-            // Initiate exactly where the criterion reached 1 on this increment's ray.
-            let s = onset.fraction;
-            let d0 = (sq(d[0].max(0.0)) + sq(d[1]) + sq(d[2])).sqrt() * s;
-            let sigma0 = (sq(t[0].max(0.0)) + sq(t[1]) + sq(t[2])).sqrt() * s;
-            let g_c = self
-                .mixed_mode
-                .critical_energy(self.g_nc, self.g_sc, onset.shear_ratio);
-            own[slot::INITIATED] = 1.0;
-            own[slot::DELTA_0] = d0;
-            own[slot::DELTA_SEP] = 2.0 * g_c / sigma0;
-            own[slot::DELTA_MAX] = d0;
-            own[slot::CHI] = onset.shear_ratio;
-            own[slot::G_C] = g_c;
         }
+        self.soften(d, own)
+    }
+
+    /// The full initiation check of an intact point whose index reached 1; on onset the
+    /// point's history is initialised and `true` returned.
+    #[cold]
+    #[inline(never)]
+    fn initiate(&self, t: &[f64; 3], d: &[f64; 3], own: &mut [f64], crit: &mut [f64]) -> bool {
+        let onset = self.initiation.check(t, d, crit);
+        if onset.index < 1.0 {
+            return false;
+        }
+        // Initiate exactly where the criterion reached 1 on this increment's ray.
+        let s = onset.fraction;
+        let d0 = (sq(d[0].max(0.0)) + sq(d[1]) + sq(d[2])).sqrt() * s;
+        let sigma0 = (sq(t[0].max(0.0)) + sq(t[1]) + sq(t[2])).sqrt() * s;
+        let g_c = self
+            .mixed_mode
+            .critical_energy(self.g_nc, self.g_sc, onset.shear_ratio);
+        own[slot::INITIATED] = 1.0;
+        own[slot::DELTA_0] = d0;
+        own[slot::DELTA_SEP] = 2.0 * g_c / sigma0;
+        own[slot::DELTA_MAX] = d0;
+        own[slot::CHI] = onset.shear_ratio;
+        own[slot::G_C] = g_c;
+        true
+    }
+
+    /// Softening of an initiated point.
+    #[inline]
+    fn soften(&self, d: &[f64; 3], own: &mut [f64]) -> CohesiveResponse {
         let dm = (sq(d[0].max(0.0)) + sq(d[1]) + sq(d[2])).sqrt();
         let d0 = own[slot::DELTA_0];
         let dsep = own[slot::DELTA_SEP];
@@ -254,4 +345,116 @@ impl CohesiveLaw for Bilinear {
 #[inline]
 fn sq(x: f64) -> f64 {
     x * x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::initiation::{QuadraticNominalStress, QUARTZ_N_MAX};
+    use fdem_core::laws::Onset;
+
+    /// A criterion with per-point history and no `index_batch` of its own, so the trait's
+    /// default (stride/offset layout) is exercised: max nominal stress with the strength
+    /// scaled per point by `state[0]`.
+    #[derive(Debug, Serialize, Deserialize)]
+    struct ScaledStrength;
+
+    #[typetag::serde(name = "test_scaled_strength")]
+    impl InitiationCriterion for ScaledStrength {
+        fn validate(&self) -> Result<(), ParamError> {
+            Ok(())
+        }
+        fn n_state(&self) -> usize {
+            1
+        }
+        fn init_state(&self, point: usize, state: &mut [f64]) {
+            state[0] = 1.0 + 0.1 * (point % 7) as f64;
+        }
+        fn index(&self, t: &[f64; 3], state: &[f64]) -> f64 {
+            let n = QUARTZ_N_MAX * state[0];
+            (t[0].max(0.0) / n)
+                .max(t[1].abs() / (0.5 * n))
+                .max(t[2].abs() / (0.5 * n))
+        }
+        fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
+            let index = self.index(t, state);
+            Onset {
+                index,
+                fraction: if index >= 1.0 { 1.0 / index } else { 1.0 },
+                shear_ratio: fdem_core::laws::shear_ratio(t, delta),
+            }
+        }
+    }
+
+    /// Separation of point `p` at increment `i`: directions spread over tension, shear,
+    /// mixed and compression, amplitudes from well below the onset to several times the
+    /// separation at failure.
+    fn separation(p: usize, i: usize) -> [f64; 3] {
+        let a = p as f64 * 0.7;
+        // Every fourth point stays below the strength (onset near 2.7e-7 m).
+        let amplitude = if p % 4 == 0 {
+            0.002
+        } else {
+            0.5 + (p % 5) as f64 * 0.3
+        };
+        let s = 4e-5 * i as f64 / 300.0 * amplitude;
+        [s * a.cos(), s * a.sin() * 0.8, s * (1.3 * a).sin() * 0.6]
+    }
+
+    /// `update_batch` over a slice (150 points: two full sub-batches and a partial one)
+    /// must give bit for bit what `update` gives point by point: responses and histories,
+    /// through onset, softening and full failure. Tolerance zero: both paths run the same
+    /// arithmetic, only the order of the calls differs.
+    fn batch_equals_points(law: &Bilinear) {
+        let (np, ns) = (150, law.n_state());
+        let mut s_point = vec![0.0; np * ns];
+        for (p, st) in s_point.chunks_exact_mut(ns).enumerate() {
+            law.init_state(p, st);
+        }
+        let mut s_batch = s_point.clone();
+        let mut out = vec![CohesiveResponse::default(); np];
+        let (mut initiated, mut failed, mut compressed) = (0, 0, 0);
+        for i in 0..=300 {
+            let d: Vec<[f64; 3]> = (0..np).map(|p| separation(p, i)).collect();
+            law.update_batch(&d, &mut s_batch, &mut out);
+            for (p, (dp, st)) in d.iter().zip(s_point.chunks_exact_mut(ns)).enumerate() {
+                let r = law.update(dp, st);
+                assert_eq!(r, out[p], "point {p}, increment {i}");
+            }
+            assert_eq!(
+                s_point.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                s_batch.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                "histories differ at increment {i}"
+            );
+            if i == 300 {
+                initiated = s_batch
+                    .chunks_exact(ns)
+                    .filter(|s| s[slot::INITIATED] == 1.0)
+                    .count();
+                failed = out.iter().filter(|r| r.damage >= 1.0).count();
+                compressed = d.iter().filter(|d| d[0] < 0.0).count();
+            }
+        }
+        // The comparison must have covered every branch of the law.
+        assert!(initiated > 0 && initiated < np, "{initiated} initiated");
+        assert!(failed > 0, "no point failed");
+        assert!(compressed > 0, "no point in compression");
+    }
+
+    #[test]
+    fn batch_equals_point_updates_builtin_criteria() {
+        batch_equals_points(&Bilinear::default());
+        batch_equals_points(&Bilinear {
+            initiation: Box::new(QuadraticNominalStress::default()),
+            ..Bilinear::default()
+        });
+    }
+
+    #[test]
+    fn batch_equals_point_updates_criterion_with_history() {
+        batch_equals_points(&Bilinear {
+            initiation: Box::new(ScaledStrength),
+            ..Bilinear::default()
+        });
+    }
 }
