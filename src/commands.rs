@@ -231,6 +231,7 @@ pub fn run(
     };
     let summary = summarize(&sim, reason.clone(), wall);
     writer.write_summary(&summary)?;
+    writer.write_fragments(&sim)?;
     if let Some(e) = failure {
         return Err(e);
     }

@@ -10,6 +10,7 @@
 //!   that name the file, the line, the field and the value;
 //! * [`model`]: flat arrays built from a scene, the only thing the solver reads;
 //! * [`solver`]: stable time step, force terms, central-difference integrator, energy ledger;
+//! * [`fragments`]: the connected pieces once CIEs fail, their properties and the pattern;
 //! * [`io`]: mesh formats (meshio-compatible) and VTU/PVD output;
 //! * [`geometry`]: shape generators and shape measures;
 //! * [`analysis`]: pure functions over results (fragments, statistics, breakage measures);
@@ -20,6 +21,7 @@
 pub mod analysis;
 pub mod ct;
 pub mod error;
+pub mod fragments;
 pub mod geometry;
 pub mod io;
 pub mod laws;

@@ -6,6 +6,8 @@
 //! | `history.csv` | one row per output step, columns named with units |
 //! | `summary.json` | peak force, travel at peak, sigma_f, energies, breakage verdicts, time step, model facts |
 //! | `snapshots/` | mesh snapshots (VTU) and `snapshots.pvd` for ParaView |
+//! | `fragments.csv` | one row per fragment at the end (columns with units) |
+//! | `fragments/step_*.csv` | the same at the times and intervals of `[fragments]` |
 //!
 //! Files other than the streamed history are written atomically; the history is flushed
 //! after every row, so a killed run keeps every row it reported.
@@ -80,6 +82,14 @@ impl RunWriter {
         &self.dir
     }
 
+    /// Write `fragments.csv` (the fragments at the current step) atomically.
+    pub fn write_fragments(&self, sim: &Simulation) -> Result<()> {
+        crate::io::atomic_write(
+            &self.dir.join("fragments.csv"),
+            sim.fragments_csv().as_bytes(),
+        )
+    }
+
     /// Write the summary atomically.
     pub fn write_summary(&self, summary: &Summary) -> Result<()> {
         let json = serde_json::to_string_pretty(summary)
@@ -115,6 +125,13 @@ impl Observer for RunWriter {
         f(sim, &self.dir.join(&name))?;
         self.last_snapshot = Some(sim.step);
         self.pvd.add(sim.time, &name)
+    }
+
+    fn fragments(&mut self, sim: &Simulation) -> Result<()> {
+        let dir = self.dir.join("fragments");
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        let path = dir.join(format!("step_{:09}.csv", sim.step));
+        crate::io::atomic_write(&path, sim.fragments_csv().as_bytes())
     }
 
     fn progress(&mut self, fraction: f64) {

@@ -8,9 +8,11 @@ use std::path::Path;
 /// Write the current state of `sim` as a binary VTU file.
 ///
 /// Points are the current positions; point data `displacement` [m] and `velocity`
-/// [m/s]; cell data `von_mises` [Pa], `strain_energy` [J], `damage` (the largest damage
-/// of the CIE points on the tet's faces), `chi` (the mode mix of the most damaged point,
-/// -1 where none initiated) and `region_tag`.
+/// [m/s]; cell data `von_mises` [Pa] (of the Cauchy stress), `strain_energy` [J],
+/// `damage` (the largest damage D of the CIE points on the tet's faces: 0 for a tet with
+/// no CIE, 1 once one face's CIE has failed), `chi` (the mode mix of that most damaged
+/// point, -1 where none initiated), `fragment_id` (the smallest tet id of the tet's
+/// fragment, see [`crate::fragments`]) and `region_tag`.
 pub fn write_snapshot(sim: &Simulation, path: &Path) -> Result<()> {
     let m = &sim.model;
     let law = sim.scene.material.solid.as_ref();
@@ -49,6 +51,8 @@ pub fn write_snapshot(sim: &Simulation, path: &Path) -> Result<()> {
     data.cell_array("damage", 1, Values::F64(damage));
     data.cell_array("chi", 1, Values::F64(chi));
     data.cell_array("region_tag", 1, Values::I64(m.tet_tag.clone()));
+    let frag: Vec<i64> = sim.fragments.labels().iter().map(|&l| l as i64).collect();
+    data.cell_array("fragment_id", 1, Values::I64(frag));
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
     }

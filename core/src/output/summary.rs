@@ -62,6 +62,8 @@ pub struct Summary {
     pub time_step: TimeStepReport,
     /// Model facts.
     pub model: BuildReport,
+    /// Fragments at the end: count, pattern, fractal dimension, largest, per tool.
+    pub fragments: crate::fragments::FragmentSummary,
 }
 
 /// Summarize a finished (or stopped) simulation from its kept history.
@@ -131,5 +133,6 @@ pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Sum
         failures: FailureShares::of(&sim.ws.cie_slots),
         time_step: sim.dt_report.clone(),
         model: sim.build.clone(),
+        fragments: sim.fragment_summary(),
     }
 }

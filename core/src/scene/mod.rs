@@ -7,8 +7,11 @@
 //!
 //! Errors name the config file, the line, the field and the value (see [`load`]).
 
+mod fragments; // fragments (issue 4)
 mod load;
 mod validate;
+
+pub use fragments::FragmentSettings; // fragments (issue 4)
 
 pub use load::{load, load_str, load_with_plugins, parse_with_registry, Loaded};
 
@@ -54,6 +57,9 @@ pub struct Scene {
     /// What to write, how often, where.
     #[serde(default)]
     pub output: OutputSettings,
+    /// Fragment classification and reporting (`[fragments]`, all optional; issue 4).
+    #[serde(default)]
+    pub fragments: FragmentSettings,
     /// The config file this scene was read from (set by [`load`] and [`load_str`]; not
     /// part of the TOML), so later stages can point their messages into it.
     #[serde(skip)]

@@ -290,5 +290,17 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
             ));
         }
     }
+    // fragments (issue 4)
+    if let Err((key, message)) = s.fragments.check() {
+        let at = line_of_header(text, "[fragments]", 0);
+        let line = if key.starts_with("f_") || key == "pattern" {
+            let table =
+                line_of_header(text, "[fragments.pattern]", 0).or_else(|| ctx.key("pattern", at));
+            ctx.key(key, table)
+        } else {
+            ctx.key(key, at)
+        };
+        return Err(ctx.err(line, message));
+    }
     Ok(())
 }

@@ -108,6 +108,10 @@ pub trait Observer: Send {
     fn interrupted(&self) -> bool {
         false
     }
+    /// Time for an intermediate fragments CSV (`[fragments]` csv_at_times / csv_every).
+    fn fragments(&mut self, _sim: &Simulation) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// An observer that does nothing.
@@ -144,6 +148,8 @@ pub struct Simulation<'s> {
     pub loading_distance: f64,
     /// Run-time plugins whose error slots are polled at every history row.
     pub plugins: Vec<crate::laws::dynamic::PluginInfo>,
+    /// fragments (issue 4): the tet -> fragment labelling, updated after every step.
+    pub fragments: crate::fragments::FragmentTracker,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
@@ -247,6 +253,7 @@ impl<'s> Simulation<'s> {
                 let (lo, hi) = bbox(&model.x0);
                 (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
             });
+        let fragments = crate::fragments::FragmentTracker::new(&model); // fragments (issue 4)
         let mut sim = Simulation {
             scene,
             model,
@@ -265,11 +272,13 @@ impl<'s> Simulation<'s> {
             axis,
             loading_distance,
             plugins: Vec::new(),
+            fragments,
             pool,
         };
         let pool = sim.pool.clone();
         pool.install(|| sim.compute_forces());
-        // Start central differences: v_{-1/2} = v_0 - dt/2 a_0 (v_0 = 0).
+        sim.fragments.update(&sim.model, &sim.ws.cie_slots); // fragments (issue 4)
+                                                             // Start central differences: v_{-1/2} = v_0 - dt/2 a_0 (v_0 = 0).
         let half = 0.5 * sim.dt;
         for i in 0..sim.model.n_nodes() {
             for k in 0..3 {
@@ -487,6 +496,8 @@ impl<'s> Simulation<'s> {
         }
         self.time = t1;
         self.step += 1;
+        // fragments (issue 4): re-label only when a CIE newly failed.
+        self.fragments.update(&self.model, &self.ws.cie_slots);
     }
 
     /// Reactions of the prescribed components at time `t` (forces at `t` must be current):
@@ -780,7 +791,12 @@ impl<'s> Simulation<'s> {
         }
         let mut broken_at_travel: Option<f64> = None;
         loop {
+            let t_before = self.time;
             self.step();
+            // fragments (issue 4): intermediate fragments CSV.
+            if self.scene.fragments.csv_due(self.step, t_before, self.time) {
+                obs.fragments(self)?;
+            }
             let at_row = self.step % every == 0;
             let travel = self.travel();
             let mut reason = None;

@@ -1,0 +1,67 @@
+//! Fragments: the connected pieces of a grain once cohesive interfaces fail
+//! (PHYSICS.md sections 1 and 7).
+//!
+//! * [`FragmentTracker`] (tracker.rs): the tet -> fragment labelling, kept up to date
+//!   incrementally as CIEs fail;
+//! * [`properties`] (properties.rs): per-fragment volume, mass, mass centre, velocity,
+//!   principal moments of inertia, equivalent-volume diameter and the tools it touches,
+//!   computed on demand from the current state;
+//! * [`report`] (report.rs): the fracture pattern and fractal dimension of a fragment
+//!   set (wiring [`crate::analysis::pattern`] and [`crate::analysis::fractal`] to the
+//!   `[fragments]` settings), and the fragments CSV.
+//!
+//! **Connectivity.** Two tets are in the same fragment when a chain of links joins them,
+//! a link being either a CIE that has not failed completely (not all three points at
+//! D = 1, see [`crate::solver::cohesive::CieSlot::failed`]) or a shared model node (tets
+//! of a continuum region, where the mesh kept shared nodes because the facets between
+//! them carry no CIE). Shared-node links never break; CIE links break once.
+//!
+//! **Fragment ids** are the smallest tet id (0-based, model order) of the fragment:
+//! deterministic, independent of when the tracker was updated, and stable: when a
+//! fragment splits, the piece holding its smallest tet keeps its id and every other
+//! fragment keeps its own.
+
+pub mod properties;
+pub mod report;
+mod tracker;
+
+pub use properties::{properties, FragmentProps};
+pub use report::{fragments_csv, summarize_fragments, FragmentSummary, LargestFragment};
+pub use tracker::FragmentTracker;
+
+impl crate::solver::Simulation<'_> {
+    /// The properties of every fragment at the current step (ascending id).
+    pub fn fragment_properties(&self) -> Vec<FragmentProps> {
+        properties(
+            &self.fragments,
+            &self.model,
+            self.scene.material.density,
+            &self.ws.contact_slots,
+        )
+    }
+
+    /// The tools' names, in model order.
+    pub fn tool_names(&self) -> Vec<String> {
+        self.model.tools.iter().map(|t| t.name.clone()).collect()
+    }
+
+    /// The `fragments` object of the summary at the current step.
+    pub fn fragment_summary(&self) -> FragmentSummary {
+        summarize_fragments(
+            &self.fragment_properties(),
+            self.model.volume(),
+            &self.scene.fragments,
+            &self.tool_names(),
+        )
+    }
+
+    /// The fragments CSV at the current step.
+    pub fn fragments_csv(&self) -> String {
+        fragments_csv(
+            &self.fragment_properties(),
+            self.time,
+            self.model.volume(),
+            &self.tool_names(),
+        )
+    }
+}
