@@ -16,6 +16,13 @@
 //! of a continuum region, where the mesh kept shared nodes because the facets between
 //! them carry no CIE). Shared-node links never break; CIE links break once.
 //!
+//! **When it is updated.** The solver brings `Simulation::fragments` up to date at every
+//! history row (and before an intermediate fragments CSV), not at every step: finding
+//! the new failures is a scan of the CIE states, which costs a few per cent of a step,
+//! while the labelling depends only on which CIEs have failed, so updating later gives
+//! the same labels. Outputs read it through `Simulation::current_fragments`, which
+//! catches up on failures since the last row.
+//!
 //! **Fragment ids** are the smallest tet id (0-based, model order) of the fragment:
 //! deterministic, independent of when the tracker was updated, and stable: when a
 //! fragment splits, the piece holding its smallest tet keeps its id and every other
@@ -30,10 +37,16 @@ pub use report::{fragments_csv, summarize_fragments, FragmentSummary, LargestFra
 pub use tracker::FragmentTracker;
 
 impl crate::solver::Simulation<'_> {
+    /// The fragment labelling at the current step (`self.fragments`, brought up to date
+    /// if CIEs failed since the last history row).
+    pub fn current_fragments(&self) -> std::borrow::Cow<'_, FragmentTracker> {
+        self.fragments.current(&self.model, &self.ws.cie_slots)
+    }
+
     /// The properties of every fragment at the current step (ascending id).
     pub fn fragment_properties(&self) -> Vec<FragmentProps> {
         properties(
-            &self.fragments,
+            &self.current_fragments(),
             &self.model,
             self.scene.material.density,
             &self.ws.contact_slots,

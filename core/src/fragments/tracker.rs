@@ -141,6 +141,32 @@ impl FragmentTracker {
         newly
     }
 
+    /// Whether the CIE states `slots` hold no failure this tracker has not seen (a scan
+    /// of the CIEs not yet failed).
+    pub fn is_current(&self, slots: &[CieSlot]) -> bool {
+        !self
+            .failed
+            .iter()
+            .zip(slots)
+            .any(|(&f, s)| !f && s.failed())
+    }
+
+    /// This tracker if it is current for `slots`, else an updated copy: for outputs
+    /// that hold only a shared reference.
+    pub fn current(
+        &self,
+        model: &Model,
+        slots: &[CieSlot],
+    ) -> std::borrow::Cow<'_, FragmentTracker> {
+        if self.is_current(slots) {
+            std::borrow::Cow::Borrowed(self)
+        } else {
+            let mut t = self.clone();
+            t.update(model, slots);
+            std::borrow::Cow::Owned(t)
+        }
+    }
+
     /// Mark the CIEs `cies` failed (those already failed are skipped) and re-label the
     /// fragments that held them: the update of [`FragmentTracker::update`] for callers
     /// that know which CIEs failed. Returns how many newly failed. Ids out of range are

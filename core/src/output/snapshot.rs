@@ -51,7 +51,12 @@ pub fn write_snapshot(sim: &Simulation, path: &Path) -> Result<()> {
     data.cell_array("damage", 1, Values::F64(damage));
     data.cell_array("chi", 1, Values::F64(chi));
     data.cell_array("region_tag", 1, Values::I64(m.tet_tag.clone()));
-    let frag: Vec<i64> = sim.fragments.labels().iter().map(|&l| l as i64).collect();
+    let frag: Vec<i64> = sim
+        .current_fragments()
+        .labels()
+        .iter()
+        .map(|&l| l as i64)
+        .collect();
     data.cell_array("fragment_id", 1, Values::I64(frag));
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;

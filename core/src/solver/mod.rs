@@ -148,7 +148,8 @@ pub struct Simulation<'s> {
     pub loading_distance: f64,
     /// Run-time plugins whose error slots are polled at every history row.
     pub plugins: Vec<crate::laws::dynamic::PluginInfo>,
-    /// fragments (issue 4): the tet -> fragment labelling, updated after every step.
+    /// fragments (issue 4): the tet -> fragment labelling, brought up to date at every
+    /// history row (outputs use [`crate::fragments::FragmentTracker::current`]).
     pub fragments: crate::fragments::FragmentTracker,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
@@ -496,8 +497,6 @@ impl<'s> Simulation<'s> {
         }
         self.time = t1;
         self.step += 1;
-        // fragments (issue 4): re-label only when a CIE newly failed.
-        self.fragments.update(&self.model, &self.ws.cie_slots);
     }
 
     /// Reactions of the prescribed components at time `t` (forces at `t` must be current):
@@ -766,6 +765,7 @@ impl<'s> Simulation<'s> {
     fn record(&mut self, obs: &mut dyn Observer) -> Result<Energies> {
         crate::laws::dynamic::check_plugins(&self.plugins)?;
         let e = self.energies();
+        self.fragments.update(&self.model, &self.ws.cie_slots); // fragments (issue 4)
         let row = self.history_row_with(&e);
         self.check_state(&e)?;
         self.hist.push(&row, e.strain + e.cie_recoverable);
@@ -795,6 +795,7 @@ impl<'s> Simulation<'s> {
             self.step();
             // fragments (issue 4): intermediate fragments CSV.
             if self.scene.fragments.csv_due(self.step, t_before, self.time) {
+                self.fragments.update(&self.model, &self.ws.cie_slots);
                 obs.fragments(self)?;
             }
             let at_row = self.step % every == 0;
