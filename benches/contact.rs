@@ -57,7 +57,7 @@ fn search(c: &mut Criterion) {
         sim.advance(1);
         let law = sc.contact.as_ref().map(|c| c.law.as_ref()).expect("law");
         let (m, ws) = (&sim.model, &mut sim.ws);
-        let fc = ws.fragments.as_mut().expect("fragment contact on");
+        let fc = ws.fragment_contact.as_mut().expect("fragment contact on");
         let faces = fc.faces.len();
         eprintln!(
             "n = {n}: {faces} contact faces, {} contact nodes, {} candidate pairs",

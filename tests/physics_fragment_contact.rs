@@ -196,7 +196,7 @@ fn separate_bodies_pressed_and_sheared() {
     let mut sim = simulation(&sc, &two_blocks(0.0));
     let h = h_min(&sim);
     assert!(
-        sim.ws.fragments.is_some(),
+        sim.ws.fragment_contact.is_some(),
         "two bodies: fragment contact on by default"
     );
     let (top, base) = interface(&sim, 0.0);
@@ -234,7 +234,7 @@ fn separate_bodies_pressed_and_sheared() {
         if sim.step % 10 == 0 {
             worst = worst.max(max_penetration(&sim, &top, &base));
         }
-        let fc = sim.ws.fragments.as_ref().unwrap();
+        let fc = sim.ws.fragment_contact.as_ref().unwrap();
         let n = fc.total_normal_force();
         let rel = mean_dx(&sim, &base) - mean_dx(&sim, &under);
         if sim.time > T_STEADY {
@@ -249,7 +249,7 @@ fn separate_bodies_pressed_and_sheared() {
         }
     }
     let e = sim.energies();
-    let fc = sim.ws.fragments.as_ref().unwrap();
+    let fc = sim.ws.fragment_contact.as_ref().unwrap();
     eprintln!(
         "h_min {h:.3e} m, max penetration {worst:.3e} m = {:.2e} h_min; N = {:.3} N; builds {} pairs {}",
         worst / h,
@@ -402,7 +402,7 @@ fn precut_box_faces_stay_apart() {
         let sc = scene(&text);
         let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
         let mut sim = simulation(&sc, &mesh);
-        assert_eq!(sim.ws.fragments.is_some(), fragments);
+        assert_eq!(sim.ws.fragment_contact.is_some(), fragments);
         for s in sim.ws.cie_slots.iter_mut() {
             s.damage = [1.0; 3];
         }
@@ -519,11 +519,11 @@ end = {{ steps = 1 }}
         let mut max_active = 0;
         for _ in 0..2000 {
             sim.step();
-            let fc = sim.ws.fragments.as_ref().expect("fragments = true");
+            let fc = sim.ws.fragment_contact.as_ref().expect("fragments = true");
             max_active = max_active.max(fc.stats.active);
             worst = worst.max(max_penetration(&sim, &lower, &upper));
         }
-        let fc = sim.ws.fragments.as_ref().unwrap();
+        let fc = sim.ws.fragment_contact.as_ref().unwrap();
         eprintln!(
             "failed = {failed}: active contacts up to {max_active}, N = {:.3e} N, penetration {worst:.3e} m ({:.2e} h)",
             fc.total_normal_force(),

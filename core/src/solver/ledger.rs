@@ -179,7 +179,7 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
         contact += s.stored;
     }
     // Fragment contact (friction and released penalty energy; penalty energy now).
-    if let Some(fc) = &ws.fragments {
+    if let Some(fc) = &ws.fragment_contact {
         let (f, e) = fc.energies();
         friction += f;
         contact += e;

@@ -81,7 +81,7 @@ pub struct Workspace {
     pub reaction_prev: Vec<[f64; 3]>,
     // ---- fcontact: fragment contact (None when off)
     /// Contact between fragments, crack faces and bodies ([`fragment_contact`]).
-    pub fragments: Option<fragment_contact::FragmentContact>,
+    pub fragment_contact: Option<fragment_contact::FragmentContact>,
 }
 
 /// Why a run ended.
@@ -117,6 +117,10 @@ pub trait Observer: Send {
     /// Polled every output row: stop cleanly when true.
     fn interrupted(&self) -> bool {
         false
+    }
+    /// Time for an intermediate fragments CSV (`[fragments]` csv_at_times / csv_every).
+    fn fragments(&mut self, _sim: &Simulation) -> Result<()> {
+        Ok(())
     }
 }
 
@@ -162,6 +166,9 @@ pub struct Simulation<'s> {
     pub added_mass: Vec<f64>,
     /// Local element height of each surface node [m] (`health::surface_heights`).
     pub surface_heights: Vec<f64>,
+    /// fragments (issue 4): the tet -> fragment labelling, brought up to date at every
+    /// history row (outputs use [`crate::fragments::FragmentTracker::current`]).
+    pub fragments: crate::fragments::FragmentTracker,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
@@ -178,7 +185,7 @@ impl<'s> Simulation<'s> {
         let contact = scene.contact.as_ref().map(|c| c.law.as_ref());
         // ---- fcontact: fragment contact and its springs in the stable step
         let youngs = scene.material.solid.youngs_modulus();
-        let fragments = scene
+        let frag_contact = scene
             .contact
             .as_ref()
             .filter(|c| fragment_contact::enabled(c.fragments, &model))
@@ -192,7 +199,7 @@ impl<'s> Simulation<'s> {
                 let springs = fragment_contact::potential_springs(&model, c.law.as_ref(), youngs);
                 (fc, springs)
             });
-        let extra_springs = fragments.as_ref().map(|f| &f.1[..]).unwrap_or(&[]);
+        let extra_springs = frag_contact.as_ref().map(|f| &f.1[..]).unwrap_or(&[]);
         let mut dt_report = pool.install(|| {
             timestep::stable_time_step_with(
                 &model,
@@ -234,7 +241,7 @@ impl<'s> Simulation<'s> {
             })?;
             added_mass = added;
         }
-        let fragments = fragments.map(|f| f.0);
+        let frag_contact = frag_contact.map(|f| f.0);
         if !(dt_report.used.is_finite() && dt_report.used > 0.0) {
             return Err(Error::Model(format!(
                 "the stable time step is {} s: check the material and the mesh",
@@ -294,7 +301,7 @@ impl<'s> Simulation<'s> {
                 .collect(),
             reaction: vec![[0.0; 3]; model.constraints.len()],
             reaction_prev: vec![[0.0; 3]; model.constraints.len()],
-            fragments,
+            fragment_contact: frag_contact,
         };
         let axis = build.loading_axis.unwrap_or([0.0, 0.0, 1.0]);
         let loading_distance = scene
@@ -305,6 +312,7 @@ impl<'s> Simulation<'s> {
                 let (lo, hi) = bbox(&model.x0);
                 (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
             });
+        let fragments = crate::fragments::FragmentTracker::new(&model); // fragments (issue 4)
         let mut sim = Simulation {
             scene,
             model,
@@ -326,11 +334,13 @@ impl<'s> Simulation<'s> {
             peak: PeakForce::default(),
             added_mass,
             surface_heights: Vec::new(),
+            fragments,
             pool,
         };
         sim.surface_heights = health::surface_heights(&sim.model);
         let pool = sim.pool.clone();
         pool.install(|| sim.compute_forces());
+        sim.fragments.update(&sim.model, &sim.ws.cie_slots); // fragments (issue 4)
         // Start central differences: v_{-1/2} = v_0 - dt/2 a_0 (v_0 = 0).
         let half = 0.5 * sim.dt;
         for i in 0..sim.model.n_nodes() {
@@ -410,7 +420,7 @@ impl<'s> Simulation<'s> {
             rayon::join(cies, || rayon::join(solids, contact));
         }
         // ---- fcontact: fragment contact, after the CIEs (their failures add faces)
-        if let (Some(fc), Some(c)) = (ws.fragments.as_mut(), scene.contact.as_ref()) {
+        if let (Some(fc), Some(c)) = (ws.fragment_contact.as_mut(), scene.contact.as_ref()) {
             fc.update(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots);
         }
         // Tool reactions, summed in a fixed order.
@@ -437,7 +447,7 @@ impl<'s> Simulation<'s> {
         );
         let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
         let cie_gather = &ws.cie_gather;
-        let frag_force = ws.fragments.as_ref().map(|f| &f.force[..]); // fcontact
+        let frag_force = ws.fragment_contact.as_ref().map(|f| &f.force[..]); // fcontact
         m.f.par_iter_mut()
             .zip(m.a.par_iter_mut())
             .enumerate()
@@ -861,6 +871,7 @@ impl<'s> Simulation<'s> {
     fn record(&mut self, obs: &mut dyn Observer) -> Result<Energies> {
         crate::laws::dynamic::check_plugins(&self.plugins)?;
         let e = self.energies();
+        self.fragments.update(&self.model, &self.ws.cie_slots); // fragments (issue 4)
         let row = self.history_row_with(&e);
         self.check_state(&e)?;
         self.hist.push(&row, e.strain + e.cie_recoverable);
@@ -886,7 +897,13 @@ impl<'s> Simulation<'s> {
         }
         let mut broken_at_travel: Option<f64> = None;
         loop {
+            let t_before = self.time;
             self.step();
+            // fragments (issue 4): intermediate fragments CSV.
+            if self.scene.fragments.csv_due(self.step, t_before, self.time) {
+                self.fragments.update(&self.model, &self.ws.cie_slots);
+                obs.fragments(self)?;
+            }
             let at_row = self.step % every == 0;
             let travel = self.travel();
             let mut reason = None;
