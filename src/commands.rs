@@ -5,11 +5,12 @@ use fdem_core::laws::Registry;
 use fdem_core::model::{build_model, grain_mesh};
 use fdem_core::output::{summarize, RunWriter};
 use fdem_core::scene::Loaded;
+use fdem_core::solver::checkpoint::{self, Checkpoint, Fingerprint};
 use fdem_core::solver::{Simulation, StopReason};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 /// Map an error to the documented exit code.
@@ -148,11 +149,33 @@ fn estimate_step_seconds(sim: &Simulation) -> f64 {
     t0.elapsed().as_secs_f64() / n as f64
 }
 
-/// `fdem run`.
+/// The flag set by SIGINT (ctrl-c), cleared for this run. The handler is installed once
+/// per process; a second SIGINT while the first is being handled quits at once with 130.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    let flag = FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        if let Err(e) = ctrlc::set_handler(move || {
+            if f.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        }) {
+            log::warn!("cannot install the ctrl-c handler ({e}): ctrl-c will not stop cleanly");
+        }
+        flag
+    });
+    flag.store(false, Ordering::SeqCst);
+    flag.clone()
+}
+
+/// `fdem run`: a fresh run, or with `restart` the continuation of the run directory's
+/// last checkpoint.
 pub fn run(
     config: &Path,
     out: Option<PathBuf>,
     threads: Option<usize>,
+    restart: bool,
     quiet: bool,
 ) -> Result<ExitCode> {
     let Loaded {
@@ -175,14 +198,28 @@ pub fn run(
     let (model, report) = build_model(&scene, &mesh)?;
     let mut sim = Simulation::new(&scene, model, report)?;
     sim.plugins = plugins;
-    let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupt.clone();
-        // A second handler cannot be installed (tests call run twice): ignore that case.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    }
-    let mut writer = RunWriter::create(&dir, &scene)?
-        .with_interrupt(interrupt.clone())
+    let writer = if restart {
+        let path = checkpoint::latest_in(&dir)?;
+        let ck = Checkpoint::read(&path)?;
+        ck.ensure_matches(&Fingerprint::of(&sim)?, &path)?;
+        let output = ck.output;
+        ck.state
+            .restore(&mut sim)
+            .map_err(|e| Error::Other(format!("{}: {e}", path.display())))?;
+        if !quiet {
+            eprintln!(
+                "fdem: restarting from {} at step {} (t = {:.6e} s)",
+                path.display(),
+                sim.step,
+                sim.time
+            );
+        }
+        RunWriter::resume(&dir, &scene, &sim, output)?
+    } else {
+        RunWriter::create(&dir, &scene)?
+    };
+    let mut writer = writer
+        .with_interrupt(interrupt_flag())
         .with_snapshots(fdem_core::output::write_snapshot);
     let est = sim.estimated_steps();
     let bar = if quiet {
@@ -248,6 +285,13 @@ pub fn run(
             100.0 * summary.max_balance_ratio
         );
         println!("results in {}", dir.display());
+        if reason == StopReason::Interrupted {
+            println!(
+                "interrupted: checkpoint {} written; continue with `fdem run {} --restart`",
+                dir.join(checkpoint::FILE_NAME).display(),
+                config.display()
+            );
+        }
     }
     Ok(if reason == StopReason::Interrupted {
         ExitCode::from(130)

@@ -5,7 +5,8 @@
 //! * 2: bad input (usage, config, mesh, plugin);
 //! * 3: the solver stopped a run (instability, energy balance, non-finite values);
 //! * 4: an I/O error while writing results;
-//! * 130: interrupted (SIGINT) after writing what was computed.
+//! * 130: interrupted (SIGINT) after writing what was computed and a checkpoint
+//!   (`fdem run CONFIG --restart` continues it; a second SIGINT quits at once).
 
 mod bench;
 mod commands;
@@ -37,6 +38,10 @@ enum Command {
         /// Worker threads (default: the config's `solver.threads`, else all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Continue from the run directory's last checkpoint (the config and mesh must be
+        /// those of the checkpointed run; only the thread count may change).
+        #[arg(long)]
+        restart: bool,
     },
     /// Validate a config and print the model, the stable time step and the cost estimate.
     Check {
@@ -93,7 +98,8 @@ fn main() -> ExitCode {
             config,
             out,
             threads,
-        } => commands::run(&config, out, threads, cli.quiet),
+            restart,
+        } => commands::run(&config, out, threads, restart, cli.quiet),
         Command::Check { config } => commands::check(&config),
         Command::Shape {
             input,

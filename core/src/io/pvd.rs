@@ -24,6 +24,21 @@ impl PvdWriter {
         }
     }
 
+    /// A series at `path` continuing from `entries` (time \[s\], file name as written in
+    /// the `.pvd`), e.g. after a restart; nothing is written until [`PvdWriter::write`]
+    /// or the next [`PvdWriter::add`].
+    pub fn from_entries(path: impl Into<PathBuf>, entries: Vec<(f64, String)>) -> Self {
+        PvdWriter {
+            path: path.into(),
+            entries,
+        }
+    }
+
+    /// Rewrite the `.pvd` atomically with the current entries.
+    pub fn write(&self) -> Result<()> {
+        super::atomic_write(&self.path, self.xml().as_bytes())
+    }
+
     /// The `.pvd` path.
     pub fn path(&self) -> &Path {
         &self.path
@@ -42,7 +57,7 @@ impl PvdWriter {
         let rel = file.strip_prefix(dir).unwrap_or(file);
         let name = rel.to_string_lossy().replace('\\', "/");
         self.entries.push((time, name));
-        super::atomic_write(&self.path, self.xml().as_bytes())
+        self.write()
     }
 
     /// The `.pvd` text for the current entries.

@@ -6,9 +6,13 @@
 //! | `history.csv` | one row per output step, columns named with units |
 //! | `summary.json` | peak force, travel at peak, sigma_f, energies, breakage verdicts, time step, model facts |
 //! | `snapshots/` | mesh snapshots (VTU) and `snapshots.pvd` for ParaView |
+//! | `checkpoint.bin` | the latest checkpoint (see [`crate::solver::checkpoint`]), with `checkpoint.prev.bin` the one before when kept |
 //!
 //! Files other than the streamed history are written atomically; the history is flushed
-//! after every row, so a killed run keeps every row it reported.
+//! after every row, so a killed run keeps every row it reported. A restart
+//! ([`RunWriter::resume`]) rewrites `history.csv` with the checkpoint's rows, dropping
+//! the rows the killed run wrote after its last checkpoint (the restarted run writes
+//! them again, identically), then appends.
 
 mod snapshot;
 mod summary;
@@ -19,6 +23,7 @@ pub use summary::{summarize, BreakageRecord, Summary};
 
 use crate::error::{Error, Result};
 use crate::scene::Scene;
+use crate::solver::checkpoint::{self, Checkpoint, Fingerprint, OutputState};
 use crate::solver::{Observer, Simulation};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -37,15 +42,34 @@ pub struct RunWriter {
     last_snapshot: Option<u64>,
     progress: Option<Box<dyn FnMut(f64) + Send>>,
     interrupt: Option<Arc<AtomicBool>>,
+    keep_previous_checkpoint: bool,
+    fingerprint: Option<Fingerprint>,
+}
+
+/// One history row as written in `history.csv`.
+fn csv_line(row: &[f64]) -> String {
+    let line: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
+    line.join(",")
+}
+
+fn write_scene(dir: &Path, scene: &Scene) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let text = toml::to_string(scene)
+        .map_err(|e| Error::Other(format!("cannot serialize the scene: {e}")))?;
+    crate::io::atomic_write(&dir.join("scene.toml"), text.as_bytes())
 }
 
 impl RunWriter {
-    /// Create (or reuse) `dir` and write the resolved scene into it.
+    /// Create (or reuse) `dir` for a fresh run and write the resolved scene into it.
+    /// Checkpoints of an earlier run in `dir` are deleted (they do not belong to this one).
     pub fn create(dir: &Path, scene: &Scene) -> Result<RunWriter> {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        let text = toml::to_string(scene)
-            .map_err(|e| Error::Other(format!("cannot serialize the scene: {e}")))?;
-        crate::io::atomic_write(&dir.join("scene.toml"), text.as_bytes())?;
+        write_scene(dir, scene)?;
+        for name in [checkpoint::FILE_NAME, checkpoint::PREVIOUS_FILE_NAME] {
+            let p = dir.join(name);
+            if p.exists() {
+                std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+            }
+        }
         Ok(RunWriter {
             dir: dir.to_path_buf(),
             history: None,
@@ -54,6 +78,49 @@ impl RunWriter {
             last_snapshot: None,
             progress: None,
             interrupt: None,
+            keep_previous_checkpoint: scene.output.checkpoint_keep_previous,
+            fingerprint: None,
+        })
+    }
+
+    /// Continue the run in `dir` from a checkpoint already restored into `sim`, with the
+    /// writer state `output` read from the same checkpoint: `history.csv` is rewritten
+    /// with `sim.rows` (what the checkpoint holds) and reopened for appending, and the
+    /// snapshot series is reset to the checkpoint's.
+    pub fn resume(
+        dir: &Path,
+        scene: &Scene,
+        sim: &Simulation,
+        output: OutputState,
+    ) -> Result<RunWriter> {
+        write_scene(dir, scene)?;
+        let path = dir.join("history.csv");
+        let header = sim.history_header().join(",");
+        crate::io::atomic_write_with(&path, |w| {
+            writeln!(w, "{header}")?;
+            for r in &sim.rows {
+                writeln!(w, "{}", csv_line(r))?;
+            }
+            Ok(())
+        })?;
+        let f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(|e| Error::io(&path, e))?;
+        let pvd = crate::io::PvdWriter::from_entries(dir.join("snapshots.pvd"), output.snapshots);
+        if !pvd.entries().is_empty() {
+            pvd.write()?;
+        }
+        Ok(RunWriter {
+            dir: dir.to_path_buf(),
+            history: Some(std::io::BufWriter::new(f)),
+            snapshot: None,
+            pvd,
+            last_snapshot: output.last_snapshot,
+            progress: None,
+            interrupt: None,
+            keep_previous_checkpoint: scene.output.checkpoint_keep_previous,
+            fingerprint: None,
         })
     }
 
@@ -99,9 +166,33 @@ impl Observer for RunWriter {
             self.history = Some(w);
         }
         let w = self.history.as_mut().expect("opened above");
-        let line: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
-        writeln!(w, "{}", line.join(",")).map_err(|e| Error::io(&path, e))?;
+        writeln!(w, "{}", csv_line(row)).map_err(|e| Error::io(&path, e))?;
         w.flush().map_err(|e| Error::io(&path, e))
+    }
+
+    /// Write `checkpoint.bin` atomically (after renaming the previous one to
+    /// `checkpoint.prev.bin` when kept). Every row reported so far is already flushed to
+    /// `history.csv`, and they are exactly the checkpoint's rows.
+    fn checkpoint(&mut self, sim: &Simulation) -> Result<()> {
+        let fingerprint = match &self.fingerprint {
+            Some(f) => f.clone(),
+            None => {
+                let f = Fingerprint::of(sim)?;
+                self.fingerprint = Some(f.clone());
+                f
+            }
+        };
+        let output = OutputState {
+            snapshots: self.pvd.entries().to_vec(),
+            last_snapshot: self.last_snapshot,
+        };
+        let bytes = Checkpoint::capture(sim, fingerprint, output).encode()?;
+        let path = self.dir.join(checkpoint::FILE_NAME);
+        if self.keep_previous_checkpoint && path.exists() {
+            let prev = self.dir.join(checkpoint::PREVIOUS_FILE_NAME);
+            std::fs::rename(&path, &prev).map_err(|e| Error::io(&prev, e))?;
+        }
+        crate::io::atomic_write(&path, &bytes)
     }
 
     fn snapshot(&mut self, sim: &Simulation) -> Result<()> {

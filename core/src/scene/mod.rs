@@ -504,6 +504,15 @@ pub struct OutputSettings {
     /// Write mesh snapshots at all.
     #[serde(default = "yes")]
     pub snapshots: bool,
+    /// Write a checkpoint (for `fdem run --restart`) every this many steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_every: Option<u64>,
+    /// Write a checkpoint every this many minutes of wall time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_minutes: Option<f64>,
+    /// Keep the checkpoint before the latest one as `checkpoint.prev.bin`.
+    #[serde(default)]
+    pub checkpoint_keep_previous: bool,
 }
 
 fn yes() -> bool {
@@ -517,6 +526,9 @@ impl Default for OutputSettings {
             history_every: None,
             snapshot_every: None,
             snapshots: true,
+            checkpoint_every: None,
+            checkpoint_minutes: None,
+            checkpoint_keep_previous: false,
         }
     }
 }

@@ -282,11 +282,20 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
     for (key, v) in [
         ("history_every", s.output.history_every),
         ("snapshot_every", s.output.snapshot_every),
+        ("checkpoint_every", s.output.checkpoint_every),
     ] {
         if v == Some(0) {
             return Err(ctx.err(
                 ctx.key(key, out_line),
                 format!("output.{key} = 0: the interval must be at least 1 step (omit it for the default)"),
+            ));
+        }
+    }
+    if let Some(m) = s.output.checkpoint_minutes {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(ctx.err(
+                ctx.key("checkpoint_minutes", out_line),
+                format!("output.checkpoint_minutes = {m} must be a finite number > 0 (omit it for no timed checkpoints)"),
             ));
         }
     }

@@ -26,7 +26,7 @@ use rayon::prelude::*;
 pub const CHUNK: usize = 64;
 
 /// Per-CIE running data (three integration points).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct CieSlot {
     /// Traction at the previous step [Pa].
     pub traction: [[f64; 3]; 3],

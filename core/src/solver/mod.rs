@@ -10,6 +10,7 @@
 //!
 //! No allocation happens in the step loop: every buffer lives in [`Workspace`].
 
+pub mod checkpoint;
 pub mod cohesive;
 mod ledger;
 pub mod solid;
@@ -35,7 +36,10 @@ pub const A_SIDE: u32 = 1 << 31;
 const NODES_PER_TASK: usize = 2048;
 
 /// Buffers the step loop writes into.
-#[derive(Debug, Clone, Default)]
+///
+/// Stored whole in checkpoints ([`checkpoint::SimState`]): a new field only needs its
+/// type to derive `Serialize` and `Deserialize`.
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Workspace {
     /// Tet element forces.
     pub tet_force: Vec<[[f64; 3]; 4]>,
@@ -108,6 +112,13 @@ pub trait Observer: Send {
     fn interrupted(&self) -> bool {
         false
     }
+    /// Time for a checkpoint (every `output.checkpoint_every` steps or
+    /// `output.checkpoint_minutes` of wall time, and when interrupted). Called after the
+    /// step's row and snapshot, so that the rows reported so far are exactly
+    /// `sim.rows`.
+    fn checkpoint(&mut self, _sim: &Simulation) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// An observer that does nothing.
@@ -115,6 +126,9 @@ pub struct NoObserver;
 impl Observer for NoObserver {}
 
 /// A scene under simulation.
+///
+/// Every field that changes during a run must also be in [`checkpoint::SimState`], or a
+/// restarted run will differ from an uninterrupted one.
 pub struct Simulation<'s> {
     /// The scene (owns the laws).
     pub scene: &'s Scene,
@@ -144,6 +158,8 @@ pub struct Simulation<'s> {
     pub loading_distance: f64,
     /// Run-time plugins whose error slots are polled at every history row.
     pub plugins: Vec<crate::laws::dynamic::PluginInfo>,
+    /// Travel at which the first breakage criterion declared the grain broken [m].
+    pub broken_at_travel: Option<f64>,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
@@ -265,6 +281,7 @@ impl<'s> Simulation<'s> {
             axis,
             loading_distance,
             plugins: Vec::new(),
+            broken_at_travel: None,
             pool,
         };
         let pool = sim.pool.clone();
@@ -774,11 +791,20 @@ impl<'s> Simulation<'s> {
         let snap_every = self.scene.output.snapshot_every;
         let end = self.scene.solver.end.clone();
         let est = self.estimated_steps();
-        self.record(obs)?;
-        if self.scene.output.snapshots {
-            obs.snapshot(self)?;
+        // A simulation restored from a checkpoint has its rows already.
+        if self.rows.is_empty() {
+            self.record(obs)?;
+            if self.scene.output.snapshots {
+                obs.snapshot(self)?;
+            }
         }
-        let mut broken_at_travel: Option<f64> = None;
+        let ckpt_every = self.scene.output.checkpoint_every;
+        let ckpt_wall = self
+            .scene
+            .output
+            .checkpoint_minutes
+            .map(|m| std::time::Duration::from_secs_f64(60.0 * m));
+        let mut last_ckpt = std::time::Instant::now();
         loop {
             self.step();
             let at_row = self.step % every == 0;
@@ -798,14 +824,14 @@ impl<'s> Simulation<'s> {
                 if let Some(est) = est {
                     obs.progress(self.step as f64 / est.max(1) as f64);
                 }
-                if end.breakage && broken_at_travel.is_none() {
+                if end.breakage && self.broken_at_travel.is_none() {
                     if let Some(b) = self.breakage().first() {
                         if b.broken {
-                            broken_at_travel = Some(travel);
+                            self.broken_at_travel = Some(travel);
                         }
                     }
                 }
-                if let Some(t0) = broken_at_travel {
+                if let Some(t0) = self.broken_at_travel {
                     if travel - t0 >= self.scene.breakage.post_breakage_travel {
                         reason = reason.or(Some(StopReason::Breakage));
                     }
@@ -823,7 +849,16 @@ impl<'s> Simulation<'s> {
                 if self.scene.output.snapshots {
                     obs.snapshot(self)?;
                 }
+                if r == StopReason::Interrupted {
+                    obs.checkpoint(self)?;
+                }
                 return Ok(r);
+            }
+            let due_steps = ckpt_every.is_some_and(|n| self.step % n == 0);
+            let due_wall = ckpt_wall.is_some_and(|w| last_ckpt.elapsed() >= w);
+            if due_steps || due_wall {
+                obs.checkpoint(self)?;
+                last_ckpt = std::time::Instant::now();
             }
         }
     }

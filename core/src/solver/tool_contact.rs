@@ -6,7 +6,7 @@ use crate::model::Model;
 use rayon::prelude::*;
 
 /// Per (surface node, tool) running data.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct ContactSlot {
     /// Force on the node [N].
     pub force: [f64; 3],

@@ -26,7 +26,7 @@ use rayon::prelude::*;
 
 /// Per-tet state of the viscous term: the last viscous stress [Pa], the volumetric strain
 /// rate it came from [1/s], and the energy dissipated so far [J].
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct ViscousSlot {
     /// Viscous stress s of the last evaluation [Pa].
     pub stress: f64,
