@@ -461,9 +461,7 @@ fn decoding_damaged_bytes_never_panics() {
     forged.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     forged.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
     forged.extend_from_slice(payload);
-    let e = Checkpoint::decode(&forged, p)
-        .err()
-        .expect("cut payload must fail");
+    let e = Checkpoint::decode(&forged, p).expect_err("cut payload must fail");
     assert!(e.to_string().contains("cannot decode the payload"), "{e}");
 }
 
@@ -490,4 +488,31 @@ fn checkpoints_come_every_n_steps_or_minutes() {
     let mut c = Count(0);
     simulation(&s).run(&mut c).unwrap();
     assert_eq!(c.0, 249, "after every step but the last of 250");
+}
+
+/// The checkpoint settings are validated with the file, the line, the field and the value.
+#[test]
+fn bad_checkpoint_settings_are_rejected() {
+    let registry = Arc::new(fdem_plugins::builtin_registry());
+    for (from, to, expect) in [
+        (
+            "checkpoint_every = 500",
+            "checkpoint_every = 0",
+            "output.checkpoint_every = 0",
+        ),
+        (
+            "checkpoint_every = 500",
+            "checkpoint_minutes = -1.0",
+            "output.checkpoint_minutes = -1",
+        ),
+    ] {
+        let text = config_text(100, 0.5).replace(from, to);
+        let line = 1 + text.lines().position(|l| l == to).expect("line");
+        let e = load_str(&text, Path::new("bad.toml"), &registry)
+            .map(|_| ())
+            .expect_err("must be rejected");
+        let msg = e.to_string();
+        assert!(msg.contains(expect), "{msg}");
+        assert!(msg.starts_with(&format!("bad.toml:{line}:")), "{msg}");
+    }
 }

@@ -1,19 +1,60 @@
-//! The step is deterministic: results do not depend on the thread count (issue: physics
-//! core, speed). Every force is computed per element into its own buffer and gathered
-//! per node in a fixed order, so 1 and 2 worker threads must give the same bits.
+//! The step is deterministic: results do not depend on the thread count nor on the run
+//! (issue: physics core, speed; issue: fragments, item 4). Every force is computed per
+//! element into its own buffer and gathered per node in a fixed order, and every sum over
+//! elements runs in a fixed order, so 1 and 2 worker threads, and two runs on 2 threads
+//! (whose work stealing differs), must give the same bits, also while CIEs fail.
 
 #[allow(dead_code)]
 #[path = "../src/bench.rs"]
 mod bench;
 
+use fdem_core::scene::{load_str, Scene};
 use fdem_core::solver::NoObserver;
 use std::path::Path;
+use std::sync::Arc;
+
+fn coarse_mesh() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/meshes/sphere_h150um.msh")
+}
 
 /// History rows of the coarse reference crush after `steps` steps on `threads` threads,
 /// one row every 10 steps.
 fn history(threads: usize, steps: u64) -> Vec<Vec<f64>> {
-    let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/meshes/sphere_h150um.msh");
-    let mut scene = bench::reference_scene(&mesh, threads).unwrap_or_else(|e| panic!("{e}"));
+    let scene = bench::reference_scene(&coarse_mesh(), threads).unwrap_or_else(|e| panic!("{e}"));
+    rows_of(scene, steps)
+}
+
+/// The reference crush made to break early: platens at 1 m/s each, CIEs weakened to
+/// n_max = 8 MPa, s_max = t_max = 4 MPa, G_nc = 1 J/m^2, G_sc = 2 J/m^2, and bulk
+/// viscosity on, so that within 1,000 steps CIEs damage, fail and are removed.
+fn breaking_scene(threads: usize) -> Scene {
+    let text = bench::reference_scene_text(&coarse_mesh(), threads)
+        .replace("velocity = [0, 0, -0.2]", "velocity = [0, 0, -1.0]")
+        .replace("velocity = [0, 0, 0.2]", "velocity = [0, 0, 1.0]")
+        .replace(
+            "n_max = 25.3e6, s_max = 12.6e6, t_max = 12.6e6",
+            "n_max = 8e6, s_max = 4e6, t_max = 4e6",
+        )
+        .replace("g_nc = 100.0", "g_nc = 1.0")
+        .replace("g_sc = 200.0", "g_sc = 2.0")
+        .replace(
+            "[output]",
+            "bulk_viscosity = { linear = 0.06, quadratic = 1.2 }\n[output]",
+        );
+    assert!(text.contains("n_max = 8e6") && text.contains("bulk_viscosity"));
+    let registry = Arc::new(fdem_plugins::builtin_registry());
+    load_str(&text, Path::new("breaking.toml"), &registry).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Bit patterns of every history row.
+fn bits(rows: &[Vec<f64>]) -> Vec<Vec<u64>> {
+    rows.iter()
+        .map(|r| r.iter().map(|v| v.to_bits()).collect())
+        .collect()
+}
+
+/// History rows of `scene` run for `steps` steps, one row every 10 steps.
+fn rows_of(mut scene: Scene, steps: u64) -> Vec<Vec<f64>> {
     scene.solver.end.travel = None;
     scene.solver.end.steps = Some(steps);
     scene.output.history_every = Some(10);
@@ -40,4 +81,40 @@ fn one_and_two_threads_give_bit_identical_histories() {
         let b2: Vec<u64> = r2.iter().map(|v| v.to_bits()).collect();
         assert_eq!(b1, b2, "1 thread {r1:?}\n2 threads {r2:?}");
     }
+}
+
+/// Two runs of the same scene on 2 threads give the same bits (tolerance zero: rayon's
+/// work stealing differs from run to run, so any scheduling-dependent order of a sum
+/// would show).
+#[test]
+fn two_runs_give_bit_identical_histories() {
+    let first = history(2, 300);
+    let second = history(2, 300);
+    assert_eq!(first.len(), 31);
+    assert!(first.last().expect("rows")[3] > 0.0, "loaded by step 300");
+    assert_eq!(bits(&first), bits(&second));
+}
+
+/// While CIEs damage, fail and are removed (and bulk viscosity acts), 1 thread, 2
+/// threads and a second run on 2 threads give the same bits over 1,000 steps.
+#[test]
+fn runs_with_failing_cies_are_bit_identical_across_threads_and_runs() {
+    let one = rows_of(breaking_scene(1), 1000);
+    let two = rows_of(breaking_scene(2), 1000);
+    let again = rows_of(breaking_scene(2), 1000);
+    assert_eq!(one.len(), 101, "rows at steps 0, 10, ..., 1000");
+    // Columns 14 and 15 count damaged and failed CIEs (Simulation::history_header).
+    let last = one.last().expect("rows");
+    assert!(
+        last[15] >= 10.0,
+        "at least 10 CIEs must have failed by step 1000, got {}",
+        last[15]
+    );
+    let first_failure = one.iter().position(|r| r[15] > 0.0).expect("a failure");
+    assert!(
+        first_failure < 90,
+        "failures must start well before the end (row {first_failure})"
+    );
+    assert_eq!(bits(&one), bits(&two), "1 vs 2 threads");
+    assert_eq!(bits(&two), bits(&again), "run to run");
 }

@@ -522,3 +522,38 @@ pub fn latest_in(dir: &Path) -> Result<PathBuf> {
         dir.display()
     )))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// FNV-1a 64 of "a" and "foobar": the published test vectors.
+    #[test]
+    fn fnv_matches_the_reference_vectors() {
+        for (text, want) in [
+            ("a", 0xaf63_dc4c_8601_ec8c),
+            ("foobar", 0x8594_4171_f739_67e8),
+        ] {
+            let mut h = Fnv::new();
+            h.bytes(text.as_bytes());
+            assert_eq!(h.0, want, "{text}");
+        }
+    }
+
+    /// Nested keys are named by their dotted path, in both directions.
+    #[test]
+    fn table_differences_name_dotted_paths() {
+        let a: toml::Table = "x = 1\n[s]\ny = 2.0\nz = \"a\"\n".parse().unwrap();
+        let b: toml::Table = "x = 1\n[s]\ny = 2.5\nw = true\n".parse().unwrap();
+        let mut out = Vec::new();
+        diff_tables("", &a, &b, &mut out);
+        assert_eq!(
+            out,
+            vec![
+                "s.y: 2.0 in the checkpoint, 2.5 now".to_string(),
+                "s.z = \"a\" in the checkpoint, absent now".to_string(),
+                "s.w = true now, absent in the checkpoint".to_string(),
+            ]
+        );
+    }
+}
