@@ -516,3 +516,36 @@ fn bad_checkpoint_settings_are_rejected() {
         assert!(msg.starts_with(&format!("bad.toml:{line}:")), "{msg}");
     }
 }
+
+/// With `checkpoint_keep_previous`, the one before the latest stays as
+/// `checkpoint.prev.bin`, which a restart uses when the latest is missing (a run killed
+/// between the rename and the write).
+#[test]
+fn the_previous_checkpoint_is_kept_and_used_as_fallback() {
+    let text = config_text(250, 0.5)
+        .replace(
+            "checkpoint_every = 500",
+            "checkpoint_every = 100\ncheckpoint_keep_previous = true",
+        )
+        .replace("snapshot_every = 500", "snapshots = false");
+    let s = scene(&text);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mut writer = fdem_core::output::RunWriter::create(dir.path(), &s).unwrap();
+    simulation(&s).run(&mut writer).unwrap();
+    let step = |name: &str| {
+        Checkpoint::read(&dir.path().join(name))
+            .unwrap_or_else(|e| panic!("{e}"))
+            .state
+            .step
+    };
+    assert_eq!(step(checkpoint::FILE_NAME), 200);
+    assert_eq!(step(checkpoint::PREVIOUS_FILE_NAME), 100);
+    let latest = checkpoint::latest_in(dir.path()).unwrap();
+    assert_eq!(latest, dir.path().join(checkpoint::FILE_NAME));
+    std::fs::remove_file(&latest).unwrap();
+    let fallback = checkpoint::latest_in(dir.path()).unwrap();
+    assert_eq!(fallback, dir.path().join(checkpoint::PREVIOUS_FILE_NAME));
+    // A fresh run in the same directory drops both: they belong to the earlier run.
+    fdem_core::output::RunWriter::create(dir.path(), &s).unwrap();
+    assert!(checkpoint::latest_in(dir.path()).is_err());
+}

@@ -52,8 +52,23 @@ fn csv_line(row: &[f64]) -> String {
     line.join(",")
 }
 
+/// Delete temporary checkpoint files a killed run left behind (`atomic_write` names
+/// them `.checkpoint.bin.tmp<pid>`).
+fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with(".checkpoint") && name.contains(".tmp") {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 fn write_scene(dir: &Path, scene: &Scene) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    remove_stale_temporaries(dir);
     let text = toml::to_string(scene)
         .map_err(|e| Error::Other(format!("cannot serialize the scene: {e}")))?;
     crate::io::atomic_write(&dir.join("scene.toml"), text.as_bytes())

@@ -214,9 +214,10 @@ pub struct ModelSizes {
 }
 
 /// What a checkpoint belongs to: the scene as run (minus the settings that cannot
-/// change the results: worker threads, run directory, checkpoint settings), the model
-/// sizes and a hash of the model's static arrays (so a changed mesh file is caught even
-/// when the config text is the same).
+/// change the results: worker threads, run directory, checkpoint settings, and the mesh
+/// file's path, whose content counts instead), the model sizes and a hash of the model's
+/// static arrays (so a changed mesh file is caught even when the config text is the
+/// same, and a moved one is accepted).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Fingerprint {
     /// The resolved scene as TOML, without the keys in [`NEUTRAL_KEYS`].
@@ -228,7 +229,8 @@ pub struct Fingerprint {
 }
 
 /// Scene keys that may differ between a run and its restart.
-pub const NEUTRAL_KEYS: [(&str, &str); 5] = [
+pub const NEUTRAL_KEYS: [(&str, &str); 6] = [
+    ("grain", "mesh"),
     ("solver", "threads"),
     ("output", "dir"),
     ("output", "checkpoint_every"),
@@ -393,14 +395,15 @@ impl<'a> Checkpoint<'a> {
 
     /// The file bytes: header then payload.
     pub fn encode(&self) -> Result<Vec<u8>> {
-        let payload = postcard::to_stdvec(self)
+        // The payload is encoded behind room for the header (no second copy).
+        let mut out = postcard::to_extend(self, vec![0u8; HEADER_LEN])
             .map_err(|e| Error::Other(format!("cannot encode the checkpoint: {e}")))?;
-        let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-        out.extend_from_slice(&payload);
+        let len = (out.len() - HEADER_LEN) as u64;
+        let crc = crc32fast::hash(&out[HEADER_LEN..]);
+        out[..8].copy_from_slice(MAGIC);
+        out[8..12].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out[12..20].copy_from_slice(&len.to_le_bytes());
+        out[20..24].copy_from_slice(&crc.to_le_bytes());
         Ok(out)
     }
 
