@@ -21,7 +21,7 @@ pub use tools::{RigidTool, ToolGeometry};
 use nalgebra::Matrix3;
 
 /// Compressed lists: `idx[ptr[i]..ptr[i + 1]]` belong to item `i`.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Csr {
     /// Offsets, one more than items.
     pub ptr: Vec<u32>,

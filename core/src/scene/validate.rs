@@ -343,6 +343,7 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
     for (key, v) in [
         ("history_every", s.output.history_every),
         ("snapshot_every", s.output.snapshot_every),
+        ("checkpoint_every", s.output.checkpoint_every),
     ] {
         if v == Some(0) {
             return Err(ctx.err(
@@ -362,6 +363,14 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
             ctx.key(key, at)
         };
         return Err(ctx.err(line, message));
+    }
+    if let Some(m) = s.output.checkpoint_minutes {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(ctx.err(
+                ctx.key("checkpoint_minutes", out_line),
+                format!("output.checkpoint_minutes = {m} must be a finite number > 0 (omit it for no timed checkpoints)"),
+            ));
+        }
     }
     Ok(())
 }

@@ -76,7 +76,7 @@ pub const DEFAULT_MARGIN_FRACTION: f64 = 0.25;
 pub const NO_FACE: u32 = u32::MAX;
 
 /// Running data of one node's contact.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct FaceContactSlot {
     /// Face the node touches, or [`NO_FACE`].
     pub face: u32,
@@ -106,7 +106,7 @@ impl Default for FaceContactSlot {
 }
 
 /// Facts about the broad phase, for benchmarks and logs.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SearchStats {
     /// Candidate-list builds so far.
     pub builds: u64,
@@ -116,8 +116,10 @@ pub struct SearchStats {
     pub active: usize,
 }
 
-/// Fragment contact: the contact surface, the broad phase and per-node histories.
-#[derive(Debug, Clone, Default)]
+/// Fragment contact: the contact surface, the broad phase and per-node histories. All of
+/// it goes into checkpoints (the candidate list too: a restart must not rebuild it at a
+/// different step than the uninterrupted run would).
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct FragmentContact {
     /// Contact faces (node ids), outward from their own tet.
     pub faces: Vec<[u32; 3]>,
