@@ -10,8 +10,8 @@
 
 mod bench;
 mod commands;
-mod study_cmd;
 mod ct_cmd;
+mod study_cmd;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

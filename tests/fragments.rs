@@ -639,6 +639,21 @@ fn run_directory_holds_fragment_outputs() {
         .collect();
     got.sort_unstable();
     assert_eq!(got, want);
+    // The fragments' surfaces: one STL per fragment (at most `fractal_largest`), each
+    // read back closed with the fragment's outer and crack faces.
+    let n_frag = sim
+        .fragment_properties()
+        .len()
+        .min(sim.scene.fragments.fractal_largest);
+    let stls: Vec<_> = std::fs::read_dir(dir.path().join("fragment_surfaces"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(stls.len(), n_frag);
+    for p in &stls {
+        let s = fdem_core::io::read_surface(p, 1.0).unwrap();
+        assert!(s.triangles.len() >= 4, "{}", p.display());
+    }
 
     // The last snapshot carries the tracker's labels.
     let last = format!("snapshots/step_{:09}.vtu", sim.step);
@@ -654,4 +669,62 @@ fn run_directory_holds_fragment_outputs() {
     };
     let want: Vec<i64> = sim.fragments.labels().iter().map(|&l| l as i64).collect();
     assert_eq!(ids, want);
+}
+
+/// Each fragment's surface (the STL export) is closed and encloses the fragment: every
+/// edge is shared by exactly two triangles traversed in opposite directions, and the
+/// divergence-theorem volume of the triangles equals the sum of the fragment's tet
+/// volumes at the current positions. Tolerance 1e-12 relative: both are sums of a few
+/// dozen triple products of the same coordinates (round-off a few 1e-16); one missing or
+/// flipped face would change the volume by a whole face's pyramid.
+#[test]
+fn fragment_surfaces_are_closed_and_enclose_the_fragment_volume() {
+    let a = 1e-4;
+    let sc = scene(&precut_scene(a, 2e-5));
+    let mesh = split_box([0.0, 0.0, -a], [a, a, a], [2, 2, 4]);
+    let mut sim = simulation(&sc, &mesh);
+    // Intact: one fragment whose surface is the box's 2 (2x2 + 2x4 + 2x4) x 2 = 80
+    // outer triangles (the plane's CIEs are bonded, so its facets are not surface).
+    let before = sim.fragment_surfaces();
+    assert_eq!(before.len(), 1);
+    assert_eq!(before[0].1.triangles.len(), 80);
+    sim.run(&mut NoObserver).unwrap();
+    let surfaces = sim.fragment_surfaces();
+    assert_eq!(surfaces.len(), 2);
+    let m = &sim.model;
+    for (id, s) in &surfaces {
+        // The two halves: 2x2x2 outer cells' faces (5 sides) plus the 8 crack facets.
+        assert_eq!(s.triangles.len(), 2 * (4 + 4 * 4) + 8, "fragment {id}");
+        let mut edges = std::collections::HashMap::new();
+        for t in &s.triangles {
+            for k in 0..3 {
+                *edges.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
+            }
+        }
+        for (&(i, j), &n) in &edges {
+            assert_eq!(n, 1, "edge {i}-{j} used {n} times in one direction");
+            assert_eq!(edges.get(&(j, i)), Some(&1), "edge {i}-{j} has no twin");
+        }
+        let v_surf: f64 = s
+            .triangles
+            .iter()
+            .map(|t| {
+                let (p, q, r) = (s.points[t[0]], s.points[t[1]], s.points[t[2]]);
+                (p[0] * (q[1] * r[2] - q[2] * r[1]) - p[1] * (q[0] * r[2] - q[2] * r[0])
+                    + p[2] * (q[0] * r[1] - q[1] * r[0]))
+                    / 6.0
+            })
+            .sum();
+        let v_tets: f64 = (0..m.tets.len())
+            .filter(|&t| sim.fragments.fragment_of(t) == *id)
+            .map(|t| {
+                let p = m.tets[t].map(|v| m.x[v as usize]);
+                fdem_core::mesh::tet_volume(&p[0], &p[1], &p[2], &p[3])
+            })
+            .sum();
+        assert!(
+            ((v_surf - v_tets) / v_tets).abs() < 1e-12,
+            "fragment {id}: surface volume {v_surf:e} vs tets {v_tets:e}"
+        );
+    }
 }

@@ -8,7 +8,8 @@
 //!   computed on demand from the current state;
 //! * [`report`] (report.rs): the fracture pattern and fractal dimension of a fragment
 //!   set (wiring [`crate::analysis::pattern`] and [`crate::analysis::fractal`] to the
-//!   `[fragments]` settings), and the fragments CSV.
+//!   `[fragments]` settings), and the fragments CSV;
+//! * [`surface`] (surface.rs): each fragment's closed surface (written as STL).
 //!
 //! **Connectivity.** Two tets are in the same fragment when a chain of links joins them,
 //! a link being either a CIE that has not failed completely (not all three points at
@@ -30,6 +31,7 @@
 
 pub mod properties;
 pub mod report;
+pub mod surface;
 mod tracker;
 
 pub use properties::{properties, FragmentProps};
@@ -50,6 +52,16 @@ impl crate::solver::Simulation<'_> {
             &self.model,
             self.scene.material.density,
             &self.ws.contact_slots,
+        )
+    }
+
+    /// The closed surface of every fragment at the current positions (ascending id).
+    pub fn fragment_surfaces(&self) -> Vec<(u32, crate::mesh::SurfaceMesh)> {
+        surface::fragment_surfaces(
+            &self.current_fragments(),
+            &self.model,
+            &self.ws.cie_slots,
+            &self.model.x,
         )
     }
 

@@ -7,6 +7,7 @@
 //! | `summary.json` | peak force, travel at peak, sigma_f, energies, breakage verdicts, time step, model facts |
 //! | `snapshots/` | mesh snapshots (VTU) and `snapshots.pvd` for ParaView |
 //! | `fragments.csv` | one row per fragment at the end (columns with units) |
+//! | `fragment_surfaces/fragment_<id>.stl` | the closed surface of each of the largest fragments (`[fragments] fractal_largest` of them) at the end |
 //! | `fragments/step_*.csv` | the same at the times and intervals of `[fragments]` |
 //! | `checkpoint.bin` | the latest checkpoint (see [`crate::solver::checkpoint`]), with `checkpoint.prev.bin` the one before when kept |
 //!
@@ -169,7 +170,24 @@ impl RunWriter {
         crate::io::atomic_write(
             &self.dir.join("fragments.csv"),
             sim.fragments_csv().as_bytes(),
-        )
+        )?;
+        // The surfaces of the largest fragments (as many as enter the fractal fit), as
+        // binary STL in metres: fragment_surfaces/fragment_<id>.stl.
+        let mut by_volume = sim.fragment_properties();
+        by_volume.sort_by(|a, b| b.volume_ref.total_cmp(&a.volume_ref).then(a.id.cmp(&b.id)));
+        let keep: std::collections::BTreeSet<u32> = by_volume
+            .iter()
+            .take(sim.scene.fragments.fractal_largest)
+            .map(|f| f.id)
+            .collect();
+        let dir = self.dir.join("fragment_surfaces");
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        for (id, surface) in sim.fragment_surfaces() {
+            if keep.contains(&id) {
+                crate::io::write_stl(&dir.join(format!("fragment_{id}.stl")), &surface)?;
+            }
+        }
+        Ok(())
     }
 
     /// Write the summary atomically.

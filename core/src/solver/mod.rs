@@ -358,7 +358,7 @@ impl<'s> Simulation<'s> {
         let pool = sim.pool.clone();
         pool.install(|| sim.compute_forces());
         sim.fragments.update(&sim.model, &sim.ws.cie_slots); // fragments (issue 4)
-        // Start central differences: v_{-1/2} = v_0 - dt/2 a_0 (v_0 = 0).
+                                                             // Start central differences: v_{-1/2} = v_0 - dt/2 a_0 (v_0 = 0).
         let half = 0.5 * sim.dt;
         for i in 0..sim.model.n_nodes() {
             for k in 0..3 {
