@@ -395,3 +395,66 @@ fn non_star_shaped_surface_is_rejected() {
         }
     }
 }
+
+/// `pick = "all"`: a scan holding two separate spheres (radii 0.12 and 0.09 mm, 10 um
+/// voxels, noise) becomes one mesh of two bodies, each grain its own element set
+/// `grain_<label>`, and each body's volume within 2 % of its sphere. Tolerance: at
+/// R / voxel = 9-12 and a degree-8 fit, voxelisation plus fit error is below 1 % (the
+/// ellipsoid above), and the mesher's polyhedral loss at h / R = 0.13-0.17 is about
+/// 0.9 % (the scan-to-mesh test above, at h / R_min = 0.15); a swapped or merged grain
+/// would be off by a factor 2.4. (At h / R = 0.25 the loss is 3.7 %: measured.)
+#[test]
+fn pick_all_gives_one_body_per_grain() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = [0.12e-3, 0.09e-3];
+    let c = [[0.18e-3, 0.2e-3, 0.2e-3], [0.5e-3, 0.2e-3, 0.2e-3]];
+    let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let (g0, l0) = synthetic::ellipsoid(c[0], [r[0]; 3], id);
+    let (g1, l1) = synthetic::ellipsoid(c[1], [r[1]; 3], id);
+    let g = move |p: [f64; 3]| g0(p).min(g1(p));
+    let mut v = synthetic::phantom([70, 40, 40], H, g, l0.max(l1), 3, 40.0, 200.0);
+    synthetic::add_gaussian_noise(&mut v, 6.0, 5);
+    let q: Volume<u8> = synthetic::quantise(&v);
+    write_tiff_slices(&q, &dir.path().join("slices"), "scan").unwrap();
+    let cfg = write(
+        dir.path(),
+        "grains.toml",
+        &format!(
+            "[grain.ct]\npath = \"slices\"\nvoxel = \"10 um\"\npick = \"all\"\n\
+             sh_fit = {{ degree = 8 }}\nmesh = {{ h = 0.015e-3 }}\n{MATERIAL}"
+        ),
+    );
+    let (mesh, _) = mesh_of(&cfg).unwrap_or_else(|e| panic!("{e}"));
+    let sets: Vec<(&String, &Vec<usize>)> = mesh
+        .element_sets
+        .iter()
+        .filter(|(k, _)| k.starts_with("grain_"))
+        .collect();
+    assert_eq!(sets.len(), 2, "{:?}", mesh.element_sets.keys());
+    let mut vols: Vec<(f64, f64)> = sets
+        .iter()
+        .map(|(_, tets)| {
+            let mut vol = 0.0;
+            let mut cx = 0.0;
+            for &t in tets.iter() {
+                let p = mesh.tets[t].map(|i| mesh.points[i]);
+                let vt = tet_volume(&p[0], &p[1], &p[2], &p[3]);
+                vol += vt;
+                cx += vt * (p[0][0] + p[1][0] + p[2][0] + p[3][0]) / 4.0;
+            }
+            (cx / vol, vol)
+        })
+        .collect();
+    vols.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (k, (cx, vol)) in vols.iter().enumerate() {
+        let exact = 4.0 / 3.0 * PI * r[k].powi(3);
+        let e = vol / exact - 1.0;
+        assert!(e.abs() < 0.02, "grain {k} (x = {cx:e}): volume error {e}");
+        assert!(
+            (cx - c[k][0]).abs() < H,
+            "grain {k} centre x {cx:e} vs {:e}",
+            c[k][0]
+        );
+    }
+    assert!(min_tet_volume(&mesh) > 0.0);
+}
