@@ -537,3 +537,95 @@ fn every_shipped_study_config_expands_and_validates() {
         "mesh_sensitivity, sphere_indenters, ellipsoid_rotational, grain_rotational, quickstart"
     );
 }
+
+/// `hold_contacts` (default true): each cap case's scene holds exactly the model nodes at
+/// its two contact vertices in x and y (z free), and nothing else; `false` and the platen
+/// case hold nothing. Checked by building the case's model from its written inputs and
+/// comparing the constrained nodes' positions with the contact vertices (to 1e-15 m, the
+/// round-off of the written coordinates ~1e-3 m; the selection box is 1 nm, far below the
+/// 0.25 mm element size, so a neighbouring vertex can never be caught).
+#[test]
+fn rotational_cap_cases_hold_their_two_contact_vertices_laterally() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let text = |hold: bool| {
+        format!(
+            r#"
+[study]
+title = "hold"
+[rotational]
+directions = 2
+principal_axes = false
+platens_short_axis = true
+hold_contacts = {hold}
+[base]
+[base.grain]
+generator = {{ type = "ellipsoid", dimensions = [1.2e-3, 0.9e-3, 0.6e-3], surface_subdivisions = 1, mesh = {{ h = 2.5e-4 }} }}
+[base.material]
+density = 2650.0
+[base.material.solid]
+type = "linear_elastic"
+youngs_modulus = 94.4e9
+poisson_ratio = 0.118
+[base.cohesive]
+region = "all"
+[base.cohesive.law]
+type = "bilinear"
+[base.contact.law]
+type = "penalty_coulomb"
+[[base.tools]]
+name = "top"
+shape = {{ type = "platen", normal = [0, 0, -1] }}
+motion = {{ type = "ramp", velocity = [0, 0, -0.2], ramp_time = 4e-7 }}
+[[base.tools]]
+name = "bottom"
+shape = {{ type = "platen", normal = [0, 0, 1] }}
+[base.solver]
+end = {{ steps = 10 }}
+"#
+        )
+    };
+    for hold in [true, false] {
+        let s = study(&text(hold), dir.path());
+        assert_eq!(s.cases.len(), 3, "2 spiral directions + platens-S");
+        for case in &s.cases {
+            let rc = case.rotational.as_ref().expect("rotational case");
+            let cdir = dir.path().join(format!("inputs-{hold}-{}", case.id));
+            let cfg = case.write_inputs(&s, &cdir).expect("inputs");
+            let text = std::fs::read_to_string(&cfg).expect("case.toml");
+            let scene = fdem_core::scene::load_str(&text, &cfg, &common::registry())
+                .unwrap_or_else(|e| panic!("{}: {e}", case.id));
+            let mesh = fdem_core::model::grain_mesh(&scene).expect("mesh").0;
+            let (model, _) = fdem_core::model::build_model(&scene, &mesh).expect("model");
+            if !hold || rc.platens {
+                assert!(model.constraints.is_empty(), "{}: {hold}", case.id);
+                continue;
+            }
+            assert!(!model.constraints.is_empty(), "{}", case.id);
+            for c in &model.constraints {
+                assert_eq!(c.components, [true, true, false], "{}", case.id);
+                let p = model.x0[c.node as usize];
+                let near = rc
+                    .contacts
+                    .iter()
+                    .any(|q| (0..3).all(|k| (p[k] - q[k]).abs() < 1e-15));
+                assert!(
+                    near,
+                    "{}: held node at {p:?} is not a contact vertex",
+                    case.id
+                );
+            }
+            // Both vertices are held: in an FDEM body each is copied once per tet around it.
+            for q in &rc.contacts {
+                let n = model
+                    .constraints
+                    .iter()
+                    .filter(|c| {
+                        let p = model.x0[c.node as usize];
+                        (0..3).all(|k| (p[k] - q[k]).abs() < 1e-15)
+                    })
+                    .count();
+                assert!(n >= 1, "{}: vertex {q:?} not held", case.id);
+            }
+        }
+    }
+}

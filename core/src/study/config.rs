@@ -495,6 +495,38 @@ fn rotational_scene(t: &mut Table, rc: &RotationalCase) {
             }
         }
     }
+    if rc.hold_contacts && !rc.platens {
+        // The mesh nodes at the two contact vertices, held in x and y (z free): a box of
+        // half-width HOLD_BOX around each vertex, far below any element size and far
+        // above the round-off of the written mesh coordinates.
+        let cons = t
+            .entry("constraints".to_string())
+            .or_insert_with(|| Value::Array(Vec::new()));
+        if let Value::Array(cons) = cons {
+            for (name, p) in ["hold_top", "hold_bottom"].iter().zip(&rc.contacts) {
+                let corner = |s: f64| {
+                    Value::Array(p.iter().map(|&x| Value::Float(x + s * HOLD_BOX)).collect())
+                };
+                let mut b = Table::new();
+                b.insert("min".into(), corner(-1.0));
+                b.insert("max".into(), corner(1.0));
+                let mut nodes = Table::new();
+                nodes.insert("box".into(), Value::Table(b));
+                let mut c = Table::new();
+                c.insert("name".into(), Value::String((*name).into()));
+                c.insert("nodes".into(), Value::Table(nodes));
+                c.insert(
+                    "components".into(),
+                    Value::Array(vec![
+                        Value::Boolean(true),
+                        Value::Boolean(true),
+                        Value::Boolean(false),
+                    ]),
+                );
+                cons.push(Value::Table(c));
+            }
+        }
+    }
     let b = t
         .entry("breakage".to_string())
         .or_insert_with(|| Value::Table(Table::new()));
@@ -502,6 +534,9 @@ fn rotational_scene(t: &mut Table, rc: &RotationalCase) {
         b.insert("loading_distance".into(), Value::Float(rc.distance));
     }
 }
+
+/// Half-width of the box that picks a contact vertex's nodes [m] (1 nm).
+const HOLD_BOX: f64 = 1e-9;
 
 /// Make the scene's file paths absolute: `grain.mesh`, `grain.generator.path` and path-like
 /// `plugins` entries, against `varied_dir` when the path was varied, else against `dir`.

@@ -42,6 +42,15 @@ pub struct RotationalSpec {
     /// section 10.4), labelled `platens-S` (default false).
     #[serde(default)]
     pub platens_short_axis: bool,
+    /// Hold the grain's nodes at the two contact vertices laterally (x and y prescribed
+    /// fixed, z free) in the cap cases (default true). A grain free between two caps
+    /// squirts out sideways when the surface normals at the contact points lean more
+    /// than the friction angle from the axis; holding the two contact points (no slip
+    /// there, the load still goes through contact) keeps every direction a loading test.
+    /// The reactions do no work (the held components do not move), so the energy ledger
+    /// is unchanged. `false`: caps and friction only.
+    #[serde(default = "yes")]
+    pub hold_contacts: bool,
 }
 
 fn default_directions() -> usize {
@@ -61,6 +70,7 @@ impl Default for RotationalSpec {
             principal_axes: true,
             cap_radius: default_cap(),
             platens_short_axis: false,
+            hold_contacts: true,
         }
     }
 }
@@ -89,6 +99,9 @@ pub struct RotationalCase {
     /// Tools 0 and 1 are flat platens (normals -z and +z, touching) instead of caps.
     #[serde(default)]
     pub platens: bool,
+    /// The contact vertices are held laterally ([`RotationalSpec::hold_contacts`]).
+    #[serde(default)]
+    pub hold_contacts: bool,
     /// Centres of the caps (tool 0 on top, tool 1 below) [m].
     pub cap_centres: [Point; 2],
 }
@@ -233,6 +246,7 @@ pub fn rotational_cases(mesh: &TetMesh, spec: &RotationalSpec) -> Result<Vec<Rot
             k_com: dir.k_com,
             cap_radius: spec.cap_radius,
             platens: false,
+            hold_contacts: spec.hold_contacts,
             cap_centres: [
                 cap_centre(&rotated, &top, spec.cap_radius, true),
                 cap_centre(&rotated, &bottom, spec.cap_radius, false),
@@ -269,6 +283,7 @@ pub fn rotational_cases(mesh: &TetMesh, spec: &RotationalSpec) -> Result<Vec<Rot
             k_com: ((kt * kt + kb * kb) / 2.0).sqrt(),
             cap_radius: 0.0,
             platens: true,
+            hold_contacts: false,
             cap_centres: [rotated[top], rotated[bottom]],
         });
     }
