@@ -331,13 +331,8 @@ end = {{ steps = 1 }}
     let mass = 2650.0 * sa * sb * sc_;
     assert!(close(f[0].mass, mass, 1e-12));
     let want = box_moments(mass, [sa, sb, sc_]);
-    for i in 0..3 {
-        assert!(
-            close(f[0].principal_inertia[i], want[i], 1e-10),
-            "I_{i} = {:.15e} vs {:.15e}",
-            f[0].principal_inertia[i],
-            want[i]
-        );
+    for (i, (&got, &w)) in f[0].principal_inertia.iter().zip(&want).enumerate() {
+        assert!(close(got, w, 1e-10), "I_{i} = {got:.15e} vs {w:.15e}");
     }
     let cen = rot([0.5 * sa, 0.5 * sb, 0.5 * sc_]);
     for i in 0..3 {
