@@ -629,3 +629,85 @@ end = {{ steps = 10 }}
         }
     }
 }
+
+/// Two shards run into separate directories, their case directories copied together and
+/// merged by `fdem report`, give the same `cases.csv` as one run of the whole study, byte
+/// for byte once the wall-time column is removed (the runs are deterministic; tolerance
+/// zero), and the same case count in `report.json`.
+#[test]
+fn two_shards_merged_give_the_report_of_one_run() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let text =
+        format!("[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2650.0, 3000.0]\n{BASE}");
+    let file = tmp.path().join("three.toml");
+    std::fs::write(&file, text).expect("write");
+    let fdem = |args: &[&str], out: &Path| {
+        let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+            .arg("--quiet")
+            .args(args)
+            .arg("--out")
+            .arg(out)
+            .status()
+            .expect("fdem");
+        assert!(st.success(), "{args:?}");
+    };
+    let f = file.to_str().expect("utf-8 path");
+    let (whole, a, b) = (
+        tmp.path().join("whole"),
+        tmp.path().join("a"),
+        tmp.path().join("b"),
+    );
+    fdem(&["study", f], &whole);
+    fdem(&["study", f, "--shard", "1/2"], &a);
+    fdem(&["study", f, "--shard", "2/2"], &b);
+    let ids = |d: &Path| {
+        let mut v: Vec<String> = std::fs::read_dir(d.join("cases"))
+            .expect("cases")
+            .map(|e| e.expect("entry").file_name().into_string().expect("name"))
+            .collect();
+        v.sort();
+        v
+    };
+    let (ia, ib) = (ids(&a), ids(&b));
+    assert_eq!(ia.len() + ib.len(), 3);
+    assert!(ia.iter().all(|i| !ib.contains(i)), "shards overlap");
+    for id in &ib {
+        let (src, dst) = (b.join("cases").join(id), a.join("cases").join(id));
+        std::fs::create_dir_all(&dst).expect("mkdir");
+        for e in std::fs::read_dir(&src).expect("case dir") {
+            let e = e.expect("entry");
+            if e.file_type().expect("type").is_file() {
+                std::fs::copy(e.path(), dst.join(e.file_name())).expect("copy");
+            }
+        }
+    }
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .args(["--quiet", "report"])
+        .arg(&a)
+        .status()
+        .expect("fdem report");
+    assert!(st.success());
+    let no_wall = |d: &Path| {
+        let csv = std::fs::read_to_string(d.join("cases.csv")).expect("cases.csv");
+        let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+        let w = header
+            .iter()
+            .position(|h| h.starts_with("wall_seconds"))
+            .expect("wall column");
+        csv.lines()
+            .map(|l| {
+                let mut c: Vec<&str> = l.split(',').collect();
+                c.remove(w);
+                c.join(",")
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(no_wall(&a), no_wall(&whole));
+    let n = |d: &Path| {
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).expect("json"))
+                .expect("json");
+        j["cases"].as_array().map(|c| c.len())
+    };
+    assert_eq!(n(&a), Some(3));
+}
