@@ -386,9 +386,9 @@ end = {{ steps = 10000 }}
 /// nodes), pressed: the fragment contact keeps the crack faces apart (same tolerance and
 /// reasoning as for separate bodies), and the same run with `fragments = false` lets the
 /// faces pass through each other (the control: its overlap exceeds the tolerance many
-/// times). The energy balance is printed, not asserted: with matching twins at the free
-/// edges of the crack plane, contacts switch on and off at finite penetration as nodes
-/// cross face edges, which feeds energy in (a known weak case, docs/STATUS.md).
+/// times). With matching twins at the free edges of the crack plane, nodes lie on the
+/// edge lines of the other face: the edge taper keeps their contact energy continuous,
+/// and the energy balance closes within 1 % of E_W (it was ~20x E_W without it).
 #[test]
 fn precut_box_faces_stay_apart() {
     let run = |fragments: bool, steps: u64| {
@@ -442,7 +442,7 @@ fn precut_box_faces_stay_apart() {
         }
         (h, worst, e_max_err, sim.energies())
     };
-    let (h, worst, err, e) = run(true, 12_000); // err: printed only (see above)
+    let (h, worst, err, e) = run(true, 12_000);
     eprintln!(
         "pre-cut: h_min {h:.3e}, max penetration {worst:.3e} m = {:.2e} h; balance err {err:.2e}; E_W {:.3e} J, E_F {:.3e} J",
         worst / h,
@@ -453,14 +453,14 @@ fn precut_box_faces_stay_apart() {
         worst < 0.01 * h,
         "penetration {worst:.3e} m vs h_min {h:.3e}"
     );
+    assert!(err < 0.01, "balance error {err:.3e} of E_W");
     let (_, worst_off, _, _) = run(false, 2_000);
     eprintln!("without fragment contact: max overlap {worst_off:.3e} m");
     // Unopposed, the upper half follows its top face down: the faces overlap by the
     // press depth (0.01 h here), less 10 % for the elastic shortening.
     assert!(worst_off > 0.9 * PRESS, "control overlap {worst_off:.3e} m");
-    // With contact the overlap is well below the unopposed one. (The penalty estimate is
-    // ~0.1 PRESS; the measured ~0.5 PRESS includes the ringing fed by the edge effect
-    // described above.)
+    // With contact the overlap is well below the unopposed one (penalty estimate
+    // ~0.1 PRESS; measured 0.09 PRESS).
     assert!(
         worst < 0.6 * worst_off,
         "{worst:.3e} m vs unopposed {worst_off:.3e} m"
@@ -536,4 +536,87 @@ end = {{ steps = 1 }}
             assert_eq!(max_active, 0, "contact between bonded twins");
         }
     }
+}
+
+/// The box pre-cut by a failed CIE plane (matching crack faces: every node of one face
+/// sits on a node, hence on the edge lines, of the other), pressed and then sheared in
+/// x by ~1.5 face sizes. The edge taper keeps the contact energy continuous where nodes
+/// cross face edges or leave the crack plane at its free edges, so:
+/// * the energy balance closes within 1 % of E_W (it was ~20x E_W without the taper);
+/// * over steady sliding E_F grows by mu N slip within 2 % (same measure and reasoning
+///   as for separate bodies: N the contacts' total normal force, slip the relative x
+///   motion of the two crack faces' nodes);
+/// * the crack faces stay apart within 0.01 h_min (as above).
+#[test]
+fn precut_box_pressed_and_sheared() {
+    let steps = 17_000u64;
+    let extra = "[cohesive]\nregion = { between = { a = \"top\", b = \"bottom\" } }\n[cohesive.law]\ntype = \"bilinear\"\n";
+    let text = press_and_shear_scene(extra, 0.5 * L, -0.5 * L, 2e-5, V_DRAG)
+        .replace("[contact]\n", "[contact]\nfragments = true\n");
+    let sc = scene(&text);
+    let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
+    let mut sim = simulation(&sc, &mesh);
+    for s in sim.ws.cie_slots.iter_mut() {
+        s.damage = [1.0; 3];
+    }
+    let h = h_min(&sim);
+    let m = &sim.model;
+    let mut lower_top = Vec::new();
+    let (mut upper, mut lower) = (Vec::new(), Vec::new());
+    for (c, nd) in m.cie_nodes.iter().enumerate() {
+        let lo = if m.tet_tag[m.cie_tets[c][0] as usize] == 1 { 0 } else { 3 };
+        let hi = 3 - lo;
+        lower_top.push([nd[lo], nd[lo + 1], nd[lo + 2]]);
+        for k in 0..3 {
+            upper.push(nd[hi + k] as usize);
+            lower.push(nd[lo + k] as usize);
+        }
+    }
+    for s in [&mut upper, &mut lower] {
+        s.sort_unstable();
+        s.dedup();
+    }
+    let mean_dx = |sim: &Simulation, set: &[usize]| {
+        set.iter()
+            .map(|&v| sim.model.x[v][0] - sim.model.x0[v][0])
+            .sum::<f64>()
+            / set.len() as f64
+    };
+    let (mut worst, mut e_max_err, mut expected) = (0.0f64, 0.0f64, 0.0);
+    let (mut prev_rel, mut prev_n) = (0.0, 0.0);
+    let mut f_start = None;
+    for _ in 0..steps {
+        sim.step();
+        if sim.step % 10 == 0 {
+            worst = worst.max(max_penetration(&sim, &lower_top, &upper));
+        }
+        let n = sim.ws.fragment_contact.as_ref().unwrap().total_normal_force();
+        let rel = mean_dx(&sim, &upper) - mean_dx(&sim, &lower);
+        if sim.time > T_STEADY {
+            f_start.get_or_insert_with(|| sim.energies().friction);
+            expected += 0.5 * 0.5 * (n + prev_n) * (rel - prev_rel);
+        }
+        prev_rel = rel;
+        prev_n = n;
+        if sim.step % 100 == 0 {
+            let e = sim.energies();
+            e_max_err = e_max_err.max(e.balance_error.abs() / e.external_work.abs().max(1e-300));
+        }
+    }
+    let e = sim.energies();
+    let df = e.friction - f_start.unwrap();
+    eprintln!(
+        "pre-cut sheared: t {:.3e} s, slip {prev_rel:.3e} m, max penetration {:.2e} h_min, balance err max {e_max_err:.2e} of E_W (E_W {:.3e} J), E_F steady {df:.5e} J vs mu N slip {expected:.5e} J",
+        sim.time,
+        worst / h,
+        e.external_work
+    );
+    assert!(sim.time > T_STEADY + 3e-6, "drag too short: t = {}", sim.time);
+    assert!(worst < 0.01 * h, "penetration {worst:.3e} m vs h_min {h:.3e} m");
+    assert!(expected > 0.0);
+    assert!(
+        (df - expected).abs() < 0.02 * expected,
+        "E_F = {df:.5e} J vs mu N slip = {expected:.5e} J"
+    );
+    assert!(e_max_err < 0.01, "balance error {e_max_err:.3e} of E_W");
 }

@@ -26,12 +26,21 @@
 //!
 //! **Narrow phase.** For node p and face (a, b, c) with unit outward normal n: the gap
 //! g = (p - a) . n; the node penetrates when -depth < g < 0, depth = [`DEPTH_FRACTION`]
-//! of the face's tet height, and p projects onto the face (barycentric coordinates of
-//! its projection >= -[`EDGE_TOLERANCE`]). The two surfaces must face each other: the
+//! of the face's tet height, and p projects onto the face or into a narrow band around
+//! it (smallest barycentric coordinate s of the projection > -[`EDGE_BAND`]). In the
+//! band the penalty is tapered smoothly to zero ([`edge_taper`]), with the matching
+//! tangential force, so the contact energy is continuous (a potential) when a node
+//! leaves a face across a free edge, and nodes lying on the edge lines of the other
+//! surface (matching crack faces) no longer switch on and off at finite penetration.
+//! The two surfaces must face each other: the
 //! node's own normal (area-weighted sum of its contact faces' normals) and n point in
 //! opposite directions (negative dot product); this drops the faces of the node's own
-//! body at convex edges and corners. Of the valid faces the one with the smallest
-//! penetration |g| wins (the surface the node crossed last; ties: lowest face index).
+//! body at convex edges and corners. Of the valid faces the one with the largest taper
+//! wins (a face the node projects into, taper 1, over a band), then the one with the
+//! smallest penetration |g| (the surface the node crossed last; ties: lowest face
+//! index). Across an edge shared by two faces of one surface the node hands over from
+//! the face it leaves (taper still ~1 at its edge) to the one it enters, at equal gap
+//! for coplanar faces.
 //! The reaction acts at the exact closest point of the triangle, shared by its corners
 //! with the closest point's barycentric weights: the node gets F, corner i gets
 //! -w_i F, so linear momentum is conserved exactly.
@@ -65,9 +74,29 @@ use rayon::prelude::*;
 /// orders below this; nodes of the same body that are not excluded stay farther away.
 pub const DEPTH_FRACTION: f64 = 0.5;
 
-/// How far (in barycentric units) the projection may fall outside a face and still
-/// count as on it: round-off at shared edges and corners.
-pub const EDGE_TOLERANCE: f64 = 1e-6;
+/// Width of the edge taper of a face in barycentric units [-]: a node whose projection
+/// falls outside a face by up to this much (smallest barycentric coordinate between
+/// -EDGE_BAND and 0) still touches it, with the penalty scaled down smoothly to 0 (see
+/// [`edge_taper`]). This makes the penalty energy continuous where a node leaves a face
+/// across a free edge (no other face takes over) instead of dropping at finite
+/// penetration.
+pub const EDGE_BAND: f64 = 0.02;
+
+/// Edge taper phi(s) and d phi / d s for the smallest barycentric coordinate s of a
+/// node's projection on a face [-]: 1 for s >= 0, a C1 smooth step down to 0 at
+/// s = -[`EDGE_BAND`], 0 beyond. The normal penalty energy of the contact is
+/// phi(s) U(g), U the law's energy at gap g; its gradient along the face,
+/// -U phi'(s) grad s, is applied so that the contact force derives from that energy.
+pub fn edge_taper(s: f64) -> (f64, f64) {
+    if s >= 0.0 {
+        return (1.0, 0.0);
+    }
+    let t = 1.0 + s / EDGE_BAND;
+    if t <= 0.0 {
+        return (0.0, 0.0);
+    }
+    (t * t * (3.0 - 2.0 * t), 6.0 * t * (1.0 - t) / EDGE_BAND)
+}
 
 /// Default Verlet margin as a fraction of the smallest tet height [-].
 pub const DEFAULT_MARGIN_FRACTION: f64 = 0.25;
@@ -483,7 +512,7 @@ impl FragmentContact {
                         dot(&e, &e).sqrt()
                     })
                     .fold(0.0, f64::max);
-                Aabb::of_triangle(&p, 1.01 * d + margin + 2.0 * EDGE_TOLERANCE * edge)
+                Aabb::of_triangle(&p, 1.01 * d + margin + 2.0 * EDGE_BAND * edge)
             })
             .collect();
         self.cluster = bond_clusters(m, &self.cie_added);
@@ -560,12 +589,13 @@ impl FragmentContact {
                 }
                 let hist = &mut st[..n_state];
                 let p = x[v];
-                // (penetration, face, normal, gap)
-                let mut best: Option<(f64, u32, [f64; 3], f64)> = None;
+                // (taper, penetration, face, normal, gap, d taper / d p)
+                let mut best: Option<(f64, f64, u32, [f64; 3], f64, [f64; 3])> = None;
                 let mut nv: Option<[f64; 3]> = None;
                 for &f in cand.of(v) {
                     let tri = faces[f as usize];
-                    let (a, b, c) = (x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]);
+                    let t3 = [x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]];
+                    let (a, b, c) = (t3[0], t3[1], t3[2]);
                     let nr = cross(&sub(&b, &a), &sub(&c, &a));
                     let len2 = dot(&nr, &nr);
                     if len2 <= 0.0 {
@@ -577,15 +607,17 @@ impl FragmentContact {
                     if !(gap < 0.0 && gap > -depth[f as usize]) {
                         continue;
                     }
-                    if best.is_some_and(|bb| -gap >= bb.0) {
-                        continue;
-                    }
                     // Barycentric coordinates of the projection q = p - gap n.
                     let q = [p[0] - gap * n[0], p[1] - gap * n[1], p[2] - gap * n[2]];
                     let l0 = dot(&cross(&sub(&b, &q), &sub(&c, &q)), &n) / len;
                     let l1 = dot(&cross(&sub(&c, &q), &sub(&a, &q)), &n) / len;
-                    let l2 = 1.0 - l0 - l1;
-                    if l0 < -EDGE_TOLERANCE || l1 < -EDGE_TOLERANCE || l2 < -EDGE_TOLERANCE {
+                    let l = [l0, l1, 1.0 - l0 - l1];
+                    let k_min = (0..3).fold(0, |m, k| if l[k] < l[m] { k } else { m });
+                    let (phi, dphi) = edge_taper(l[k_min]);
+                    if phi <= 0.0 {
+                        continue;
+                    }
+                    if best.is_some_and(|bb| phi < bb.0 || (phi == bb.0 && -gap >= bb.1)) {
                         continue;
                     }
                     // The surfaces must face each other.
@@ -593,7 +625,10 @@ impl FragmentContact {
                     if dot(&nvv, &n) >= 0.0 {
                         continue;
                     }
-                    best = Some((-gap, f, n, gap));
+                    // d lambda_k / d p (in the face plane): n x (v2 - v1) / (2 area).
+                    let e = sub(&t3[(k_min + 2) % 3], &t3[(k_min + 1) % 3]);
+                    let g = cross(&n, &e).map(|c| c * dphi / len);
+                    best = Some((phi, -gap, f, n, gap, g));
                 }
                 let release = |s: &mut FaceContactSlot, hist: &mut [f64]| {
                     s.stored = 0.0;
@@ -602,7 +637,7 @@ impl FragmentContact {
                     s.face = NO_FACE;
                     law.release(hist);
                 };
-                let Some((_, f, n, gap)) = best else {
+                let Some((phi, _, f, n, gap, dphi_dp)) = best else {
                     if s.face != NO_FACE {
                         release(s, hist);
                     }
@@ -629,10 +664,18 @@ impl FragmentContact {
                     gap,
                     normal: n,
                     slip: [rel[0] - rn * n[0], rel[1] - rn * n[1], rel[2] - rn * n[2]],
-                    area: area[v],
+                    area: phi * area[v],
                     default_penalty: penalty[v],
                 };
-                let r = law.evaluate(&kin, hist);
+                let mut r = law.evaluate(&kin, hist);
+                // Taper force -U_n grad(phi), U_n the untapered normal penalty energy
+                // (1/2 F_n |g| / phi: exact for a linear penalty).
+                if phi < 1.0 {
+                    let u_n = 0.5 * r.normal_force * (-gap) / phi;
+                    for d in 0..3 {
+                        r.force[d] -= u_n * dphi_dp[d];
+                    }
+                }
                 s.face = f;
                 s.weights = w;
                 s.force = r.force;
@@ -689,6 +732,31 @@ impl FragmentContact {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The edge taper is C1: 1 with zero slope on the face, 0 with zero slope at the
+    /// band's outer edge, monotone in between, and its reported slope matches a
+    /// central difference (error O(step^2) ~ 1e-12 relative for step 1e-6 EDGE_BAND).
+    #[test]
+    fn edge_taper_is_smooth_and_consistent() {
+        assert_eq!(edge_taper(0.0), (1.0, 0.0));
+        assert_eq!(edge_taper(0.3), (1.0, 0.0));
+        assert_eq!(edge_taper(-EDGE_BAND), (0.0, 0.0));
+        assert_eq!(edge_taper(-2.0 * EDGE_BAND), (0.0, 0.0));
+        let (p_in, d_in) = edge_taper(-1e-12);
+        assert!((1.0 - p_in) < 1e-9 && d_in.abs() < 1e-6 / EDGE_BAND);
+        let (p_out, d_out) = edge_taper(-EDGE_BAND + 1e-12);
+        assert!(p_out < 1e-9 && d_out.abs() < 1e-6 / EDGE_BAND);
+        let h = 1e-6 * EDGE_BAND;
+        let mut last = 0.0;
+        for i in 1..100 {
+            let s = -EDGE_BAND + EDGE_BAND * i as f64 / 100.0;
+            let (p, d) = edge_taper(s);
+            assert!(p > last, "not increasing at {s}");
+            last = p;
+            let fd = (edge_taper(s + h).0 - edge_taper(s - h).0) / (2.0 * h);
+            assert!((fd - d).abs() < 1e-6 * (1.0 / EDGE_BAND), "{fd} vs {d} at {s}");
+        }
+    }
 
     /// The closest point from the weights is never farther than any point of a dense
     /// barycentric sampling of the triangle, and no sample is closer by more than the
