@@ -564,7 +564,11 @@ fn precut_box_pressed_and_sheared() {
     let mut lower_top = Vec::new();
     let (mut upper, mut lower) = (Vec::new(), Vec::new());
     for (c, nd) in m.cie_nodes.iter().enumerate() {
-        let lo = if m.tet_tag[m.cie_tets[c][0] as usize] == 1 { 0 } else { 3 };
+        let lo = if m.tet_tag[m.cie_tets[c][0] as usize] == 1 {
+            0
+        } else {
+            3
+        };
         let hi = 3 - lo;
         lower_top.push([nd[lo], nd[lo + 1], nd[lo + 2]]);
         for k in 0..3 {
@@ -590,7 +594,12 @@ fn precut_box_pressed_and_sheared() {
         if sim.step % 10 == 0 {
             worst = worst.max(max_penetration(&sim, &lower_top, &upper));
         }
-        let n = sim.ws.fragment_contact.as_ref().unwrap().total_normal_force();
+        let n = sim
+            .ws
+            .fragment_contact
+            .as_ref()
+            .unwrap()
+            .total_normal_force();
         let rel = mean_dx(&sim, &upper) - mean_dx(&sim, &lower);
         if sim.time > T_STEADY {
             f_start.get_or_insert_with(|| sim.energies().friction);
@@ -611,8 +620,15 @@ fn precut_box_pressed_and_sheared() {
         worst / h,
         e.external_work
     );
-    assert!(sim.time > T_STEADY + 3e-6, "drag too short: t = {}", sim.time);
-    assert!(worst < 0.01 * h, "penetration {worst:.3e} m vs h_min {h:.3e} m");
+    assert!(
+        sim.time > T_STEADY + 3e-6,
+        "drag too short: t = {}",
+        sim.time
+    );
+    assert!(
+        worst < 0.01 * h,
+        "penetration {worst:.3e} m vs h_min {h:.3e} m"
+    );
     assert!(expected > 0.0);
     assert!(
         (df - expected).abs() < 0.02 * expected,

@@ -754,7 +754,10 @@ mod tests {
             assert!(p > last, "not increasing at {s}");
             last = p;
             let fd = (edge_taper(s + h).0 - edge_taper(s - h).0) / (2.0 * h);
-            assert!((fd - d).abs() < 1e-6 * (1.0 / EDGE_BAND), "{fd} vs {d} at {s}");
+            assert!(
+                (fd - d).abs() < 1e-6 * (1.0 / EDGE_BAND),
+                "{fd} vs {d} at {s}"
+            );
         }
     }
 
