@@ -98,6 +98,10 @@ pub fn edge_taper(s: f64) -> (f64, f64) {
     (t * t * (3.0 - 2.0 * t), 6.0 * t * (1.0 - t) / EDGE_BAND)
 }
 
+/// A candidate face of one node: (taper, penetration, face, unit normal, gap,
+/// d taper / d p).
+type Candidate = (f64, f64, u32, [f64; 3], f64, [f64; 3]);
+
 /// Default Verlet margin as a fraction of the smallest tet height [-].
 pub const DEFAULT_MARGIN_FRACTION: f64 = 0.25;
 
@@ -335,9 +339,9 @@ pub fn bond_clusters(m: &Model, failed: &[bool]) -> Vec<u32> {
 
 /// Is fragment contact on for this model? `setting` is `[contact] fragments`; omitted,
 /// it is on when the mesh holds more than one body. It is not yet on by default for a
-/// single body with CIEs: on the coarse reference crush the edge effect described in
-/// docs/STATUS.md (contacts switching on at finite penetration) took the balance error
-/// past the 5 % stop after the peak; give `fragments = true` to use it there.
+/// single body with CIEs: on the coarse reference crush the balance error still jumps
+/// past the 5 % stop after the peak (docs/STATUS.md, "Fragments"); give
+/// `fragments = true` to use it there.
 pub fn enabled(setting: Option<bool>, m: &Model) -> bool {
     setting.unwrap_or_else(|| count_bodies(m) > 1)
 }
@@ -589,8 +593,7 @@ impl FragmentContact {
                 }
                 let hist = &mut st[..n_state];
                 let p = x[v];
-                // (taper, penetration, face, normal, gap, d taper / d p)
-                let mut best: Option<(f64, f64, u32, [f64; 3], f64, [f64; 3])> = None;
+                let mut best: Option<Candidate> = None;
                 let mut nv: Option<[f64; 3]> = None;
                 for &f in cand.of(v) {
                     let tri = faces[f as usize];
@@ -672,8 +675,8 @@ impl FragmentContact {
                 // (1/2 F_n |g| / phi: exact for a linear penalty).
                 if phi < 1.0 {
                     let u_n = 0.5 * r.normal_force * (-gap) / phi;
-                    for d in 0..3 {
-                        r.force[d] -= u_n * dphi_dp[d];
+                    for (fd, gd) in r.force.iter_mut().zip(dphi_dp) {
+                        *fd -= u_n * gd;
                     }
                 }
                 s.face = f;
