@@ -9,6 +9,7 @@
 //!   (`fdem run CONFIG --restart` continues it; a second SIGINT quits at once).
 
 mod bench;
+mod chart_cmd;
 mod commands;
 mod ct_cmd;
 mod study_cmd;
@@ -109,6 +110,18 @@ enum Command {
         #[arg(long)]
         no_report: bool,
     },
+    /// Charts of a finished study: speed-accuracy, stability map, mesh dependence (CSV,
+    /// SVG, PNG; see docs/charts.md).
+    Chart {
+        /// speed-accuracy, stability, mesh-dependence or all.
+        #[arg(value_enum)]
+        kind: chart_cmd::Kind,
+        /// The study directory.
+        dir: PathBuf,
+        /// Output folder (default: DIR/charts).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Build the report of a study directory (merging every finished case under it).
     Report {
         /// The study directory.
@@ -203,6 +216,7 @@ fn main() -> ExitCode {
             },
             cli.quiet,
         ),
+        Command::Chart { kind, dir, out } => chart_cmd::chart(kind, &dir, out, cli.quiet),
         Command::Report { dir } => study_cmd::report(&dir, cli.quiet),
         Command::Plugins { config } => commands::plugins(config.as_deref()),
         Command::Ct {

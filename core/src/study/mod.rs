@@ -10,6 +10,7 @@
 //! The core knows no command line: running one case is a function the caller passes to
 //! [`runner::run_study`] (the `fdem` binary passes what `fdem run` does).
 
+pub mod charts;
 pub mod config;
 pub mod path;
 pub mod report;

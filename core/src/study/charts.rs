@@ -1,0 +1,817 @@
+//! Charts over a finished study: speed against accuracy, the stability map, mesh dependence.
+//!
+//! Every chart is written as SVG + PNG, with a CSV of the figures behind it, into an
+//! output folder (default `<study>/charts/`). The pure parts (Pareto front, Richardson
+//! extrapolation, initial stiffness, Hertz, classification) are public for tests.
+//!
+//! Definitions.
+//! * **Element size** h = (6 sqrt 2 V / n_tets)^(1/3) [m]: the edge of a regular tet of the
+//!   mean tet volume (from `summary.json["model"]`).
+//! * **Initial stiffness** k_0 [N/m]: least-squares slope of the force against the tool
+//!   approach over the history rows before the peak whose force lies in
+//!   [0.1 F_max, 0.4 F_max] (past the first contact, before damage spreads).
+//! * **Reference**: with at least 3 distinct element sizes, the Richardson extrapolation
+//!   q(h) = q_inf + C h^p through the three finest sizes (each size represented by its
+//!   case with the smallest time step); otherwise the finest case. Accuracy = relative
+//!   error |q - q_ref| / |q_ref|.
+//! * **Hertz** (sphere between two platens, both first tools platens and the grain volume
+//!   within 15 % of pi d^3 / 6: a coarse faceted sphere loses up to about 13 %): F_H(D) = (sqrt 2 / 3) E* sqrt(R) D^1.5, E* = E/(1 - nu^2),
+//!   R = d/2, D the total approach; error = |F(D_1) - F_H(D_1)| / F_H(D_1) at D_1 = the
+//!   approach at 0.4 F_max (the end of the stiffness window).
+//! * **Stability classes**: `failed` (the solver stopped the run: non-finite values,
+//!   inverted element, excessive penetration, or another error, the cause from the
+//!   message); `energy_balance` (stopped by the energy-balance check, or its
+//!   `max_balance_ratio` above `solver.energy_tolerance`); `quasi_static` (finished, but
+//!   `max_quasi_static_ratio_before_peak` above 0.1, PHYSICS.md); `stable` otherwise.
+
+use super::report::{collect, CaseRow};
+use super::runner::CaseStatus;
+use crate::analysis::chart::{Chart, Style};
+use crate::error::{Error, Result};
+use serde_json::Value as Json;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Largest accepted E_K / internal energy before the peak (PHYSICS.md: 10 %).
+pub const QUASI_STATIC_LIMIT: f64 = 0.1;
+/// Force window of the initial stiffness, as fractions of F_max.
+pub const STIFFNESS_WINDOW: (f64, f64) = (0.1, 0.4);
+
+/// Indices of the Pareto-optimal points when both coordinates are minimised: no other
+/// point is <= in both and < in one. Non-finite points are never on the front. Sorted by x.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
+    let ok = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    let mut front: Vec<usize> = (0..points.len())
+        .filter(|&i| ok(&points[i]))
+        .filter(|&i| {
+            let (xi, yi) = points[i];
+            !points.iter().enumerate().any(|(j, &(xj, yj))| {
+                j != i && ok(&(xj, yj)) && xj <= xi && yj <= yi && (xj < xi || yj < yi)
+            })
+        })
+        .collect();
+    front.sort_by(|&a, &b| points[a].0.total_cmp(&points[b].0));
+    front
+}
+
+/// A Richardson extrapolation q(h) = q_inf + c h^p.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Richardson {
+    /// Extrapolated value at h = 0 [unit of q].
+    pub q_inf: f64,
+    /// Observed order p [-].
+    pub order: f64,
+    /// Coefficient c [unit of q / m^p].
+    pub c: f64,
+}
+
+/// Richardson extrapolation through three (h, q) pairs with distinct h > 0 (any order):
+/// solves (q1 - q2)/(q2 - q3) = (h1^p - h2^p)/(h2^p - h3^p) for p in [0.05, 12] by
+/// bisection (h1 < h2 < h3). `None` when the values are not monotone in h (no such p).
+pub fn richardson(pts: [(f64, f64); 3]) -> Option<Richardson> {
+    let mut p = pts;
+    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let [(h1, q1), (h2, q2), (h3, q3)] = p;
+    if !(h1 > 0.0 && h1 < h2 && h2 < h3) || q2 == q3 {
+        return None;
+    }
+    let r = (q1 - q2) / (q2 - q3);
+    // g(p) = (h1^p - h2^p)/(h2^p - h3^p) rises from 0+ to ... ; solve g(p) = r.
+    let g = |e: f64| (h1.powf(e) - h2.powf(e)) / (h2.powf(e) - h3.powf(e)) - r;
+    let (mut a, mut b) = (0.05, 12.0);
+    let (ga, gb) = (g(a), g(b));
+    if !(ga.is_finite() && gb.is_finite()) || ga * gb > 0.0 {
+        return None;
+    }
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if g(a) * g(m) <= 0.0 {
+            b = m;
+        } else {
+            a = m;
+        }
+    }
+    let order = 0.5 * (a + b);
+    let c = (q1 - q2) / (h1.powf(order) - h2.powf(order));
+    Some(Richardson {
+        q_inf: q1 - c * h1.powf(order),
+        order,
+        c,
+    })
+}
+
+/// Initial stiffness [N/m] of a force-approach curve (travel [m], force [N]): the
+/// least-squares slope over the rows before the peak with force in
+/// [`STIFFNESS_WINDOW`] x F_max. `None` with fewer than 2 such rows.
+pub fn initial_stiffness(curve: &[(f64, f64)]) -> Option<f64> {
+    let (ip, f_max) = peak(curve)?;
+    let (lo, hi) = (STIFFNESS_WINDOW.0 * f_max, STIFFNESS_WINDOW.1 * f_max);
+    let pts: Vec<(f64, f64)> = curve[..=ip]
+        .iter()
+        .copied()
+        .filter(|p| p.1 >= lo && p.1 <= hi)
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+/// Index and value of the first largest force.
+fn peak(curve: &[(f64, f64)]) -> Option<(usize, f64)> {
+    let mut ip = 0;
+    for (i, p) in curve.iter().enumerate() {
+        if p.1 > curve[ip].1 {
+            ip = i;
+        }
+    }
+    let f = curve.get(ip)?.1;
+    (f > 0.0).then_some((ip, f))
+}
+
+/// The approach [m] at which the curve first reaches `force` [N] before its peak (linear
+/// interpolation between rows).
+pub fn approach_at_force(curve: &[(f64, f64)], force: f64) -> Option<f64> {
+    let (ip, _) = peak(curve)?;
+    for w in curve[..=ip].windows(2) {
+        let ((x0, f0), (x1, f1)) = (w[0], w[1]);
+        if f0 < force && f1 >= force {
+            return Some(x0 + (force - f0) / (f1 - f0) * (x1 - x0));
+        }
+    }
+    None
+}
+
+/// Hertz force [N] of an elastic sphere (radius `r` [m], Young's modulus `e` [Pa],
+/// Poisson ratio `nu`) between two rigid platens at total approach `d` [m]:
+/// F = (sqrt 2 / 3) E/(1 - nu^2) sqrt(R) D^1.5.
+pub fn hertz_platens(e: f64, nu: f64, r: f64, d: f64) -> f64 {
+    2f64.sqrt() / 3.0 * e / (1.0 - nu * nu) * r.sqrt() * d.max(0.0).powf(1.5)
+}
+
+/// Element size [m] from the grain volume [m^3] and the tet count: the edge of the
+/// regular tet of the mean volume.
+pub fn element_size(volume: f64, tets: f64) -> f64 {
+    (6.0 * 2f64.sqrt() * volume / tets).cbrt()
+}
+
+/// Stability class of a case.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum StabilityClass {
+    /// Finished within every limit.
+    Stable,
+    /// E_K above [`QUASI_STATIC_LIMIT`] of the internal energy before the peak.
+    QuasiStatic,
+    /// The energy balance broke.
+    EnergyBalance,
+    /// The solver stopped the run for another cause.
+    Failed,
+}
+
+impl StabilityClass {
+    /// Short name used in the CSV and legends.
+    pub fn name(self) -> &'static str {
+        match self {
+            StabilityClass::Stable => "stable",
+            StabilityClass::QuasiStatic => "quasi_static_exceeded",
+            StabilityClass::EnergyBalance => "energy_balance_broken",
+            StabilityClass::Failed => "failed",
+        }
+    }
+}
+
+/// The cause named in a solver stop message.
+pub fn stop_cause(message: &str) -> &'static str {
+    let m = message.to_ascii_lowercase();
+    if m.contains("energy balance") {
+        "energy_balance"
+    } else if m.contains("non-finite") {
+        "non_finite"
+    } else if m.contains("inverted element") {
+        "inverted_element"
+    } else if m.contains("excessive penetration") {
+        "penetration"
+    } else {
+        "other"
+    }
+}
+
+/// Classify a case from its status, its error message, `max_balance_ratio`,
+/// `max_quasi_static_ratio_before_peak` and the energy tolerance (see the module docs).
+pub fn classify(
+    status: CaseStatus,
+    message: Option<&str>,
+    balance_ratio: Option<f64>,
+    quasi_static_ratio: Option<f64>,
+    energy_tolerance: f64,
+) -> (StabilityClass, Option<&'static str>) {
+    if status == CaseStatus::Failed {
+        let cause = stop_cause(message.unwrap_or(""));
+        let class = if cause == "energy_balance" {
+            StabilityClass::EnergyBalance
+        } else {
+            StabilityClass::Failed
+        };
+        return (class, Some(cause));
+    }
+    if balance_ratio.is_some_and(|b| !(b <= energy_tolerance)) {
+        return (StabilityClass::EnergyBalance, None);
+    }
+    if quasi_static_ratio.is_some_and(|q| !(q <= QUASI_STATIC_LIMIT)) {
+        return (StabilityClass::QuasiStatic, None);
+    }
+    (StabilityClass::Stable, None)
+}
+
+/// What the charts need of one case, beyond its report row.
+#[derive(Debug, Clone)]
+pub struct CaseData {
+    /// The report row (status, message, f_max, sigma_f, curve, pattern, ...).
+    pub row: CaseRow,
+    /// Element size h [m] (see the module docs).
+    pub h: Option<f64>,
+    /// Tets.
+    pub tets: Option<f64>,
+    /// Time step used and its computed limit [s].
+    pub dt: Option<(f64, f64)>,
+    /// Largest |balance error| / E_W [-].
+    pub balance_ratio: Option<f64>,
+    /// Largest E_K / internal energy before the peak [-].
+    pub quasi_static_ratio: Option<f64>,
+    /// solver.energy_tolerance of the scene (default 0.05).
+    pub energy_tolerance: f64,
+    /// cohesive.law.k_n [Pa/m].
+    pub k_n: Option<f64>,
+    /// Young's modulus and Poisson ratio of a linear-elastic solid.
+    pub elastic: Option<(f64, f64)>,
+    /// contact.law.penalty_scale (default 1).
+    pub penalty_scale: f64,
+    /// Speed of tool 0 [m/s].
+    pub tool_speed: Option<f64>,
+    /// The first two tools are platens.
+    pub platens: bool,
+}
+
+fn num(v: Option<&toml::Value>) -> Option<f64> {
+    v.and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+}
+
+/// Read every finished case of the study in `dir`.
+pub fn load_cases(dir: &Path) -> Result<Vec<CaseData>> {
+    let rows = collect(dir)?;
+    let mut out = Vec::with_capacity(rows.len());
+    for row in rows {
+        let cdir = dir.join("cases").join(&row.id);
+        let s: Option<Json> = std::fs::read_to_string(cdir.join("summary.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        let g = |path: &[&str]| {
+            let mut v = s.as_ref()?;
+            for k in path {
+                v = v.get(*k)?;
+            }
+            v.as_f64()
+        };
+        let tets = g(&["model", "tets"]);
+        let h = match (g(&["model", "volume"]), tets) {
+            (Some(v), Some(n)) if v > 0.0 && n > 0.0 => Some(element_size(v, n)),
+            _ => None,
+        };
+        let dt = g(&["time_step", "used"]).zip(g(&["time_step", "critical"]));
+        // The scene as run (the case's own when the run did not start).
+        let scene: Option<toml::Table> = ["scene.toml", "case.toml"].iter().find_map(|f| {
+            std::fs::read_to_string(cdir.join(f))
+                .ok()
+                .and_then(|t| toml::from_str(&t).ok())
+        });
+        let at = |path: &[&str]| {
+            let mut v: &toml::Value = scene.as_ref()?.get(path[0])?;
+            for k in &path[1..] {
+                v = v.get(*k)?;
+            }
+            Some(v)
+        };
+        let elastic = num(at(&["material", "solid", "youngs_modulus"]))
+            .zip(num(at(&["material", "solid", "poisson_ratio"])));
+        let tools = at(&["tools"]).and_then(|t| t.as_array());
+        let tool_speed = tools
+            .and_then(|t| t.first())
+            .and_then(|t| t.get("motion")?.get("velocity")?.as_array().cloned())
+            .map(|v| {
+                v.iter()
+                    .map(|c| num(Some(c)).unwrap_or(0.0).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            });
+        let platens = tools.is_some_and(|t| {
+            t.len() >= 2
+                && t[..2].iter().all(|t| {
+                    t.get("shape")
+                        .and_then(|s| s.get("type"))
+                        .and_then(|s| s.as_str())
+                        == Some("platen")
+                })
+        });
+        out.push(CaseData {
+            h,
+            tets,
+            dt,
+            balance_ratio: g(&["max_balance_ratio"]),
+            quasi_static_ratio: g(&["max_quasi_static_ratio_before_peak"]),
+            energy_tolerance: num(at(&["solver", "energy_tolerance"])).unwrap_or(0.05),
+            k_n: num(at(&["cohesive", "law", "k_n"])),
+            elastic,
+            penalty_scale: num(at(&["contact", "law", "penalty_scale"])).unwrap_or(1.0),
+            tool_speed,
+            platens,
+            row,
+        });
+    }
+    Ok(out)
+}
+
+/// A CSV table: header and rows of cells.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Table {
+    /// Column names.
+    pub header: Vec<String>,
+    /// Rows, one cell per column.
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    fn new(header: &[&str]) -> Self {
+        Table {
+            header: header.iter().map(|s| s.to_string()).collect(),
+            rows: Vec::new(),
+        }
+    }
+    /// CSV text (cells with a comma or quote are quoted).
+    pub fn to_csv(&self) -> String {
+        let cell = |c: &str| {
+            if c.contains(',') || c.contains('"') || c.contains('\n') {
+                format!("\"{}\"", c.replace('"', "\"\""))
+            } else {
+                c.to_string()
+            }
+        };
+        let mut s = String::new();
+        let line = |v: &[String]| v.iter().map(|c| cell(c)).collect::<Vec<_>>().join(",");
+        let _ = writeln!(s, "{}", line(&self.header));
+        for r in &self.rows {
+            let _ = writeln!(s, "{}", line(r));
+        }
+        s
+    }
+}
+
+fn cell(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:e}")).unwrap_or_else(|| "n/a".into())
+}
+
+/// Files written by a chart command.
+#[derive(Debug, Clone, Default)]
+pub struct Written {
+    /// CSV files.
+    pub csv: Vec<PathBuf>,
+    /// Chart stems (`<stem>.svg` and `<stem>.png`).
+    pub charts: Vec<PathBuf>,
+    /// Notes for the user (what reference was used, charts left out and why).
+    pub notes: Vec<String>,
+}
+
+fn write_csv(out: &Path, name: &str, t: &Table, w: &mut Written) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let p = out.join(name);
+    crate::io::atomic_write(&p, t.to_csv().as_bytes())?;
+    w.csv.push(p);
+    Ok(())
+}
+
+fn write_chart(out: &Path, stem: &str, c: Chart, w: &mut Written) -> Result<()> {
+    let base = out.join(stem);
+    c.write(&base)?;
+    w.charts.push(base);
+    Ok(())
+}
+
+/// Per-case accuracy figures of the speed-accuracy chart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accuracy {
+    /// Case id.
+    pub id: String,
+    /// Wall time [s].
+    pub wall: f64,
+    /// Element size [m].
+    pub h: Option<f64>,
+    /// F_max [N] and its relative error against the reference [-].
+    pub f_max: Option<f64>,
+    /// Relative error of F_max [-].
+    pub f_err: Option<f64>,
+    /// Initial stiffness [N/m].
+    pub k0: Option<f64>,
+    /// Relative error of k_0 [-].
+    pub k_err: Option<f64>,
+    /// Relative error against Hertz at the end of the stiffness window [-].
+    pub hertz_err: Option<f64>,
+}
+
+/// The reference value of `q` over cases (h, dt, q): Richardson through the three finest
+/// sizes when there are 3 or more (each size by its case of smallest dt), else the value
+/// of the finest case (smallest h, then smallest dt). Returns the value and a note.
+pub fn reference(values: &[(f64, f64, f64)]) -> Option<(f64, String)> {
+    let mut by_h: Vec<(f64, f64, f64)> = Vec::new();
+    for &(h, dt, q) in values.iter().filter(|v| v.2.is_finite() && v.0 > 0.0) {
+        match by_h
+            .iter_mut()
+            .find(|b| (b.0 - h).abs() <= 1e-6 * h.abs().max(b.0.abs()))
+        {
+            Some(b) if dt < b.1 => *b = (h, dt, q),
+            Some(_) => {}
+            None => by_h.push((h, dt, q)),
+        }
+    }
+    by_h.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let finest = *by_h.first()?;
+    if by_h.len() >= 3 {
+        if let Some(r) = richardson([
+            (by_h[0].0, by_h[0].2),
+            (by_h[1].0, by_h[1].2),
+            (by_h[2].0, by_h[2].2),
+        ]) {
+            return Some((
+                r.q_inf,
+                format!(
+                    "Richardson extrapolation over h = {:.4e}, {:.4e}, {:.4e} m: q_inf = {:.6e}, observed order p = {:.3}",
+                    by_h[0].0, by_h[1].0, by_h[2].0, r.q_inf, r.order
+                ),
+            ));
+        }
+        return Some((
+            finest.2,
+            format!(
+                "{} element sizes but not monotone in h: the finest case (h = {:.4e} m) is the reference",
+                by_h.len(),
+                finest.0
+            ),
+        ));
+    }
+    Some((
+        finest.2,
+        format!(
+            "fewer than 3 element sizes ({}): the finest case (h = {:.4e} m) is the reference, no extrapolation",
+            by_h.len(),
+            finest.0
+        ),
+    ))
+}
+
+fn rel(q: Option<f64>, r: Option<f64>) -> Option<f64> {
+    let (q, r) = (q?, r?);
+    (r != 0.0).then(|| ((q - r) / r).abs())
+}
+
+/// Compute the accuracy of every finished case; notes say which references were used.
+pub fn speed_accuracy(cases: &[CaseData]) -> (Vec<Accuracy>, Vec<String>) {
+    let ok: Vec<&CaseData> = cases
+        .iter()
+        .filter(|c| c.row.status == CaseStatus::Ok)
+        .collect();
+    let k0: Vec<Option<f64>> = ok.iter().map(|c| initial_stiffness(&c.row.curve)).collect();
+    let dt = |c: &CaseData| c.dt.map(|d| d.0).unwrap_or(f64::INFINITY);
+    let mut notes = Vec::new();
+    let f_vals: Vec<(f64, f64, f64)> = ok
+        .iter()
+        .filter_map(|c| Some((c.h?, dt(c), c.row.f_max?)))
+        .collect();
+    let k_vals: Vec<(f64, f64, f64)> = ok
+        .iter()
+        .zip(&k0)
+        .filter_map(|(c, k)| Some((c.h?, dt(c), (*k)?)))
+        .collect();
+    let f_ref = reference(&f_vals).map(|(v, n)| {
+        notes.push(format!("peak force: {n}"));
+        v
+    });
+    let k_ref = reference(&k_vals).map(|(v, n)| {
+        notes.push(format!("initial stiffness: {n}"));
+        v
+    });
+    let mut hertz_cases = 0;
+    let acc = ok
+        .iter()
+        .zip(&k0)
+        .map(|(c, &k)| {
+            let hertz_err = (|| {
+                let d = c.row.d?;
+                let (e, nu) = c.elastic?;
+                let v = c.row.volume?;
+                let sphere = std::f64::consts::PI / 6.0 * d.powi(3);
+                if !c.platens || ((v - sphere) / sphere).abs() > 0.15 {
+                    return None;
+                }
+                let (_, f_max) = peak(&c.row.curve)?;
+                let f1 = STIFFNESS_WINDOW.1 * f_max;
+                let d1 = approach_at_force(&c.row.curve, f1)?;
+                let fh = hertz_platens(e, nu, d / 2.0, d1);
+                (fh > 0.0).then(|| ((f1 - fh) / fh).abs())
+            })();
+            if hertz_err.is_some() {
+                hertz_cases += 1;
+            }
+            Accuracy {
+                id: c.row.id.clone(),
+                wall: c.row.wall_seconds.unwrap_or(f64::NAN),
+                h: c.h,
+                f_max: c.row.f_max,
+                f_err: rel(c.row.f_max, f_ref),
+                k0: k,
+                k_err: rel(k, k_ref),
+                hertz_err,
+            }
+        })
+        .collect();
+    if hertz_cases > 0 {
+        notes.push(format!(
+            "Hertz (sphere between platens) applies to {hertz_cases} case(s): force error at the approach of 0.4 F_max"
+        ));
+    } else {
+        notes.push("Hertz does not apply to any case (needs a sphere between two platens and a linear-elastic solid)".into());
+    }
+    (acc, notes)
+}
+
+/// Write the accuracy CSV and the accuracy-against-wall-time charts (peak force, initial
+/// stiffness, Hertz where it applies), each with its Pareto front, into `out`.
+pub fn write_speed_accuracy(study_dir: &Path, out: &Path) -> Result<Written> {
+    let cases = load_cases(study_dir)?;
+    let (acc, notes) = speed_accuracy(&cases);
+    let mut w = Written {
+        notes,
+        ..Default::default()
+    };
+    let metrics: [(&str, &str, fn(&Accuracy) -> Option<f64>); 3] = [
+        ("peak_force", "peak force", |a| a.f_err),
+        ("initial_stiffness", "initial stiffness", |a| a.k_err),
+        ("hertz", "force against Hertz", |a| a.hertz_err),
+    ];
+    let fronts: Vec<Vec<usize>> = metrics
+        .iter()
+        .map(|(_, _, g)| {
+            let pts: Vec<(f64, f64)> = acc
+                .iter()
+                .map(|a| (a.wall, g(a).unwrap_or(f64::NAN)))
+                .collect();
+            pareto_front(&pts)
+        })
+        .collect();
+    let mut t = Table::new(&[
+        "id",
+        "h [m]",
+        "wall [s]",
+        "F_max [N]",
+        "F_max rel. error [-]",
+        "k0 [N/m]",
+        "k0 rel. error [-]",
+        "Hertz rel. error [-]",
+        "pareto peak force",
+        "pareto initial stiffness",
+        "pareto hertz",
+    ]);
+    for (i, a) in acc.iter().enumerate() {
+        let mut r = vec![
+            a.id.clone(),
+            cell(a.h),
+            cell(Some(a.wall)),
+            cell(a.f_max),
+            cell(a.f_err),
+            cell(a.k0),
+            cell(a.k_err),
+            cell(a.hertz_err),
+        ];
+        for f in &fronts {
+            r.push(if f.contains(&i) { "yes" } else { "no" }.into());
+        }
+        t.rows.push(r);
+    }
+    write_csv(out, "speed_accuracy.csv", &t, &mut w)?;
+    for ((stem, what, g), front) in metrics.iter().zip(&fronts) {
+        let pts: Vec<(f64, f64)> = acc
+            .iter()
+            .filter_map(|a| Some((a.wall, 100.0 * g(a)?)))
+            .filter(|p| p.0 > 0.0 && p.0.is_finite() && p.1.is_finite())
+            .collect();
+        if pts.len() < 2 {
+            w.notes.push(format!(
+                "speed_accuracy_{stem} not drawn: {} case(s) with a value",
+                pts.len()
+            ));
+            continue;
+        }
+        let (xs, ys): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
+        let (fx, fy): (Vec<f64>, Vec<f64>) = front
+            .iter()
+            .filter_map(|&i| Some((acc[i].wall, 100.0 * g(&acc[i])?)))
+            .unzip();
+        let c = Chart::new(
+            &format!("Accuracy of the {what} against wall time"),
+            "wall time [s]",
+            &format!("relative error of the {what} [%]"),
+        )
+        .log_x()
+        .series("cases", &xs, &ys, Style::Markers)
+        .series("Pareto front", &fx, &fy, Style::LineMarkers);
+        write_chart(out, &format!("speed_accuracy_{stem}"), c, &mut w)?;
+    }
+    Ok(w)
+}
+
+/// Write the stability CSV (one row per case: features, class, cause) and one map per
+/// varied feature (the feature on x, the health index on y, one marker per class).
+/// Health index = max(balance ratio / energy tolerance, quasi-static ratio / 0.1): 1 is the
+/// limit.
+pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
+    let cases = load_cases(study_dir)?;
+    let mut w = Written::default();
+    let mut t = Table::new(&[
+        "id",
+        "label",
+        "dt/dt_crit [-]",
+        "dt [s]",
+        "k_n [Pa/m]",
+        "k_n h/E [-]",
+        "penalty_scale [-]",
+        "tool speed [m/s]",
+        "max balance ratio [-]",
+        "max quasi-static ratio [-]",
+        "health index [-]",
+        "class",
+        "cause",
+        "message",
+    ]);
+    let mut classified = Vec::new();
+    for c in &cases {
+        let (class, cause) = classify(
+            c.row.status,
+            c.row.message.as_deref(),
+            c.balance_ratio,
+            c.quasi_static_ratio,
+            c.energy_tolerance,
+        );
+        let health = match (c.balance_ratio, c.quasi_static_ratio) {
+            (None, None) => None,
+            (b, q) => Some(
+                (b.unwrap_or(0.0) / c.energy_tolerance).max(q.unwrap_or(0.0) / QUASI_STATIC_LIMIT),
+            ),
+        };
+        let kn_rel = match (c.k_n, c.elastic, c.h) {
+            (Some(k), Some((e, _)), Some(h)) => Some(k * h / e),
+            _ => None,
+        };
+        let features = [
+            c.dt.map(|(u, cr)| u / cr),
+            c.k_n,
+            Some(c.penalty_scale),
+            c.tool_speed,
+        ];
+        t.rows.push(vec![
+            c.row.id.clone(),
+            c.row.label.clone(),
+            cell(features[0]),
+            cell(c.dt.map(|d| d.0)),
+            cell(c.k_n),
+            cell(kn_rel),
+            cell(Some(c.penalty_scale)),
+            cell(c.tool_speed),
+            cell(c.balance_ratio),
+            cell(c.quasi_static_ratio),
+            cell(health),
+            class.name().into(),
+            cause.unwrap_or("").into(),
+            c.row.message.clone().unwrap_or_default(),
+        ]);
+        // A stopped run's summary lacks the row that crossed the limit: draw it at >= 1.
+        let health = if c.row.status == CaseStatus::Failed {
+            Some(health.unwrap_or(1.0).max(1.0))
+        } else {
+            health
+        };
+        classified.push((features, health, class));
+    }
+    write_csv(out, "stability.csv", &t, &mut w)?;
+    let names = [
+        ("dt", "time step / computed limit dt/dt_crit [-]"),
+        ("k_n", "CIE normal stiffness k_n [Pa/m]"),
+        ("penalty", "contact penalty scale [-]"),
+        ("speed", "tool speed [m/s]"),
+    ];
+    for (k, (stem, label)) in names.iter().enumerate() {
+        let vals: Vec<f64> = classified.iter().filter_map(|c| c.0[k]).collect();
+        let distinct = vals
+            .iter()
+            .any(|v| (v - vals[0]).abs() > 1e-9 * vals[0].abs());
+        if vals.len() < 2 || !distinct {
+            continue;
+        }
+        let mut c = Chart::new(
+            &format!("Stability map: {}", label.split(" [").next().unwrap_or(label)),
+            label,
+            "health index max(balance/tol, E_K/E_int / 0.1) [-]",
+        )
+        .log_x()
+        .log_y();
+        let mut any = false;
+        for class in [
+            StabilityClass::Stable,
+            StabilityClass::QuasiStatic,
+            StabilityClass::EnergyBalance,
+            StabilityClass::Failed,
+        ] {
+            // A class with no case in this sweep still takes its marker slot, so each
+            // class keeps one marker shape across the maps.
+            let (xs, ys): (Vec<f64>, Vec<f64>) = classified
+                .iter()
+                .filter(|c| c.2 == class)
+                .filter_map(|c| Some((c.0[k]?, c.1.unwrap_or(1.0).max(1e-4))))
+                .filter(|p| p.0 > 0.0)
+                .unzip();
+            if !xs.is_empty() {
+                c = c.series(class.name(), &xs, &ys, Style::Markers);
+                any = true;
+            }
+        }
+        if any {
+            write_chart(out, &format!("stability_{stem}"), c, &mut w)?;
+        }
+    }
+    Ok(w)
+}
+
+/// Write the mesh-dependence CSV (h, sigma_f, pattern per finished case) and the chart of
+/// sigma_f against h, one marker per pattern class.
+pub fn write_mesh_dependence(study_dir: &Path, out: &Path) -> Result<Written> {
+    let cases = load_cases(study_dir)?;
+    let mut w = Written::default();
+    let mut t = Table::new(&[
+        "id",
+        "h [m]",
+        "tets",
+        "sigma_f [Pa]",
+        "failed CIEs",
+        "pattern",
+    ]);
+    let ok: Vec<&CaseData> = cases
+        .iter()
+        .filter(|c| c.row.status == CaseStatus::Ok)
+        .collect();
+    for c in &ok {
+        t.rows.push(vec![
+            c.row.id.clone(),
+            cell(c.h),
+            cell(c.tets),
+            cell(c.row.sigma_f),
+            cell(c.row.failed_cies),
+            c.row
+                .fragments
+                .pattern
+                .clone()
+                .unwrap_or_else(|| "n/a".into()),
+        ]);
+    }
+    write_csv(out, "mesh_dependence.csv", &t, &mut w)?;
+    let mut patterns: Vec<String> = ok
+        .iter()
+        .map(|c| c.row.fragments.pattern.clone().unwrap_or_else(|| "n/a".into()))
+        .collect();
+    patterns.sort();
+    patterns.dedup();
+    let mut chart = Chart::new(
+        "Breakage stress against element size",
+        "element size h [mm]",
+        "σ_f [MPa]",
+    );
+    let mut n = 0;
+    for p in &patterns {
+        let (xs, ys): (Vec<f64>, Vec<f64>) = ok
+            .iter()
+            .filter(|c| c.row.fragments.pattern.as_deref().unwrap_or("n/a") == p)
+            .filter_map(|c| Some((c.h? * 1e3, c.row.sigma_f? / 1e6)))
+            .unzip();
+        n += xs.len();
+        if !xs.is_empty() {
+            chart = chart.series(&format!("pattern: {p}"), &xs, &ys, Style::Markers);
+        }
+    }
+    if n >= 1 {
+        write_chart(out, "mesh_dependence", chart, &mut w)?;
+    } else {
+        w.notes
+            .push("mesh_dependence not drawn: no finished case with h and sigma_f".into());
+    }
+    Ok(w)
+}
