@@ -2,8 +2,8 @@
 //! classification, and the chart files of tiny fake study directories (no simulation).
 
 use fdem_core::study::charts::{
-    classify, element_size, hertz_platens, initial_stiffness, pareto_front, reference,
-    richardson, write_mesh_dependence, write_speed_accuracy, write_stability, StabilityClass,
+    classify, element_size, hertz_platens, initial_stiffness, pareto_front, reference, richardson,
+    write_mesh_dependence, write_speed_accuracy, write_stability, StabilityClass,
 };
 use fdem_core::study::runner::CaseStatus;
 use std::path::{Path, PathBuf};
@@ -51,7 +51,10 @@ fn richardson_recovers_an_exact_power_law() {
         (0.4, 1e-9, q(0.4)),
     ];
     let (v, note) = reference(&vals).expect("a reference");
-    assert!((v - 3.0).abs() < 1e-9 && note.contains("Richardson"), "{v} {note}");
+    assert!(
+        (v - 3.0).abs() < 1e-9 && note.contains("Richardson"),
+        "{v} {note}"
+    );
     // Two sizes: the finest case.
     let (v, note) = reference(&vals[..2]).expect("a reference");
     assert_eq!(v, q(0.1));
@@ -81,8 +84,8 @@ fn initial_stiffness_of_a_synthetic_history() {
     let e_star = 94.4e9 / (1.0 - 0.118f64 * 0.118);
     assert!((f1 - 2f64.sqrt() / 3.0 * e_star * (0.5e-3f64).sqrt() * 1e-9).abs() < 1e-9 * f1);
     // Element size of a regular tet of edge a: V = a^3 / (6 sqrt 2).
-    let a = 1e-4;
-    assert!((element_size(a.powi(3) / (6.0 * 2f64.sqrt()) * 10.0, 10.0) - a).abs() < 1e-15);
+    let a: f64 = 1e-4;
+    assert!((element_size(a.powi(3) / (6.0 * 2f64.sqrt()) * 10.0, 10.0) - a).abs() < 1e-12 * a);
 }
 
 #[test]
@@ -232,7 +235,8 @@ fn chart_files_of_a_fake_study() {
         50.0,
         2e6,
         20.0,
-        (0.5e-9, 2e-9),
+        // Same dt as case 2, so case 2 (the first) stays the h = 0.4 mm representative.
+        (1e-9, 2e-9),
         (0.01, 0.3),
         2.0,
         "crushed",
@@ -253,7 +257,11 @@ fn chart_files_of_a_fake_study() {
     );
     let out = dir.join("charts");
     let w = write_speed_accuracy(&dir, &out).unwrap_or_else(|e| panic!("{e}"));
-    assert!(w.notes.iter().any(|n| n.contains("Richardson")), "{:?}", w.notes);
+    assert!(
+        w.notes.iter().any(|n| n.contains("Richardson")),
+        "{:?}",
+        w.notes
+    );
     let rows = csv_rows(&out.join("speed_accuracy.csv"));
     assert_eq!(rows.len(), 4, "the failed case has no accuracy row");
     // Peak-force error against the extrapolated F(0) = 10 N: case 1 (h = 0.2 mm) has
@@ -265,7 +273,10 @@ fn chart_files_of_a_fake_study() {
     assert_eq!(front, ["yes", "yes", "yes", "no"]);
     // Hertz applies (a sphere between platens): every ok case has a value.
     assert!(rows.iter().all(|r| r[7] != "n/a"));
-    for stem in ["speed_accuracy_peak_force", "speed_accuracy_initial_stiffness"] {
+    for stem in [
+        "speed_accuracy_peak_force",
+        "speed_accuracy_initial_stiffness",
+    ] {
         for ext in ["svg", "png"] {
             assert!(out.join(format!("{stem}.{ext}")).is_file(), "{stem}.{ext}");
         }
@@ -276,7 +287,13 @@ fn chart_files_of_a_fake_study() {
     let classes: Vec<&str> = rows.iter().map(|r| r[11].as_str()).collect();
     assert_eq!(
         classes,
-        ["stable", "stable", "stable", "quasi_static_exceeded", "failed"]
+        [
+            "stable",
+            "stable",
+            "stable",
+            "quasi_static_exceeded",
+            "failed"
+        ]
     );
     assert_eq!(rows[4][12], "inverted_element");
     // dt/dt_crit of the failed case: 4e-9 / 2e-9.
@@ -285,7 +302,12 @@ fn chart_files_of_a_fake_study() {
     let stems: Vec<String> = w
         .charts
         .iter()
-        .map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned())
+        .map(|p| {
+            p.file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned()
+        })
         .collect();
     assert_eq!(stems, ["stability_dt", "stability_speed"]);
     write_mesh_dependence(&dir, &out).unwrap_or_else(|e| panic!("{e}"));

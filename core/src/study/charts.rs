@@ -11,7 +11,8 @@
 //!   approach over the history rows before the peak whose force lies in
 //!   [0.1 F_max, 0.4 F_max] (past the first contact, before damage spreads).
 //! * **Reference**: with at least 3 distinct element sizes, the Richardson extrapolation
-//!   q(h) = q_inf + C h^p through the three finest sizes (each size represented by its
+//!   q(h) = q_inf + C h^p through the three finest sizes (sizes within 5 % count as one;
+//!   each size represented by its
 //!   case with the smallest time step); otherwise the finest case. Accuracy = relative
 //!   error |q - q_ref| / |q_ref|.
 //! * **Hertz** (sphere between two platens, both first tools platens and the grain volume
@@ -296,8 +297,11 @@ pub fn load_cases(dir: &Path) -> Result<Vec<CaseData>> {
             }
             Some(v)
         };
-        let elastic = num(at(&["material", "solid", "youngs_modulus"]))
-            .zip(num(at(&["material", "solid", "poisson_ratio"])));
+        let elastic = num(at(&["material", "solid", "youngs_modulus"])).zip(num(at(&[
+            "material",
+            "solid",
+            "poisson_ratio",
+        ])));
         let tools = at(&["tools"]).and_then(|t| t.as_array());
         let tool_speed = tools
             .and_then(|t| t.first())
@@ -429,7 +433,7 @@ pub fn reference(values: &[(f64, f64, f64)]) -> Option<(f64, String)> {
     for &(h, dt, q) in values.iter().filter(|v| v.2.is_finite() && v.0 > 0.0) {
         match by_h
             .iter_mut()
-            .find(|b| (b.0 - h).abs() <= 1e-6 * h.abs().max(b.0.abs()))
+            .find(|b| (b.0 - h).abs() <= 0.05 * h.abs().max(b.0.abs()))
         {
             Some(b) if dt < b.1 => *b = (h, dt, q),
             Some(_) => {}
@@ -719,7 +723,10 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
             continue;
         }
         let mut c = Chart::new(
-            &format!("Stability map: {}", label.split(" [").next().unwrap_or(label)),
+            &format!(
+                "Stability map: {}",
+                label.split(" [").next().unwrap_or(label)
+            ),
             label,
             "health index max(balance/tol, E_K/E_int / 0.1) [-]",
         )
@@ -786,7 +793,13 @@ pub fn write_mesh_dependence(study_dir: &Path, out: &Path) -> Result<Written> {
     write_csv(out, "mesh_dependence.csv", &t, &mut w)?;
     let mut patterns: Vec<String> = ok
         .iter()
-        .map(|c| c.row.fragments.pattern.clone().unwrap_or_else(|| "n/a".into()))
+        .map(|c| {
+            c.row
+                .fragments
+                .pattern
+                .clone()
+                .unwrap_or_else(|| "n/a".into())
+        })
         .collect();
     patterns.sort();
     patterns.dedup();
