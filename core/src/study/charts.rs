@@ -220,10 +220,10 @@ pub fn classify(
         };
         return (class, Some(cause));
     }
-    if balance_ratio.is_some_and(|b| !(b <= energy_tolerance)) {
+    if balance_ratio.is_some_and(|b| b.is_nan() || b > energy_tolerance) {
         return (StabilityClass::EnergyBalance, None);
     }
-    if quasi_static_ratio.is_some_and(|q| !(q <= QUASI_STATIC_LIMIT)) {
+    if quasi_static_ratio.is_some_and(|q| q.is_nan() || q > QUASI_STATIC_LIMIT) {
         return (StabilityClass::QuasiStatic, None);
     }
     (StabilityClass::Stable, None)
@@ -559,7 +559,8 @@ pub fn write_speed_accuracy(study_dir: &Path, out: &Path) -> Result<Written> {
         notes,
         ..Default::default()
     };
-    let metrics: [(&str, &str, fn(&Accuracy) -> Option<f64>); 3] = [
+    type Metric = (&'static str, &'static str, fn(&Accuracy) -> Option<f64>);
+    let metrics: [Metric; 3] = [
         ("peak_force", "peak force", |a| a.f_err),
         ("initial_stiffness", "initial stiffness", |a| a.k_err),
         ("hertz", "force against Hertz", |a| a.hertz_err),
