@@ -392,10 +392,8 @@ end = {{ steps = 10000 }}
 #[test]
 fn precut_box_faces_stay_apart() {
     let run = |fragments: bool, steps: u64| {
-        let extra = format!(
-            "[cohesive]\nregion = {{ between = {{ a = \"top\", b = \"bottom\" }} }}\n[cohesive.law]\ntype = \"bilinear\"\n"
-        );
-        let text = press_and_shear_scene(&extra, 0.5 * L, -0.5 * L, 2e-5, 0.0).replace(
+        let extra = "[cohesive]\nregion = { between = { a = \"top\", b = \"bottom\" } }\n[cohesive.law]\ntype = \"bilinear\"\n";
+        let text = press_and_shear_scene(extra, 0.5 * L, -0.5 * L, 2e-5, 0.0).replace(
             "[contact]\n",
             &format!("[contact]\nfragments = {fragments}\n"),
         );
