@@ -20,7 +20,13 @@ pub fn deformation_gradient(m: &Model, x: &[[f64; 3]], e: usize) -> Matrix3<f64>
 /// tet `e`: Ds for positions, Ds-dot for velocities.
 #[inline]
 pub fn edge_matrix(m: &Model, p: &[[f64; 3]], e: usize) -> Matrix3<f64> {
-    let t = m.tets[e];
+    tet_edge_matrix(&m.tets[e], p)
+}
+
+/// The edge matrix of the tet with nodes `t`: columns p1 - p0, p2 - p0, p3 - p0 of the
+/// points `p` (the hot loop of [`tet_forces`] calls it per tet of a batch).
+#[inline]
+pub fn tet_edge_matrix(t: &[u32; 4], p: &[[f64; 3]]) -> Matrix3<f64> {
     let (p0, p1, p2, p3) = (
         p[t[0] as usize],
         p[t[1] as usize],
@@ -103,24 +109,7 @@ fn batch(
     let tets = &m.tets[start..start + n];
     let dm = &m.tet_dm_inv[start..start + n];
     for ((f, t), d) in fs.iter_mut().zip(tets).zip(dm) {
-        let (p0, p1, p2, p3) = (
-            x[t[0] as usize],
-            x[t[1] as usize],
-            x[t[2] as usize],
-            x[t[3] as usize],
-        );
-        let ds = Matrix3::new(
-            p1[0] - p0[0],
-            p2[0] - p0[0],
-            p3[0] - p0[0],
-            p1[1] - p0[1],
-            p2[1] - p0[1],
-            p3[1] - p0[1],
-            p1[2] - p0[2],
-            p2[2] - p0[2],
-            p3[2] - p0[2],
-        );
-        *f = ds * d;
+        *f = tet_edge_matrix(t, x) * d;
     }
     law.stress_batch(fs, ps, wch);
     let vol = &m.tet_volume[start..start + n];
