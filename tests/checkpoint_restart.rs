@@ -4,9 +4,9 @@
 //! checkpoint of another scene or a damaged file is refused with a clear message.
 //!
 //! The scene: the coarse 1 mm sphere (898 tets, 1,606 CIEs) between platens closing at
-//! 2 m/s, with weak CIEs (n_max = 8 MPa, G_c = 1 J/m^2) so that CIEs damage and fail
+//! 2.4 m/s, with weak CIEs (n_max = 8 MPa, G_c = 1 J/m^2) so that CIEs damage and fail
 //! within a few hundred steps, bulk viscosity on, and the stress criterion stopping the
-//! run 6 um of travel after breakage (about step 1760): every kind of dynamic state
+//! run 6 um of travel after breakage (about step 1720): every kind of dynamic state
 //! (tet, CIE and contact histories, viscous slots, the breakage travel) is live when the
 //! checkpoints at steps 500, 1000 and 1500 are written.
 
@@ -23,6 +23,8 @@ use std::time::{Duration, Instant};
 const FDEM: &str = env!("CARGO_BIN_EXE_fdem");
 
 /// The test scene; `end_steps` caps the run, `friction` is the tool contact friction.
+/// The platens close at 2.4 m/s each so that, with fragment contact (on by default with
+/// CIEs, and its share of the stable step), the grain still breaks before step 1000.
 fn config_text(end_steps: u64, friction: f64) -> String {
     let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/meshes/sphere_h150um.msh");
     let mesh = toml::Value::String(mesh.display().to_string());
@@ -55,11 +57,11 @@ friction = {friction}
 [[tools]]
 name = "top"
 shape = {{ type = "platen", normal = [0, 0, -1] }}
-motion = {{ type = "ramp", velocity = [0, 0, -1.0], ramp_time = 2e-6 }}
+motion = {{ type = "ramp", velocity = [0, 0, -2.4], ramp_time = 2e-6 }}
 [[tools]]
 name = "bottom"
 shape = {{ type = "platen", normal = [0, 0, 1] }}
-motion = {{ type = "ramp", velocity = [0, 0, 1.0], ramp_time = 2e-6 }}
+motion = {{ type = "ramp", velocity = [0, 0, 2.4], ramp_time = 2e-6 }}
 [solver]
 safety_factor = 0.9
 threads = 2
@@ -212,8 +214,13 @@ fn sigkill_then_restart_matches_an_uninterrupted_run() {
         read(reference, "snapshots.pvd"),
         read(&run, "snapshots.pvd")
     );
-    let last = "snapshots/step_000001760.vtu";
-    assert!(read(reference, last) == read(&run, last), "{last} differs");
+    // The last snapshot: the one of the final step.
+    let steps = summary(reference)["steps"].as_u64().expect("steps");
+    let last = format!("snapshots/step_{steps:09}.vtu");
+    assert!(
+        read(reference, &last) == read(&run, &last),
+        "{last} differs"
+    );
 }
 
 /// SIGINT stops at the next history row with exit code 130, after writing the summary,
@@ -238,7 +245,7 @@ fn sigint_writes_outputs_and_a_checkpoint_and_restart_matches() {
     let ck = Checkpoint::read(&run.join(checkpoint::FILE_NAME)).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(ck.state.step, step, "checkpoint of the interrupted step");
     assert_eq!(step % 20, 0, "interrupted at a history row");
-    assert!(step < 1760, "interrupted before the end (step {step})");
+    assert!(step < 1720, "interrupted before the end (step {step})");
     assert_eq!(
         history_lines(&run),
         ck.state.rows.len() + 1,

@@ -24,13 +24,14 @@ fn history(threads: usize, steps: u64) -> Vec<Vec<f64>> {
     rows_of(scene, steps)
 }
 
-/// The reference crush made to break early: platens at 1 m/s each, CIEs weakened to
+/// The reference crush made to break early: platens at 2.4 m/s each, CIEs weakened to
 /// n_max = 8 MPa, s_max = t_max = 4 MPa, G_nc = 1 J/m^2, G_sc = 2 J/m^2, and bulk
-/// viscosity on, so that within 1,000 steps CIEs damage, fail and are removed.
+/// viscosity on, so that within 1,000 steps CIEs damage, fail and are removed (and
+/// fragment contact, on by default with CIEs, starts on their faces).
 fn breaking_scene(threads: usize) -> Scene {
     let text = bench::reference_scene_text(&coarse_mesh(), threads)
-        .replace("velocity = [0, 0, -0.2]", "velocity = [0, 0, -1.0]")
-        .replace("velocity = [0, 0, 0.2]", "velocity = [0, 0, 1.0]")
+        .replace("velocity = [0, 0, -0.2]", "velocity = [0, 0, -2.4]")
+        .replace("velocity = [0, 0, 0.2]", "velocity = [0, 0, 2.4]")
         .replace(
             "n_max = 25.3e6, s_max = 12.6e6, t_max = 12.6e6",
             "n_max = 8e6, s_max = 4e6, t_max = 4e6",

@@ -76,7 +76,10 @@ end = { time = 3e-6 }
 /// on every facet, squeezed by a platen: 10,000 steps at the reported step stay stable
 /// (no error, energy balance within the default 5 %). The same scene at 1.5 times the
 /// computed limit diverges and is stopped with a message naming the time step, and the
-/// history it kept is finite.
+/// history it kept is finite. Fragment contact is off: no CIE fails here, and its
+/// stable-step bound (a spring for every contact that could ever start, see
+/// `fragment_contact::potential_springs`) would make 1.5x that step still stable; the
+/// test is about the limit of the elements, the CIEs and the tool contact.
 #[test]
 fn reported_step_is_stable_and_one_and_a_half_times_it_is_not() {
     let base = format!(
@@ -88,6 +91,8 @@ generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1]
 region = "all"
 [cohesive.law]
 type = "bilinear"
+[contact]
+fragments = false
 [contact.law]
 type = "penalty_coulomb"
 [[tools]]

@@ -389,10 +389,15 @@ end = {{ steps = 10000 }}
 /// times). With matching twins at the free edges of the crack plane, nodes lie on the
 /// edge lines of the other face: the edge taper keeps their contact energy continuous,
 /// and the energy balance closes within 1 % of E_W (it was ~20x E_W without it).
+/// Crack faces press with half the CIE law's k_n per unit area (the hand-over penalty,
+/// see `fragment_contact::FragmentContact::new`): k_n = 1e16 Pa/m here makes that about
+/// E / h of this mesh (h ~ 2e-5 m), the penalty the estimates below assume; with the
+/// quartz k_n = 9.44e13 Pa/m the crack would be 50 times more compliant than this
+/// 0.2 mm box (the artificial compliance of an intact CIE, kept after failure).
 #[test]
 fn precut_box_faces_stay_apart() {
     let run = |fragments: bool, steps: u64| {
-        let extra = "[cohesive]\nregion = { between = { a = \"top\", b = \"bottom\" } }\n[cohesive.law]\ntype = \"bilinear\"\n";
+        let extra = "[cohesive]\nregion = { between = { a = \"top\", b = \"bottom\" } }\n[cohesive.law]\ntype = \"bilinear\"\nk_n = 1e16\n";
         let text = press_and_shear_scene(extra, 0.5 * L, -0.5 * L, 2e-5, 0.0).replace(
             "[contact]\n",
             &format!("[contact]\nfragments = {fragments}\n"),

@@ -537,8 +537,7 @@ pub struct Contact {
     pub law: Box<dyn ContactLaw>,
     /// Node-to-face contact between fragments, between the crack faces of one fragment and
     /// between separate bodies of one mesh (`solver::fragment_contact`). Omitted: on when
-    /// the mesh holds more than one body, off otherwise (also with CIEs, for now: see
-    /// docs/STATUS.md).
+    /// the model has CIEs or the mesh holds more than one body, off otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fragments: Option<bool>,
     /// Verlet margin of the fragment-contact broad phase [m] (> 0): candidate pairs are

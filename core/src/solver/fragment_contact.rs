@@ -45,6 +45,13 @@
 //! with the closest point's barycentric weights: the node gets F, corner i gets
 //! -w_i F, so linear momentum is conserved exactly.
 //!
+//! **Energy-continuous starts, switches and the CIE hand-over.** A contact starts, or
+//! moves to another face, only when that keeps its penalty energy continuous (the
+//! `admissible` rule in [`FragmentContact::update`]); crack faces press with half the
+//! CIE law's compression stiffness, and a removed CIE's compression energy is handed
+//! over to their contact ([`FragmentContact::handed_over`], see [`FragmentContact::new`]).
+//! The contact area is the node's tributary area projected on the face it touches.
+//!
 //! **Slip and history.** The slip increment is the node's motion minus the closest
 //! point's motion over the step (x - x_prev), projected on the face's tangent plane.
 //! History (the law's state, e.g. the stick force) is kept per node, so it survives
@@ -123,6 +130,9 @@ pub struct FaceContactSlot {
     pub dissipated: f64,
     /// Penalty energy stored now [J].
     pub stored: f64,
+    /// Contact area of this contact [m^2], fixed when it starts (see
+    /// [`FragmentContact::contact_area`]); 0 when not in contact.
+    pub area: f64,
 }
 
 impl Default for FaceContactSlot {
@@ -134,6 +144,7 @@ impl Default for FaceContactSlot {
             normal_force: 0.0,
             dissipated: 0.0,
             stored: 0.0,
+            area: 0.0,
         }
     }
 }
@@ -162,6 +173,8 @@ pub struct FragmentContact {
     pub cluster: Vec<u32>,
     /// Penetration depth limit of each face [m].
     pub face_depth: Vec<f64>,
+    /// Reference area of each face [m^2].
+    pub face_area: Vec<f64>,
     /// Faces that come from the outer surface (the first ones).
     pub n_surface_faces: usize,
     /// CIEs whose facets have joined the contact surface.
@@ -174,6 +187,19 @@ pub struct FragmentContact {
     pub area: Vec<f64>,
     /// Default penalty per unit area E / h of each node [Pa/m].
     pub penalty: Vec<f64>,
+    /// Penalty per unit area between two crack faces [Pa/m]: half the compression
+    /// stiffness of the CIE law (see [`FragmentContact::new`]); None without CIEs.
+    pub crack_penalty: Option<f64>,
+    /// Is node i a corner of an outer surface face?
+    outer_node: Vec<bool>,
+    /// Recoverable energy the CIEs held when they were removed [J]: compression energy
+    /// handed over to the contact of their faces (the ledger takes it out of E_D).
+    pub handed_over: f64,
+    /// Compression opening [m] of the CIE points removed at this step, per node (0 for
+    /// others): the depth at which their hand-over contact may start.
+    handover_depth: Vec<f64>,
+    /// Nodes with a non-zero `handover_depth`.
+    handover_nodes: Vec<u32>,
     /// Verlet margin [m].
     pub margin: f64,
     /// Node positions at the last build [m].
@@ -338,12 +364,10 @@ pub fn bond_clusters(m: &Model, failed: &[bool]) -> Vec<u32> {
 }
 
 /// Is fragment contact on for this model? `setting` is `[contact] fragments`; omitted,
-/// it is on when the mesh holds more than one body. It is not yet on by default for a
-/// single body with CIEs: on the coarse reference crush the balance error still jumps
-/// past the 5 % stop after the peak (docs/STATUS.md, "Fragments"); give
-/// `fragments = true` to use it there.
+/// it is on when the mesh holds more than one body or has CIEs (whose failure makes
+/// fragments and crack faces).
 pub fn enabled(setting: Option<bool>, m: &Model) -> bool {
-    setting.unwrap_or_else(|| count_bodies(m) > 1)
+    setting.unwrap_or_else(|| !m.cie_nodes.is_empty() || count_bodies(m) > 1)
 }
 
 /// Default penalty per unit area of each node: max over its tets of E / h [Pa/m].
@@ -371,17 +395,36 @@ fn cie_facets(m: &Model, c: usize) -> [[u32; 3]; 2] {
     [[n[0], n[1], n[2]], [n[3], n[4], n[5]]]
 }
 
+/// Is node i a corner of an outer surface face?
+fn outer_nodes(m: &Model) -> Vec<bool> {
+    let mut outer = vec![false; m.n_nodes()];
+    for f in &m.surface_faces {
+        for &v in f {
+            outer[v as usize] = true;
+        }
+    }
+    outer
+}
+
 /// Springs to ground bounding the fragment-contact stiffness in the stable step
 /// [(node, stiffness N/m)]. Every node that can ever touch (outer surface and CIE
 /// nodes) has its own node-to-face spring k_v = max(k_n, k_t) A_v (A_v its tributary
 /// area once every CIE around it has failed), and other nodes press on the faces around
 /// it with weights up to 1. By Gershgorin its row of M^-1 K is at most
 /// (2 k_v + 2 k_max) / m_v: k_v (1 + sum w_i) = 2 k_v for its own spring and, for a node
-/// of stiffness up to k_max (the largest k over the model) pressing on one of its
-/// corners, 2 k_max. The bound holds for non-matching meshes (a large node pressing on
-/// a small corner node), which a purely local bound does not; it is conservative when
-/// element sizes vary a lot.
-pub fn potential_springs(m: &Model, law: &dyn ContactLaw, youngs_modulus: f64) -> Vec<(u32, f64)> {
+/// of stiffness up to k_max pressing on one of its corners, 2 k_max. The bound holds
+/// for non-matching meshes (a large node pressing on a small corner node), which a
+/// purely local bound does not; it is conservative when element sizes vary a lot.
+/// The penalties follow [`FragmentContact::update`]: E / h only between the outer
+/// surface and its own nodes, the crack penalty k_n / 2 (`cie_compression` = k_n)
+/// everywhere else. So a node inside the body (on crack faces only) has k_v and k_max
+/// from the crack penalty, and only outer-surface nodes carry the E / h springs.
+pub fn potential_springs(
+    m: &Model,
+    law: &dyn ContactLaw,
+    youngs_modulus: f64,
+    cie_compression: Option<f64>,
+) -> Vec<(u32, f64)> {
     let n = m.n_nodes();
     let mut area = vec![0.0; n];
     let mut add = |tri: &[u32; 3], a: f64| {
@@ -398,28 +441,53 @@ pub fn potential_springs(m: &Model, law: &dyn ContactLaw, youngs_modulus: f64) -
         }
     }
     let pen = node_penalty(m, youngs_modulus);
-    let k: Vec<(u32, f64)> = (0..n)
+    let outer = outer_nodes(m);
+    let stiff = |p: f64, a: f64| {
+        let (kn, kt) = law.stiffness(p);
+        kn.max(kt) * a
+    };
+    // Own spring with the stiffest penalty the node can see, and the crack-penalty spring.
+    let own: Vec<(u32, f64, f64)> = (0..n)
         .filter(|&v| area[v] > 0.0)
         .map(|v| {
-            let (kn, kt) = law.stiffness(pen[v]);
-            (v as u32, kn.max(kt) * area[v])
+            let k_crack = cie_compression.map_or(0.0, |k| stiff(0.5 * k, area[v]));
+            let k_outer = if outer[v] {
+                stiff(pen[v], area[v])
+            } else {
+                0.0
+            };
+            (v as u32, k_outer.max(k_crack), k_crack)
         })
         .collect();
-    let k_max = k.iter().map(|e| e.1).fold(0.0, f64::max);
-    k.into_iter()
-        .map(|(v, kv)| (v, 2.0 * kv + 2.0 * k_max))
+    let k_max = own.iter().map(|e| e.1).fold(0.0, f64::max);
+    let k_max_crack = own.iter().map(|e| e.2).fold(0.0, f64::max);
+    own.into_iter()
+        .map(|(v, kv, _)| {
+            let pressing = if outer[v as usize] {
+                k_max
+            } else {
+                k_max_crack
+            };
+            (v, 2.0 * kv + 2.0 * pressing)
+        })
         .collect()
 }
 
 impl FragmentContact {
     /// Set up on the outer surface of `m`. `margin` is the Verlet margin [m] (omitted:
     /// [`DEFAULT_MARGIN_FRACTION`] of the smallest tet height); `youngs_modulus` [Pa]
-    /// gives the default penalty E / h.
+    /// gives the default penalty E / h. `cie_compression` is the CIE law's normal
+    /// stiffness in compression k_n [Pa/m] (None without CIEs): two crack faces press
+    /// on each other with the default penalty k_n / 2 per unit area, so that the node
+    /// pair of a removed CIE (node a on face b and node b on face a, two springs in
+    /// parallel) carries the same force as the CIE's compression penalty did: the
+    /// hand-over at removal is continuous in force and in energy.
     pub fn new(
         m: &Model,
         law: &dyn ContactLaw,
         youngs_modulus: f64,
         margin: Option<f64>,
+        cie_compression: Option<f64>,
     ) -> FragmentContact {
         let n = m.n_nodes();
         let hmin = m.tet_height.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -429,6 +497,9 @@ impl FragmentContact {
             is_node: vec![false; n],
             area: vec![0.0; n],
             penalty: node_penalty(m, youngs_modulus),
+            crack_penalty: cie_compression.map(|k| 0.5 * k),
+            outer_node: outer_nodes(m),
+            handover_depth: vec![0.0; n],
             margin: margin.unwrap_or(DEFAULT_MARGIN_FRACTION * hmin),
             x_build: m.x.clone(),
             cand: Csr {
@@ -462,6 +533,7 @@ impl FragmentContact {
             tri
         };
         let a = reference_area(m, &tri);
+        self.face_area.push(a);
         for &v in &tri {
             let v = v as usize;
             self.area[v] += a / 3.0;
@@ -486,6 +558,22 @@ impl FragmentContact {
         for (c, slot) in cie_slots.iter().enumerate() {
             if !self.cie_added[c] && slot.failed() {
                 self.cie_added[c] = true;
+                // Its compression energy now (the step it reached D = 1): the contact
+                // of its faces takes it over (with the matching penalty).
+                self.handed_over += slot.recoverable.iter().sum::<f64>();
+                let nd = m.cie_nodes[c];
+                for k in 0..3 {
+                    let closing = (-slot.delta[k][0]).max(0.0);
+                    for v in [nd[k], nd[k + 3]] {
+                        let h = &mut self.handover_depth[v as usize];
+                        if closing > *h {
+                            if *h == 0.0 {
+                                self.handover_nodes.push(v);
+                            }
+                            *h = closing;
+                        }
+                    }
+                }
                 for f in cie_facets(m, c) {
                     self.add_face(m, f);
                 }
@@ -567,8 +655,73 @@ impl FragmentContact {
         let n_state = law.n_state();
         let ns = n_state.max(1);
         let (faces, fo, depth) = (&self.faces, &self.face_origin, &self.face_depth);
-        let (cand, is_node, area, penalty) = (&self.cand, &self.is_node, &self.area, &self.penalty);
+        let (cand, is_node, penalty) = (&self.cand, &self.is_node, &self.penalty);
+        let (crack_penalty, outer_node) = (self.crack_penalty, &self.outer_node);
+        let (n_surface, face_area) = (self.n_surface_faces, &self.face_area);
         let node_faces = &self.node_faces;
+        let handover = &self.handover_depth;
+        // Penalty per unit area of node v on face f [Pa/m]: E / h between the outer
+        // surface and a node of it; on a crack face, and for a node inside the body, the
+        // CIE's compression penalty continues (see `new`).
+        let contact_penalty = |v: usize, f: u32| match crack_penalty {
+            Some(k) if !((f as usize) < n_surface && outer_node[v]) => k,
+            _ => penalty[v],
+        };
+        // May node v switch its contact to face `tri` (at gap `gap` < 0 now)? Only if the
+        // switch keeps the contact energy continuous: the penalty energy it would have
+        // had with that face one step before, phi U(g) at x_prev, may not exceed the
+        // energy of its contact then (`e_cur`; 0 when it had none) by more than 25 %
+        // (`kn_area` the normal stiffness [N/m] of its contact). A new contact thus starts
+        // only when the node was in front of the face (it crossed it during this step)
+        // or outside the face's edge band (it came in from the side, where the taper
+        // starts the force at 0); a node sliding across an edge between coplanar faces
+        // hands over at equal energy, while at a convex ridge it keeps its face instead
+        // of jumping to the other face's plane (deep behind it, though outside the
+        // body). The one exception is the hand-over at a CIE's removal: its nodes start
+        // in contact at the CIE's compression opening (up to twice `hd`, the opening
+        // measured in the CIE frame, for the node-to-face gap), which carries the
+        // CIE's compression energy over. Without this rule a node that reaches the back
+        // of a face through the inside of the body is pushed out at finite depth,
+        // creating energy.
+        let admissible = |v: usize, tri: &[u32; 3], gap: f64, hd: f64, e_cur: f64, kn_area: f64| {
+            if hd > 0.0 && -gap <= 2.0 * hd {
+                return true;
+            }
+            let t = tri.map(|i| x_prev[i as usize]);
+            let nr = cross(&sub(&t[1], &t[0]), &sub(&t[2], &t[0]));
+            let len2 = dot(&nr, &nr);
+            if len2 <= 0.0 {
+                return false;
+            }
+            let len = len2.sqrt();
+            let n = nr.map(|k| k / len);
+            let p = x_prev[v];
+            let g = dot(&sub(&p, &t[0]), &n);
+            if g >= 0.0 {
+                return true;
+            }
+            let q = [p[0] - g * n[0], p[1] - g * n[1], p[2] - g * n[2]];
+            let l0 = dot(&cross(&sub(&t[1], &q), &sub(&t[2], &q)), &n) / len;
+            let l1 = dot(&cross(&sub(&t[2], &q), &sub(&t[0], &q)), &n) / len;
+            let (phi, _) = edge_taper(l0.min(l1).min(1.0 - l0 - l1));
+            if e_cur <= 0.0 {
+                // Coming in from the side: only shallow. In the band the taper adds a
+                // stiffness of about U phi'' |grad s|^2 ~ 3 k A g^2 |grad s|^2 /
+                // EDGE_BAND^2, which stays below the penalty's own k A (the one the
+                // stable step bounds) only for |g| <= EDGE_BAND / (sqrt(3) |grad s|);
+                // |grad s| <= longest edge / (2 area).
+                let e_max = (0..3)
+                    .map(|k| {
+                        let e = sub(&t[(k + 1) % 3], &t[k]);
+                        dot(&e, &e)
+                    })
+                    .fold(0.0, f64::max)
+                    .sqrt();
+                phi <= 0.0 && -gap * 3f64.sqrt() * e_max <= EDGE_BAND * len
+            } else {
+                0.5 * kn_area * phi * g * g <= 1.25 * e_cur
+            }
+        };
         // Area-weighted outward normal of node v's own contact faces (not normalised).
         let node_normal = |v: usize| {
             let mut s = [0.0; 3];
@@ -628,6 +781,20 @@ impl FragmentContact {
                     if dot(&nvv, &n) >= 0.0 {
                         continue;
                     }
+                    // Energy continuity of a new contact or a switch: see `admissible`.
+                    if s.face != f && {
+                        let (e_cur, kn_area) = if s.face == NO_FACE {
+                            (0.0, 0.0)
+                        } else {
+                            (
+                                s.stored,
+                                law.stiffness(contact_penalty(v, s.face)).0 * s.area,
+                            )
+                        };
+                        !admissible(v, &tri, gap, handover[v], e_cur, kn_area)
+                    } {
+                        continue;
+                    }
                     // d lambda_k / d p (in the face plane): n x (v2 - v1) / (2 area).
                     let e = sub(&t3[(k_min + 2) % 3], &t3[(k_min + 1) % 3]);
                     let g = cross(&n, &e).map(|c| c * dphi / len);
@@ -635,6 +802,7 @@ impl FragmentContact {
                 }
                 let release = |s: &mut FaceContactSlot, hist: &mut [f64]| {
                     s.stored = 0.0;
+                    s.area = 0.0;
                     s.force = [0.0; 3];
                     s.normal_force = 0.0;
                     s.face = NO_FACE;
@@ -652,6 +820,26 @@ impl FragmentContact {
                         release(s, hist);
                     }
                 }
+                if s.face == NO_FACE {
+                    // A new contact: its area is node v's tributary area projected on
+                    // the face it touches, sum over v's faces of A_f / 3 max(0, -n_f . n)
+                    // (a node at an edge presses with the faces that face the other
+                    // surface only), fixed for the contact's life so the penalty
+                    // stays a potential.
+                    let mut a = 0.0;
+                    for &g in node_faces.of(v) {
+                        let t = faces[g as usize];
+                        let (a0, a1, a2) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+                        let nr = cross(&sub(&a1, &a0), &sub(&a2, &a0));
+                        let l = dot(&nr, &nr).sqrt();
+                        if l > 0.0 {
+                            let c = -dot(&nr, &n) / l;
+                            a += face_area[g as usize] / 3.0 * c.max(0.0);
+                        }
+                    }
+                    s.area = a;
+                }
+                let pen = contact_penalty(v, f);
                 let tri = faces[f as usize];
                 let t = tri.map(|i| x[i as usize]);
                 let w = closest_point_weights(&p, &t[0], &t[1], &t[2]);
@@ -667,8 +855,8 @@ impl FragmentContact {
                     gap,
                     normal: n,
                     slip: [rel[0] - rn * n[0], rel[1] - rn * n[1], rel[2] - rn * n[2]],
-                    area: phi * area[v],
-                    default_penalty: penalty[v],
+                    area: phi * s.area,
+                    default_penalty: pen,
                 };
                 let mut r = law.evaluate(&kin, hist);
                 // Taper force -U_n grad(phi), U_n the untapered normal penalty energy
@@ -710,6 +898,10 @@ impl FragmentContact {
             }
         }
         self.stats.active = active;
+        // The hand-over window is this step only.
+        for v in self.handover_nodes.drain(..) {
+            self.handover_depth[v as usize] = 0.0;
+        }
     }
 
     /// (friction dissipated so far, penalty energy stored now) [J], summed in node order.

@@ -179,15 +179,18 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
         contact += s.stored;
     }
     // Fragment contact (friction and released penalty energy; penalty energy now).
+    // The compression energy removed CIEs handed over to it leaves the CIE work.
+    let mut handed_over = 0.0;
     if let Some(fc) = &ws.fragment_contact {
         let (f, e) = fc.energies();
         friction += f;
         contact += e;
+        handed_over = fc.handed_over;
     }
     let viscous: f64 = ws.tet_viscous.iter().map(|s| s.dissipated).sum();
     let external_work =
         sim.work.tools.iter().sum::<f64>() + sim.work.gravity + sim.work.constraints;
-    let dissipated = cie_work - recoverable;
+    let dissipated = cie_work - recoverable - handed_over;
     Energies {
         external_work,
         kinetic,

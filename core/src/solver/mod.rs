@@ -206,13 +206,19 @@ impl<'s> Simulation<'s> {
             .as_ref()
             .filter(|c| fragment_contact::enabled(c.fragments, &model))
             .map(|c| {
+                // The CIEs' compression stiffness k_n, continued by crack-face contact.
+                let k_cie = law
+                    .filter(|_| !model.cie_nodes.is_empty())
+                    .map(|l| l.max_stiffness()[0]);
                 let fc = fragment_contact::FragmentContact::new(
                     &model,
                     c.law.as_ref(),
                     youngs,
                     c.search_margin,
+                    k_cie,
                 );
-                let springs = fragment_contact::potential_springs(&model, c.law.as_ref(), youngs);
+                let springs =
+                    fragment_contact::potential_springs(&model, c.law.as_ref(), youngs, k_cie);
                 (fc, springs)
             });
         let extra_springs = frag_contact.as_ref().map(|f| &f.1[..]).unwrap_or(&[]);
