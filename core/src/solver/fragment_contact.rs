@@ -218,6 +218,10 @@ pub struct FragmentContact {
     pub force: Vec<[f64; 3]>,
     /// Broad-phase counters.
     pub stats: SearchStats,
+    /// Scratch: each face's plane at the current step (unit normal, offset, twice the
+    /// area), recomputed by every update.
+    #[serde(skip)]
+    planes: Vec<[f64; 5]>,
 }
 
 #[inline]
@@ -654,6 +658,24 @@ impl FragmentContact {
         }
         let n_state = law.n_state();
         let ns = n_state.max(1);
+        // Each face's plane at x: unit normal, offset n . a, and twice its area.
+        self.planes.resize(self.faces.len(), [0.0; 5]);
+        self.planes
+            .par_iter_mut()
+            .zip(self.faces.par_iter())
+            .with_min_len(1024)
+            .for_each(|(pl, t)| {
+                let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+                let nr = cross(&sub(&b, &a), &sub(&c, &a));
+                let len = dot(&nr, &nr).sqrt();
+                *pl = if len > 0.0 {
+                    let n = nr.map(|k| k / len);
+                    [n[0], n[1], n[2], dot(&n, &a), len]
+                } else {
+                    [0.0; 5]
+                };
+            });
+        let planes = &self.planes;
         let (faces, fo, depth) = (&self.faces, &self.face_origin, &self.face_depth);
         let (cand, is_node, penalty) = (&self.cand, &self.is_node, &self.penalty);
         let (crack_penalty, outer_node) = (self.crack_penalty, &self.outer_node);
@@ -726,12 +748,10 @@ impl FragmentContact {
         let node_normal = |v: usize| {
             let mut s = [0.0; 3];
             for &f in node_faces.of(v) {
-                let t = faces[f as usize];
-                let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
-                let nr = cross(&sub(&b, &a), &sub(&c, &a));
-                for d in 0..3 {
-                    s[d] += nr[d];
-                }
+                let [n0, n1, n2, _, len] = planes[f as usize];
+                s[0] += len * n0;
+                s[1] += len * n1;
+                s[2] += len * n2;
             }
             s
         };
@@ -749,20 +769,26 @@ impl FragmentContact {
                 let mut best: Option<Candidate> = None;
                 let mut nv: Option<[f64; 3]> = None;
                 for &f in cand.of(v) {
-                    let tri = faces[f as usize];
-                    let t3 = [x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]];
-                    let (a, b, c) = (t3[0], t3[1], t3[2]);
-                    let nr = cross(&sub(&b, &a), &sub(&c, &a));
-                    let len2 = dot(&nr, &nr);
-                    if len2 <= 0.0 {
+                    // Most candidates fail the gap test: one dot product on the face's
+                    // plane of this step.
+                    let [n0, n1, n2, d, len] = planes[f as usize];
+                    if len <= 0.0 {
                         continue;
                     }
-                    let len = len2.sqrt();
-                    let n = nr.map(|k| k / len);
-                    let gap = dot(&sub(&p, &a), &n);
+                    let n = [n0, n1, n2];
+                    let gap = dot(&p, &n) - d;
                     if !(gap < 0.0 && gap > -depth[f as usize]) {
                         continue;
                     }
+                    // The surfaces must face each other (this drops the faces of the
+                    // node's own convex surface around it, which it lies behind).
+                    let nvv = *nv.get_or_insert_with(|| node_normal(v));
+                    if dot(&nvv, &n) >= 0.0 {
+                        continue;
+                    }
+                    let tri = faces[f as usize];
+                    let t3 = [x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]];
+                    let (a, b, c) = (t3[0], t3[1], t3[2]);
                     // Barycentric coordinates of the projection q = p - gap n.
                     let q = [p[0] - gap * n[0], p[1] - gap * n[1], p[2] - gap * n[2]];
                     let l0 = dot(&cross(&sub(&b, &q), &sub(&c, &q)), &n) / len;
@@ -774,11 +800,6 @@ impl FragmentContact {
                         continue;
                     }
                     if best.is_some_and(|bb| phi < bb.0 || (phi == bb.0 && -gap >= bb.1)) {
-                        continue;
-                    }
-                    // The surfaces must face each other.
-                    let nvv = *nv.get_or_insert_with(|| node_normal(v));
-                    if dot(&nvv, &n) >= 0.0 {
                         continue;
                     }
                     // Energy continuity of a new contact or a switch: see `admissible`.
