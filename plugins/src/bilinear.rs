@@ -197,9 +197,10 @@ impl CohesiveLaw for Bilinear {
         self.update_point(d, state)
     }
 
-    /// The whole slice in sub-batches of [`SUB_BATCH`] points: trial tractions of the
-    /// intact points, one [`InitiationCriterion::index_batch`] call for all of them, then
-    /// the point update inlined. No dynamic call per point.
+    /// The whole slice in sub-batches of [`SUB_BATCH`] points: trial tractions K delta,
+    /// one [`InitiationCriterion::index_batch`] call for all of them, then a tight loop
+    /// that answers the points that stay intact (index below 1) in place and hands the
+    /// others to the point update. No dynamic call per point.
     fn update_batch(&self, delta: &[[f64; 3]], state: &mut [f64], out: &mut [CohesiveResponse]) {
         let n = self.n_state();
         let mut trial = [[0.0; 3]; SUB_BATCH];
@@ -210,13 +211,10 @@ impl CohesiveLaw for Bilinear {
             .zip(out.chunks_mut(SUB_BATCH))
         {
             let m = dc.len();
-            for ((d, st), t) in dc.iter().zip(sc.chunks_exact(n)).zip(trial.iter_mut()) {
-                // Initiated points get a zero trial traction: their index is not used.
-                *t = if st[slot::INITIATED] == 0.0 {
-                    self.trial(d)
-                } else {
-                    [0.0; 3]
-                };
+            // Initiated points get a trial traction too (branch-free loop): their index
+            // is not used.
+            for (d, t) in dc.iter().zip(trial.iter_mut()) {
+                *t = self.trial(d);
             }
             self.initiation
                 .index_batch(&trial[..m], sc, n, slot::COUNT, &mut index[..m]);
@@ -226,9 +224,27 @@ impl CohesiveLaw for Bilinear {
                 .zip(oc.iter_mut())
                 .zip(trial.iter().zip(&index))
             {
-                *o = self.update_indexed(d, st, t, f);
+                // A NaN index is not below 1: it goes to the point update.
+                *o = if st[slot::INITIATED] == 0.0 && f < 1.0 {
+                    elastic_response(d, t)
+                } else {
+                    self.update_indexed(d, st, t, f)
+                };
             }
         }
+    }
+}
+
+/// Response of an intact point that stays intact: the trial traction `t` = K `d`, and the
+/// elastic energy 1/2 t . d, which is [`Bilinear::elastic_energy`] at zero damage
+/// operation for operation (k_n d_n d_n = t_n d_n, and the factors 1 - 0 are exact).
+#[inline(always)]
+fn elastic_response(d: &[f64; 3], t: &[f64; 3]) -> CohesiveResponse {
+    CohesiveResponse {
+        traction: *t,
+        damage: 0.0,
+        recoverable: 0.5 * (t[0] * d[0] + (t[1] * d[1] + t[2] * d[2])),
+        mode_mix: -1.0,
     }
 }
 

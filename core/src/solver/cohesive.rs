@@ -101,16 +101,32 @@ const ZERO_RESPONSE: CohesiveResponse = CohesiveResponse {
     mode_mix: 0.0,
 };
 
-/// Scratch of one law batch: the law sees only the first `3 n` points, all written first.
+/// Lanes of one value over the CIEs of a batch (structure of arrays: the frame loop runs
+/// over all [`CHUNK`] lanes at once, which the compiler turns into packed SIMD).
+type Lanes = [f64; CHUNK];
+
+const ZERO_LANES: Lanes = [0.0; CHUNK];
+
+/// Scratch of one law batch. The frame loop runs over every lane (lanes past the batch's
+/// `n` CIEs hold stale but finite-or-NaN values that are never read back); the law sees
+/// only the first `3 n` points, all written first.
 struct Scratch {
-    frames: [[[f64; 3]; 3]; CHUNK],
+    /// Node positions [m] by pair k, side (0 = a, 1 = b), component, lane.
+    pos: [[[Lanes; 3]; 2]; 3],
+    /// Frame rows (n, s, t) by row, component, lane.
+    frame: [[Lanes; 3]; 3],
+    /// Separations [m] by pair, frame component, lane.
+    sep: [[Lanes; 3]; 3],
+    /// Separations point by point (3 i + k) for the law.
     deltas: [[f64; 3]; 3 * CHUNK],
     resp: [CohesiveResponse; 3 * CHUNK],
 }
 
 impl Scratch {
     const ZERO: Scratch = Scratch {
-        frames: [[[0.0; 3]; 3]; CHUNK],
+        pos: [[[ZERO_LANES; 3]; 2]; 3],
+        frame: [[ZERO_LANES; 3]; 3],
+        sep: [[ZERO_LANES; 3]; 3],
         deltas: [[0.0; 3]; 3 * CHUNK],
         resp: [ZERO_RESPONSE; 3 * CHUNK],
     };
@@ -123,9 +139,9 @@ thread_local! {
 }
 
 /// Evaluate every CIE: into `out` the force [N] on the b node of each of its three node
-/// pairs (the a node receives the opposite), history and per-point work updated in place. CIEs go to the law in batches of [`CHUNK`] (one
-/// `update_batch` call of `3 CHUNK` points); the result does not depend on the number
-/// of worker threads.
+/// pairs (the a node receives the opposite), history and per-point work updated in place.
+/// CIEs go to the law in batches of [`CHUNK`] (one `update_batch` call of `3 CHUNK`
+/// points); the result does not depend on the number of worker threads.
 pub fn cie_forces(
     law: &dyn CohesiveLaw,
     m: &Model,
@@ -156,6 +172,58 @@ pub fn cie_forces(
         });
 }
 
+/// `v / |v|` lane by lane given `|v|` (zero where `|v| = 0`), as [`unit`] does.
+#[inline(always)]
+fn unit_lane(v: f64, len: f64) -> f64 {
+    if len > 0.0 {
+        v / len
+    } else {
+        0.0
+    }
+}
+
+/// Frames and separations of every lane (the arithmetic of [`frame`], operation for
+/// operation, so the results are the same bits).
+#[inline]
+fn frames_and_separations(s: &mut Scratch) {
+    let Scratch {
+        pos, frame, sep, ..
+    } = s;
+    let [[a0, b0], [a1, b1], [a2, b2]] = pos;
+    let [fr_n, fr_s, fr_t] = frame;
+    for i in 0..CHUNK {
+        let mid = |a: &[Lanes; 3], b: &[Lanes; 3], c: usize| 0.5 * (a[c][i] + b[c][i]);
+        let m0 = [mid(a0, b0, 0), mid(a0, b0, 1), mid(a0, b0, 2)];
+        let m1 = [mid(a1, b1, 0), mid(a1, b1, 1), mid(a1, b1, 2)];
+        let m2 = [mid(a2, b2, 0), mid(a2, b2, 1), mid(a2, b2, 2)];
+        let e1 = sub(&m1, &m0);
+        let c = cross(&e1, &sub(&m2, &m0));
+        let lc = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+        let nv = [unit_lane(c[0], lc), unit_lane(c[1], lc), unit_lane(c[2], lc)];
+        let le = (e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]).sqrt();
+        let sv = [
+            unit_lane(e1[0], le),
+            unit_lane(e1[1], le),
+            unit_lane(e1[2], le),
+        ];
+        let tv = cross(&nv, &sv);
+        for k in 0..3 {
+            fr_n[k][i] = nv[k];
+            fr_s[k][i] = sv[k];
+            fr_t[k][i] = tv[k];
+        }
+        for (k, (a, b)) in [(&*a0, &*b0), (&*a1, &*b1), (&*a2, &*b2)]
+            .into_iter()
+            .enumerate()
+        {
+            let d = [b[0][i] - a[0][i], b[1][i] - a[1][i], b[2][i] - a[2][i]];
+            sep[k][0][i] = nv[0] * d[0] + nv[1] * d[1] + nv[2] * d[2];
+            sep[k][1][i] = sv[0] * d[0] + sv[1] * d[1] + sv[2] * d[2];
+            sep[k][2][i] = tv[0] * d[0] + tv[1] * d[1] + tv[2] * d[2];
+        }
+    }
+}
+
 /// One batch of CIEs `start..start + sl.len()`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -172,59 +240,58 @@ fn batch(
 ) {
     let n = sl.len();
     let nodes = &m.cie_nodes[start..start + n];
-    let frames = &mut s.frames[..n];
-    let deltas = &mut s.deltas[..3 * n];
-    let resp = &mut s.resp[..3 * n];
-    for i in 0..n {
-        let nd = nodes[i];
-        let p = [
-            x[nd[0] as usize],
-            x[nd[1] as usize],
-            x[nd[2] as usize],
-            x[nd[3] as usize],
-            x[nd[4] as usize],
-            x[nd[5] as usize],
-        ];
-        let mid = |k: usize| {
-            let (a, b) = (p[k], p[k + 3]);
-            [
-                0.5 * (a[0] + b[0]),
-                0.5 * (a[1] + b[1]),
-                0.5 * (a[2] + b[2]),
-            ]
-        };
-        let (m0, m1, m2) = (mid(0), mid(1), mid(2));
-        let e1 = sub(&m1, &m0);
-        let nv = unit(cross(&e1, &sub(&m2, &m0)));
-        let sv = unit(e1);
-        let tv = cross(&nv, &sv);
-        let r = [nv, sv, tv];
-        frames[i] = r;
+    // Gather the six node positions into lanes.
+    for (i, nd) in nodes.iter().enumerate() {
         for k in 0..3 {
-            let d = sub(&p[k + 3], &p[k]);
-            deltas[3 * i + k] = [
-                r[0][0] * d[0] + r[0][1] * d[1] + r[0][2] * d[2],
-                r[1][0] * d[0] + r[1][1] * d[1] + r[1][2] * d[2],
-                r[2][0] * d[0] + r[2][1] * d[1] + r[2][2] * d[2],
-            ];
+            let (a, b) = (x[nd[k] as usize], x[nd[k + 3] as usize]);
+            let p = &mut s.pos[k];
+            p[0][0][i] = a[0];
+            p[0][1][i] = a[1];
+            p[0][2][i] = a[2];
+            p[1][0][i] = b[0];
+            p[1][1][i] = b[1];
+            p[1][2][i] = b[2];
         }
     }
+    frames_and_separations(s);
+    let Scratch {
+        frame,
+        sep,
+        deltas,
+        resp,
+        ..
+    } = s;
+    let deltas = &mut deltas[..3 * n];
+    for (i, d) in deltas.chunks_exact_mut(3).enumerate() {
+        for k in 0..3 {
+            d[k] = [sep[k][0][i], sep[k][1][i], sep[k][2][i]];
+        }
+    }
+    let resp = &mut resp[..3 * n];
     law.update_batch(deltas, &mut st[..3 * n * ns], resp);
     let area = &m.cie_area[start..start + n];
-    for i in 0..n {
-        let w = area[i] / 3.0;
-        let r = frames[i];
-        let s = &mut sl[i];
-        let f = &mut fo[i];
+    for (i, (((s, f), &a), (rp, dl))) in sl
+        .iter_mut()
+        .zip(fo.iter_mut())
+        .zip(area)
+        .zip(resp.chunks_exact(3).zip(deltas.chunks_exact(3)))
+        .enumerate()
+    {
         if s.failed() {
             // Removed at D = 1 (all three points): no force, no further work.
             *f = [[0.0; 3]; 3];
             s.recoverable = [0.0; 3];
             continue;
         }
+        let w = a / 3.0;
+        let r = [
+            [frame[0][0][i], frame[0][1][i], frame[0][2][i]],
+            [frame[1][0][i], frame[1][1][i], frame[1][2][i]],
+            [frame[2][0][i], frame[2][1][i], frame[2][2][i]],
+        ];
         for k in 0..3 {
-            let p = &resp[3 * i + k];
-            let d = deltas[3 * i + k];
+            let p = &rp[k];
+            let d = dl[k];
             let t = p.traction;
             let dw = 0.5
                 * ((t[0] + s.traction[k][0]) * (d[0] - s.delta[k][0])

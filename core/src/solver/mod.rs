@@ -14,6 +14,7 @@ pub mod broad_phase;
 pub mod checkpoint;
 pub mod cohesive;
 pub mod fragment_contact;
+pub mod gather; // speed: fixed-size per-node gather records
 pub mod health; // phys: solver health checks (issue 8 item 4)
 mod ledger;
 pub mod mass_scaling; // phys: optional mass scaling
@@ -185,6 +186,8 @@ pub struct Simulation<'s> {
     pub fragments: crate::fragments::FragmentTracker,
     /// Travel at which the first breakage criterion declared the grain broken [m].
     pub broken_at_travel: Option<f64>,
+    /// speed: per-node gather records of the force sum (static, rebuilt from the model).
+    gather: gather::NodeGather,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
@@ -329,6 +332,7 @@ impl<'s> Simulation<'s> {
                 (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
             });
         let fragments = crate::fragments::FragmentTracker::new(&model); // fragments (issue 4)
+        let gather = gather::NodeGather::new(&model, &ws.cie_gather); // speed
         let mut sim = Simulation {
             scene,
             model,
@@ -352,6 +356,7 @@ impl<'s> Simulation<'s> {
             surface_heights: Vec::new(),
             fragments,
             broken_at_travel: None,
+            gather,
             pool,
         };
         sim.surface_heights = health::surface_heights(&sim.model);
@@ -464,26 +469,42 @@ impl<'s> Simulation<'s> {
         );
         let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
         let cie_gather = &ws.cie_gather;
+        let plan = &self.gather.nodes;
         let frag_force = ws.fragment_contact.as_ref().map(|f| &f.force[..]); // fcontact
         m.f.par_iter_mut()
             .zip(m.a.par_iter_mut())
+            .zip(plan.par_iter())
             .enumerate()
             .with_min_len(NODES_PER_TASK)
-            .for_each(|(v, (f, a))| {
+            .for_each(|(v, ((f, a), p))| {
                 let mut s = [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]];
-                for &e in node_tets.of(v) {
-                    let fe = tf[e as usize];
-                    s[0] += fe[0];
-                    s[1] += fe[1];
-                    s[2] += fe[2];
-                }
-                let range = node_cies.ptr[v] as usize..node_cies.ptr[v + 1] as usize;
-                for &e in &cie_gather[range] {
+                let add = |s: &mut [f64; 3], e: u32| {
                     let fe = cf[(e & !A_SIDE) as usize];
                     let sign = if e & A_SIDE != 0 { -1.0 } else { 1.0 };
                     s[0] += sign * fe[0];
                     s[1] += sign * fe[1];
                     s[2] += sign * fe[2];
+                };
+                if p.n_cie != gather::GENERAL {
+                    // One tet, at most three CIEs (the FDEM body): one fixed record.
+                    let fe = tf[p.tet as usize];
+                    s[0] += fe[0];
+                    s[1] += fe[1];
+                    s[2] += fe[2];
+                    for &e in &p.cie[..p.n_cie as usize] {
+                        add(&mut s, e);
+                    }
+                } else {
+                    for &e in node_tets.of(v) {
+                        let fe = tf[e as usize];
+                        s[0] += fe[0];
+                        s[1] += fe[1];
+                        s[2] += fe[2];
+                    }
+                    let range = node_cies.ptr[v] as usize..node_cies.ptr[v + 1] as usize;
+                    for &e in &cie_gather[range] {
+                        add(&mut s, e);
+                    }
                 }
                 let si = sidx[v];
                 if si != u32::MAX {
