@@ -547,20 +547,20 @@ impl<'s> Simulation<'s> {
         {
             let m = &mut self.model;
             let x_prev = &mut self.ws.x_prev;
-            // 1.-2. Velocities and positions in one pass (x_prev keeps x_n).
-            m.x.par_iter_mut()
-                .zip(m.v.par_iter_mut())
-                .zip(m.a.par_iter())
-                .zip(x_prev.par_iter_mut())
-                .with_min_len(NODES_PER_TASK)
+            // 1.-2. Velocities and positions in one pass (x_prev keeps x_n), over the
+            // flat component arrays: element by element, so the loop is packed SIMD.
+            let chunk = 3 * NODES_PER_TASK;
+            m.x.as_flattened_mut()
+                .par_chunks_mut(chunk)
+                .zip(m.v.as_flattened_mut().par_chunks_mut(chunk))
+                .zip(m.a.as_flattened().par_chunks(chunk))
+                .zip(x_prev.as_flattened_mut().par_chunks_mut(chunk))
                 .for_each(|(((x, v), a), xp)| {
-                    v[0] += dt * a[0];
-                    v[1] += dt * a[1];
-                    v[2] += dt * a[2];
-                    *xp = *x;
-                    x[0] += dt * v[0];
-                    x[1] += dt * v[1];
-                    x[2] += dt * v[2];
+                    for (((x, v), a), xp) in x.iter_mut().zip(v).zip(a).zip(xp) {
+                        *v += dt * a;
+                        *xp = *x;
+                        *x += dt * *v;
+                    }
                 });
             // Prescribed components (exact displacement increments), and their positions
             // redone from x_n: the same operations as if v had been set before x moved.
