@@ -107,9 +107,9 @@ type Lanes = [f64; CHUNK];
 
 const ZERO_LANES: Lanes = [0.0; CHUNK];
 
-/// Scratch of one law batch. The frame loop runs over every lane (lanes past the batch's
-/// `n` CIEs hold stale but finite-or-NaN values that are never read back); the law sees
-/// only the first `3 n` points, all written first.
+/// Scratch of one law batch. The frame loop runs over every lane: lanes past the batch's
+/// `n` CIEs hold values of an earlier batch (or zeros), are computed and never read; the
+/// law sees only the first `3 n` points, all written first.
 struct Scratch {
     /// Node positions [m] by pair k, side (0 = a, 1 = b), component, lane.
     pos: [[[Lanes; 3]; 2]; 3],
@@ -199,7 +199,11 @@ fn frames_and_separations(s: &mut Scratch) {
         let e1 = sub(&m1, &m0);
         let c = cross(&e1, &sub(&m2, &m0));
         let lc = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
-        let nv = [unit_lane(c[0], lc), unit_lane(c[1], lc), unit_lane(c[2], lc)];
+        let nv = [
+            unit_lane(c[0], lc),
+            unit_lane(c[1], lc),
+            unit_lane(c[2], lc),
+        ];
         let le = (e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]).sqrt();
         let sv = [
             unit_lane(e1[0], le),
@@ -310,5 +314,69 @@ fn batch(
                 -w * (t[0] * r[0][2] + t[1] * r[1][2] + t[2] * r[2][2]),
             ];
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lane loop gives the frames and separations of the scalar [`frame`] bit for
+    /// bit (tolerance zero: the same operations in the same order), for a batch of
+    /// arbitrary triangles and openings, including a degenerate (zero-area) one.
+    #[test]
+    fn lanes_equal_the_scalar_frame() {
+        let n = 37;
+        let mut seed: u64 = 7;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut m = Model::default();
+        for c in 0..n {
+            let base = (6 * c) as u32;
+            m.cie_nodes
+                .push([base, base + 1, base + 2, base + 3, base + 4, base + 5]);
+            let tri: Vec<[f64; 3]> = (0..3).map(|_| [rnd(), rnd(), rnd()]).collect();
+            let degenerate = c == 5;
+            for k in 0..6 {
+                if degenerate {
+                    m.x.push([0.25; 3]);
+                } else {
+                    let p = tri[k % 3];
+                    m.x.push([0, 1, 2].map(|d| p[d] + 1e-6 * rnd()));
+                }
+            }
+        }
+        let mut s = Scratch::ZERO;
+        for (i, nd) in m.cie_nodes.iter().enumerate() {
+            for k in 0..3 {
+                for d in 0..3 {
+                    s.pos[k][0][d][i] = m.x[nd[k] as usize][d];
+                    s.pos[k][1][d][i] = m.x[nd[k + 3] as usize][d];
+                }
+            }
+        }
+        frames_and_separations(&mut s);
+        let bits = |v: f64| v.to_bits();
+        for c in 0..n {
+            let r = frame(&m, &m.x, c);
+            let nd = m.cie_nodes[c];
+            for (lanes, rr) in s.frame.iter().zip(&r) {
+                for (lane, v) in lanes.iter().zip(rr) {
+                    assert_eq!(bits(lane[c]), bits(*v), "CIE {c}");
+                }
+            }
+            for (k, sk) in s.sep.iter().enumerate() {
+                let g = sub(&m.x[nd[k + 3] as usize], &m.x[nd[k] as usize]);
+                for (lane, rr) in sk.iter().zip(&r) {
+                    let want = rr[0] * g[0] + rr[1] * g[1] + rr[2] * g[2];
+                    assert_eq!(bits(lane[c]), bits(want), "CIE {c} pair {k}");
+                }
+            }
+        }
+        assert!(s.frame[0][0][5] == 0.0 && s.frame[1][0][5] == 0.0);
     }
 }

@@ -61,3 +61,37 @@ impl NodeGather {
         NodeGather { nodes }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Csr;
+
+    /// The records hold exactly the entries of the general lists, in their order, for
+    /// every node that fits (one tet, at most three CIEs), and send the others to the
+    /// general path.
+    #[test]
+    fn records_match_the_lists() {
+        let mut m = Model {
+            x: vec![[0.0; 3]; 4],
+            ..Default::default()
+        };
+        // Node 0: one tet, two CIEs; node 1: two tets; node 2: one tet, four CIEs;
+        // node 3: one tet, no CIE.
+        m.node_tets = Csr::from_pairs(4, &[(0, 5), (1, 2), (1, 7), (2, 9), (3, 11)]);
+        let cie_pairs: Vec<(u32, u32)> = [(0, 0), (0, 1), (1, 2), (2, 3), (2, 4), (2, 5)]
+            .into_iter()
+            .chain([(2, 6)])
+            .collect();
+        m.node_cies = Csr::from_pairs(4, &cie_pairs);
+        let gather: Vec<u32> = vec![4 | super::super::A_SIDE, 7, 9, 10, 11, 12, 13];
+        let g = NodeGather::new(&m, &gather);
+        assert_eq!(g.nodes.len(), 4);
+        let n0 = g.nodes[0];
+        assert_eq!((n0.tet, n0.n_cie), (5, 2));
+        assert_eq!(n0.cie[..2], [4 | super::super::A_SIDE, 7]);
+        assert_eq!(g.nodes[1].n_cie, GENERAL);
+        assert_eq!(g.nodes[2].n_cie, GENERAL);
+        assert_eq!((g.nodes[3].tet, g.nodes[3].n_cie), (11, 0));
+    }
+}
