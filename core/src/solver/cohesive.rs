@@ -115,9 +115,7 @@ struct Scratch {
     pos: [[[Lanes; 3]; 2]; 3],
     /// Frame rows (n, s, t) by row, component, lane.
     frame: [[Lanes; 3]; 3],
-    /// Separations [m] by pair, frame component, lane.
-    sep: [[Lanes; 3]; 3],
-    /// Separations point by point (3 i + k) for the law.
+    /// Separations [m] in the frame, point by point (3 i + k), for the law.
     deltas: [[f64; 3]; 3 * CHUNK],
     resp: [CohesiveResponse; 3 * CHUNK],
 }
@@ -126,7 +124,6 @@ impl Scratch {
     const ZERO: Scratch = Scratch {
         pos: [[[ZERO_LANES; 3]; 2]; 3],
         frame: [[ZERO_LANES; 3]; 3],
-        sep: [[ZERO_LANES; 3]; 3],
         deltas: [[0.0; 3]; 3 * CHUNK],
         resp: [ZERO_RESPONSE; 3 * CHUNK],
     };
@@ -187,7 +184,7 @@ fn unit_lane(v: f64, len: f64) -> f64 {
 #[inline]
 fn frames_and_separations(s: &mut Scratch) {
     let Scratch {
-        pos, frame, sep, ..
+        pos, frame, deltas, ..
     } = s;
     let [[a0, b0], [a1, b1], [a2, b2]] = pos;
     let [fr_n, fr_s, fr_t] = frame;
@@ -221,9 +218,11 @@ fn frames_and_separations(s: &mut Scratch) {
             .enumerate()
         {
             let d = [b[0][i] - a[0][i], b[1][i] - a[1][i], b[2][i] - a[2][i]];
-            sep[k][0][i] = nv[0] * d[0] + nv[1] * d[1] + nv[2] * d[2];
-            sep[k][1][i] = sv[0] * d[0] + sv[1] * d[1] + sv[2] * d[2];
-            sep[k][2][i] = tv[0] * d[0] + tv[1] * d[1] + tv[2] * d[2];
+            deltas[3 * i + k] = [
+                nv[0] * d[0] + nv[1] * d[1] + nv[2] * d[2],
+                sv[0] * d[0] + sv[1] * d[1] + sv[2] * d[2],
+                tv[0] * d[0] + tv[1] * d[1] + tv[2] * d[2],
+            ];
         }
     }
 }
@@ -260,17 +259,11 @@ fn batch(
     frames_and_separations(s);
     let Scratch {
         frame,
-        sep,
         deltas,
         resp,
         ..
     } = s;
     let deltas = &mut deltas[..3 * n];
-    for (i, d) in deltas.chunks_exact_mut(3).enumerate() {
-        for k in 0..3 {
-            d[k] = [sep[k][0][i], sep[k][1][i], sep[k][2][i]];
-        }
-    }
     let resp = &mut resp[..3 * n];
     law.update_batch(deltas, &mut st[..3 * n * ns], resp);
     let area = &m.cie_area[start..start + n];
@@ -369,11 +362,11 @@ mod tests {
                     assert_eq!(bits(lane[c]), bits(*v), "CIE {c}");
                 }
             }
-            for (k, sk) in s.sep.iter().enumerate() {
+            for k in 0..3 {
                 let g = sub(&m.x[nd[k + 3] as usize], &m.x[nd[k] as usize]);
-                for (lane, rr) in sk.iter().zip(&r) {
+                for (got, rr) in s.deltas[3 * c + k].iter().zip(&r) {
                     let want = rr[0] * g[0] + rr[1] * g[1] + rr[2] * g[2];
-                    assert_eq!(bits(lane[c]), bits(want), "CIE {c} pair {k}");
+                    assert_eq!(bits(*got), bits(want), "CIE {c} pair {k}");
                 }
             }
         }
