@@ -101,16 +101,29 @@ const ZERO_RESPONSE: CohesiveResponse = CohesiveResponse {
     mode_mix: 0.0,
 };
 
-/// Scratch of one law batch: the law sees only the first `3 n` points, all written first.
+/// Lanes of one value over the CIEs of a batch (structure of arrays: the frame loop runs
+/// over all [`CHUNK`] lanes at once, which the compiler turns into packed SIMD).
+type Lanes = [f64; CHUNK];
+
+const ZERO_LANES: Lanes = [0.0; CHUNK];
+
+/// Scratch of one law batch. The frame loop runs over every lane: lanes past the batch's
+/// `n` CIEs hold values of an earlier batch (or zeros), are computed and never read; the
+/// law sees only the first `3 n` points, all written first.
 struct Scratch {
-    frames: [[[f64; 3]; 3]; CHUNK],
+    /// Node positions [m] by pair k, side (0 = a, 1 = b), component, lane.
+    pos: [[[Lanes; 3]; 2]; 3],
+    /// Frame rows (n, s, t) by row, component, lane.
+    frame: [[Lanes; 3]; 3],
+    /// Separations [m] in the frame, point by point (3 i + k), for the law.
     deltas: [[f64; 3]; 3 * CHUNK],
     resp: [CohesiveResponse; 3 * CHUNK],
 }
 
 impl Scratch {
     const ZERO: Scratch = Scratch {
-        frames: [[[0.0; 3]; 3]; CHUNK],
+        pos: [[[ZERO_LANES; 3]; 2]; 3],
+        frame: [[ZERO_LANES; 3]; 3],
         deltas: [[0.0; 3]; 3 * CHUNK],
         resp: [ZERO_RESPONSE; 3 * CHUNK],
     };
@@ -123,9 +136,9 @@ thread_local! {
 }
 
 /// Evaluate every CIE: into `out` the force [N] on the b node of each of its three node
-/// pairs (the a node receives the opposite), history and per-point work updated in place. CIEs go to the law in batches of [`CHUNK`] (one
-/// `update_batch` call of `3 CHUNK` points); the result does not depend on the number
-/// of worker threads.
+/// pairs (the a node receives the opposite), history and per-point work updated in place.
+/// CIEs go to the law in batches of [`CHUNK`] (one `update_batch` call of `3 CHUNK`
+/// points); the result does not depend on the number of worker threads.
 pub fn cie_forces(
     law: &dyn CohesiveLaw,
     m: &Model,
@@ -156,6 +169,64 @@ pub fn cie_forces(
         });
 }
 
+/// `v / |v|` lane by lane given `|v|` (zero where `|v| = 0`), as [`unit`] does.
+#[inline(always)]
+fn unit_lane(v: f64, len: f64) -> f64 {
+    if len > 0.0 {
+        v / len
+    } else {
+        0.0
+    }
+}
+
+/// Frames and separations of every lane (the arithmetic of [`frame`], operation for
+/// operation, so the results are the same bits).
+#[inline]
+fn frames_and_separations(s: &mut Scratch) {
+    let Scratch {
+        pos, frame, deltas, ..
+    } = s;
+    let [[a0, b0], [a1, b1], [a2, b2]] = pos;
+    let [fr_n, fr_s, fr_t] = frame;
+    for i in 0..CHUNK {
+        let mid = |a: &[Lanes; 3], b: &[Lanes; 3], c: usize| 0.5 * (a[c][i] + b[c][i]);
+        let m0 = [mid(a0, b0, 0), mid(a0, b0, 1), mid(a0, b0, 2)];
+        let m1 = [mid(a1, b1, 0), mid(a1, b1, 1), mid(a1, b1, 2)];
+        let m2 = [mid(a2, b2, 0), mid(a2, b2, 1), mid(a2, b2, 2)];
+        let e1 = sub(&m1, &m0);
+        let c = cross(&e1, &sub(&m2, &m0));
+        let lc = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+        let nv = [
+            unit_lane(c[0], lc),
+            unit_lane(c[1], lc),
+            unit_lane(c[2], lc),
+        ];
+        let le = (e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]).sqrt();
+        let sv = [
+            unit_lane(e1[0], le),
+            unit_lane(e1[1], le),
+            unit_lane(e1[2], le),
+        ];
+        let tv = cross(&nv, &sv);
+        for k in 0..3 {
+            fr_n[k][i] = nv[k];
+            fr_s[k][i] = sv[k];
+            fr_t[k][i] = tv[k];
+        }
+        for (k, (a, b)) in [(&*a0, &*b0), (&*a1, &*b1), (&*a2, &*b2)]
+            .into_iter()
+            .enumerate()
+        {
+            let d = [b[0][i] - a[0][i], b[1][i] - a[1][i], b[2][i] - a[2][i]];
+            deltas[3 * i + k] = [
+                nv[0] * d[0] + nv[1] * d[1] + nv[2] * d[2],
+                sv[0] * d[0] + sv[1] * d[1] + sv[2] * d[2],
+                tv[0] * d[0] + tv[1] * d[1] + tv[2] * d[2],
+            ];
+        }
+    }
+}
+
 /// One batch of CIEs `start..start + sl.len()`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -172,59 +243,52 @@ fn batch(
 ) {
     let n = sl.len();
     let nodes = &m.cie_nodes[start..start + n];
-    let frames = &mut s.frames[..n];
-    let deltas = &mut s.deltas[..3 * n];
-    let resp = &mut s.resp[..3 * n];
-    for i in 0..n {
-        let nd = nodes[i];
-        let p = [
-            x[nd[0] as usize],
-            x[nd[1] as usize],
-            x[nd[2] as usize],
-            x[nd[3] as usize],
-            x[nd[4] as usize],
-            x[nd[5] as usize],
-        ];
-        let mid = |k: usize| {
-            let (a, b) = (p[k], p[k + 3]);
-            [
-                0.5 * (a[0] + b[0]),
-                0.5 * (a[1] + b[1]),
-                0.5 * (a[2] + b[2]),
-            ]
-        };
-        let (m0, m1, m2) = (mid(0), mid(1), mid(2));
-        let e1 = sub(&m1, &m0);
-        let nv = unit(cross(&e1, &sub(&m2, &m0)));
-        let sv = unit(e1);
-        let tv = cross(&nv, &sv);
-        let r = [nv, sv, tv];
-        frames[i] = r;
+    // Gather the six node positions into lanes.
+    for (i, nd) in nodes.iter().enumerate() {
         for k in 0..3 {
-            let d = sub(&p[k + 3], &p[k]);
-            deltas[3 * i + k] = [
-                r[0][0] * d[0] + r[0][1] * d[1] + r[0][2] * d[2],
-                r[1][0] * d[0] + r[1][1] * d[1] + r[1][2] * d[2],
-                r[2][0] * d[0] + r[2][1] * d[1] + r[2][2] * d[2],
-            ];
+            let (a, b) = (x[nd[k] as usize], x[nd[k + 3] as usize]);
+            let p = &mut s.pos[k];
+            p[0][0][i] = a[0];
+            p[0][1][i] = a[1];
+            p[0][2][i] = a[2];
+            p[1][0][i] = b[0];
+            p[1][1][i] = b[1];
+            p[1][2][i] = b[2];
         }
     }
+    frames_and_separations(s);
+    let Scratch {
+        frame,
+        deltas,
+        resp,
+        ..
+    } = s;
+    let deltas = &mut deltas[..3 * n];
+    let resp = &mut resp[..3 * n];
     law.update_batch(deltas, &mut st[..3 * n * ns], resp);
     let area = &m.cie_area[start..start + n];
-    for i in 0..n {
-        let w = area[i] / 3.0;
-        let r = frames[i];
-        let s = &mut sl[i];
-        let f = &mut fo[i];
+    for (i, (((s, f), &a), (rp, dl))) in sl
+        .iter_mut()
+        .zip(fo.iter_mut())
+        .zip(area)
+        .zip(resp.chunks_exact(3).zip(deltas.chunks_exact(3)))
+        .enumerate()
+    {
         if s.failed() {
             // Removed at D = 1 (all three points): no force, no further work.
             *f = [[0.0; 3]; 3];
             s.recoverable = [0.0; 3];
             continue;
         }
+        let w = a / 3.0;
+        let r = [
+            [frame[0][0][i], frame[0][1][i], frame[0][2][i]],
+            [frame[1][0][i], frame[1][1][i], frame[1][2][i]],
+            [frame[2][0][i], frame[2][1][i], frame[2][2][i]],
+        ];
         for k in 0..3 {
-            let p = &resp[3 * i + k];
-            let d = deltas[3 * i + k];
+            let p = &rp[k];
+            let d = dl[k];
             let t = p.traction;
             let dw = 0.5
                 * ((t[0] + s.traction[k][0]) * (d[0] - s.delta[k][0])
@@ -243,5 +307,69 @@ fn batch(
                 -w * (t[0] * r[0][2] + t[1] * r[1][2] + t[2] * r[2][2]),
             ];
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lane loop gives the frames and separations of the scalar [`frame`] bit for
+    /// bit (tolerance zero: the same operations in the same order), for a batch of
+    /// arbitrary triangles and openings, including a degenerate (zero-area) one.
+    #[test]
+    fn lanes_equal_the_scalar_frame() {
+        let n = 37;
+        let mut seed: u64 = 7;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut m = Model::default();
+        for c in 0..n {
+            let base = (6 * c) as u32;
+            m.cie_nodes
+                .push([base, base + 1, base + 2, base + 3, base + 4, base + 5]);
+            let tri: Vec<[f64; 3]> = (0..3).map(|_| [rnd(), rnd(), rnd()]).collect();
+            let degenerate = c == 5;
+            for k in 0..6 {
+                if degenerate {
+                    m.x.push([0.25; 3]);
+                } else {
+                    let p = tri[k % 3];
+                    m.x.push([0, 1, 2].map(|d| p[d] + 1e-6 * rnd()));
+                }
+            }
+        }
+        let mut s = Scratch::ZERO;
+        for (i, nd) in m.cie_nodes.iter().enumerate() {
+            for k in 0..3 {
+                for d in 0..3 {
+                    s.pos[k][0][d][i] = m.x[nd[k] as usize][d];
+                    s.pos[k][1][d][i] = m.x[nd[k + 3] as usize][d];
+                }
+            }
+        }
+        frames_and_separations(&mut s);
+        let bits = |v: f64| v.to_bits();
+        for c in 0..n {
+            let r = frame(&m, &m.x, c);
+            let nd = m.cie_nodes[c];
+            for (lanes, rr) in s.frame.iter().zip(&r) {
+                for (lane, v) in lanes.iter().zip(rr) {
+                    assert_eq!(bits(lane[c]), bits(*v), "CIE {c}");
+                }
+            }
+            for k in 0..3 {
+                let g = sub(&m.x[nd[k + 3] as usize], &m.x[nd[k] as usize]);
+                for (got, rr) in s.deltas[3 * c + k].iter().zip(&r) {
+                    let want = rr[0] * g[0] + rr[1] * g[1] + rr[2] * g[2];
+                    assert_eq!(bits(*got), bits(want), "CIE {c} pair {k}");
+                }
+            }
+        }
+        assert!(s.frame[0][0][5] == 0.0 && s.frame[1][0][5] == 0.0);
     }
 }

@@ -14,6 +14,7 @@ pub mod broad_phase;
 pub mod checkpoint;
 pub mod cohesive;
 pub mod fragment_contact;
+pub mod gather; // speed: fixed-size per-node gather records
 pub mod health; // phys: solver health checks (issue 8 item 4)
 mod ledger;
 pub mod mass_scaling; // phys: optional mass scaling
@@ -185,6 +186,8 @@ pub struct Simulation<'s> {
     pub fragments: crate::fragments::FragmentTracker,
     /// Travel at which the first breakage criterion declared the grain broken [m].
     pub broken_at_travel: Option<f64>,
+    /// speed: per-node gather records of the force sum (static, rebuilt from the model).
+    gather: gather::NodeGather,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
@@ -335,6 +338,7 @@ impl<'s> Simulation<'s> {
                 (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
             });
         let fragments = crate::fragments::FragmentTracker::new(&model); // fragments (issue 4)
+        let gather = gather::NodeGather::new(&model, &ws.cie_gather); // speed
         let mut sim = Simulation {
             scene,
             model,
@@ -358,6 +362,7 @@ impl<'s> Simulation<'s> {
             surface_heights: Vec::new(),
             fragments,
             broken_at_travel: None,
+            gather,
             pool,
         };
         sim.surface_heights = health::surface_heights(&sim.model);
@@ -470,26 +475,42 @@ impl<'s> Simulation<'s> {
         );
         let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
         let cie_gather = &ws.cie_gather;
+        let plan = &self.gather.nodes;
         let frag_force = ws.fragment_contact.as_ref().map(|f| &f.force[..]); // fcontact
         m.f.par_iter_mut()
             .zip(m.a.par_iter_mut())
+            .zip(plan.par_iter())
             .enumerate()
             .with_min_len(NODES_PER_TASK)
-            .for_each(|(v, (f, a))| {
+            .for_each(|(v, ((f, a), p))| {
                 let mut s = [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]];
-                for &e in node_tets.of(v) {
-                    let fe = tf[e as usize];
-                    s[0] += fe[0];
-                    s[1] += fe[1];
-                    s[2] += fe[2];
-                }
-                let range = node_cies.ptr[v] as usize..node_cies.ptr[v + 1] as usize;
-                for &e in &cie_gather[range] {
+                let add = |s: &mut [f64; 3], e: u32| {
                     let fe = cf[(e & !A_SIDE) as usize];
                     let sign = if e & A_SIDE != 0 { -1.0 } else { 1.0 };
                     s[0] += sign * fe[0];
                     s[1] += sign * fe[1];
                     s[2] += sign * fe[2];
+                };
+                if p.n_cie != gather::GENERAL {
+                    // One tet, at most three CIEs (the FDEM body): one fixed record.
+                    let fe = tf[p.tet as usize];
+                    s[0] += fe[0];
+                    s[1] += fe[1];
+                    s[2] += fe[2];
+                    for &e in &p.cie[..p.n_cie as usize] {
+                        add(&mut s, e);
+                    }
+                } else {
+                    for &e in node_tets.of(v) {
+                        let fe = tf[e as usize];
+                        s[0] += fe[0];
+                        s[1] += fe[1];
+                        s[2] += fe[2];
+                    }
+                    let range = node_cies.ptr[v] as usize..node_cies.ptr[v + 1] as usize;
+                    for &e in &cie_gather[range] {
+                        add(&mut s, e);
+                    }
                 }
                 let si = sidx[v];
                 if si != u32::MAX {
@@ -532,20 +553,20 @@ impl<'s> Simulation<'s> {
         {
             let m = &mut self.model;
             let x_prev = &mut self.ws.x_prev;
-            // 1.-2. Velocities and positions in one pass (x_prev keeps x_n).
-            m.x.par_iter_mut()
-                .zip(m.v.par_iter_mut())
-                .zip(m.a.par_iter())
-                .zip(x_prev.par_iter_mut())
-                .with_min_len(NODES_PER_TASK)
+            // 1.-2. Velocities and positions in one pass (x_prev keeps x_n), over the
+            // flat component arrays: element by element, so the loop is packed SIMD.
+            let chunk = 3 * NODES_PER_TASK;
+            m.x.as_flattened_mut()
+                .par_chunks_mut(chunk)
+                .zip(m.v.as_flattened_mut().par_chunks_mut(chunk))
+                .zip(m.a.as_flattened().par_chunks(chunk))
+                .zip(x_prev.as_flattened_mut().par_chunks_mut(chunk))
                 .for_each(|(((x, v), a), xp)| {
-                    v[0] += dt * a[0];
-                    v[1] += dt * a[1];
-                    v[2] += dt * a[2];
-                    *xp = *x;
-                    x[0] += dt * v[0];
-                    x[1] += dt * v[1];
-                    x[2] += dt * v[2];
+                    for (((x, v), a), xp) in x.iter_mut().zip(v).zip(a).zip(xp) {
+                        *v += dt * a;
+                        *xp = *x;
+                        *x += dt * *v;
+                    }
                 });
             // Prescribed components (exact displacement increments), and their positions
             // redone from x_n: the same operations as if v had been set before x moved.
