@@ -49,6 +49,13 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
         for c in &study.cases {
             println!("  {}  {}", c.id, c.label);
         }
+        if let Some(c) = &study.compare {
+            println!(
+                "compare       elastic-only twins: {}, Hertz estimate: {}",
+                if c.elastic_only { "yes" } else { "no" },
+                if c.hertz { "yes" } else { "no" }
+            );
+        }
         println!("ok");
         return Ok(ExitCode::SUCCESS);
     }
@@ -155,7 +162,7 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
         if !quiet {
             println!(
                 "report of {} finished case(s): {}",
-                rep.cases.len(),
+                rep.cases.len() + rep.elastic_cases.len(),
                 study.dir.join("report.md").display()
             );
         }
@@ -178,7 +185,7 @@ pub fn report(dir: &Path, quiet: bool) -> Result<ExitCode> {
             .count();
         println!(
             "{} finished case(s) ({failed} failed){}: {}",
-            rep.cases.len(),
+            rep.cases.len() + rep.elastic_cases.len(),
             rep.planned_cases
                 .map(|n| format!(" of {n} planned"))
                 .unwrap_or_default(),

@@ -9,6 +9,8 @@
 //! * [`pattern`]: fracture-pattern classes from fragment volumes (section 7);
 //! * [`fractal`]: fragment size distribution N(>d) and fractal dimension D_f (section 7);
 //! * [`criteria`]: comparison of breakage criteria across loading directions (section 10.3);
+//! * [`hertz`]: closed-form Hertz estimate of a grain between two rigid tools;
+//! * [`surrogate`]: breakage forces predicted by cheaper models from a calibrated criterion;
 //! * [`chart`]: SVG + PNG charts for study reports.
 //!
 //! Bad input (empty sets, too few values, non-finite or non-positive values where a
@@ -17,8 +19,10 @@
 pub mod chart;
 pub mod criteria;
 pub mod fractal;
+pub mod hertz;
 pub mod pattern;
 pub mod stats;
+pub mod surrogate;
 
 use crate::error::Error;
 

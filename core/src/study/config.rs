@@ -22,14 +22,20 @@
 //! directions = 30
 //! principal_axes = true
 //! cap_radius = 0.2e-3
+//!
+//! [compare]                          # optional, rotational studies: cheaper models
+//! elastic_only = true                # an elastic-only twin (no CIEs) of every case
+//! hertz = true                       # the closed-form Hertz estimate in the report
 //! ```
 //!
 //! The cases are the product of the `[[vary]]` axes (the first axis varies slowest),
 //! each then expanded along the rotational directions. Each parameter is a dotted path into
 //! the scene's TOML ([`super::path`]), set in the value tree *before* the scene is
 //! deserialized, so every check of a plain scene applies to every case; an error names the
-//! study file, the case and the varied paths.
+//! study file, the case and the varied paths. With `[compare] elastic_only = true` the
+//! elastic-only twin of every rotational case follows all FDEM cases ([`super::compare`]).
 
+use super::compare::{elastic_only_scene, CaseModel, CompareSpec};
 use super::path;
 use super::rotational::{rotate_mesh, rotational_cases, RotationalCase, RotationalSpec};
 use crate::error::{Error, Result};
@@ -82,6 +88,8 @@ struct StudyFile {
     vary: Vec<VarySpec>,
     #[serde(default)]
     rotational: Option<RotationalSpec>,
+    #[serde(default)]
+    compare: Option<CompareSpec>,
 }
 
 /// One value choice of one axis: a label and the parameters it sets.
@@ -109,6 +117,10 @@ pub struct Case {
     pub rotational: Option<RotationalCase>,
     /// The unrotated grain mesh of a rotational case (shared by its directions).
     pub grain: Option<Arc<TetMesh>>,
+    /// The model the case runs: FDEM, or the elastic-only twin of an FDEM case.
+    pub model: CaseModel,
+    /// For an elastic-only twin, the id of its FDEM case.
+    pub twin_of: Option<String>,
 }
 
 /// What `case.json` in a case directory holds: the case as planned, for the report.
@@ -128,6 +140,15 @@ pub struct CaseInfo {
     pub params: Vec<(String, String)>,
     /// Rotational set-up, if any.
     pub rotational: Option<RotationalCase>,
+    /// The model the case runs (absent in case files written before `[compare]`: FDEM).
+    #[serde(default)]
+    pub model: CaseModel,
+    /// For an elastic-only twin, the id of its FDEM case.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub twin_of: Option<String>,
+    /// The study's `[compare]` table, if any (so the report knows what to compare).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compare: Option<CompareSpec>,
 }
 
 /// A study: its cases and where results go.
@@ -146,6 +167,8 @@ pub struct Study {
     pub fingerprint: String,
     /// The cases, in index order.
     pub cases: Vec<Case>,
+    /// The `[compare]` table, if any.
+    pub compare: Option<CompareSpec>,
 }
 
 fn config_err(file: &Path, line: Option<usize>, message: String) -> Error {
@@ -318,6 +341,8 @@ impl Study {
                         scene_text,
                         rotational: None,
                         grain: None,
+                        model: CaseModel::Fdem,
+                        twin_of: None,
                     });
                 }
                 Some(rot) => {
@@ -367,6 +392,8 @@ impl Study {
                             scene_text,
                             rotational: Some(rc),
                             grain: Some(mesh.clone()),
+                            model: CaseModel::Fdem,
+                            twin_of: None,
                         });
                     }
                 }
@@ -375,6 +402,24 @@ impl Study {
         if cases.is_empty() {
             return Err(config_err(file, None, "the study has no case".into()));
         }
+        if let Some(cmp) = &spec.compare {
+            let line = line_of_header(text, "[compare]", 0);
+            let e = |m: String| config_err(file, line, m);
+            cmp.validate().map_err(e)?;
+            if spec.rotational.is_none() {
+                return Err(e(
+                    "compare: the cheaper models predict the cases of a rotational study; add a [rotational] table (or drop [compare])".into(),
+                ));
+            }
+            if cmp.elastic_only {
+                let n = cases.len();
+                for k in 0..n {
+                    let twin = elastic_twin(&cases[k], cases.len(), cmp)
+                        .map_err(|m| e(format!("case [{}]: {m}", cases[k].label)))?;
+                    cases.push(twin);
+                }
+            }
+        }
         let study = Study {
             file: file.to_path_buf(),
             name,
@@ -382,6 +427,7 @@ impl Study {
             dir,
             fingerprint,
             cases,
+            compare: spec.compare.clone(),
         };
         study.check_cases(registry)?;
         Ok(study)
@@ -421,6 +467,9 @@ impl Case {
             label: self.label.clone(),
             params: self.params.clone(),
             rotational: self.rotational.clone(),
+            model: self.model,
+            twin_of: self.twin_of.clone(),
+            compare: study.compare.clone(),
         };
         let json = serde_json::to_string_pretty(&info)
             .map_err(|e| Error::Other(format!("cannot serialize case {}: {e}", self.id)))?;
@@ -429,6 +478,28 @@ impl Case {
         crate::io::atomic_write(&p, self.scene_text.as_bytes())?;
         Ok(p)
     }
+}
+
+/// The elastic-only twin of the FDEM case `c`, as case `index` (see [`super::compare`]).
+fn elastic_twin(c: &Case, index: usize, cmp: &CompareSpec) -> std::result::Result<Case, String> {
+    let mut t: Table = toml::from_str(&c.scene_text)
+        .map_err(|e| format!("cannot read back the case scene: {e}"))?;
+    let travel = cmp.travel_for(&t)?;
+    elastic_only_scene(&mut t, travel);
+    let scene_text =
+        toml::to_string(&t).map_err(|e| format!("cannot write the elastic-only scene: {e}"))?;
+    let label = format!("{}, elastic-only", c.label);
+    Ok(Case {
+        index,
+        id: case_id(index, &label),
+        label,
+        params: c.params.clone(),
+        scene_text,
+        rotational: c.rotational.clone(),
+        grain: c.grain.clone(),
+        model: CaseModel::ElasticOnly,
+        twin_of: Some(c.id.clone()),
+    })
 }
 
 fn case_id(index: usize, label: &str) -> String {

@@ -4,6 +4,8 @@
 //!   `[rotational]` generator) expanded into [`Case`]s, each a complete scene;
 //! * [`path`]: dotted paths into the scene's TOML value tree;
 //! * [`rotational`]: rotational point loading (directions, rotation onto z, caps);
+//! * [`compare`]: the `[compare]` table and the elastic-only twins of rotational cases;
+//! * [`cheaper`]: the report's "Cheaper models" section (criteria predicted by cheaper models);
 //! * [`runner`]: the study directory, `done` markers, shards, parallel execution;
 //! * [`report`]: per-case values and statistics over the cases, CSV/JSON/Markdown, charts.
 //!
@@ -11,12 +13,15 @@
 //! [`runner::run_study`] (the `fdem` binary passes what `fdem run` does).
 
 pub mod charts;
+pub mod cheaper;
+pub mod compare;
 pub mod config;
 pub mod path;
 pub mod report;
 pub mod rotational;
 pub mod runner;
 
+pub use compare::{CaseModel, CompareSpec};
 pub use config::{Case, CaseInfo, Study};
 pub use report::{write_report, Report};
 pub use rotational::{rotation_onto_z, RotationalCase, RotationalSpec};

@@ -18,6 +18,8 @@
 //! fractal dimension and the pattern class come from `summary.json["fragments"]` when the
 //! run wrote them (`n/a` otherwise).
 
+use super::cheaper::{cheaper_models, CheaperModels};
+use super::compare::{CaseModel, CompareSpec};
 use super::config::CaseInfo;
 use super::runner::{read_done, CaseStatus};
 use crate::analysis::chart::{Chart, Style};
@@ -110,6 +112,10 @@ pub struct CaseRow {
     pub label: String,
     /// `ok` or `failed`.
     pub status: CaseStatus,
+    /// The model the case ran (FDEM or an elastic-only twin).
+    pub model: CaseModel,
+    /// For an elastic-only twin, the id of its FDEM case.
+    pub twin_of: Option<String>,
     /// Error of a failed case.
     pub message: Option<String>,
     /// Varied parameters (path, TOML value text).
@@ -148,6 +154,15 @@ pub struct CaseRow {
     pub max_stored_elastic: Option<f64>,
     /// Failed CIEs.
     pub failed_cies: Option<f64>,
+    /// CIEs in the model (summary `model.cies`).
+    pub cies: Option<f64>,
+    /// Young's modulus of the grain's solid law [Pa] (scene `material.solid`).
+    pub youngs_modulus: Option<f64>,
+    /// Poisson's ratio of the grain's solid law [-].
+    pub poisson_ratio: Option<f64>,
+    /// The study's `[compare]` table, from `case.json`.
+    #[serde(skip)]
+    pub compare: Option<CompareSpec>,
     /// Shares of tension, shear and mixed failures among failed CIEs [-].
     pub failure_shares: Option<[f64; 3]>,
     /// Fragment results.
@@ -238,10 +253,14 @@ pub struct Report {
     pub title: String,
     /// Cases the study has (from `study.json`), if known.
     pub planned_cases: Option<usize>,
-    /// Finished cases, by index.
+    /// Finished FDEM cases, by index.
     pub cases: Vec<CaseRow>,
-    /// Statistics.
+    /// Finished elastic-only twins (`[compare] elastic_only`), by index; not in `stats`.
+    pub elastic_cases: Vec<CaseRow>,
+    /// Statistics over the FDEM cases.
     pub stats: StudyStats,
+    /// The criteria predicted by cheaper models (`[compare]`), if the study asks for it.
+    pub cheaper_models: Option<Fitted<CheaperModels>>,
 }
 
 fn f(v: &Json, key: &str) -> Option<f64> {
@@ -297,6 +316,8 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
         id: info.id.clone(),
         label: info.label.clone(),
         status: done.status,
+        model: info.model,
+        twin_of: info.twin_of.clone(),
         message: done.message.clone(),
         params: info.params.clone(),
         stop_reason: None,
@@ -316,6 +337,10 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
         at_end: None,
         max_stored_elastic: None,
         failed_cies: None,
+        cies: None,
+        youngs_modulus: None,
+        poisson_ratio: None,
+        compare: info.compare.clone(),
         failure_shares: None,
         fragments: FragmentValues::default(),
         curve: Vec::new(),
@@ -338,6 +363,7 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
         row.travel_at_f_max = f(s, "travel_at_f_max");
         row.max_stored_elastic = f(s, "max_stored_elastic");
         row.volume = s.get("model").and_then(|m| f(m, "volume"));
+        row.cies = s.get("model").and_then(|m| f(m, "cies"));
         if let Some(fl) = s.get("failures") {
             row.failed_cies = f(fl, "failed");
             if let (Some(t), Some(sh), Some(m)) = (f(fl, "tension"), f(fl, "shear"), f(fl, "mixed"))
@@ -362,6 +388,15 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
     let scene: Option<toml::Table> = std::fs::read_to_string(dir.join("scene.toml"))
         .ok()
         .and_then(|t| toml::from_str(&t).ok());
+    let solid = scene
+        .as_ref()
+        .and_then(|s| s.get("material"))
+        .and_then(|m| m.get("solid"));
+    let num = |v: Option<&toml::Value>| {
+        v.and_then(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)))
+    };
+    row.youngs_modulus = num(solid.and_then(|s| s.get("youngs_modulus")));
+    row.poisson_ratio = num(solid.and_then(|s| s.get("poisson_ratio")));
     if let Some(tools) = scene
         .as_ref()
         .and_then(|s| s.get("tools"))
@@ -551,11 +586,12 @@ pub fn study_stats(rows: &[CaseRow]) -> StudyStats {
 }
 
 /// Columns of `cases.csv` before the varied parameters.
-pub const CSV_COLUMNS: [&str; 38] = [
+pub const CSV_COLUMNS: [&str; 40] = [
     "index",
     "id",
     "label",
     "status",
+    "model",
     "stop_reason",
     "steps",
     "wall_seconds [s]",
@@ -583,6 +619,7 @@ pub const CSV_COLUMNS: [&str; 38] = [
     "E_F_max [J]",
     "max_stored_elastic [J]",
     "failed_cies",
+    "cies",
     "share_tension",
     "share_shear",
     "share_mixed",
@@ -623,6 +660,7 @@ fn csv_row(r: &CaseRow, params: &[String]) -> Vec<String> {
         r.id.clone(),
         r.label.clone(),
         status.to_string(),
+        r.model.as_str().to_string(),
         r.stop_reason.clone().unwrap_or_else(|| "n/a".into()),
         num(r.steps),
         num(r.wall_seconds),
@@ -641,6 +679,7 @@ fn csv_row(r: &CaseRow, params: &[String]) -> Vec<String> {
     v.extend(e6(r.maxima).iter().map(|x| num(*x)));
     v.push(num(r.max_stored_elastic));
     v.push(num(r.failed_cies));
+    v.push(num(r.cies));
     for k in 0..3 {
         v.push(num(r.failure_shares.map(|s| s[k])));
     }
@@ -694,7 +733,11 @@ pub fn cases_csv(rows: &[CaseRow]) -> String {
 
 /// Build the report of the study directory `dir` (see the module doc) and write it there.
 pub fn write_report(dir: &Path) -> Result<Report> {
-    let rows = collect(dir)?;
+    let (rows, elastic): (Vec<CaseRow>, Vec<CaseRow>) = collect(dir)?
+        .into_iter()
+        .partition(|r| r.model == CaseModel::Fdem);
+    let compare = rows.iter().chain(&elastic).find_map(|r| r.compare.clone());
+    let cheaper = compare.map(|c| Fitted::of(cheaper_models(&rows, &elastic, &c)));
     let marker: Option<super::runner::StudyMarker> =
         std::fs::read_to_string(dir.join("study.json"))
             .ok()
@@ -709,8 +752,22 @@ pub fn write_report(dir: &Path) -> Result<Report> {
         planned_cases: marker.as_ref().map(|m| m.cases.len()),
         stats: study_stats(&rows),
         cases: rows,
+        elastic_cases: elastic,
+        cheaper_models: cheaper,
     };
-    crate::io::atomic_write(&dir.join("cases.csv"), cases_csv(&report.cases).as_bytes())?;
+    let all: Vec<CaseRow> = report
+        .cases
+        .iter()
+        .chain(&report.elastic_cases)
+        .cloned()
+        .collect();
+    crate::io::atomic_write(&dir.join("cases.csv"), cases_csv(&all).as_bytes())?;
+    if let Some(Fitted::Fit(c)) = &report.cheaper_models {
+        crate::io::atomic_write(
+            &dir.join("cheaper_models.csv"),
+            super::cheaper::predictions_csv(c).as_bytes(),
+        )?;
+    }
     let json = serde_json::to_string_pretty(&report)
         .map_err(|e| Error::Other(format!("cannot serialize the report: {e}")))?;
     crate::io::atomic_write(&dir.join("report.json"), json.as_bytes())?;
@@ -937,6 +994,13 @@ fn write_charts(dir: &Path, rep: &Report) -> Vec<ChartResult> {
             Ok(scatter(title, xl, yl, &xs, &ys, fit.as_ref())),
         );
     }
+    if let Some(Fitted::Fit(c)) = &rep.cheaper_models {
+        put(
+            "cheaper_models",
+            "Breakage force predicted on the held-out half by each model against the FDEM F_max (log-log), with the 1:1 line.",
+            super::cheaper::chart(c),
+        );
+    }
     out
 }
 
@@ -955,12 +1019,21 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
     }
     let ok = rep.cases.iter().filter(|r| r.ok()).count();
     let failed = rep.cases.len() - ok;
+    let finished = rep.cases.len() + rep.elastic_cases.len();
+    let twins = if rep.elastic_cases.is_empty() {
+        String::new()
+    } else {
+        format!(
+            ", plus {} elastic-only twin(s) (section \"Cheaper models\")",
+            rep.elastic_cases.len()
+        )
+    };
     let _ = writeln!(
         s,
-        "{} finished cases ({ok} ok, {failed} failed){}. Definitions: see the `fdem-core` `study::report` docs and docs/study.md (\"at breakage\" = the history row of F_max; σ_f = F_max/d²; R* from 1/R* = 2/d + 1/R_tool).\n",
+        "{} finished cases ({ok} ok, {failed} failed){twins}{}. Definitions: see the `fdem-core` `study::report` docs and docs/study.md (\"at breakage\" = the history row of F_max; σ_f = F_max/d²; R* from 1/R* = 2/d + 1/R_tool).\n",
         rep.cases.len(),
         match rep.planned_cases {
-            Some(n) if n > rep.cases.len() => format!(" of {n} planned: {} still to run", n - rep.cases.len()),
+            Some(n) if n > finished => format!(" of {n} planned: {} still to run", n - finished),
             Some(n) => format!(" of {n} planned"),
             None => String::new(),
         }
@@ -1111,6 +1184,9 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
         Fitted::NotAvailable { not_available } => {
             let _ = writeln!(s, "n/a: {not_available}");
         }
+    }
+    if let Some(c) = &rep.cheaper_models {
+        s.push_str(&super::cheaper::markdown(c));
     }
     let _ = writeln!(s, "\n## Fracture patterns\n");
     let _ = writeln!(s, "| pattern | cases |\n| --- | --- |");
