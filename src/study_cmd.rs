@@ -49,6 +49,9 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
         for c in &study.cases {
             println!("  {}  {}", c.id, c.label);
         }
+        for d in &study.duplicates {
+            println!("  (direction {d})");
+        }
         if let Some(c) = &study.compare {
             println!(
                 "compare       elastic-only twins: {}, Hertz estimate: {}",

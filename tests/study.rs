@@ -5,7 +5,9 @@ mod common;
 
 use fdem_core::error::Error;
 use fdem_core::geometry::report::hemisphere_spiral;
-use fdem_core::study::rotational::{apply, cap_centre, rotational_cases, RotationalSpec};
+use fdem_core::study::rotational::{
+    apply, cap_centre, rotational_cases, rotational_plan, RotationalSpec,
+};
 use fdem_core::study::runner::{read_done, CaseStatus};
 use fdem_core::study::{rotation_onto_z, run_study, shard_indices, Outcome, RunOptions, Study};
 use std::path::Path;
@@ -368,8 +370,62 @@ fn rotational_cases_put_each_diameter_on_z_with_touching_caps() {
         directions: 8,
         ..Default::default()
     };
-    let cases = rotational_cases(&mesh, &spec).expect("cases");
-    assert_eq!(cases.len(), 8 + 3);
+    let (cases, dups) = rotational_plan(&mesh, &spec).expect("cases");
+    // Every direction is either a case or left out as a duplicate of a kept one.
+    assert_eq!(cases.len() + dups.len(), 8 + 3);
+    let all = rotational_cases(
+        &mesh,
+        &RotationalSpec {
+            dedupe_contacts: false,
+            ..spec.clone()
+        },
+    )
+    .expect("all cases");
+    assert_eq!(all.len(), 8 + 3);
+    // The contact vertices of a case in the unrotated grain: R^T p + centre (R is
+    // orthogonal), sorted so the pair has no order. Tolerance 1e-12 m: far above the
+    // round-off of rotating coordinates ~1e-3 m (~1e-19 m), far below the vertex spacing
+    // (~1e-4 m).
+    let pair = |c: &fdem_core::study::RotationalCase| {
+        let r = &c.rotation;
+        let back = |p: &[f64; 3]| {
+            [0, 1, 2].map(|j| r[0][j] * p[0] + r[1][j] * p[1] + r[2][j] * p[2] + c.centre[j])
+        };
+        let mut v = [back(&c.contacts[0]), back(&c.contacts[1])];
+        v.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+        v
+    };
+    let same = |a: &[[f64; 3]; 2], b: &[[f64; 3]; 2]| {
+        (0..2).all(|i| (0..3).all(|k| (a[i][k] - b[i][k]).abs() < 1e-12))
+    };
+    for d in &dups {
+        let kept = cases
+            .iter()
+            .find(|c| c.label == d.same_as)
+            .unwrap_or_else(|| panic!("{} kept", d.same_as));
+        let dropped = all.iter().find(|c| c.label == d.label).expect("dropped");
+        assert!(
+            same(&pair(kept), &pair(dropped)),
+            "{} vs {}",
+            d.label,
+            d.same_as
+        );
+    }
+    // The number of distinct vertex pairs among all directions is the number kept.
+    let mut distinct: Vec<[[f64; 3]; 2]> = Vec::new();
+    for c in &all {
+        let p = pair(c);
+        if !distinct.iter().any(|q| same(q, &p)) {
+            distinct.push(p);
+        }
+    }
+    assert_eq!(distinct.len(), cases.len());
+    // The kept cases load distinct vertex pairs.
+    for (i, a) in cases.iter().enumerate() {
+        for b in &cases[i + 1..] {
+            assert!(!same(&pair(a), &pair(b)), "{} and {}", a.label, b.label);
+        }
+    }
     let surf = fdem_core::study::rotational::boundary_surface(&mesh).expect("surface");
     for c in &cases {
         let [top, bottom] = c.contacts;

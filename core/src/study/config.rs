@@ -37,7 +37,7 @@
 
 use super::compare::{elastic_only_scene, CaseModel, CompareSpec};
 use super::path;
-use super::rotational::{rotate_mesh, rotational_cases, RotationalCase, RotationalSpec};
+use super::rotational::{rotate_mesh, rotational_plan, RotationalCase, RotationalSpec};
 use crate::error::{Error, Result};
 use crate::laws::Registry;
 use crate::mesh::TetMesh;
@@ -169,6 +169,9 @@ pub struct Study {
     pub cases: Vec<Case>,
     /// The `[compare]` table, if any.
     pub compare: Option<CompareSpec>,
+    /// Rotational directions left out because they load the same contact vertices as a
+    /// kept one (`rotational.dedupe_contacts`), one message each.
+    pub duplicates: Vec<String>,
 }
 
 fn config_err(file: &Path, line: Option<usize>, message: String) -> Error {
@@ -312,6 +315,7 @@ impl Study {
             .unwrap_or_else(|| PathBuf::from("runs").join(&name));
         let fingerprint = fnv1a_hex(&[text.as_bytes(), base_text.as_bytes()]);
         let mut cases = Vec::new();
+        let mut duplicates = Vec::new();
         for combo in product(&axes) {
             let mut table = base.clone();
             let mut params = Vec::new();
@@ -373,7 +377,19 @@ impl Study {
                         )));
                     }
                     let mesh = Arc::new(mesh);
-                    let dirs = rotational_cases(&mesh, rot).map_err(|e| ctx(e.to_string()))?;
+                    let (dirs, dups) =
+                        rotational_plan(&mesh, rot).map_err(|e| ctx(e.to_string()))?;
+                    for d in dups {
+                        let what = if label.is_empty() {
+                            String::new()
+                        } else {
+                            format!("[{label}] ")
+                        };
+                        duplicates.push(format!(
+                            "{what}{}: same contact vertices as {}, left out",
+                            d.label, d.same_as
+                        ));
+                    }
                     for rc in dirs {
                         let index = cases.len();
                         let full = if label.is_empty() {
@@ -428,6 +444,7 @@ impl Study {
             fingerprint,
             cases,
             compare: spec.compare.clone(),
+            duplicates,
         };
         study.check_cases(registry)?;
         Ok(study)

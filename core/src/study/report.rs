@@ -253,6 +253,8 @@ pub struct Report {
     pub title: String,
     /// Cases the study has (from `study.json`), if known.
     pub planned_cases: Option<usize>,
+    /// Rotational directions left out as duplicates (from `study.json`).
+    pub duplicate_directions: Vec<String>,
     /// Finished FDEM cases, by index.
     pub cases: Vec<CaseRow>,
     /// Finished elastic-only twins (`[compare] elastic_only`), by index; not in `stats`.
@@ -750,6 +752,10 @@ pub fn write_report(dir: &Path) -> Result<Report> {
         }),
         title: marker.as_ref().map(|m| m.title.clone()).unwrap_or_default(),
         planned_cases: marker.as_ref().map(|m| m.cases.len()),
+        duplicate_directions: marker
+            .as_ref()
+            .map(|m| m.duplicates.clone())
+            .unwrap_or_default(),
         stats: study_stats(&rows),
         cases: rows,
         elastic_cases: elastic,
@@ -1038,6 +1044,13 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
             None => String::new(),
         }
     );
+    if !rep.duplicate_directions.is_empty() {
+        let _ = writeln!(
+            s,
+            "Directions left out because they load the same pair of contact vertices as a kept one: {}.\n",
+            rep.duplicate_directions.join("; ")
+        );
+    }
     let _ = writeln!(s, "## Cases\n");
     let _ = writeln!(s, "| id | label | stop | d [m] | F_max [N] | σ_f [Pa] | k_com [1/m] | E_W at breakage [J] | max E_S+E_E [J] | failed CIEs | tension/shear/mixed | fragments | pattern | D_f (R²) |");
     let _ = writeln!(

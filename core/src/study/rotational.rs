@@ -18,6 +18,12 @@
 //! each on the vertical line through its vertex and moved out until it touches the grain
 //! without penetrating any surface vertex; their motions are those of the base scene
 //! (they should move along z). `breakage.loading_distance` is set to `d`.
+//!
+//! **Duplicates.** On a coarse surface several directions (typically near the short axis)
+//! can pick the same pair of contact vertices, and so give identical cases. With
+//! `dedupe_contacts` (the default) only one direction per vertex pair is kept: a principal
+//! axis if the group has one, else the first spiral direction; the others are listed as
+//! [`DuplicateDirection`]s (in `fdem study --check` and in the report).
 
 use crate::error::{Error, Result};
 use crate::geometry::report::shape_report;
@@ -51,6 +57,9 @@ pub struct RotationalSpec {
     /// is unchanged. `false`: caps and friction only.
     #[serde(default = "yes")]
     pub hold_contacts: bool,
+    /// Keep one direction per pair of contact vertices (default true; see the module doc).
+    #[serde(default = "yes")]
+    pub dedupe_contacts: bool,
 }
 
 fn default_directions() -> usize {
@@ -71,6 +80,7 @@ impl Default for RotationalSpec {
             cap_radius: default_cap(),
             platens_short_axis: false,
             hold_contacts: true,
+            dedupe_contacts: true,
         }
     }
 }
@@ -190,10 +200,29 @@ pub fn boundary_surface(mesh: &TetMesh) -> Result<SurfaceMesh> {
     Ok(s)
 }
 
-/// The loading directions of `mesh` for `spec`, each with its rotation, contact points,
-/// curvatures and cap centres. Errors: a spec that is out of range, a surface on which a
-/// direction finds no contact vertex on one side.
+/// A direction left out because it loads the same pair of contact vertices as another.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DuplicateDirection {
+    /// The direction left out, e.g. `spiral-1`.
+    pub label: String,
+    /// The direction kept for the same vertex pair, e.g. `principal-S`.
+    pub same_as: String,
+}
+
+/// The loading directions of `mesh` for `spec` ([`rotational_plan`] without the list of
+/// directions left out as duplicates).
 pub fn rotational_cases(mesh: &TetMesh, spec: &RotationalSpec) -> Result<Vec<RotationalCase>> {
+    Ok(rotational_plan(mesh, spec)?.0)
+}
+
+/// The loading directions of `mesh` for `spec`, each with its rotation, contact points,
+/// curvatures and cap centres, and the directions left out as duplicates (with
+/// `spec.dedupe_contacts`). Errors: a spec that is out of range, a surface on which a
+/// direction finds no contact vertex on one side.
+pub fn rotational_plan(
+    mesh: &TetMesh,
+    spec: &RotationalSpec,
+) -> Result<(Vec<RotationalCase>, Vec<DuplicateDirection>)> {
     if !(spec.cap_radius.is_finite() && spec.cap_radius > 0.0) {
         return Err(Error::Other(format!(
             "rotational.cap_radius = {}: must be a finite number > 0 [m]",
@@ -210,8 +239,30 @@ pub fn rotational_cases(mesh: &TetMesh, spec: &RotationalSpec) -> Result<Vec<Rot
     let kc = &report.vertex_curvedness;
     let c = report.centre;
     let mut out = Vec::new();
-    for dir in &report.directions {
-        if !spec.principal_axes && dir.label.starts_with("principal") {
+    let wanted: Vec<_> = report
+        .directions
+        .iter()
+        .filter(|d| spec.principal_axes || !d.label.starts_with("principal"))
+        .collect();
+    // The kept direction of each unordered vertex pair: a principal axis if any, else the first.
+    let pair = |d: &crate::geometry::report::LoadingDirection| {
+        (d.vertex_a.min(d.vertex_b), d.vertex_a.max(d.vertex_b))
+    };
+    let mut keeper: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+    for (k, d) in wanted.iter().enumerate() {
+        let e = keeper.entry(pair(d)).or_insert(k);
+        if !wanted[*e].label.starts_with("principal") && d.label.starts_with("principal") {
+            *e = k;
+        }
+    }
+    let mut duplicates = Vec::new();
+    for (k, dir) in wanted.iter().enumerate() {
+        let kept = keeper[&pair(dir)];
+        if spec.dedupe_contacts && kept != k {
+            duplicates.push(DuplicateDirection {
+                label: dir.label.clone(),
+                same_as: wanted[kept].label.clone(),
+            });
             continue;
         }
         let (pa, pb) = (surface.points[dir.vertex_a], surface.points[dir.vertex_b]);
@@ -287,5 +338,5 @@ pub fn rotational_cases(mesh: &TetMesh, spec: &RotationalSpec) -> Result<Vec<Rot
             cap_centres: [rotated[top], rotated[bottom]],
         });
     }
-    Ok(out)
+    Ok((out, duplicates))
 }

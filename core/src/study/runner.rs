@@ -58,6 +58,9 @@ pub struct StudyMarker {
     pub fingerprint: String,
     /// Every case id, in index order.
     pub cases: Vec<String>,
+    /// Rotational directions left out as duplicates (see [`Study::duplicates`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub duplicates: Vec<String>,
 }
 
 /// The marker of a finished case in `dir`, if any (an unreadable marker counts as absent,
@@ -136,6 +139,7 @@ pub fn claim_dir(study: &Study, force: bool) -> Result<()> {
         file: study.file.clone(),
         fingerprint: study.fingerprint.clone(),
         cases: study.cases.iter().map(|c| c.id.clone()).collect(),
+        duplicates: study.duplicates.clone(),
     };
     let json = serde_json::to_string_pretty(&marker)
         .map_err(|e| Error::Other(format!("cannot serialize study.json: {e}")))?;
