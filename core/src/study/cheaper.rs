@@ -288,7 +288,7 @@ pub fn cheaper_models(
         None,
         wall(&fdem_wall),
         wall(&el_wall),
-        (n_hertz > 0).then(|| WallTime {
+        (n_hertz > 0).then_some(WallTime {
             median: hertz_seconds,
             total: hertz_seconds * n_hertz as f64,
             n: n_hertz,
