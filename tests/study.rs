@@ -213,6 +213,42 @@ fn resume_runs_only_unfinished_cases() {
     assert!(m.message.unwrap_or_default().contains("diverged in"));
 }
 
+/// A case whose run waits on a rayon pool of its own (as the solver does) does not let
+/// the study start further cases meanwhile: at most `jobs` cases are ever in flight.
+/// (A rayon worker waiting on another pool steals work from its own; the study's workers
+/// are plain threads.) Each run sleeps 50 ms inside its pool so the runs overlap.
+#[test]
+fn at_most_jobs_cases_run_at_once_when_cases_use_their_own_rayon_pool() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let text = format!(
+        "[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2100.0, 2200.0, 2300.0, 2400.0, 2500.0]\n{BASE}"
+    );
+    let s = study(&text, tmp.path());
+    let (running, most) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let run = |_c: &fdem_core::study::Case, _: &Path, _: &Path| -> fdem_core::Result<Outcome> {
+        let now = running.fetch_add(1, Ordering::SeqCst) + 1;
+        most.fetch_max(now, Ordering::SeqCst);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .map_err(|e| Error::Other(e.to_string()))?;
+        pool.install(|| std::thread::sleep(std::time::Duration::from_millis(50)));
+        running.fetch_sub(1, Ordering::SeqCst);
+        Ok(Outcome::Finished)
+    };
+    let opts = RunOptions {
+        jobs: 2,
+        ..Default::default()
+    };
+    let r = run_study(&s, &opts, &run, &|_| {}, &AtomicBool::new(false)).expect("run");
+    assert_eq!(r.ok, 6);
+    assert!(
+        most.load(Ordering::SeqCst) <= 2,
+        "{} cases at once",
+        most.load(Ordering::SeqCst)
+    );
+}
+
 #[test]
 fn a_directory_of_another_study_is_refused_unless_forced() {
     let tmp = tempfile::tempdir().expect("tempdir");

@@ -239,48 +239,77 @@ pub fn run_study(
         opts.jobs
     }
     .clamp(1, todo.len().max(1));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| Error::Other(format!("cannot start {jobs} study workers: {e}")))?;
     let (ok, failed, unfinished) = (
         AtomicUsize::new(0),
         AtomicUsize::new(0),
         AtomicUsize::new(0),
     );
     let first_io_error = std::sync::Mutex::new(None);
-    pool.install(|| {
-        use rayon::prelude::*;
-        todo.par_iter().with_max_len(1).for_each(|case| {
-            if stop.load(Ordering::Relaxed) {
-                unfinished.fetch_add(1, Ordering::Relaxed);
-                return;
-            }
-            match run_one(study, case, run_case) {
-                Ok(Some(marker)) => {
-                    if marker.status == CaseStatus::Ok {
-                        ok.fetch_add(1, Ordering::Relaxed);
-                    } else {
-                        failed.fetch_add(1, Ordering::Relaxed);
-                    }
-                    on_event(Event::Finished {
-                        case,
-                        marker: &marker,
-                    });
+    // Plain worker threads taking the next case from a shared counter, not a rayon pool:
+    // each case runs its solver in a rayon pool of its own, and a rayon worker that waits
+    // on another pool steals work from its own meanwhile, so a rayon case loop would start
+    // every case at once, nested on the stacks of the first ones.
+    let next = AtomicUsize::new(0);
+    let work = || loop {
+        let k = next.fetch_add(1, Ordering::SeqCst);
+        let Some(case) = todo.get(k).copied() else {
+            break;
+        };
+        if stop.load(Ordering::Relaxed) {
+            unfinished.fetch_add(1, Ordering::Relaxed);
+            continue;
+        }
+        match run_one(study, case, run_case) {
+            Ok(Some(marker)) => {
+                if marker.status == CaseStatus::Ok {
+                    ok.fetch_add(1, Ordering::Relaxed);
+                } else {
+                    failed.fetch_add(1, Ordering::Relaxed);
                 }
-                Ok(None) => {
-                    unfinished.fetch_add(1, Ordering::Relaxed);
+                on_event(Event::Finished {
+                    case,
+                    marker: &marker,
+                });
+            }
+            Ok(None) => {
+                unfinished.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(e) => {
+                // Could not even record the case: stop the study with this error.
+                unfinished.fetch_add(1, Ordering::Relaxed);
+                stop.store(true, Ordering::Relaxed);
+                if let Ok(mut g) = first_io_error.lock() {
+                    g.get_or_insert(e);
+                }
+            }
+        }
+    };
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..jobs)
+            .map(|i| {
+                std::thread::Builder::new()
+                    .name(format!("study-worker-{i}"))
+                    .spawn_scoped(s, work)
+            })
+            .collect();
+        for h in handles {
+            match h {
+                Ok(h) => {
+                    if h.join().is_err() {
+                        if let Ok(mut g) = first_io_error.lock() {
+                            g.get_or_insert(Error::Other("a study worker thread panicked".into()));
+                        }
+                    }
                 }
                 Err(e) => {
-                    // Could not even record the case: stop the study with this error.
-                    unfinished.fetch_add(1, Ordering::Relaxed);
-                    stop.store(true, Ordering::Relaxed);
                     if let Ok(mut g) = first_io_error.lock() {
-                        g.get_or_insert(e);
+                        g.get_or_insert(Error::Other(format!(
+                            "cannot start a study worker thread: {e}"
+                        )));
                     }
                 }
             }
-        });
+        }
     });
     if let Some(e) = first_io_error.into_inner().ok().flatten() {
         return Err(e);
