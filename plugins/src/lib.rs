@@ -12,17 +12,19 @@
 //! | mixed mode | `bk`, `power_law` |
 //! | contact | `penalty_coulomb` |
 //! | breakage | `stress`, `max_elastic_energy` |
+//! | extrinsic cohesive | `linear_softening` |
 
 pub mod bilinear;
 pub mod breakage;
 pub mod contact;
 pub mod elastic;
 pub mod initiation;
+pub mod linear_softening;
 pub mod mixed_mode;
 
 use fdem_core::laws::{
-    BreakageCriterion, CohesiveLaw, ContactLaw, InitiationCriterion, MixedModeRule, Registry,
-    SolidLaw,
+    BreakageCriterion, CohesiveLaw, ContactLaw, ExtrinsicLaw, InitiationCriterion, MixedModeRule,
+    Registry, SolidLaw,
 };
 
 /// Add every built-in law to `reg`.
@@ -37,6 +39,7 @@ pub fn register(reg: &mut Registry) {
     reg.add_builtin::<dyn ContactLaw, contact::PenaltyCoulomb>();
     reg.add_builtin::<dyn BreakageCriterion, breakage::StressCriterion>();
     reg.add_builtin::<dyn BreakageCriterion, breakage::MaxElasticEnergy>();
+    reg.add_builtin::<dyn ExtrinsicLaw, linear_softening::LinearSoftening>();
 }
 
 /// A registry holding the built-in laws.

@@ -9,6 +9,7 @@
 //! | [`MixedModeRule`] | mode I/II energies and the mode mix | critical energy G_C [J/m^2] |
 //! | [`ContactLaw`] | gap, slip increment, area + history | force [N], dissipated and stored energy [J] |
 //! | [`BreakageCriterion`] | a run's history | broken or not, when, and the critical value |
+//! | [`ExtrinsicLaw`] | facet traction [Pa] (insertion), then separation [m] + history | traction [Pa], damage, recoverable energy [J/m^2], mode mix |
 //!
 //! Laws are immutable after construction (`&self` everywhere); per-point history lives in
 //! flat `f64` arrays the solver owns, sized by `n_state()`, so that hot loops stay flat and
@@ -255,4 +256,41 @@ pub trait BreakageCriterion: Send + Sync + Debug {
     fn validate(&self) -> Result<(), ParamError>;
     /// Evaluate the history so far.
     fn evaluate(&self, h: &HistoryView) -> Breakage;
+}
+
+/// Traction-separation law of an extrinsic cohesive element: one that is inserted on a
+/// facet of a continuous body only when the facet traction meets its initiation
+/// criterion (`solver::extrinsic`), and is initially rigid (no elastic branch, so no
+/// artificial compliance).
+///
+/// Per-point history lives in flat arrays the solver owns, `n_state()` values per point,
+/// for every facet (inserted or not: a criterion may hold per-point strengths).
+#[typetag::serde(tag = "type")]
+pub trait ExtrinsicLaw: Send + Sync + Debug {
+    /// Check every parameter.
+    fn validate(&self) -> Result<(), ParamError>;
+    /// Number of history values per integration point.
+    fn n_state(&self) -> usize;
+    /// Initialise the history of integration point `point` (a stable global index).
+    fn init_state(&self, point: usize, state: &mut [f64]);
+    /// Failure index of the facet traction `t` = (n, s, t) [Pa] at a point not yet
+    /// inserted (history `state`): at 1 or above the facet is inserted.
+    fn index(&self, t: &[f64; 3], state: &[f64]) -> f64;
+    /// Batch form of [`ExtrinsicLaw::index`]: `state` holds `n_state()` values per point,
+    /// back to back, one point per entry of `t`.
+    fn index_batch(&self, t: &[[f64; 3]], state: &[f64], out: &mut [f64]) {
+        let n = self.n_state();
+        for (i, (ti, o)) in t.iter().zip(out.iter_mut()).enumerate() {
+            *o = self.index(ti, &state[i * n..(i + 1) * n]);
+        }
+    }
+    /// Insert the point at facet traction `t` = (n, s, t) [Pa] (its index reached 1 on
+    /// this facet): set up its history; returns the response at zero separation (the
+    /// traction t0 it starts from).
+    fn insert(&self, t: &[f64; 3], state: &mut [f64]) -> CohesiveResponse;
+    /// Advance an inserted point to separation `delta` = (n, s, t) [m].
+    fn update(&self, delta: &[f64; 3], state: &mut [f64]) -> CohesiveResponse;
+    /// Largest tangent stiffness per unit area [Pa/m] an inserted point can show (its
+    /// compression penalty), for the stable step.
+    fn max_stiffness(&self) -> f64;
 }

@@ -7,7 +7,8 @@
 //! plugin interface. Either way the law is validated before the config is accepted.
 
 use super::{
-    BreakageCriterion, CohesiveLaw, ContactLaw, InitiationCriterion, MixedModeRule, SolidLaw,
+    BreakageCriterion, CohesiveLaw, ContactLaw, ExtrinsicLaw, InitiationCriterion, MixedModeRule,
+    SolidLaw,
 };
 use crate::error::ParamError;
 use serde::de::DeserializeOwned;
@@ -32,6 +33,8 @@ pub enum LawKind {
     Contact,
     /// [`BreakageCriterion`]
     Breakage,
+    /// [`ExtrinsicLaw`]
+    Extrinsic,
 }
 
 impl LawKind {
@@ -44,6 +47,7 @@ impl LawKind {
             LawKind::MixedMode => "mixed-mode rule",
             LawKind::Contact => "contact law",
             LawKind::Breakage => "breakage criterion",
+            LawKind::Extrinsic => "extrinsic cohesive law",
         }
     }
 }
@@ -136,6 +140,7 @@ registered!(dyn InitiationCriterion, LawKind::Initiation, initiation);
 registered!(dyn MixedModeRule, LawKind::MixedMode, mixed_mode);
 registered!(dyn ContactLaw, LawKind::Contact, contact);
 registered!(dyn BreakageCriterion, LawKind::Breakage, breakage);
+registered!(dyn ExtrinsicLaw, LawKind::Extrinsic, extrinsic);
 
 /// A built-in law: its name, summary and parameter docs; `Default` gives the reference
 /// parameters (PHYSICS.md section 9), which are also the defaults of omitted keys.
@@ -157,6 +162,7 @@ pub struct Registry {
     mixed_mode: Table<dyn MixedModeRule>,
     contact: Table<dyn ContactLaw>,
     breakage: Table<dyn BreakageCriterion>,
+    extrinsic: Table<dyn ExtrinsicLaw>,
 }
 
 thread_local! {
@@ -238,6 +244,7 @@ impl Registry {
         v.extend(self.mixed_mode.infos());
         v.extend(self.contact.infos());
         v.extend(self.breakage.infos());
+        v.extend(self.extrinsic.infos());
         v
     }
 

@@ -16,7 +16,8 @@ pub use fragments::FragmentSettings; // fragments (issue 4)
 pub use load::{load, load_str, load_with_plugins, parse_with_registry, Loaded};
 
 use crate::laws::{
-    deserialize_law, BreakageCriterion, CohesiveLaw, ContactLaw, Registered, SolidLaw,
+    deserialize_law, BreakageCriterion, CohesiveLaw, ContactLaw, ExtrinsicLaw, Registered,
+    SolidLaw,
 };
 use serde::{Deserialize, Deserializer, Serialize};
 use std::path::PathBuf;
@@ -526,6 +527,49 @@ pub struct Cohesive {
         skip_serializing_if = "Option::is_none"
     )]
     pub law: Option<Box<dyn CohesiveLaw>>,
+    /// extrinsic: `"intrinsic"` (default: every CIE present and elastic from the start) or
+    /// `"extrinsic"` (the body starts continuous; a CIE is inserted on a facet when its
+    /// traction meets the criterion, `solver::extrinsic`).
+    #[serde(default, skip_serializing_if = "Insertion::is_intrinsic")]
+    pub insertion: Insertion,
+    /// extrinsic: the law and settings of extrinsic insertion (required with
+    /// `insertion = "extrinsic"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extrinsic: Option<ExtrinsicSettings>,
+}
+
+/// How CIEs come to be (extrinsic: issue 8 item 2).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Insertion {
+    /// Every CIE of the region is there from the start, with its elastic branch.
+    #[default]
+    Intrinsic,
+    /// CIEs are inserted where and when the facet traction meets the criterion.
+    Extrinsic,
+}
+
+impl Insertion {
+    /// The default mode.
+    pub fn is_intrinsic(&self) -> bool {
+        *self == Insertion::Intrinsic
+    }
+}
+
+/// `[cohesive.extrinsic]`: extrinsic insertion settings.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExtrinsicSettings {
+    /// The extrinsic law (e.g. `{ type = "linear_softening", g_nc = 100.0 }`).
+    #[serde(deserialize_with = "deserialize_law")]
+    pub law: Box<dyn ExtrinsicLaw>,
+    /// Steps between insertion checks (default 1: every step).
+    #[serde(default = "one_step")]
+    pub check_every: u64,
+}
+
+fn one_step() -> u64 {
+    1
 }
 
 /// Contact settings.

@@ -127,7 +127,11 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
             ));
         }
     }
-    if s.cohesive.region != super::Region::None && s.cohesive.law.is_none() {
+    check_insertion(&ctx, s)?; // extrinsic: insertion mode and its settings
+    if s.cohesive.insertion == super::Insertion::Intrinsic
+        && s.cohesive.region != super::Region::None
+        && s.cohesive.law.is_none()
+    {
         return Err(ctx.err(
             line_of_header(text, "[cohesive]", 0),
             format!(
@@ -373,4 +377,57 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// extrinsic: `cohesive.insertion` and `[cohesive.extrinsic]` (solver::extrinsic).
+fn check_insertion(ctx: &Ctx, s: &Scene) -> Result<()> {
+    let c = &s.cohesive;
+    let text = ctx.text;
+    let cohesive_line = line_of_header(text, "[cohesive]", 0);
+    let ext_line = line_of_header(text, "[cohesive.extrinsic]", 0).or(cohesive_line);
+    match c.insertion {
+        super::Insertion::Intrinsic => {
+            if c.extrinsic.is_some() {
+                return Err(ctx.err(
+                    ext_line,
+                    "[cohesive.extrinsic] is only used with cohesive.insertion = \"extrinsic\" (cohesive.insertion is \"intrinsic\", the default)".into(),
+                ));
+            }
+            Ok(())
+        }
+        super::Insertion::Extrinsic => {
+            let at = ctx.key("insertion", cohesive_line);
+            if c.region == super::Region::None {
+                return Err(ctx.err(
+                    at,
+                    "cohesive.insertion = \"extrinsic\" needs facets that may crack: cohesive.region = \"none\" gives none (use \"all\" or a region)".into(),
+                ));
+            }
+            if c.law.is_some() {
+                return Err(ctx.err(
+                    line_of_header(text, "[cohesive.law]", 0).or(at),
+                    "cohesive.law is the intrinsic law; with cohesive.insertion = \"extrinsic\" give the law as [cohesive.extrinsic] law = { type = \"linear_softening\", ... } instead".into(),
+                ));
+            }
+            let Some(e) = &c.extrinsic else {
+                return Err(ctx.err(
+                    at,
+                    "cohesive.insertion = \"extrinsic\" needs a [cohesive.extrinsic] table with a law, e.g. law = { type = \"linear_softening\", g_nc = 100.0 }".into(),
+                ));
+            };
+            if e.check_every == 0 {
+                return Err(ctx.err(
+                    ctx.key("check_every", ext_line),
+                    "cohesive.extrinsic.check_every = 0 must be >= 1 (steps between insertion checks)".into(),
+                ));
+            }
+            if s.solver.mass_scaling.is_some() {
+                return Err(ctx.err(
+                    line_of_header(text, "[solver.mass_scaling]", 0).or(at),
+                    "solver.mass_scaling is not supported with cohesive.insertion = \"extrinsic\" (the mass-scaled step would ignore the extrinsic law's compression penalty)".into(),
+                ));
+            }
+            Ok(())
+        }
+    }
 }

@@ -13,12 +13,14 @@
 pub mod broad_phase;
 pub mod checkpoint;
 pub mod cohesive;
+pub mod extrinsic; // extrinsic: insertion check and inserted-CIE forces (issue 8 item 2)
 pub mod fragment_contact;
 pub mod health; // phys: solver health checks (issue 8 item 4)
 mod ledger;
 pub mod mass_scaling; // phys: optional mass scaling
 pub mod peak; // phys: per-step peak force
 pub mod solid;
+pub mod tied; // extrinsic: tied node groups
 pub mod timestep;
 pub mod tool_contact;
 pub mod viscous;
@@ -86,6 +88,9 @@ pub struct Workspace {
     // ---- fcontact: fragment contact (None when off)
     /// Contact between fragments, crack faces and bodies ([`fragment_contact`]).
     pub fragment_contact: Option<fragment_contact::FragmentContact>,
+    // extrinsic: insertion state (None with intrinsic CIEs)
+    /// Extrinsic insertion: activation flags, law history, tied groups ([`extrinsic`]).
+    pub extrinsic: Option<extrinsic::Extrinsic>,
 }
 
 /// Why a run ended.
@@ -216,8 +221,29 @@ impl<'s> Simulation<'s> {
                 (fc, springs)
             });
         let extra_springs = frag_contact.as_ref().map(|f| &f.1[..]).unwrap_or(&[]);
-        let mut dt_report = pool.install(|| {
-            timestep::stable_time_step_with(
+        // extrinsic: tied groups (and the group's contact penalty on every copy) before
+        // the stable step, which counts the law's compression penalty on every CIE.
+        let ext_law = match scene.cohesive.insertion {
+            crate::scene::Insertion::Extrinsic => scene.cohesive.extrinsic.as_ref(),
+            crate::scene::Insertion::Intrinsic => None,
+        }
+        .map(|e| e.law.as_ref());
+        let ext = ext_law.map(|l| extrinsic::Extrinsic::new(&model, l));
+        if let Some(e) = &ext {
+            e.tie_surface_penalties(&mut model);
+        }
+        let mut dt_report = pool.install(|| match ext_law {
+            Some(l) => timestep::stable_time_step_springs(
+                &model,
+                scene.material.solid.as_ref(),
+                scene.material.density,
+                l.max_stiffness(),
+                contact,
+                extra_springs,
+                scene.solver.safety_factor,
+                scene.solver.time_step,
+            ),
+            None => timestep::stable_time_step_with(
                 &model,
                 scene.material.solid.as_ref(),
                 scene.material.density,
@@ -226,7 +252,7 @@ impl<'s> Simulation<'s> {
                 extra_springs,
                 scene.solver.safety_factor,
                 scene.solver.time_step,
-            )
+            ),
         });
         let mut f_bv = 1.0;
         if let Some(bv) = &scene.solver.bulk_viscosity {
@@ -318,6 +344,7 @@ impl<'s> Simulation<'s> {
             reaction: vec![[0.0; 3]; model.constraints.len()],
             reaction_prev: vec![[0.0; 3]; model.constraints.len()],
             fragment_contact: frag_contact,
+            extrinsic: ext, // extrinsic
         };
         let axis = build.loading_axis.unwrap_or([0.0, 0.0, 1.0]);
         let loading_distance = scene
@@ -379,6 +406,14 @@ impl<'s> Simulation<'s> {
         let m = &mut self.model;
         let ws = &mut self.ws;
         let nt = m.tools.len();
+        // extrinsic: insertion check at the new positions, before the forces.
+        let ext_law = scene.cohesive.extrinsic.as_ref().map(|e| (e.law.as_ref(), e.check_every));
+        if let (Some(ex), Some((law, every))) = (ws.extrinsic.as_mut(), ext_law) {
+            if self.step % every == 0 {
+                let solid = scene.material.solid.as_ref();
+                ex.check(law, solid, m, &m.x, &mut ws.cie_slots, self.step);
+            }
+        }
         {
             // The three element terms write disjoint buffers: run them side by side so
             // that one parallel region (one join) covers all of them.
@@ -388,6 +423,7 @@ impl<'s> Simulation<'s> {
             let dt = self.dt;
             let (cie_state, cie_slots, cie_force) =
                 (&mut ws.cie_state, &mut ws.cie_slots, &mut ws.cie_force);
+            let ext = ws.extrinsic.as_mut(); // extrinsic
             let (x_prev, dx_tool) = (&ws.x_prev, &ws.dx_tool);
             let (contact_state, contact_slots) = (&mut ws.contact_state, &mut ws.contact_slots);
             let solids = || {
@@ -417,6 +453,10 @@ impl<'s> Simulation<'s> {
             let cies = || {
                 if let Some(law) = scene.cohesive.law.as_deref() {
                     cohesive::cie_forces(law, mr, &mr.x, cie_state, cie_slots, cie_force);
+                }
+                // extrinsic: the inserted CIEs only (inactive ones are tied, no force).
+                if let (Some(ex), Some((law, _))) = (ext, ext_law) {
+                    ex.forces(law, mr, &mr.x, cie_slots, cie_force);
                 }
             };
             let contact = || {
@@ -505,6 +545,10 @@ impl<'s> Simulation<'s> {
                 let im = inv_mass[v];
                 *a = [s[0] * im, s[1] * im, s[2] * im];
             });
+        // extrinsic: tied copies move as one node, a = sum f / sum m per group.
+        if let Some(ex) = ws.extrinsic.as_mut() {
+            ex.groups.reduce(&m.f, &mut m.a);
+        }
     }
 
     /// Advance `n` steps on the simulation's own worker threads (no output, no stopping

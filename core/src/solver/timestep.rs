@@ -217,6 +217,33 @@ pub fn stable_time_step_with(
         }
         _ => 0.0,
     };
+    stable_time_step_springs(
+        m,
+        solid,
+        density,
+        cie_k,
+        contact,
+        extra,
+        safety_factor,
+        explicit,
+    )
+}
+
+/// [`stable_time_step_with`] given the isotropic CIE spring stiffness per area `cie_k`
+/// [Pa/m] directly (each node pair a spring `cie_k A / 3`; 0: none). Extrinsic insertion
+/// passes its law's compression penalty here, as if every CIE were inserted.
+#[allow(clippy::too_many_arguments)]
+pub fn stable_time_step_springs(
+    m: &Model,
+    solid: &dyn SolidLaw,
+    density: f64,
+    cie_k: f64,
+    contact: Option<&dyn ContactLaw>,
+    extra: &[(u32, f64)],
+    safety_factor: f64,
+    explicit: Option<f64>,
+) -> TimeStepReport {
+    let cie_k = if m.cie_nodes.is_empty() { 0.0 } else { cie_k };
     let mut contact_k: Vec<(u32, f64)> = match contact {
         Some(l) if !m.tools.is_empty() => (0..m.surface_nodes.len())
             .map(|i| {

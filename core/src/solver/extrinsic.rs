@@ -1,0 +1,344 @@
+//! Extrinsic insertion of cohesive elements (issue 8 item 2; docs/physics.md
+//! "Extrinsic insertion").
+//!
+//! The model is built as the FDEM body of the region (a CIE on every facet), but every
+//! CIE starts *inactive*: its node copies are tied ([`super::tied`]), so the body starts
+//! as the continuum one, with none of the artificial compliance of intrinsic CIEs.
+//!
+//! Every `check_every` steps, before the forces, the facet traction of each inactive CIE
+//! is computed from the Cauchy stresses of its two tets, t = (sigma_a + sigma_b)/2 n,
+//! and expressed in the CIE's frame (n, s, t) of [`super::cohesive::frame`]; where the
+//! law's criterion reaches 1 the CIE is *inserted*: its points start from the law's
+//! insertion traction t0 at zero separation and its node groups are split. Inserted CIEs
+//! then act through [`CieSlot`]s and `Workspace::cie_force` like intrinsic ones (damage,
+//! chi, work, recoverable energy, removal at D = 1), so fragments, fragment contact, the
+//! ledger and the outputs see them unchanged.
+//!
+//! Cost: the stresses are computed only for tets next to an inactive CIE, in batches
+//! through [`SolidLaw::stress_batch`]; the criterion runs in batches through
+//! [`ExtrinsicLaw::index_batch`]; both are parallel over flat arrays and their results do
+//! not depend on the thread count. Insertions are applied in CIE order.
+
+use super::cohesive::{frame, CieSlot};
+use super::solid::deformation_gradient;
+use super::tied::TiedGroups;
+use crate::laws::{ExtrinsicLaw, SolidLaw};
+use crate::model::Model;
+use nalgebra::Matrix3;
+use rayon::prelude::*;
+
+/// Tets per stress batch.
+const TET_CHUNK: usize = 64;
+/// CIEs per criterion or force batch.
+const CIE_CHUNK: usize = 64;
+
+/// Dynamic state of extrinsic insertion (stored in checkpoints with the workspace).
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+pub struct Extrinsic {
+    /// Per CIE: not inserted yet.
+    pub inactive: Vec<bool>,
+    /// Inserted CIEs, in insertion order.
+    pub active: Vec<u32>,
+    /// Per CIE: the step count at which it was inserted (`u64::MAX`: not inserted).
+    pub inserted_at: Vec<u64>,
+    /// Law history, `n_state` values per point, 3 points per CIE (every CIE).
+    pub state: Vec<f64>,
+    /// The tied node groups.
+    pub groups: TiedGroups,
+    /// Per tet: number of inactive CIEs on its facets.
+    inactive_around: Vec<u8>,
+    /// Scratch: symmetric Cauchy stress per tet (xx yy zz yz xz xy) [Pa].
+    #[serde(skip)]
+    sigma: Vec<[f64; 6]>,
+    /// Scratch: failure index per CIE.
+    #[serde(skip)]
+    index: Vec<f64>,
+}
+
+impl Extrinsic {
+    /// Every CIE of `m` inactive, the law's history initialised, the groups built.
+    pub fn new(m: &Model, law: &dyn ExtrinsicLaw) -> Extrinsic {
+        let nc = m.cie_nodes.len();
+        let ns = law.n_state().max(1);
+        let mut state = vec![0.0; nc * 3 * ns];
+        let n = law.n_state();
+        for p in 0..nc * 3 {
+            law.init_state(p, &mut state[p * ns..p * ns + n]);
+        }
+        let inactive = vec![true; nc];
+        let mut inactive_around = vec![0u8; m.tets.len()];
+        for t in &m.cie_tets {
+            inactive_around[t[0] as usize] += 1;
+            inactive_around[t[1] as usize] += 1;
+        }
+        Extrinsic {
+            groups: TiedGroups::build(m, &inactive),
+            inactive,
+            active: Vec::new(),
+            inserted_at: vec![u64::MAX; nc],
+            state,
+            inactive_around,
+            sigma: vec![[0.0; 6]; m.tets.len()],
+            index: vec![0.0; nc],
+        }
+    }
+
+    /// Inserted CIEs so far.
+    pub fn inserted(&self) -> usize {
+        self.active.len()
+    }
+
+    /// Give every surface copy of a tied group the largest default contact penalty of
+    /// the group's copies [Pa/m], so that tool contact on a group is the continuum
+    /// node's (the continuum takes the largest E / h of the node's boundary tets).
+    pub fn tie_surface_penalties(&self, m: &mut Model) {
+        let mut sidx = vec![u32::MAX; m.n_nodes()];
+        for (i, &v) in m.surface_nodes.iter().enumerate() {
+            sidx[v as usize] = i as u32;
+        }
+        for g in 0..self.groups.span.len() {
+            let members = self.groups.of(g);
+            let p = members
+                .iter()
+                .filter(|&&v| sidx[v as usize] != u32::MAX)
+                .map(|&v| m.surface_penalty[sidx[v as usize] as usize])
+                .fold(0.0, f64::max);
+            for &v in members {
+                if sidx[v as usize] != u32::MAX {
+                    m.surface_penalty[sidx[v as usize] as usize] = p;
+                }
+            }
+        }
+    }
+
+    /// Facet traction (n, s, t) [Pa] of CIE `c` from the stresses in `sigma`, and its frame.
+    #[inline]
+    fn facet_traction(
+        m: &Model,
+        x: &[[f64; 3]],
+        sigma: &[[f64; 6]],
+        c: usize,
+    ) -> ([f64; 3], [[f64; 3]; 3]) {
+        let r = frame(m, x, c);
+        let [ta, tb] = m.cie_tets[c];
+        let (sa, sb) = (sigma[ta as usize], sigma[tb as usize]);
+        let s: [f64; 6] = std::array::from_fn(|i| 0.5 * (sa[i] + sb[i]));
+        let n = r[0];
+        // sigma n with the symmetric storage xx yy zz yz xz xy.
+        let tv = [
+            s[0] * n[0] + s[5] * n[1] + s[4] * n[2],
+            s[5] * n[0] + s[1] * n[1] + s[3] * n[2],
+            s[4] * n[0] + s[3] * n[1] + s[2] * n[2],
+        ];
+        let dot = |a: &[f64; 3]| a[0] * tv[0] + a[1] * tv[1] + a[2] * tv[2];
+        ([dot(&r[0]), dot(&r[1]), dot(&r[2])], r)
+    }
+
+    /// Cauchy stresses sigma = P F^T / J of the tets next to an inactive CIE.
+    fn stresses(&mut self, solid: &dyn SolidLaw, m: &Model, x: &[[f64; 3]]) {
+        let around = &self.inactive_around;
+        self.sigma
+            .par_chunks_mut(TET_CHUNK)
+            .enumerate()
+            .for_each(|(ci, out)| {
+                let start = ci * TET_CHUNK;
+                let mut f = [Matrix3::<f64>::zeros(); TET_CHUNK];
+                let mut p = [Matrix3::<f64>::zeros(); TET_CHUNK];
+                let mut w = [0.0; TET_CHUNK];
+                let mut ids = [0usize; TET_CHUNK];
+                let mut n = 0;
+                for t in start..start + out.len() {
+                    if around[t] > 0 {
+                        f[n] = deformation_gradient(m, x, t);
+                        ids[n] = t - start;
+                        n += 1;
+                    }
+                }
+                if n == 0 {
+                    return;
+                }
+                solid.stress_batch(&f[..n], &mut p[..n], &mut w[..n]);
+                for i in 0..n {
+                    let j = f[i].determinant();
+                    let s = if j != 0.0 {
+                        p[i] * f[i].transpose() / j
+                    } else {
+                        p[i]
+                    };
+                    out[ids[i]] = [
+                        s[(0, 0)],
+                        s[(1, 1)],
+                        s[(2, 2)],
+                        0.5 * (s[(1, 2)] + s[(2, 1)]),
+                        0.5 * (s[(0, 2)] + s[(2, 0)]),
+                        0.5 * (s[(0, 1)] + s[(1, 0)]),
+                    ];
+                }
+            });
+    }
+
+    /// The insertion check at positions `x` (step count `step`): insert every inactive
+    /// CIE whose facet traction meets the law's criterion; returns how many were inserted.
+    pub fn check(
+        &mut self,
+        law: &dyn ExtrinsicLaw,
+        solid: &dyn SolidLaw,
+        m: &Model,
+        x: &[[f64; 3]],
+        slots: &mut [CieSlot],
+        step: u64,
+    ) -> usize {
+        if self.active.len() == self.inactive.len() {
+            return 0;
+        }
+        // Scratch is not stored in checkpoints: size it after a restart.
+        if self.sigma.len() != m.tets.len() {
+            self.sigma = vec![[0.0; 6]; m.tets.len()];
+        }
+        if self.index.len() != self.inactive.len() {
+            self.index = vec![0.0; self.inactive.len()];
+        }
+        self.stresses(solid, m, x);
+        let ns = law.n_state().max(1);
+        let (sigma, inactive) = (&self.sigma, &self.inactive);
+        self.index
+            .par_chunks_mut(CIE_CHUNK)
+            .zip(self.state.par_chunks(CIE_CHUNK * 3 * ns))
+            .enumerate()
+            .for_each(|(ci, (idx, st))| {
+                let start = ci * CIE_CHUNK;
+                let mut t = [[0.0; 3]; 3 * CIE_CHUNK];
+                let mut out = [0.0; 3 * CIE_CHUNK];
+                let n = idx.len();
+                for i in 0..n {
+                    let c = start + i;
+                    let tc = if inactive[c] {
+                        Self::facet_traction(m, x, sigma, c).0
+                    } else {
+                        [0.0; 3]
+                    };
+                    t[3 * i] = tc;
+                    t[3 * i + 1] = tc;
+                    t[3 * i + 2] = tc;
+                }
+                law.index_batch(&t[..3 * n], &st[..3 * n * ns], &mut out[..3 * n]);
+                for i in 0..n {
+                    idx[i] = if inactive[start + i] {
+                        out[3 * i].max(out[3 * i + 1]).max(out[3 * i + 2])
+                    } else {
+                        0.0
+                    };
+                }
+            });
+        let mut inserted = 0;
+        for c in 0..self.inactive.len() {
+            if self.index[c] >= 1.0 {
+                self.insert(law, m, x, slots, c, step);
+                inserted += 1;
+            }
+        }
+        inserted
+    }
+
+    /// Insert CIE `c`: start its points at the law's insertion traction, split its groups.
+    fn insert(
+        &mut self,
+        law: &dyn ExtrinsicLaw,
+        m: &Model,
+        x: &[[f64; 3]],
+        slots: &mut [CieSlot],
+        c: usize,
+        step: u64,
+    ) {
+        let ns = law.n_state().max(1);
+        let (t, _) = Self::facet_traction(m, x, &self.sigma, c);
+        let s = &mut slots[c];
+        for k in 0..3 {
+            let p = (3 * c + k) * ns;
+            let r = law.insert(&t, &mut self.state[p..p + law.n_state()]);
+            s.traction[k] = r.traction;
+            s.delta[k] = [0.0; 3];
+            s.damage[k] = r.damage;
+            s.chi[k] = r.mode_mix;
+            s.recoverable[k] = 0.0;
+        }
+        self.inactive[c] = false;
+        self.active.push(c as u32);
+        self.inserted_at[c] = step;
+        for &tet in &m.cie_tets[c] {
+            self.inactive_around[tet as usize] -= 1;
+        }
+        self.groups.split(m, &self.inactive, c);
+    }
+
+    /// Forces of the inserted CIEs into `out` (force on the b node of each pair, as
+    /// [`super::cohesive::cie_forces`]); inactive CIEs are skipped (their slots stay
+    /// zero). Work per point by the trapezoidal rule; a CIE whose three points reached
+    /// D = 1 is removed (no force, no further work).
+    pub fn forces(
+        &mut self,
+        law: &dyn ExtrinsicLaw,
+        m: &Model,
+        x: &[[f64; 3]],
+        slots: &mut [CieSlot],
+        out: &mut [[[f64; 3]; 3]],
+    ) {
+        if self.active.is_empty() {
+            return;
+        }
+        let ns = law.n_state().max(1);
+        let nl = law.n_state();
+        let inactive = &self.inactive;
+        self.state
+            .par_chunks_mut(CIE_CHUNK * 3 * ns)
+            .zip(slots.par_chunks_mut(CIE_CHUNK))
+            .zip(out.par_chunks_mut(CIE_CHUNK))
+            .enumerate()
+            .for_each(|(ci, ((st, sl), fo))| {
+                let start = ci * CIE_CHUNK;
+                for i in 0..sl.len() {
+                    let c = start + i;
+                    if inactive[c] {
+                        continue;
+                    }
+                    let s = &mut sl[i];
+                    let f = &mut fo[i];
+                    if s.failed() {
+                        *f = [[0.0; 3]; 3];
+                        s.recoverable = [0.0; 3];
+                        continue;
+                    }
+                    let r = frame(m, x, c);
+                    let nd = m.cie_nodes[c];
+                    let w = m.cie_area[c] / 3.0;
+                    for k in 0..3 {
+                        let (a, b) = (x[nd[k] as usize], x[nd[k + 3] as usize]);
+                        let dg = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+                        let d = [
+                            r[0][0] * dg[0] + r[0][1] * dg[1] + r[0][2] * dg[2],
+                            r[1][0] * dg[0] + r[1][1] * dg[1] + r[1][2] * dg[2],
+                            r[2][0] * dg[0] + r[2][1] * dg[1] + r[2][2] * dg[2],
+                        ];
+                        let p = (3 * i + k) * ns;
+                        let resp = law.update(&d, &mut st[p..p + nl]);
+                        let t = resp.traction;
+                        let dw = 0.5
+                            * ((t[0] + s.traction[k][0]) * (d[0] - s.delta[k][0])
+                                + (t[1] + s.traction[k][1]) * (d[1] - s.delta[k][1])
+                                + (t[2] + s.traction[k][2]) * (d[2] - s.delta[k][2]));
+                        s.work[k] += w * dw;
+                        s.traction[k] = t;
+                        s.delta[k] = d;
+                        s.damage[k] = resp.damage;
+                        s.recoverable[k] = w * resp.recoverable;
+                        s.chi[k] = resp.mode_mix;
+                        f[k] = [
+                            -w * (t[0] * r[0][0] + t[1] * r[1][0] + t[2] * r[2][0]),
+                            -w * (t[0] * r[0][1] + t[1] * r[1][1] + t[2] * r[2][1]),
+                            -w * (t[0] * r[0][2] + t[1] * r[1][2] + t[2] * r[2][2]),
+                        ];
+                    }
+                }
+            });
+    }
+}
