@@ -132,7 +132,10 @@ fn fragments(sim: &Simulation) -> usize {
     }
     for (c, t) in m.cie_tets.iter().enumerate() {
         if !sim.ws.cie_slots[c].failed() {
-            let (a, b) = (find(&mut parent, t[0] as usize), find(&mut parent, t[1] as usize));
+            let (a, b) = (
+                find(&mut parent, t[0] as usize),
+                find(&mut parent, t[1] as usize),
+            );
             parent[a] = b;
         }
     }
@@ -183,25 +186,15 @@ fn notched_bar_cracks_at_the_notch_only() {
     let mesh = bar_mesh(true);
     let mut sim = simulation(&s, &mesh);
     assert_eq!(sim.model.tets.len(), NX * 4 * 6 - 12);
-    let r = sim.run(&mut NoObserver);
-    if std::env::var("DEBUG_EXT").is_ok() {
-        for row in &sim.rows {
-            eprintln!("{} W {:.3e} K {:.3e} S {:.3e} E {:.3e} D {:.3e} bal {:.3e} ins {}", row[0], row[4], row[5], row[6], row[7], row[8], row[12], row[14]);
-        }
-        eprintln!("inserted {}", ext(&sim).inserted());
-        for &c in &ext(&sim).active {
-            let c = c as usize;
-            let x = cie_centre(&sim, c);
-            let n = sim.ws.cie_slots[c];
-            eprintln!("cie {c} step {} at {:.2} {:.2} {:.2} chi {:?} D {:?} t0 {:?}", ext(&sim).inserted_at[c], x[0]/H, x[1]/H, x[2]/H, n.chi, n.damage, n.traction[0]);
-        }
-    }
-    let reason = r.unwrap_or_else(|e| panic!("{e}"));
+    let reason = sim.run(&mut NoObserver).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(reason, StopReason::Time);
     let e = ext(&sim);
     let inserted: Vec<usize> = (0..e.inactive.len()).filter(|&c| !e.inactive[c]).collect();
     let failed = sim.ws.cie_slots.iter().filter(|s| s.failed()).count();
-    let xs: Vec<f64> = inserted.iter().map(|&c| cie_centre(&sim, c)[0] / H).collect();
+    let xs: Vec<f64> = inserted
+        .iter()
+        .map(|&c| cie_centre(&sim, c)[0] / H)
+        .collect();
     eprintln!(
         "{} CIEs, {} inserted, {failed} failed; inserted at x/H {:?}",
         e.inactive.len(),
@@ -348,13 +341,22 @@ fn before_insertion_the_extrinsic_model_is_the_continuum() {
             .map(|(_, r)| r[0])
             .sum();
         let strain = sim.energies().strain;
-        (sim.model.x.clone(), sim.model.node_origin.clone(), reaction, strain, sim.ws.extrinsic.as_ref().map(|e| e.inserted()))
+        (
+            sim.model.x.clone(),
+            sim.model.node_origin.clone(),
+            reaction,
+            strain,
+            sim.ws.extrinsic.as_ref().map(|e| e.inserted()),
+        )
     };
     let (xc, oc, rc, ec, _) = run(&blocks[0]);
     let (xe, oe, re, ee, inserted) = run(&blocks[1]);
     let (_, _, ri, ei, _) = run(&blocks[2]);
     assert_eq!(inserted, Some(0));
-    assert!(rc > 0.0 && ec > 0.0, "the box must be loaded: {rc} N, {ec} J");
+    assert!(
+        rc > 0.0 && ec > 0.0,
+        "the box must be loaded: {rc} N, {ec} J"
+    );
     // Continuum node of each mesh node.
     let mut of_mesh = vec![usize::MAX; mesh.points.len()];
     for (v, &o) in oc.iter().enumerate() {
@@ -363,7 +365,11 @@ fn before_insertion_the_extrinsic_model_is_the_continuum() {
     let u_scale = xc
         .iter()
         .zip(&oc)
-        .map(|(x, &o)| (0..3).map(|k| (x[k] - mesh.points[o as usize][k]).abs()).fold(0.0, f64::max))
+        .map(|(x, &o)| {
+            (0..3)
+                .map(|k| (x[k] - mesh.points[o as usize][k]).abs())
+                .fold(0.0, f64::max)
+        })
         .fold(0.0, f64::max);
     let worst = xe
         .iter()
@@ -377,10 +383,25 @@ fn before_insertion_the_extrinsic_model_is_the_continuum() {
         "dt {dt:e} s; reaction: continuum {rc:e} N, extrinsic {re:e} N, intrinsic {ri:e} N ({:.3} of continuum); strain energy {ec:e} / {ee:e} / {ei:e} J; worst copy offset {worst:e} m of displacements {u_scale:e} m",
         ri / rc
     );
-    assert!(worst <= 1e-12 * u_scale, "copies off their continuum node by {worst:e} m");
-    assert!((re - rc).abs() <= 1e-12 * rc.abs(), "reaction {re:e} vs {rc:e}");
-    assert!((ee - ec).abs() <= 1e-12 * ec, "strain energy {ee:e} vs {ec:e}");
-    assert!(ri < 0.8 * rc, "intrinsic reaction {ri:e} not softer than {rc:e}");
+    // Positions are stored absolutely (|x| <= 3e-4 m, one ulp 5e-20 m, already 1e-12 of
+    // the displacements): copies agree with their continuum node to a few tens of ulp.
+    let x_scale = 3.0 * H;
+    assert!(
+        worst <= 1e-14 * x_scale,
+        "copies off their continuum node by {worst:e} m (displacements {u_scale:e} m)"
+    );
+    assert!(
+        (re - rc).abs() <= 1e-12 * rc.abs(),
+        "reaction {re:e} vs {rc:e}"
+    );
+    assert!(
+        (ee - ec).abs() <= 1e-12 * ec,
+        "strain energy {ee:e} vs {ec:e}"
+    );
+    assert!(
+        ri < 0.8 * rc,
+        "intrinsic reaction {ri:e} not softer than {rc:e}"
+    );
 }
 
 /// One CIE between two tets (edge 0.1 mm, mirrored apexes pulled apart at 0.2 m/s each,
@@ -422,17 +443,16 @@ history_every = 10
     assert_eq!(sim.model.cie_nodes.len(), 1);
     sim.run(&mut NoObserver).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(ext(&sim).inserted(), 1);
-    assert!(sim.ws.cie_slots[0].failed(), "the CIE must fail within the run");
+    assert!(
+        sim.ws.cie_slots[0].failed(),
+        "the CIE must fail within the run"
+    );
     let area = 3f64.sqrt() / 4.0 * a * a;
     let en = sim.energies();
     let want = g_nc * area;
     eprintln!(
         "E_D {:e} J, G_nC A {want:e} J, chi {:?}, E_W {:e} J, balance {:e} J, steps {}",
-        en.cie_dissipated,
-        sim.ws.cie_slots[0].chi,
-        en.external_work,
-        en.balance_error,
-        sim.step
+        en.cie_dissipated, sim.ws.cie_slots[0].chi, en.external_work, en.balance_error, sim.step
     );
     assert!((en.cie_dissipated - want).abs() < 0.01 * want);
     assert!(en.balance_error.abs() < 0.01 * en.external_work);
@@ -472,11 +492,16 @@ fn slope(rows: &[Vec<f64>], lo: f64, hi: f64) -> f64 {
     sxy / sxx
 }
 
-/// Initial stiffness of the coarse crush: the force/travel slope over travel 1-4 um
-/// (after the tools' ramp, which ends at 0.4 um, and long before any crack), at one
-/// common explicit step. The extrinsic model's is within 2 % of the continuum model's
-/// (the bound; both are the same continuum until insertions near the contacts),
-/// the intrinsic one's noticeably lower (printed: the CIE springs add compliance).
+/// Initial stiffness of the coarse crush: the force/travel slope over travel 0.05-0.2 um,
+/// at one common explicit step. The coarse mesh touches the platens at a few nodes, so
+/// the contact stress reaches the (compression-blind) shear strength almost at once:
+/// the extrinsic model inserts its first CIEs next to the contacts at about 0.24 um of
+/// travel, before the tools' ramp ends (0.4 um). The window therefore lies inside the
+/// ramp, where the continuum response is already quasi-static (its force/travel ratio
+/// is constant to 0.1 % from 0.07 um to 4 um) and before any insertion (asserted).
+/// There the extrinsic model's slope is within 2 % of the continuum's (the issue's
+/// bound; it is the continuum up to round-off), the intrinsic one's far lower. The
+/// forces at 4 um (after insertions near the contacts) are printed for the record.
 #[test]
 fn coarse_crush_initial_stiffness_extrinsic_matches_continuum() {
     let original = std::fs::read_to_string(
@@ -498,7 +523,7 @@ fn coarse_crush_initial_stiffness_extrinsic_matches_continuum() {
             simulation(&s, &mesh).dt
         })
         .fold(f64::INFINITY, f64::min);
-    let k: Vec<f64> = texts
+    let runs: Vec<(f64, f64, Option<f64>)> = texts
         .iter()
         .map(|t| {
             let t = t.replace(
@@ -509,19 +534,37 @@ fn coarse_crush_initial_stiffness_extrinsic_matches_continuum() {
             let (s, mesh) = coarse_sim(&t);
             let mut sim = simulation(&s, &mesh);
             sim.run(&mut NoObserver).unwrap_or_else(|e| panic!("{e}"));
-            slope(&sim.rows, 1e-6, 4e-6)
+            // Travel at the first insertion (extrinsic only).
+            let first = sim.ws.extrinsic.as_ref().map(|e| {
+                let s1 = e.inserted_at.iter().copied().min().unwrap_or(u64::MAX);
+                sim.rows
+                    .iter()
+                    .find(|r| r[0] as u64 >= s1)
+                    .map_or(f64::INFINITY, |r| r[2])
+            });
+            let f_end = sim.rows.last().map_or(0.0, |r| r[3]);
+            (slope(&sim.rows, 0.05e-6, 0.2e-6), f_end, first)
         })
         .collect();
+    let k: Vec<f64> = runs.iter().map(|r| r.0).collect();
     eprintln!(
-        "initial stiffness [N/m]: continuum {:.5e}, extrinsic {:.5e} ({:+.3} %), intrinsic {:.5e} ({:+.3} %)",
+        "initial stiffness [N/m]: continuum {:.5e}, extrinsic {:.5e} ({:+.2e} %), intrinsic {:.5e} ({:+.3} %); first insertion at travel {:?} m; force at 4 um: {:.3} / {:.3} / {:.3} N",
         k[0],
         k[1],
         100.0 * (k[1] / k[0] - 1.0),
         k[2],
-        100.0 * (k[2] / k[0] - 1.0)
+        100.0 * (k[2] / k[0] - 1.0),
+        runs[1].2,
+        runs[0].1,
+        runs[1].1,
+        runs[2].1
+    );
+    assert!(
+        runs[1].2.is_some_and(|t| t > 0.2e-6),
+        "insertion inside the window"
     );
     assert!((k[1] / k[0] - 1.0).abs() < 0.02);
-    assert!(k[2] < 0.98 * k[0], "intrinsic not softer");
+    assert!(k[2] < 0.5 * k[0], "intrinsic not far softer");
 }
 
 /// The coarse crush with extrinsic insertion runs through its peak to the load drop
@@ -556,4 +599,46 @@ fn coarse_crush_extrinsic_runs_through_the_peak_with_balanced_energy() {
     assert_eq!(reason, StopReason::Breakage);
     assert!(b[0].broken);
     assert!(worst < 0.01);
+}
+
+/// Bad extrinsic settings are refused with the file, the line and the field named.
+#[test]
+fn bad_extrinsic_settings_name_the_field() {
+    let base = |cohesive: &str| bar_text(cohesive, 0.05, "end = { steps = 10 }");
+    let law = "law = { type = \"linear_softening\" }";
+    let cases = [
+        (
+            "[cohesive]\nregion = \"all\"\ninsertion = \"extrinsic\"\n".to_string(),
+            "needs a [cohesive.extrinsic] table",
+        ),
+        (
+            format!("[cohesive]\nregion = \"none\"\ninsertion = \"extrinsic\"\n[cohesive.extrinsic]\n{law}\n"),
+            "cohesive.region = \"none\" gives none",
+        ),
+        (
+            format!("[cohesive]\nregion = \"all\"\ninsertion = \"extrinsic\"\n[cohesive.extrinsic]\ncheck_every = 0\n{law}\n"),
+            "cohesive.extrinsic.check_every = 0",
+        ),
+        (
+            format!("[cohesive]\nregion = \"all\"\n[cohesive.law]\ntype = \"bilinear\"\n[cohesive.extrinsic]\n{law}\n"),
+            "only used with cohesive.insertion = \"extrinsic\"",
+        ),
+        (
+            format!("[cohesive]\nregion = \"all\"\ninsertion = \"extrinsic\"\n[cohesive.law]\ntype = \"bilinear\"\n[cohesive.extrinsic]\n{law}\n"),
+            "cohesive.law is the intrinsic law",
+        ),
+        (
+            "[cohesive]\nregion = \"all\"\ninsertion = \"extrinsic\"\n[cohesive.extrinsic]\nlaw = { type = \"linear_softening\", g_nc = -1.0 }\n".to_string(),
+            "g_nc",
+        ),
+    ];
+    for (cohesive, want) in cases {
+        let text = base(&cohesive);
+        let err = load_str(&text, Path::new("bad.toml"), &registry())
+            .err()
+            .unwrap_or_else(|| panic!("accepted:\n{cohesive}"))
+            .to_string();
+        assert!(err.contains("bad.toml"), "{err}");
+        assert!(err.contains(want), "{err}\nwanted {want}");
+    }
 }

@@ -5,7 +5,8 @@
 //! * insertion: when the facet traction t (from the neighbouring tets' stresses) reaches
 //!   the pluggable [`InitiationCriterion`] (index >= 1), the point starts at
 //!   t0 = s t, s the criterion's onset fraction (t0 lies on the initiation surface even
-//!   when a check overshoots it); sigma_0 = |(<t0_n>, t0_s, t0_t)|;
+//!   when a check overshoots it; a compressive t_n is kept whole, the criterion ignores
+//!   it); sigma_0 = |(<t0_n>, t0_s, t0_t)|;
 //! * G_C from the pluggable [`MixedModeRule`] with the shear share of the insertion
 //!   traction, G_shear / G_T = (t_s^2 + t_t^2) / (<t_n>^2 + t_s^2 + t_t^2) (the energy
 //!   split of an isotropic interface); delta_c = 2 G_C / sigma_0;
@@ -28,13 +29,19 @@
 //!   before this). Along any monotonic proportional opening of direction e0 the
 //!   traction is exactly T(delta) e0, so the work to failure is G_C;
 //! * damage D = delta_max / delta_c, 1 = failed;
-//! * compression: t_n = k_p d_n for d_n < 0 (a penalty, never damaged), so closed faces
+//! * compression: a penalty pre-loaded with the insertion's normal compression
+//!   t0c = min(t0_n, 0), t_n = min(0, t0c + k_p d_n) (never damaged), so a facet inserted
+//!   under compression (shear insertion near a contact) keeps carrying its compression
+//!   at zero separation instead of interpenetrating by |t0c| / k_p (7 um for 700 MPa:
+//!   the coarse crush was 96 % softer than the continuum before this), and closed faces
 //!   do not interpenetrate. k_p is the largest stiffness of the law and bounds the step.
 //!
 //! Recoverable energy per area: the work the traction law gives back on a straight
 //! path to zero separation at the current delta_max,
 //! k (|delta_+|^2 / 2 + max(eps - delta_max, 0) e0 . delta_+) (clipped at 0; the secant
-//! triangle once delta_max >= eps), plus k_p <-d_n>^2 / 2; zero at insertion. Along a
+//! triangle once delta_max >= eps), plus the compression penalty's potential since
+//! insertion t0c y + k_p y^2 / 2, y = min(d_n, -t0c / k_p) (negative when a pre-loaded
+//! facet decompresses: it has given energy back to the bulk); zero at insertion. Along a
 //! monotonic opening the work reaches G_C at delta_c with nothing left recoverable.
 
 use crate::initiation::MaxNominalStress;
@@ -204,7 +211,9 @@ impl ExtrinsicLaw for LinearSoftening {
         } else {
             1.0
         };
-        let t0 = [s * t[0], s * t[1], s * t[2]];
+        // The criterion ignores compression: only tension and shear are brought back to
+        // the initiation surface; a compressive normal traction is kept whole.
+        let t0 = [if t[0] < 0.0 { t[0] } else { s * t[0] }, s * t[1], s * t[2]];
         let sigma0 = (sq(t0[0].max(0.0)) + sq(t0[1]) + sq(t0[2])).sqrt();
         let g_c = self
             .mixed_mode
@@ -223,7 +232,7 @@ impl ExtrinsicLaw for LinearSoftening {
         own[slot::CHI] = onset.shear_ratio;
         own[slot::G_C] = g_c;
         CohesiveResponse {
-            traction: [t0[0].max(0.0), t0[1], t0[2]],
+            traction: t0,
             damage: own[slot::DAMAGE],
             recoverable: 0.0,
             mode_mix: onset.shear_ratio,
@@ -244,9 +253,12 @@ impl ExtrinsicLaw for LinearSoftening {
             1.0
         };
         own[slot::DAMAGE] = damage;
-        // Compression penalty (never damaged).
-        let tn_c = self.k_penalty * d[0].min(0.0);
-        let e_c = 0.5 * self.k_penalty * sq(d[0].min(0.0));
+        // Compression penalty (never damaged), pre-loaded with the insertion's normal
+        // compression t0c: t = min(0, t0c + k_p d_n), its potential since insertion e_c.
+        let t0c = own[slot::T0].min(0.0);
+        let tn_c = (t0c + self.k_penalty * d[0]).min(0.0);
+        let y = d[0].min(-t0c / self.k_penalty);
+        let e_c = t0c * y + 0.5 * self.k_penalty * sq(y);
         let chi = own[slot::CHI];
         if damage >= 1.0 {
             return CohesiveResponse {
@@ -362,7 +374,12 @@ mod tests {
     #[test]
     fn tangent_stiffness_is_bounded_by_the_penalty() {
         let law = LinearSoftening::default();
-        let dirs = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.6, 0.8, 0.0], [-0.3, 0.5, 0.8]];
+        let dirs = [
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.6, 0.8, 0.0],
+            [-0.3, 0.5, 0.8],
+        ];
         for scale in [1e-12, 1e-9, 1e-7, 1e-6] {
             for dir in dirs {
                 for pert in dirs {
@@ -377,12 +394,49 @@ mod tests {
                     let (mut s1, mut s2) = (st.clone(), st.clone());
                     let t1 = law.update(&d, &mut s1).traction;
                     let t2 = law.update(&dh, &mut s2).traction;
-                    let dt = ((t2[0] - t1[0]).powi(2) + (t2[1] - t1[1]).powi(2) + (t2[2] - t1[2]).powi(2)).sqrt();
+                    let dt = ((t2[0] - t1[0]).powi(2)
+                        + (t2[1] - t1[1]).powi(2)
+                        + (t2[2] - t1[2]).powi(2))
+                    .sqrt();
                     let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
-                    assert!(dt <= QUARTZ_KP * hn * (1.0 + 1e-6), "scale {scale}, {dir:?} + {pert:?}: {} > k_p", dt / hn);
+                    assert!(
+                        dt <= QUARTZ_KP * hn * (1.0 + 1e-6),
+                        "scale {scale}, {dir:?} + {pert:?}: {} > k_p",
+                        dt / hn
+                    );
                 }
             }
         }
+    }
+
+    /// A facet inserted under compression starts at its full insertion traction (the
+    /// normal compression included: continuity with the continuum it replaces), and the
+    /// penalty adds k_p d_n on top; the work of a closing path equals the reported
+    /// potential (trapezoid on a linear spring is exact; round-off 1e-9 relative).
+    #[test]
+    fn compression_at_insertion_is_kept() {
+        let law = LinearSoftening::default();
+        // 15 MPa of shear overshoots S_max = 12.6 MPa: the shear is scaled back to it.
+        let mut st = inserted(&law, [-50e6, 15e6, 0.0]);
+        let t = [-50e6, 12.6e6, 0.0];
+        let r0 = law.update(&[0.0; 3], &mut st);
+        assert_eq!(r0.traction, t);
+        let (mut w, mut tn_old, mut d_old) = (0.0, t[0], 0.0);
+        let mut r = r0;
+        for i in 1..=100 {
+            let dn = -1e-9 * i as f64 / 100.0;
+            r = law.update(&[dn, 0.0, 0.0], &mut st);
+            w += 0.5 * (tn_old + r.traction[0]) * (dn - d_old);
+            tn_old = r.traction[0];
+            d_old = dn;
+        }
+        assert!((r.traction[0] - (-50e6 - QUARTZ_KP * 1e-9)).abs() < 1e-6);
+        // The shear part's recoverable energy is zero at zero shear and opening.
+        assert!(
+            (r.recoverable - w).abs() < 1e-9 * w,
+            "{} vs {w}",
+            r.recoverable
+        );
     }
 
     /// Pure shear insertion takes G_sC (BK at shear share 1), and a mixed one the BK

@@ -16,8 +16,7 @@ pub use fragments::FragmentSettings; // fragments (issue 4)
 pub use load::{load, load_str, load_with_plugins, parse_with_registry, Loaded};
 
 use crate::laws::{
-    deserialize_law, BreakageCriterion, CohesiveLaw, ContactLaw, ExtrinsicLaw, Registered,
-    SolidLaw,
+    deserialize_law, BreakageCriterion, CohesiveLaw, ContactLaw, ExtrinsicLaw, Registered, SolidLaw,
 };
 use serde::{Deserialize, Deserializer, Serialize};
 use std::path::PathBuf;

@@ -407,7 +407,11 @@ impl<'s> Simulation<'s> {
         let ws = &mut self.ws;
         let nt = m.tools.len();
         // extrinsic: insertion check at the new positions, before the forces.
-        let ext_law = scene.cohesive.extrinsic.as_ref().map(|e| (e.law.as_ref(), e.check_every));
+        let ext_law = scene
+            .cohesive
+            .extrinsic
+            .as_ref()
+            .map(|e| (e.law.as_ref(), e.check_every));
         if let (Some(ex), Some((law, every))) = (ws.extrinsic.as_mut(), ext_law) {
             if self.step % every == 0 {
                 let solid = scene.material.solid.as_ref();
