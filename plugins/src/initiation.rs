@@ -60,6 +60,11 @@ impl Strengths {
         require_positive("s_max", self.s_max)?;
         require_positive("t_max", self.t_max)
     }
+    /// The smallest strength [Pa]: both criteria stay below 1 while |t| is below it
+    /// (each ratio is at most |t| / min strength).
+    fn floor(&self) -> f64 {
+        self.n_max.min(self.s_max).min(self.t_max)
+    }
     #[inline]
     fn ratios(&self, t: &[f64; 3]) -> [f64; 3] {
         [
@@ -86,6 +91,9 @@ impl BuiltinLaw for MaxNominalStress {
 impl InitiationCriterion for MaxNominalStress {
     fn validate(&self) -> Result<(), ParamError> {
         self.0.validate()
+    }
+    fn strength_floor(&self) -> f64 {
+        self.0.floor()
     }
     #[inline]
     fn index(&self, t: &[f64; 3], _state: &[f64]) -> f64 {
@@ -132,6 +140,9 @@ impl BuiltinLaw for QuadraticNominalStress {
 impl InitiationCriterion for QuadraticNominalStress {
     fn validate(&self) -> Result<(), ParamError> {
         self.0.validate()
+    }
+    fn strength_floor(&self) -> f64 {
+        self.0.floor()
     }
     #[inline]
     fn index(&self, t: &[f64; 3], _state: &[f64]) -> f64 {
@@ -196,6 +207,33 @@ mod tests {
             assert!((exact - hi).abs() < 1e-12, "{exact} vs {hi}");
             let ts = [t[0] * exact, t[1] * exact, t[2] * exact];
             assert!((c.index(&ts, &[]) - 1.0).abs() < 1e-12);
+        }
+    }
+
+    /// The strength floor is a bound: over tractions of every direction and magnitudes
+    /// up to the floor, both indices stay below 1; along the weakest axis the floor is
+    /// reached exactly (index 1 at |t| = floor, round-off 1e-12).
+    #[test]
+    fn strength_floor_bounds_the_index() {
+        let s = Strengths {
+            n_max: 25e6,
+            s_max: 12e6,
+            t_max: 14e6,
+        };
+        for c in [
+            &MaxNominalStress(s) as &dyn InitiationCriterion,
+            &QuadraticNominalStress(s),
+        ] {
+            let floor = c.strength_floor();
+            assert_eq!(floor, 12e6);
+            for i in 0..200 {
+                let a = i as f64 * 0.37;
+                let b = i as f64 * 0.11;
+                let dir = [a.cos() * b.cos(), a.sin() * b.cos(), b.sin()];
+                let t = dir.map(|d| d * floor * (1.0 - 1e-9) * ((i % 7) as f64 + 1.0) / 7.0);
+                assert!(c.index(&t, &[]) < 1.0, "{t:?}");
+            }
+            assert!((c.index(&[0.0, floor, 0.0], &[]) - 1.0).abs() < 1e-12);
         }
     }
 

@@ -196,12 +196,6 @@ impl ExtrinsicLaw for LinearSoftening {
         self.initiation.index(t, &state[slot::COUNT..])
     }
 
-    /// One criterion batch call (no dynamic call per point for the built-in criteria).
-    fn index_batch(&self, t: &[[f64; 3]], state: &[f64], out: &mut [f64]) {
-        self.initiation
-            .index_batch(t, state, self.n_state(), slot::COUNT, out);
-    }
-
     fn insert(&self, t: &[f64; 3], state: &mut [f64]) -> CohesiveResponse {
         let (own, crit) = state.split_at_mut(slot::COUNT);
         // The traction split of an isotropic interface: delta proportional to t.
@@ -296,6 +290,10 @@ impl ExtrinsicLaw for LinearSoftening {
 
     fn max_stiffness(&self) -> f64 {
         self.k_penalty
+    }
+
+    fn strength_floor(&self) -> f64 {
+        self.initiation.strength_floor()
     }
 }
 

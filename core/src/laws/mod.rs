@@ -135,6 +135,12 @@ pub trait InitiationCriterion: Send + Sync + Debug {
             *o = self.index(ti, &state[s..s + n]);
         }
     }
+    /// A traction magnitude [Pa] below which the index is certainly below 1 at every
+    /// point, |t| < floor => index(t) < 1 (0: unknown). Extrinsic insertion uses it to
+    /// skip facets far from their strength without evaluating their traction.
+    fn strength_floor(&self) -> f64 {
+        0.0
+    }
     /// Full check: index, onset fraction along the proportional path and mode mix.
     ///
     /// The default finds the fraction by bisection (valid for any index that grows
@@ -276,14 +282,6 @@ pub trait ExtrinsicLaw: Send + Sync + Debug {
     /// Failure index of the facet traction `t` = (n, s, t) [Pa] at a point not yet
     /// inserted (history `state`): at 1 or above the facet is inserted.
     fn index(&self, t: &[f64; 3], state: &[f64]) -> f64;
-    /// Batch form of [`ExtrinsicLaw::index`]: `state` holds `n_state()` values per point,
-    /// back to back, one point per entry of `t`.
-    fn index_batch(&self, t: &[[f64; 3]], state: &[f64], out: &mut [f64]) {
-        let n = self.n_state();
-        for (i, (ti, o)) in t.iter().zip(out.iter_mut()).enumerate() {
-            *o = self.index(ti, &state[i * n..(i + 1) * n]);
-        }
-    }
     /// Insert the point at facet traction `t` = (n, s, t) [Pa] (its index reached 1 on
     /// this facet): set up its history; returns the response at zero separation (the
     /// traction t0 it starts from).
@@ -293,4 +291,10 @@ pub trait ExtrinsicLaw: Send + Sync + Debug {
     /// Largest tangent stiffness per unit area [Pa/m] an inserted point can show (its
     /// compression penalty), for the stable step.
     fn max_stiffness(&self) -> f64;
+    /// A facet traction magnitude [Pa] below which no point inserts, |t| < floor =>
+    /// index(t) < 1 (0: unknown, every facet is evaluated); see
+    /// [`InitiationCriterion::strength_floor`].
+    fn strength_floor(&self) -> f64 {
+        0.0
+    }
 }

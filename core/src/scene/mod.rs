@@ -562,13 +562,15 @@ pub struct ExtrinsicSettings {
     /// The extrinsic law (e.g. `{ type = "linear_softening", g_nc = 100.0 }`).
     #[serde(deserialize_with = "deserialize_law")]
     pub law: Box<dyn ExtrinsicLaw>,
-    /// Steps between insertion checks (default 1: every step).
-    #[serde(default = "one_step")]
+    /// Steps between insertion checks (default 2: the check costs about a quarter of a
+    /// step on the reference sphere, so every other step keeps it near 14 %; the
+    /// insertion traction is brought back onto the strength surface either way).
+    #[serde(default = "two_steps")]
     pub check_every: u64,
 }
 
-fn one_step() -> u64 {
-    1
+fn two_steps() -> u64 {
+    2
 }
 
 /// Contact settings.

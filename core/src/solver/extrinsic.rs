@@ -15,12 +15,14 @@
 //! ledger and the outputs see them unchanged.
 //!
 //! Cost: the stresses are computed only for tets next to an inactive CIE, in batches
-//! through [`SolidLaw::stress_batch`]; the criterion runs in batches through
-//! [`ExtrinsicLaw::index_batch`]; both are parallel over flat arrays and their results do
-//! not depend on the thread count. Insertions are applied in CIE order.
+//! through [`SolidLaw::stress_batch`]; a facet whose two tets' stresses are below the
+//! law's [`ExtrinsicLaw::strength_floor`] (|t| <= (|sigma_a|_F + |sigma_b|_F) / 2) is
+//! skipped without forming its traction; the rest go through the criterion. Both passes
+//! are parallel over flat arrays and their results do not depend on the thread count.
+//! Insertions are applied in CIE order.
 
 use super::cohesive::{frame, CieSlot};
-use super::solid::deformation_gradient;
+use super::solid::tet_edge_matrix;
 use super::tied::TiedGroups;
 use crate::laws::{ExtrinsicLaw, SolidLaw};
 use crate::model::Model;
@@ -50,6 +52,9 @@ pub struct Extrinsic {
     /// Scratch: symmetric Cauchy stress per tet (xx yy zz yz xz xy) [Pa].
     #[serde(skip)]
     sigma: Vec<[f64; 6]>,
+    /// Scratch: Frobenius norm of each tet's Cauchy stress [Pa] (for the screening).
+    #[serde(skip)]
+    sigma_norm: Vec<f64>,
     /// Scratch: failure index per CIE.
     #[serde(skip)]
     index: Vec<f64>,
@@ -79,6 +84,7 @@ impl Extrinsic {
             state,
             inactive_around,
             sigma: vec![[0.0; 6]; m.tets.len()],
+            sigma_norm: vec![0.0; m.tets.len()],
             index: vec![0.0; nc],
         }
     }
@@ -139,8 +145,9 @@ impl Extrinsic {
         let around = &self.inactive_around;
         self.sigma
             .par_chunks_mut(TET_CHUNK)
+            .zip(self.sigma_norm.par_chunks_mut(TET_CHUNK))
             .enumerate()
-            .for_each(|(ci, out)| {
+            .for_each(|(ci, (out, norm))| {
                 let start = ci * TET_CHUNK;
                 let mut f = [Matrix3::<f64>::zeros(); TET_CHUNK];
                 let mut p = [Matrix3::<f64>::zeros(); TET_CHUNK];
@@ -149,7 +156,7 @@ impl Extrinsic {
                 let mut n = 0;
                 for t in start..start + out.len() {
                     if around[t] > 0 {
-                        f[n] = deformation_gradient(m, x, t);
+                        f[n] = tet_edge_matrix(&m.tets[t], x) * m.tet_dm_inv[t];
                         ids[n] = t - start;
                         n += 1;
                     }
@@ -159,20 +166,13 @@ impl Extrinsic {
                 }
                 solid.stress_batch(&f[..n], &mut p[..n], &mut w[..n]);
                 for i in 0..n {
-                    let j = f[i].determinant();
-                    let s = if j != 0.0 {
-                        p[i] * f[i].transpose() / j
-                    } else {
-                        p[i]
-                    };
-                    out[ids[i]] = [
-                        s[(0, 0)],
-                        s[(1, 1)],
-                        s[(2, 2)],
-                        0.5 * (s[(1, 2)] + s[(2, 1)]),
-                        0.5 * (s[(0, 2)] + s[(2, 0)]),
-                        0.5 * (s[(0, 1)] + s[(1, 0)]),
-                    ];
+                    let v = cauchy(&p[i], &f[i]);
+                    norm[ids[i]] = (v[0] * v[0]
+                        + v[1] * v[1]
+                        + v[2] * v[2]
+                        + 2.0 * (v[3] * v[3] + v[4] * v[4] + v[5] * v[5]))
+                        .sqrt();
+                    out[ids[i]] = v;
                 }
             });
     }
@@ -194,40 +194,39 @@ impl Extrinsic {
         // Scratch is not stored in checkpoints: size it after a restart.
         if self.sigma.len() != m.tets.len() {
             self.sigma = vec![[0.0; 6]; m.tets.len()];
+            self.sigma_norm = vec![0.0; m.tets.len()];
         }
         if self.index.len() != self.inactive.len() {
             self.index = vec![0.0; self.inactive.len()];
         }
         self.stresses(solid, m, x);
         let ns = law.n_state().max(1);
-        let (sigma, inactive) = (&self.sigma, &self.inactive);
+        let nl = law.n_state();
+        // Screening: |t| <= |sigma_avg|_F <= (|sigma_a|_F + |sigma_b|_F) / 2, so a facet
+        // below the law's strength floor cannot insert and its traction is not formed.
+        let floor = law.strength_floor();
+        let (sigma, norm, inactive) = (&self.sigma, &self.sigma_norm, &self.inactive);
         self.index
             .par_chunks_mut(CIE_CHUNK)
             .zip(self.state.par_chunks(CIE_CHUNK * 3 * ns))
             .enumerate()
             .for_each(|(ci, (idx, st))| {
                 let start = ci * CIE_CHUNK;
-                let mut t = [[0.0; 3]; 3 * CIE_CHUNK];
-                let mut out = [0.0; 3 * CIE_CHUNK];
-                let n = idx.len();
-                for i in 0..n {
+                for (i, out) in idx.iter_mut().enumerate() {
                     let c = start + i;
-                    let tc = if inactive[c] {
-                        Self::facet_traction(m, x, sigma, c).0
-                    } else {
-                        [0.0; 3]
-                    };
-                    t[3 * i] = tc;
-                    t[3 * i + 1] = tc;
-                    t[3 * i + 2] = tc;
-                }
-                law.index_batch(&t[..3 * n], &st[..3 * n * ns], &mut out[..3 * n]);
-                for i in 0..n {
-                    idx[i] = if inactive[start + i] {
-                        out[3 * i].max(out[3 * i + 1]).max(out[3 * i + 2])
-                    } else {
-                        0.0
-                    };
+                    *out = 0.0;
+                    if !inactive[c] {
+                        continue;
+                    }
+                    let [ta, tb] = m.cie_tets[c];
+                    if 0.5 * (norm[ta as usize] + norm[tb as usize]) < floor {
+                        continue;
+                    }
+                    let t = Self::facet_traction(m, x, sigma, c).0;
+                    for k in 0..3 {
+                        let p = (3 * i + k) * ns;
+                        *out = out.max(law.index(&t, &st[p..p + nl]));
+                    }
                 }
             });
         let mut inserted = 0;
@@ -341,4 +340,27 @@ impl Extrinsic {
                 }
             });
     }
+}
+
+/// Symmetric part of the Cauchy stress sigma = P F^T / J [Pa] (xx yy zz yz xz xy) from
+/// the first Piola-Kirchhoff stress `p` and the deformation gradient `f` (J = det F; P
+/// itself where J = 0).
+#[inline(always)]
+fn cauchy(p: &Matrix3<f64>, f: &Matrix3<f64>) -> [f64; 6] {
+    let j = f[(0, 0)] * (f[(1, 1)] * f[(2, 2)] - f[(1, 2)] * f[(2, 1)])
+        - f[(0, 1)] * (f[(1, 0)] * f[(2, 2)] - f[(1, 2)] * f[(2, 0)])
+        + f[(0, 2)] * (f[(1, 0)] * f[(2, 1)] - f[(1, 1)] * f[(2, 0)]);
+    let inv = if j != 0.0 { 1.0 / j } else { 1.0 };
+    let pf = |a: usize, b: usize| {
+        (p[(a, 0)] * f[(b, 0)] + p[(a, 1)] * f[(b, 1)] + p[(a, 2)] * f[(b, 2)]) * inv
+    };
+    let sym = |a: usize, b: usize| 0.5 * (pf(a, b) + pf(b, a));
+    [
+        pf(0, 0),
+        pf(1, 1),
+        pf(2, 2),
+        sym(1, 2),
+        sym(0, 2),
+        sym(0, 1),
+    ]
 }
