@@ -149,8 +149,8 @@ fn cie_centre(sim: &Simulation, c: usize) -> [f64; 3] {
     let nd = sim.model.cie_nodes[c];
     let mut x = [0.0; 3];
     for &v in &nd[..3] {
-        for k in 0..3 {
-            x[k] += sim.model.x0[v as usize][k] / 3.0;
+        for (xk, pk) in x.iter_mut().zip(sim.model.x0[v as usize]) {
+            *xk += pk / 3.0;
         }
     }
     x

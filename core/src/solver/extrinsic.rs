@@ -154,10 +154,15 @@ impl Extrinsic {
                 let mut w = [0.0; TET_CHUNK];
                 let mut ids = [0usize; TET_CHUNK];
                 let mut n = 0;
-                for t in start..start + out.len() {
-                    if around[t] > 0 {
-                        f[n] = tet_edge_matrix(&m.tets[t], x) * m.tet_dm_inv[t];
-                        ids[n] = t - start;
+                let range = start..start + out.len();
+                for (i, (&a, (tet, dm))) in around[range.clone()]
+                    .iter()
+                    .zip(m.tets[range.clone()].iter().zip(&m.tet_dm_inv[range]))
+                    .enumerate()
+                {
+                    if a > 0 {
+                        f[n] = tet_edge_matrix(tet, x) * dm;
+                        ids[n] = i;
                         n += 1;
                     }
                 }
