@@ -256,3 +256,83 @@ impl TiedGroups {
             });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Csr;
+
+    /// Three tets in a ring around the edge AB (t0 = ABPQ, t1 = ABQR, t2 = ABRP), every
+    /// tet with its own copies (FDEM), a CIE on each of the three shared faces.
+    fn ring() -> Model {
+        let cie_nodes = vec![[0, 1, 3, 4, 5, 6], [4, 5, 7, 8, 9, 10], [8, 9, 11, 0, 1, 2]];
+        let mut pairs = Vec::new();
+        for (c, nd) in cie_nodes.iter().enumerate() {
+            for (k, &v) in nd.iter().enumerate() {
+                pairs.push((v, (6 * c + k) as u32));
+            }
+        }
+        Model {
+            x: vec![[0.0; 3]; 12],
+            mass: (0..12).map(|i| 1.0 + i as f64).collect(),
+            node_cies: Csr::from_pairs(12, &pairs),
+            cie_nodes,
+            ..Default::default()
+        }
+    }
+
+    fn groups(g: &TiedGroups) -> Vec<Vec<u32>> {
+        let mut v: Vec<Vec<u32>> = (0..g.span.len())
+            .filter(|&i| g.span[i][1] >= 2)
+            .map(|i| {
+                let mut m = g.of(i).to_vec();
+                m.sort();
+                m
+            })
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// Groups are the copies joined through inactive CIEs; inserting one face of the ring
+    /// keeps the edge nodes tied around the other two faces (only its own third node
+    /// splits), inserting a second one separates the copy between them; the reduction
+    /// gives every member sum f / sum m (exact here: small integers) and leaves the
+    /// others alone.
+    #[test]
+    fn ring_splits_topologically_and_reduces() {
+        let m = ring();
+        let mut inactive = vec![true; 3];
+        let mut g = TiedGroups::build(&m, &inactive);
+        assert_eq!(
+            groups(&g),
+            vec![
+                vec![0, 4, 8],
+                vec![1, 5, 9],
+                vec![2, 11],
+                vec![3, 6],
+                vec![7, 10]
+            ]
+        );
+        inactive[0] = false;
+        g.split(&m, &inactive, 0);
+        assert_eq!(
+            groups(&g),
+            vec![vec![0, 4, 8], vec![1, 5, 9], vec![2, 11], vec![7, 10]]
+        );
+        inactive[1] = false;
+        g.split(&m, &inactive, 1);
+        assert_eq!(groups(&g), vec![vec![0, 8], vec![1, 9], vec![2, 11]]);
+        assert_eq!(g.node_group[4], NONE);
+        let f: Vec<[f64; 3]> = (0..12).map(|i| [i as f64, 1.0, -2.0]).collect();
+        let mut a = vec![[7.0; 3]; 12];
+        g.reduce(&f, &mut a);
+        // Group {0, 8}: masses 1 + 9, forces 0 + 8 in x.
+        assert_eq!(a[0], [0.8, 0.2, -0.4]);
+        assert_eq!(a[8], a[0]);
+        assert_eq!(
+            a[4], [7.0; 3],
+            "an ungrouped node keeps its own acceleration"
+        );
+    }
+}
