@@ -9,6 +9,7 @@
 //! | [`MixedModeRule`] | mode I/II energies and the mode mix | critical energy G_C [J/m^2] |
 //! | [`ContactLaw`] | gap, slip increment, area + history | force [N], dissipated and stored energy [J] |
 //! | [`BreakageCriterion`] | a run's history | broken or not, when, and the critical value |
+//! | [`ExtrinsicLaw`] | facet traction [Pa] (insertion), then separation [m] + history | traction [Pa], damage, recoverable energy [J/m^2], mode mix |
 //!
 //! Laws are immutable after construction (`&self` everywhere); per-point history lives in
 //! flat `f64` arrays the solver owns, sized by `n_state()`, so that hot loops stay flat and
@@ -134,6 +135,12 @@ pub trait InitiationCriterion: Send + Sync + Debug {
             *o = self.index(ti, &state[s..s + n]);
         }
     }
+    /// A traction magnitude [Pa] below which the index is certainly below 1 at every
+    /// point, |t| < floor => index(t) < 1 (0: unknown). Extrinsic insertion uses it to
+    /// skip facets far from their strength without evaluating their traction.
+    fn strength_floor(&self) -> f64 {
+        0.0
+    }
     /// Full check: index, onset fraction along the proportional path and mode mix.
     ///
     /// The default finds the fraction by bisection (valid for any index that grows
@@ -255,4 +262,39 @@ pub trait BreakageCriterion: Send + Sync + Debug {
     fn validate(&self) -> Result<(), ParamError>;
     /// Evaluate the history so far.
     fn evaluate(&self, h: &HistoryView) -> Breakage;
+}
+
+/// Traction-separation law of an extrinsic cohesive element: one that is inserted on a
+/// facet of a continuous body only when the facet traction meets its initiation
+/// criterion (`solver::extrinsic`), and is initially rigid (no elastic branch, so no
+/// artificial compliance).
+///
+/// Per-point history lives in flat arrays the solver owns, `n_state()` values per point,
+/// for every facet (inserted or not: a criterion may hold per-point strengths).
+#[typetag::serde(tag = "type")]
+pub trait ExtrinsicLaw: Send + Sync + Debug {
+    /// Check every parameter.
+    fn validate(&self) -> Result<(), ParamError>;
+    /// Number of history values per integration point.
+    fn n_state(&self) -> usize;
+    /// Initialise the history of integration point `point` (a stable global index).
+    fn init_state(&self, point: usize, state: &mut [f64]);
+    /// Failure index of the facet traction `t` = (n, s, t) [Pa] at a point not yet
+    /// inserted (history `state`): at 1 or above the facet is inserted.
+    fn index(&self, t: &[f64; 3], state: &[f64]) -> f64;
+    /// Insert the point at facet traction `t` = (n, s, t) [Pa] (its index reached 1 on
+    /// this facet): set up its history; returns the response at zero separation (the
+    /// traction t0 it starts from).
+    fn insert(&self, t: &[f64; 3], state: &mut [f64]) -> CohesiveResponse;
+    /// Advance an inserted point to separation `delta` = (n, s, t) [m].
+    fn update(&self, delta: &[f64; 3], state: &mut [f64]) -> CohesiveResponse;
+    /// Largest tangent stiffness per unit area [Pa/m] an inserted point can show (its
+    /// compression penalty), for the stable step.
+    fn max_stiffness(&self) -> f64;
+    /// A facet traction magnitude [Pa] below which no point inserts, |t| < floor =>
+    /// index(t) < 1 (0: unknown, every facet is evaluated); see
+    /// [`InitiationCriterion::strength_floor`].
+    fn strength_floor(&self) -> f64 {
+        0.0
+    }
 }
