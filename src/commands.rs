@@ -161,7 +161,15 @@ fn interrupt_flag() -> Arc<AtomicBool> {
                 std::process::exit(130);
             }
         }) {
-            log::warn!("cannot install the ctrl-c handler ({e}): ctrl-c will not stop cleanly");
+            match e {
+                // A study installs its own handler first and stops its cases itself.
+                ctrlc::Error::MultipleHandlers => {
+                    log::debug!("ctrl-c already handled by the caller ({e})")
+                }
+                _ => log::warn!(
+                    "cannot install the ctrl-c handler ({e}): ctrl-c will not stop cleanly"
+                ),
+            }
         }
         flag
     });
