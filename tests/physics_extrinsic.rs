@@ -202,6 +202,9 @@ fn notched_bar_cracks_at_the_notch_only() {
         xs
     );
     assert!(!inserted.is_empty(), "no insertion");
+    // summary.json reports the count: the active list against the flags.
+    let summary = fdem_core::output::summarize(&sim, reason, 0.0);
+    assert_eq!(summary.inserted_cies, Some(inserted.len()));
     for (&c, &x) in inserted.iter().zip(&xs) {
         assert!(
             (4.0 - 1e-9..=7.0 + 1e-9).contains(&x),

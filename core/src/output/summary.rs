@@ -58,6 +58,9 @@ pub struct Summary {
     pub breakage: Vec<BreakageRecord>,
     /// Failure modes of the failed CIEs.
     pub failures: FailureShares,
+    /// CIEs inserted so far (extrinsic insertion only; intrinsic runs omit it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inserted_cies: Option<usize>,
     /// The time step and what limits it.
     pub time_step: TimeStepReport,
     /// Model facts.
@@ -125,6 +128,7 @@ pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Sum
         max_quasi_static_ratio_before_peak: max_qs,
         breakage,
         failures: FailureShares::of(&sim.ws.cie_slots),
+        inserted_cies: sim.ws.extrinsic.as_ref().map(|e| e.inserted()),
         time_step: sim.dt_report.clone(),
         model: sim.build.clone(),
         fragments: sim.fragment_summary(),
