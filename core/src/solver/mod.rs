@@ -207,6 +207,12 @@ impl<'s> Simulation<'s> {
         );
         let law = scene.cohesive.law.as_deref();
         let contact = scene.contact.as_ref().map(|c| c.law.as_ref());
+        // extrinsic: the extrinsic law, when CIEs are inserted at the strength.
+        let ext_law = match scene.cohesive.insertion {
+            crate::scene::Insertion::Extrinsic => scene.cohesive.extrinsic.as_ref(),
+            crate::scene::Insertion::Intrinsic => None,
+        }
+        .map(|e| e.law.as_ref());
         // ---- fcontact: fragment contact and its springs in the stable step
         let youngs = scene.material.solid.youngs_modulus();
         let frag_contact = scene
@@ -214,10 +220,13 @@ impl<'s> Simulation<'s> {
             .as_ref()
             .filter(|c| fragment_contact::enabled(c.fragments, &model))
             .map(|c| {
-                // The CIEs' compression stiffness k_n, continued by crack-face contact.
-                let k_cie = law
-                    .filter(|_| !model.cie_nodes.is_empty())
-                    .map(|l| l.max_stiffness()[0]);
+                // The CIEs' compression stiffness k_n, continued by crack-face contact
+                // (the extrinsic law's compression penalty with extrinsic insertion).
+                let k_cie = match ext_law {
+                    Some(l) => Some(l.max_stiffness()),
+                    None => law.map(|l| l.max_stiffness()[0]),
+                }
+                .filter(|_| !model.cie_nodes.is_empty());
                 let fc = fragment_contact::FragmentContact::new(
                     &model,
                     c.law.as_ref(),
@@ -232,11 +241,6 @@ impl<'s> Simulation<'s> {
         let extra_springs = frag_contact.as_ref().map(|f| &f.1[..]).unwrap_or(&[]);
         // extrinsic: tied groups (and the group's contact penalty on every copy) before
         // the stable step, which counts the law's compression penalty on every CIE.
-        let ext_law = match scene.cohesive.insertion {
-            crate::scene::Insertion::Extrinsic => scene.cohesive.extrinsic.as_ref(),
-            crate::scene::Insertion::Intrinsic => None,
-        }
-        .map(|e| e.law.as_ref());
         let ext = ext_law.map(|l| extrinsic::Extrinsic::new(&model, l));
         if let Some(e) = &ext {
             e.tie_surface_penalties(&mut model);
