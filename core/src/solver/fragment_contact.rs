@@ -130,8 +130,9 @@ pub struct FaceContactSlot {
     pub dissipated: f64,
     /// Penalty energy stored now [J].
     pub stored: f64,
-    /// Contact area of this contact [m^2], fixed when it starts (see
-    /// [`FragmentContact::contact_area`]); 0 when not in contact.
+    /// Contact area of this contact [m^2]: the node's tributary area projected on the
+    /// face, fixed when the contact starts (see [`FragmentContact::update`]); 0 when not
+    /// in contact.
     pub area: f64,
 }
 
@@ -183,8 +184,6 @@ pub struct FragmentContact {
     pub nodes: Vec<u32>,
     /// Is node i a contact node?
     is_node: Vec<bool>,
-    /// Tributary contact area of each node [m^2].
-    pub area: Vec<f64>,
     /// Default penalty per unit area E / h of each node [Pa/m].
     pub penalty: Vec<f64>,
     /// Penalty per unit area between two crack faces [Pa/m]: half the compression
@@ -239,6 +238,22 @@ fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     ]
+}
+
+/// Barycentric coordinates of the projection of `p` onto the plane of triangle `t` with
+/// unit normal `n`, given its gap `gap` = (p - t0) . n and `len` = twice its area.
+#[inline]
+fn projected_barycentrics(
+    p: &[f64; 3],
+    t: &[[f64; 3]; 3],
+    n: &[f64; 3],
+    gap: f64,
+    len: f64,
+) -> [f64; 3] {
+    let q = [p[0] - gap * n[0], p[1] - gap * n[1], p[2] - gap * n[2]];
+    let l0 = dot(&cross(&sub(&t[1], &q), &sub(&t[2], &q)), n) / len;
+    let l1 = dot(&cross(&sub(&t[2], &q), &sub(&t[0], &q)), n) / len;
+    [l0, l1, 1.0 - l0 - l1]
 }
 
 /// Barycentric weights of the exact closest point of triangle (a, b, c) to p
@@ -499,7 +514,6 @@ impl FragmentContact {
         let mut fc = FragmentContact {
             cie_added: vec![false; m.cie_nodes.len()],
             is_node: vec![false; n],
-            area: vec![0.0; n],
             penalty: node_penalty(m, youngs_modulus),
             crack_penalty: cie_compression.map(|k| 0.5 * k),
             outer_node: outer_nodes(m),
@@ -539,9 +553,7 @@ impl FragmentContact {
         let a = reference_area(m, &tri);
         self.face_area.push(a);
         for &v in &tri {
-            let v = v as usize;
-            self.area[v] += a / 3.0;
-            self.is_node[v] = true;
+            self.is_node[v as usize] = true;
         }
         self.face_origin
             .push(tri.map(|v| m.node_origin[v as usize]));
@@ -722,10 +734,8 @@ impl FragmentContact {
             if g >= 0.0 {
                 return true;
             }
-            let q = [p[0] - g * n[0], p[1] - g * n[1], p[2] - g * n[2]];
-            let l0 = dot(&cross(&sub(&t[1], &q), &sub(&t[2], &q)), &n) / len;
-            let l1 = dot(&cross(&sub(&t[2], &q), &sub(&t[0], &q)), &n) / len;
-            let (phi, _) = edge_taper(l0.min(l1).min(1.0 - l0 - l1));
+            let l = projected_barycentrics(&p, &t, &n, g, len);
+            let (phi, _) = edge_taper(l[0].min(l[1]).min(l[2]));
             if e_cur <= 0.0 {
                 // Coming in from the side: only shallow. In the band the taper adds a
                 // stiffness of about U phi'' |grad s|^2 ~ 3 k A g^2 |grad s|^2 /
@@ -788,12 +798,7 @@ impl FragmentContact {
                     }
                     let tri = faces[f as usize];
                     let t3 = [x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]];
-                    let (a, b, c) = (t3[0], t3[1], t3[2]);
-                    // Barycentric coordinates of the projection q = p - gap n.
-                    let q = [p[0] - gap * n[0], p[1] - gap * n[1], p[2] - gap * n[2]];
-                    let l0 = dot(&cross(&sub(&b, &q), &sub(&c, &q)), &n) / len;
-                    let l1 = dot(&cross(&sub(&c, &q), &sub(&a, &q)), &n) / len;
-                    let l = [l0, l1, 1.0 - l0 - l1];
+                    let l = projected_barycentrics(&p, &t3, &n, gap, len);
                     let k_min = (0..3).fold(0, |m, k| if l[k] < l[m] { k } else { m });
                     let (phi, dphi) = edge_taper(l[k_min]);
                     if phi <= 0.0 {
@@ -849,14 +854,9 @@ impl FragmentContact {
                     // stays a potential.
                     let mut a = 0.0;
                     for &g in node_faces.of(v) {
-                        let t = faces[g as usize];
-                        let (a0, a1, a2) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
-                        let nr = cross(&sub(&a1, &a0), &sub(&a2, &a0));
-                        let l = dot(&nr, &nr).sqrt();
-                        if l > 0.0 {
-                            let c = -dot(&nr, &n) / l;
-                            a += face_area[g as usize] / 3.0 * c.max(0.0);
-                        }
+                        let [n0, n1, n2, _, _] = planes[g as usize];
+                        let c = -dot(&[n0, n1, n2], &n);
+                        a += face_area[g as usize] / 3.0 * c.max(0.0);
                     }
                     s.area = a;
                 }
