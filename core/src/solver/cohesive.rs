@@ -287,27 +287,41 @@ fn batch(
             [frame[2][0][i], frame[2][1][i], frame[2][2][i]],
         ];
         for k in 0..3 {
-            let p = &rp[k];
-            let d = dl[k];
-            let t = p.traction;
-            let dw = 0.5
-                * ((t[0] + s.traction[k][0]) * (d[0] - s.delta[k][0])
-                    + (t[1] + s.traction[k][1]) * (d[1] - s.delta[k][1])
-                    + (t[2] + s.traction[k][2]) * (d[2] - s.delta[k][2]));
-            s.work[k] += w * dw;
-            s.traction[k] = t;
-            s.delta[k] = d;
-            s.damage[k] = p.damage;
-            s.recoverable[k] = w * p.recoverable;
-            s.chi[k] = p.mode_mix;
-            // Global force on the b node (pulls it back to a); a gets the opposite.
-            f[k] = [
-                -w * (t[0] * r[0][0] + t[1] * r[1][0] + t[2] * r[2][0]),
-                -w * (t[0] * r[0][1] + t[1] * r[1][1] + t[2] * r[2][1]),
-                -w * (t[0] * r[0][2] + t[1] * r[1][2] + t[2] * r[2][2]),
-            ];
+            f[k] = record_point(s, k, w, &r, &dl[k], &rp[k]);
         }
     }
+}
+
+/// Book point `k` of a CIE after its law answered `p` at separation `d` (local frame
+/// rows `r`, weight `w` = A / 3 [m^2]): the trapezoidal work, the slot's traction,
+/// separation, damage, recoverable energy and mode mix; returns the global force on the
+/// b node [N] (it pulls it back to a; the a node gets the opposite). Shared by the
+/// intrinsic batch and the inserted extrinsic CIEs.
+#[inline(always)]
+pub(crate) fn record_point(
+    s: &mut CieSlot,
+    k: usize,
+    w: f64,
+    r: &[[f64; 3]; 3],
+    d: &[f64; 3],
+    p: &CohesiveResponse,
+) -> [f64; 3] {
+    let t = p.traction;
+    let dw = 0.5
+        * ((t[0] + s.traction[k][0]) * (d[0] - s.delta[k][0])
+            + (t[1] + s.traction[k][1]) * (d[1] - s.delta[k][1])
+            + (t[2] + s.traction[k][2]) * (d[2] - s.delta[k][2]));
+    s.work[k] += w * dw;
+    s.traction[k] = t;
+    s.delta[k] = *d;
+    s.damage[k] = p.damage;
+    s.recoverable[k] = w * p.recoverable;
+    s.chi[k] = p.mode_mix;
+    [
+        -w * (t[0] * r[0][0] + t[1] * r[1][0] + t[2] * r[2][0]),
+        -w * (t[0] * r[0][1] + t[1] * r[1][1] + t[2] * r[2][1]),
+        -w * (t[0] * r[0][2] + t[1] * r[1][2] + t[2] * r[2][2]),
+    ]
 }
 
 #[cfg(test)]

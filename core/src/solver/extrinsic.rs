@@ -21,7 +21,7 @@
 //! are parallel over flat arrays and their results do not depend on the thread count.
 //! Insertions are applied in CIE order.
 
-use super::cohesive::{frame, CieSlot};
+use super::cohesive::{frame, record_point, CieSlot};
 use super::solid::tet_edge_matrix;
 use super::tied::TiedGroups;
 use crate::laws::{ExtrinsicLaw, SolidLaw};
@@ -325,22 +325,7 @@ impl Extrinsic {
                         ];
                         let p = (3 * i + k) * ns;
                         let resp = law.update(&d, &mut st[p..p + nl]);
-                        let t = resp.traction;
-                        let dw = 0.5
-                            * ((t[0] + s.traction[k][0]) * (d[0] - s.delta[k][0])
-                                + (t[1] + s.traction[k][1]) * (d[1] - s.delta[k][1])
-                                + (t[2] + s.traction[k][2]) * (d[2] - s.delta[k][2]));
-                        s.work[k] += w * dw;
-                        s.traction[k] = t;
-                        s.delta[k] = d;
-                        s.damage[k] = resp.damage;
-                        s.recoverable[k] = w * resp.recoverable;
-                        s.chi[k] = resp.mode_mix;
-                        f[k] = [
-                            -w * (t[0] * r[0][0] + t[1] * r[1][0] + t[2] * r[2][0]),
-                            -w * (t[0] * r[0][1] + t[1] * r[1][1] + t[2] * r[2][1]),
-                            -w * (t[0] * r[0][2] + t[1] * r[1][2] + t[2] * r[2][2]),
-                        ];
+                        f[k] = record_point(s, k, w, &r, &d, &resp);
                     }
                 }
             });
