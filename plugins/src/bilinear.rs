@@ -46,12 +46,26 @@ pub mod slot {
     pub const COUNT: usize = 7;
 }
 
-fn default_initiation() -> Box<dyn InitiationCriterion> {
+pub(crate) fn default_initiation() -> Box<dyn InitiationCriterion> {
     Box::new(MaxNominalStress::default())
 }
 
-fn default_mixed_mode() -> Box<dyn MixedModeRule> {
+pub(crate) fn default_mixed_mode() -> Box<dyn MixedModeRule> {
     Box::new(Bk::default())
+}
+
+/// Validate the nested initiation criterion and mixed-mode rule of a cohesive law,
+/// naming their fields `initiation.x` and `mixed_mode.x`.
+pub(crate) fn validate_nested(
+    initiation: &dyn InitiationCriterion,
+    mixed_mode: &dyn MixedModeRule,
+) -> Result<(), ParamError> {
+    initiation
+        .validate()
+        .map_err(|e| ParamError::new(&format!("initiation.{}", e.field), e.value, &e.expected))?;
+    mixed_mode
+        .validate()
+        .map_err(|e| ParamError::new(&format!("mixed_mode.{}", e.field), e.value, &e.expected))
 }
 
 /// Bilinear cohesive law.
@@ -87,10 +101,10 @@ fn kn() -> f64 {
 fn ks() -> f64 {
     QUARTZ_KS
 }
-fn gnc() -> f64 {
+pub(crate) fn gnc() -> f64 {
     100.0
 }
-fn gsc() -> f64 {
+pub(crate) fn gsc() -> f64 {
     200.0
 }
 
@@ -171,12 +185,7 @@ impl CohesiveLaw for Bilinear {
         require_positive("k_t", self.k_t)?;
         require_positive("g_nc", self.g_nc)?;
         require_positive("g_sc", self.g_sc)?;
-        self.initiation.validate().map_err(|e| {
-            ParamError::new(&format!("initiation.{}", e.field), e.value, &e.expected)
-        })?;
-        self.mixed_mode
-            .validate()
-            .map_err(|e| ParamError::new(&format!("mixed_mode.{}", e.field), e.value, &e.expected))
+        validate_nested(self.initiation.as_ref(), self.mixed_mode.as_ref())
     }
 
     fn n_state(&self) -> usize {

@@ -44,8 +44,7 @@
 //! facet decompresses: it has given energy back to the bulk); zero at insertion. Along a
 //! monotonic opening the work reaches G_C at delta_c with nothing left recoverable.
 
-use crate::initiation::MaxNominalStress;
-use crate::mixed_mode::Bk;
+use crate::bilinear::{default_initiation, default_mixed_mode, gnc, gsc, validate_nested};
 use fdem_core::error::{require_positive, ParamError};
 use fdem_core::laws::{
     deserialize_law, BuiltinLaw, CohesiveResponse, ExtrinsicLaw, InitiationCriterion,
@@ -53,8 +52,8 @@ use fdem_core::laws::{
 };
 use serde::{Deserialize, Serialize};
 
-/// Reference compression penalty k_p [Pa/m] (E / 1 mm of quartz).
-pub const QUARTZ_KP: f64 = 9.44e13;
+/// Reference compression penalty k_p [Pa/m]: the bilinear law's k_n (E / 1 mm of quartz).
+pub const QUARTZ_KP: f64 = crate::bilinear::QUARTZ_KN;
 
 /// Slots of the per-point history.
 pub mod slot {
@@ -78,14 +77,6 @@ pub mod slot {
     pub const COUNT: usize = 10;
 }
 
-fn default_initiation() -> Box<dyn InitiationCriterion> {
-    Box::new(MaxNominalStress::default())
-}
-
-fn default_mixed_mode() -> Box<dyn MixedModeRule> {
-    Box::new(Bk::default())
-}
-
 /// Rigid-linear-softening extrinsic law.
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -107,12 +98,6 @@ pub struct LinearSoftening {
     pub mixed_mode: Box<dyn MixedModeRule>,
 }
 
-fn gnc() -> f64 {
-    100.0
-}
-fn gsc() -> f64 {
-    200.0
-}
 fn kp() -> f64 {
     QUARTZ_KP
 }
@@ -173,12 +158,7 @@ impl ExtrinsicLaw for LinearSoftening {
         require_positive("g_nc", self.g_nc)?;
         require_positive("g_sc", self.g_sc)?;
         require_positive("k_penalty", self.k_penalty)?;
-        self.initiation.validate().map_err(|e| {
-            ParamError::new(&format!("initiation.{}", e.field), e.value, &e.expected)
-        })?;
-        self.mixed_mode
-            .validate()
-            .map_err(|e| ParamError::new(&format!("mixed_mode.{}", e.field), e.value, &e.expected))
+        validate_nested(self.initiation.as_ref(), self.mixed_mode.as_ref())
     }
 
     fn n_state(&self) -> usize {
