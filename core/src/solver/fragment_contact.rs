@@ -492,6 +492,86 @@ pub fn potential_springs(
         .collect()
 }
 
+/// Normals at a candidate build, with bounds on how far they can turn before the next
+/// build, to drop candidate pairs that cannot pass the facing test of
+/// [`FragmentContact::update`] until then (mostly the faces of a node's own convex
+/// surface around it, a node's largest share of candidates in the intact state).
+///
+/// Until the next build every contact node stays within `delta` (half the Verlet
+/// margin) of its position at the build. Face (a, b, c) has the normal vector
+/// N = (b - a) x (c - a); corner moves of at most `delta` change it by at most
+/// |dN| <= 2 delta (|b - a| + |c - a|) + 4 delta^2 (each edge vector changes by at
+/// most 2 delta), so its direction turns by at most beta_f, sin beta_f = |dN| / |N|.
+/// A node's normal is the sum S of its faces' N, which changes by at most the sum of
+/// their |dN|: it turns by at most beta_v, sin beta_v = sum |dN| / |S|. A pair whose
+/// unit normals make an angle below 90 deg - beta_v - beta_f at the build keeps a
+/// positive dot product until the next build: the facing test rejects it at every
+/// step, so dropping it changes nothing (the results are bit-identical).
+struct TurnBounds {
+    /// Per face: unit normal, sin beta_f, cos beta_f.
+    face: Vec<([f64; 3], f64, f64)>,
+    /// Per node: unit normal, sin beta_v, cos beta_v (sin = 1: no bound, keep all).
+    node: Vec<([f64; 3], f64, f64)>,
+}
+
+impl TurnBounds {
+    fn at(x: &[[f64; 3]], faces: &[[u32; 3]], node_faces: &Csr, delta: f64) -> TurnBounds {
+        // (N, |dN| bound) per face.
+        let raw: Vec<([f64; 3], f64)> = faces
+            .par_iter()
+            .map(|t| {
+                let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+                let (e1, e2) = (sub(&b, &a), sub(&c, &a));
+                let dn = 2.0 * delta * (dot(&e1, &e1).sqrt() + dot(&e2, &e2).sqrt())
+                    + 4.0 * delta * delta;
+                (cross(&e1, &e2), dn)
+            })
+            .collect();
+        let unit = |v: [f64; 3], bound: f64| {
+            let len = dot(&v, &v).sqrt();
+            let s = if len > 0.0 {
+                (bound / len).min(1.0)
+            } else {
+                1.0
+            };
+            let n = if len > 0.0 {
+                v.map(|k| k / len)
+            } else {
+                [0.0; 3]
+            };
+            (n, s, (1.0 - s * s).max(0.0).sqrt())
+        };
+        let face = raw.par_iter().map(|&(n, dn)| unit(n, dn)).collect();
+        let node = (0..node_faces.ptr.len().saturating_sub(1))
+            .into_par_iter()
+            .map(|v| {
+                let (mut s, mut bound) = ([0.0; 3], 0.0);
+                for &f in node_faces.of(v) {
+                    let (n, dn) = raw[f as usize];
+                    s = [s[0] + n[0], s[1] + n[1], s[2] + n[2]];
+                    bound += dn;
+                }
+                unit(s, bound)
+            })
+            .collect();
+        TurnBounds { face, node }
+    }
+
+    /// Can node `v` and face `f` not face each other (negative dot product of their
+    /// normals) before the next build?
+    fn never_facing(&self, v: usize, f: usize) -> bool {
+        let (nv, sv, cv) = self.node[v];
+        let (nf, sf, cf) = self.face[f];
+        if sv >= 1.0 || sf >= 1.0 {
+            return false;
+        }
+        // cos(angle) > cos(90 deg - beta_v - beta_f) = sin(beta_v + beta_f), with
+        // beta_v + beta_f < 90 deg (both cosines of the sum positive).
+        let (sin_sum, cos_sum) = (sv * cf + cv * sf, cv * cf - sv * sf);
+        cos_sum > 0.0 && dot(&nv, &nf) > sin_sum
+    }
+}
+
 impl FragmentContact {
     /// Set up on the outer surface of `m`. `margin` is the Verlet margin [m] (omitted:
     /// [`DEFAULT_MARGIN_FRACTION`] of the smallest tet height); `youngs_modulus` [Pa]
@@ -637,7 +717,10 @@ impl FragmentContact {
             .iter()
             .map(|f| f.map(|v| cl[v as usize]))
             .collect();
-        self.cand = candidates(x, &self.is_node, &boxes, |v, f| !fcl[f].contains(&cl[v]));
+        let turn = TurnBounds::at(x, &self.faces, &self.node_faces, 0.5 * margin);
+        self.cand = candidates(x, &self.is_node, &boxes, |v, f| {
+            !fcl[f].contains(&cl[v]) && !turn.never_facing(v, f)
+        });
         self.x_build.copy_from_slice(x);
         self.dirty = false;
         self.stats.builds += 1;
@@ -948,6 +1031,97 @@ impl FragmentContact {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The turn bounds drop only pairs the facing test rejects at every step until the
+    /// next build: on a fan of faces around a node of a curved cap (radius 10 element
+    /// sizes, like the own surface of a grain) and further cap faces, every dropped pair
+    /// keeps a positive dot product of node and face normals under 4,000 random moves
+    /// of every corner by up to `delta` (the Verlet half-margin, 1/8 of the element
+    /// size; each corner at exactly `delta` half of the time, where the extremes lie).
+    /// No tolerance: the bound is a strict inequality. Faces of an opposite-facing
+    /// surface are never dropped, and the rule does drop most same-side cap faces
+    /// (else it would be useless).
+    #[test]
+    fn turn_bounds_drop_only_pairs_that_never_face() {
+        let (r, h) = (10.0, 1.0);
+        let cap = |u: f64, w: f64| {
+            let z = (r * r - u * u - w * w).sqrt();
+            [u, w, z]
+        };
+        // Node 0 at the pole, a ring of 6 around it, then further cap points.
+        let mut x = vec![cap(0.0, 0.0)];
+        for k in 0..6 {
+            let a = k as f64 * std::f64::consts::PI / 3.0;
+            x.push(cap(h * a.cos(), h * a.sin()));
+        }
+        let mut faces: Vec<[u32; 3]> = (0..6).map(|k| [0, 1 + k, 1 + (k + 1) % 6]).collect();
+        for k in 0..6u32 {
+            let a = (k as f64 + 0.5) * std::f64::consts::PI / 3.0;
+            x.push(cap(2.0 * h * a.cos(), 2.0 * h * a.sin()));
+            faces.push([1 + k, 7 + k, 1 + (k + 1) % 6]);
+        }
+        // An opposite surface above the cap (normals down), one face.
+        let b = x.len() as u32;
+        x.extend([[0.0, 0.0, r + 0.3], [0.0, h, r + 0.3], [h, 0.0, r + 0.3]]);
+        faces.push([b, b + 1, b + 2]);
+        let normal_of = |x: &[[f64; 3]], t: &[u32; 3]| {
+            let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+            cross(&sub(&b, &a), &sub(&c, &a))
+        };
+        for t in &faces[..12] {
+            assert!(normal_of(&x, t)[2] > 0.0, "cap faces point outward");
+        }
+        assert!(
+            normal_of(&x, &faces[12])[2] < 0.0,
+            "the opposite face points down"
+        );
+        let pairs: Vec<(u32, u32)> = faces
+            .iter()
+            .enumerate()
+            .flat_map(|(f, t)| t.iter().map(move |&v| (v, f as u32)))
+            .collect();
+        let node_faces = Csr::from_pairs(x.len(), &pairs);
+        let delta = h / 8.0;
+        let tb = TurnBounds::at(&x, &faces, &node_faces, delta);
+        let dropped: Vec<usize> = (0..faces.len())
+            .filter(|&f| tb.never_facing(0, f))
+            .collect();
+        assert!(!dropped.contains(&12), "the facing surface is kept");
+        assert!(
+            dropped.len() >= 10,
+            "most own-cap faces dropped: {dropped:?}"
+        );
+        let mut seed: u64 = 11;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for trial in 0..4000 {
+            let y: Vec<[f64; 3]> = x
+                .iter()
+                .map(|p| {
+                    let d = [rnd() - 0.5, rnd() - 0.5, rnd() - 0.5];
+                    let l = dot(&d, &d).sqrt().max(1e-300);
+                    let len = if trial % 2 == 0 { delta } else { delta * rnd() };
+                    [0, 1, 2].map(|k| p[k] + d[k] / l * len)
+                })
+                .collect();
+            let mut s = [0.0; 3];
+            for &f in node_faces.of(0) {
+                let n = normal_of(&y, &faces[f as usize]);
+                s = [s[0] + n[0], s[1] + n[1], s[2] + n[2]];
+            }
+            for &f in &dropped {
+                let n = normal_of(&y, &faces[f]);
+                assert!(
+                    dot(&s, &n) > 0.0,
+                    "trial {trial}: dropped face {f} faces node 0"
+                );
+            }
+        }
+    }
 
     /// The edge taper is C1: 1 with zero slope on the face, 0 with zero slope at the
     /// band's outer edge, monotone in between, and its reported slope matches a
