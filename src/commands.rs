@@ -293,6 +293,19 @@ pub fn run(
             summary.max_stored_elastic,
             100.0 * summary.max_balance_ratio
         );
+        let t = &sim.timing;
+        let total = t.total().max(f64::MIN_POSITIVE);
+        let pc = |x: f64| 100.0 * x / total;
+        println!(
+            "step time     {:.1} % integrate, {:.1} % insertion check, {:.1} % element forces, {:.1} % fragment contact, {:.1} % assemble, {:.1} % bookkeeping (of {:.2} s in steps; summary.json \"timing\")",
+            pc(t.integrate),
+            pc(t.insertion_check),
+            pc(t.element_forces),
+            pc(t.fragment_contact),
+            pc(t.assemble),
+            pc(t.bookkeeping),
+            t.total()
+        );
         println!("results in {}", dir.display());
         if reason == StopReason::Interrupted {
             println!(

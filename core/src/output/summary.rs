@@ -67,6 +67,9 @@ pub struct Summary {
     pub model: BuildReport,
     /// Fragments at the end: count, pattern, fractal dimension, largest, per tool.
     pub fragments: crate::fragments::FragmentSummary,
+    /// Wall time per phase of the step [s] (this process's steps: a restarted run
+    /// counts from its restart).
+    pub timing: crate::solver::phase_times::PhaseTimes,
 }
 
 /// Summarize a finished (or stopped) simulation from its kept history.
@@ -132,5 +135,6 @@ pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Sum
         time_step: sim.dt_report.clone(),
         model: sim.build.clone(),
         fragments: sim.fragment_summary(),
+        timing: sim.timing,
     }
 }

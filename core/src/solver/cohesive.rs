@@ -138,7 +138,9 @@ thread_local! {
 /// Evaluate every CIE: into `out` the force [N] on the b node of each of its three node
 /// pairs (the a node receives the opposite), history and per-point work updated in place.
 /// CIEs go to the law in batches of [`CHUNK`] (one `update_batch` call of `3 CHUNK`
-/// points); the result does not depend on the number of worker threads.
+/// points); the result does not depend on the number of worker threads. Returns the
+/// number of failed CIEs after this step (removed ones included), so that fragment
+/// contact need not scan the slots for new failures.
 pub fn cie_forces(
     law: &dyn CohesiveLaw,
     m: &Model,
@@ -146,17 +148,17 @@ pub fn cie_forces(
     state: &mut [f64],
     slots: &mut [CieSlot],
     out: &mut [[[f64; 3]; 3]],
-) {
+) -> usize {
     let ns = law.n_state();
     if slots.is_empty() {
-        return;
+        return 0;
     }
     state
         .par_chunks_mut(CHUNK * 3 * ns.max(1))
         .zip(slots.par_chunks_mut(CHUNK))
         .zip(out.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(ci, ((st, sl), fo))| {
+        .map(|(ci, ((st, sl), fo))| {
             SCRATCH.with(|cell| match cell.try_borrow_mut() {
                 Ok(mut s) => batch(law, ns, m, x, ci * CHUNK, st, sl, fo, &mut s),
                 // Re-entered on this thread (a law that itself runs parallel work):
@@ -166,7 +168,8 @@ pub fn cie_forces(
                     batch(law, ns, m, x, ci * CHUNK, st, sl, fo, &mut s)
                 }
             })
-        });
+        })
+        .sum()
 }
 
 /// `v / |v|` lane by lane given `|v|` (zero where `|v| = 0`), as [`unit`] does.
@@ -227,7 +230,7 @@ fn frames_and_separations(s: &mut Scratch) {
     }
 }
 
-/// One batch of CIEs `start..start + sl.len()`.
+/// One batch of CIEs `start..start + sl.len()`; returns how many of them have failed.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn batch(
@@ -240,7 +243,7 @@ fn batch(
     sl: &mut [CieSlot],
     fo: &mut [[[f64; 3]; 3]],
     s: &mut Scratch,
-) {
+) -> usize {
     let n = sl.len();
     let nodes = &m.cie_nodes[start..start + n];
     // Gather the six node positions into lanes.
@@ -267,6 +270,7 @@ fn batch(
     let resp = &mut resp[..3 * n];
     law.update_batch(deltas, &mut st[..3 * n * ns], resp);
     let area = &m.cie_area[start..start + n];
+    let mut failed = 0;
     for (i, (((s, f), &a), (rp, dl))) in sl
         .iter_mut()
         .zip(fo.iter_mut())
@@ -278,6 +282,7 @@ fn batch(
             // Removed at D = 1 (all three points): no force, no further work.
             *f = [[0.0; 3]; 3];
             s.recoverable = [0.0; 3];
+            failed += 1;
             continue;
         }
         let w = a / 3.0;
@@ -289,7 +294,9 @@ fn batch(
         for k in 0..3 {
             f[k] = record_point(s, k, w, &r, &dl[k], &rp[k]);
         }
+        failed += s.failed() as usize;
     }
+    failed
 }
 
 /// Book point `k` of a CIE after its law answered `p` at separation `d` (local frame

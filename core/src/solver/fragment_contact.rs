@@ -180,6 +180,10 @@ pub struct FragmentContact {
     pub n_surface_faces: usize,
     /// CIEs whose facets have joined the contact surface.
     cie_added: Vec<bool>,
+    /// How many of `cie_added` are set (recounted after every scan; 0 after a restart,
+    /// which forces one scan).
+    #[serde(skip)]
+    n_added: usize,
     /// Contact nodes, ascending.
     pub nodes: Vec<u32>,
     /// Is node i a contact node?
@@ -747,7 +751,26 @@ impl FragmentContact {
         x_prev: &[[f64; 3]],
         cie_slots: &[CieSlot],
     ) {
-        self.add_failed_cies(m, cie_slots);
+        self.update_counted(law, m, x, x_prev, cie_slots, None)
+    }
+
+    /// [`FragmentContact::update`], told how many CIEs have failed by now (`failed`,
+    /// from [`super::cohesive::cie_forces`]): when that equals the number whose faces
+    /// were added already, the scan of the slots for new failures is skipped (failure
+    /// is irreversible, so equal counts mean no new ones).
+    pub fn update_counted(
+        &mut self,
+        law: &dyn ContactLaw,
+        m: &Model,
+        x: &[[f64; 3]],
+        x_prev: &[[f64; 3]],
+        cie_slots: &[CieSlot],
+        failed: Option<usize>,
+    ) {
+        if failed != Some(self.n_added) {
+            self.add_failed_cies(m, cie_slots);
+            self.n_added = self.cie_added.iter().filter(|&&a| a).count();
+        }
         if self.dirty || self.moved_too_far(x) {
             self.rebuild(m, x);
         }

@@ -20,6 +20,7 @@ pub mod health; // phys: solver health checks (issue 8 item 4)
 mod ledger;
 pub mod mass_scaling; // phys: optional mass scaling
 pub mod peak; // phys: per-step peak force
+pub mod phase_times;
 pub mod solid;
 pub mod tied; // extrinsic: tied node groups
 pub mod timestep;
@@ -191,6 +192,8 @@ pub struct Simulation<'s> {
     pub fragments: crate::fragments::FragmentTracker,
     /// Travel at which the first breakage criterion declared the grain broken [m].
     pub broken_at_travel: Option<f64>,
+    /// Wall time per phase of the step, summed over this process's steps.
+    pub timing: phase_times::PhaseTimes,
     /// speed: per-node gather records of the force sum (static, rebuilt from the model).
     gather: gather::NodeGather,
     pool: std::sync::Arc<rayon::ThreadPool>,
@@ -393,6 +396,7 @@ impl<'s> Simulation<'s> {
             surface_heights: Vec::new(),
             fragments,
             broken_at_travel: None,
+            timing: Default::default(),
             gather,
             pool,
         };
@@ -417,9 +421,11 @@ impl<'s> Simulation<'s> {
 
     /// Forces and accelerations at the current positions.
     fn compute_forces(&mut self) {
+        let mut lap = phase_times::Lap::start();
         let scene = self.scene;
         let m = &mut self.model;
         let ws = &mut self.ws;
+        let timing = &mut self.timing;
         let nt = m.tools.len();
         // extrinsic: insertion check at the new positions, before the forces.
         let ext_law = scene
@@ -433,7 +439,8 @@ impl<'s> Simulation<'s> {
                 ex.check(law, solid, m, &m.x, &mut ws.cie_slots, self.step);
             }
         }
-        {
+        lap.mark(&mut timing.insertion_check);
+        let failed = {
             // The three element terms write disjoint buffers: run them side by side so
             // that one parallel region (one join) covers all of them.
             let mr: &Model = m;
@@ -469,14 +476,18 @@ impl<'s> Simulation<'s> {
                     );
                 }
             };
+            // The number of failed CIEs when the intrinsic pass saw every slot (None with
+            // extrinsic insertion: fragment contact then scans the slots itself).
             let cies = || {
-                if let Some(law) = scene.cohesive.law.as_deref() {
-                    cohesive::cie_forces(law, mr, &mr.x, cie_state, cie_slots, cie_force);
-                }
+                let mut failed = scene.cohesive.law.as_deref().map(|law| {
+                    cohesive::cie_forces(law, mr, &mr.x, cie_state, cie_slots, cie_force)
+                });
                 // extrinsic: the inserted CIEs only (inactive ones are tied, no force).
                 if let (Some(ex), Some((law, _))) = (ext, ext_law) {
                     ex.forces(law, mr, &mr.x, cie_slots, cie_force);
+                    failed = None;
                 }
+                failed
             };
             let contact = || {
                 if let Some(c) = &scene.contact {
@@ -493,12 +504,14 @@ impl<'s> Simulation<'s> {
                     }
                 }
             };
-            rayon::join(cies, || rayon::join(solids, contact));
-        }
+            rayon::join(cies, || rayon::join(solids, contact)).0
+        };
+        lap.mark(&mut timing.element_forces);
         // ---- fcontact: fragment contact, after the CIEs (their failures add faces)
         if let (Some(fc), Some(c)) = (ws.fragment_contact.as_mut(), scene.contact.as_ref()) {
-            fc.update(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots);
+            fc.update_counted(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots, failed);
         }
+        lap.mark(&mut timing.fragment_contact);
         // Tool reactions, summed in a fixed order.
         for t in 0..nt {
             let mut f = [0.0; 3];
@@ -584,6 +597,7 @@ impl<'s> Simulation<'s> {
         if let Some(ex) = ws.extrinsic.as_mut() {
             ex.groups.reduce(&m.f, &mut m.a);
         }
+        lap.mark(&mut timing.assemble);
     }
 
     /// Advance `n` steps on the simulation's own worker threads (no output, no stopping
@@ -599,6 +613,7 @@ impl<'s> Simulation<'s> {
 
     /// Advance one step.
     pub fn step(&mut self) {
+        let mut lap = phase_times::Lap::start();
         let dt = self.dt;
         let t0 = self.time;
         let t1 = t0 + dt;
@@ -643,8 +658,10 @@ impl<'s> Simulation<'s> {
                 tool.displacement = u1;
             }
         }
-        // 3.-4. Forces and accelerations at t1.
+        lap.mark(&mut self.timing.integrate);
+        // 3.-4. Forces and accelerations at t1 (timed phase by phase inside).
         self.compute_forces();
+        let mut lap = phase_times::Lap::start();
         self.constraint_work(t0, t1);
         // Work of the tools and of gravity over the step.
         for (t, tool) in self.model.tools.iter().enumerate() {
@@ -671,6 +688,8 @@ impl<'s> Simulation<'s> {
         // phys: the peak force is sampled here, at every step.
         self.peak
             .update(self.loading_force(), self.travel(), self.time, self.step);
+        lap.mark(&mut self.timing.bookkeeping);
+        self.timing.steps += 1;
     }
 
     /// Reactions of the prescribed components at time `t` (forces at `t` must be current):
