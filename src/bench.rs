@@ -8,6 +8,7 @@
 //! positions of every thread count are compared bit for bit with the first one.
 
 use fdem_core::error::{Error, Result};
+use fdem_core::mesh::TetMesh;
 use fdem_core::model::{build_model, grain_mesh};
 use fdem_core::scene::{load_str, Scene};
 use fdem_core::solver::Simulation;
@@ -22,12 +23,19 @@ pub const DEFAULT_MESH: &str = "data/meshes/sphere_h75um.msh";
 /// on `mesh` (metres) with `threads` worker threads.
 pub fn reference_scene_text(mesh: &Path, threads: usize) -> String {
     let mesh = toml::Value::String(mesh.display().to_string()).to_string();
+    scene_text("sphere", &format!("mesh = {mesh}\nunits = \"m\""), threads)
+}
+
+/// The reference scene text with `grain` as the body of the `[grain]` section (TOML
+/// lines, lengths in metres) and `what` naming the grain in the title: the same
+/// material, CIEs on every interior facet, laws, platens and solver settings as
+/// [`reference_scene_text`], whatever the grain.
+pub fn scene_text(what: &str, grain: &str, threads: usize) -> String {
     format!(
         r#"
-title = "bench: sphere between flat platens, CIEs everywhere"
+title = "bench: {what} between flat platens, CIEs everywhere"
 [grain]
-mesh = {mesh}
-units = "m"
+{grain}
 [material]
 density = 2650.0
 [material.solid]
@@ -79,7 +87,13 @@ pub fn reference_scene(mesh: &Path, threads: usize) -> Result<Scene> {
 /// Build a ready-to-step simulation of `scene`.
 pub fn simulation(scene: &Scene) -> Result<Simulation<'_>> {
     let (mesh, _warnings) = grain_mesh(scene)?;
-    let (model, report) = build_model(scene, &mesh)?;
+    simulation_on(scene, &mesh)
+}
+
+/// Build a ready-to-step simulation of `scene` on an already built grain `mesh` [m]
+/// (the scene's own grain source is not read).
+pub fn simulation_on<'s>(scene: &'s Scene, mesh: &TetMesh) -> Result<Simulation<'s>> {
+    let (model, report) = build_model(scene, mesh)?;
     Simulation::new(scene, model, report)
 }
 

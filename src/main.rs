@@ -9,6 +9,8 @@
 //!   (`fdem run CONFIG --restart` continues it; a second SIGINT quits at once).
 
 mod bench;
+mod bench_series;
+mod callgrind;
 mod chart_cmd;
 mod commands;
 mod ct_cmd;
@@ -51,7 +53,6 @@ enum Command {
         /// The config file.
         config: PathBuf,
     },
-    /// Time the explicit step on the reference sphere crush (CIEs everywhere).
     /// Shape measures of a grain: a surface (.stl .obj .ply .off), a tet mesh, or a config.
     Shape {
         /// Surface file, mesh file or config (.toml).
@@ -66,19 +67,46 @@ enum Command {
         #[arg(long, default_value = "m")]
         units: String,
     },
+    /// Time the explicit step on the reference sphere crush (CIEs everywhere); with
+    /// `--series`, on a size series of meshes (docs/bench.md).
     Bench {
         /// Grain mesh [m] (default data/meshes/sphere_h75um.msh).
-        #[arg(long)]
+        #[arg(long, conflicts_with_all = ["series", "child"])]
         mesh: Option<PathBuf>,
-        /// Steps timed per thread count.
-        #[arg(long, default_value_t = 1000)]
-        steps: u64,
-        /// Untimed steps first, to get tool contact and CIE loading going.
-        #[arg(long, default_value_t = 500)]
-        warmup: u64,
+        /// Steps timed per thread count (default 1000). With --series: for a mesh of
+        /// 6,041 tets; larger meshes run proportionally fewer, at least --min-steps.
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Untimed steps first, to get tool contact and CIE loading going (default 500;
+        /// with --series 50, on every mesh).
+        #[arg(long)]
+        warmup: Option<u64>,
         /// Thread counts, comma-separated.
         #[arg(long, default_value = "1,2")]
         threads: String,
+        /// Time the size series (Gmsh reference, ellipsoid, built-in-mesher spheres with
+        /// 1x, 8x and 64x the tets), each mesh in its own process; print the tables and
+        /// the growth exponent, write bench_series.csv and bench_growth.csv.
+        #[arg(long)]
+        series: bool,
+        /// With --series: only these meshes (comma-separated: gmsh-1mm, ellipsoid,
+        /// sphere-1x, sphere-8x, sphere-64x).
+        #[arg(long, requires = "series")]
+        only: Option<String>,
+        /// With --series: directory of the CSVs.
+        #[arg(long, default_value = "runs/bench", requires = "series")]
+        out: PathBuf,
+        /// With --series: run each mesh under `valgrind --tool=callgrind` and report the
+        /// instructions per timed step (profiles in OUT/callgrind; --threads 1).
+        #[arg(long, requires = "series")]
+        callgrind: bool,
+        /// With --series: fewest timed steps on a large mesh.
+        #[arg(long, default_value_t = 20)]
+        min_steps: u64,
+        /// Measure one series mesh in this process and print its result as JSON (what
+        /// --series runs per mesh; also for profilers such as valgrind).
+        #[arg(long, hide = true, conflicts_with = "series")]
+        child: Option<String>,
     },
     /// Run a study (a base scene plus variations) case by case, in parallel, resumable;
     /// then write its report.
@@ -191,7 +219,32 @@ fn main() -> ExitCode {
             steps,
             warmup,
             threads,
-        } => bench::bench(mesh, steps, warmup, &threads),
+            series,
+            only,
+            out,
+            min_steps,
+            callgrind,
+            child,
+        } => {
+            let plan = bench_series::StepPlan {
+                steps: steps.unwrap_or(1000),
+                min_steps,
+                warmup: warmup.unwrap_or(50),
+            };
+            if let Some(name) = child {
+                bench_series::child(&name, &threads, &plan)
+            } else if series {
+                bench_series::run_series(&bench_series::SeriesArgs {
+                    threads,
+                    plan,
+                    only,
+                    out,
+                    callgrind,
+                })
+            } else {
+                bench::bench(mesh, steps.unwrap_or(1000), warmup.unwrap_or(500), &threads)
+            }
+        }
         Command::Study {
             config,
             out,
