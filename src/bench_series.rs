@@ -312,6 +312,10 @@ pub struct MeshRun {
     pub surface_nodes: usize,
     /// Time step [s].
     pub dt: f64,
+    /// Power-iteration sweeps of the full operator for the stable step (most of the
+    /// setup time).
+    #[serde(default)]
+    pub dt_iterations: usize,
     /// Fragment contact on.
     pub fragment_contact: bool,
     /// Mesh generation (or reading) time [s].
@@ -418,11 +422,12 @@ pub fn run_mesh(m: &SeriesMesh, threads: &[usize], plan: &StepPlan) -> Result<Me
             sim.model.n_nodes(),
             sim.model.surface_nodes.len(),
             sim.dt,
+            sim.dt_report.iterations,
             sim.ws.fragment_contact.is_some(),
             sim.ws.contact_slots.iter().filter(|s| s.active).count(),
         ));
     }
-    let (tets, cies, nodes, surface_nodes, dt, fragment_contact, tool_contacts) =
+    let (tets, cies, nodes, surface_nodes, dt, dt_iterations, fragment_contact, tool_contacts) =
         facts.ok_or_else(|| Error::Other("bench: no thread count given".into()))?;
     Ok(MeshRun {
         name: m.name.to_string(),
@@ -434,6 +439,7 @@ pub fn run_mesh(m: &SeriesMesh, threads: &[usize], plan: &StepPlan) -> Result<Me
         mesh_nodes: mesh.points.len(),
         surface_nodes,
         dt,
+        dt_iterations,
         fragment_contact,
         mesh_s,
         warmup: plan.warmup,
@@ -564,13 +570,14 @@ pub fn mesh_table(r: &MeshRun) -> String {
     let _ = writeln!(s, "== {} ({}): {}", r.name, r.family.label(), r.description);
     let _ = writeln!(
         s,
-        "   {} tets, {} CIEs, {} nodes ({} mesh nodes, {} surface); dt {:.4e} s; fragment contact {}",
+        "   {} tets, {} CIEs, {} nodes ({} mesh nodes, {} surface); dt {:.4e} s ({} power-iteration sweeps); fragment contact {}",
         r.tets,
         r.cies,
         r.nodes,
         r.mesh_nodes,
         r.surface_nodes,
         r.dt,
+        r.dt_iterations,
         if r.fragment_contact { "on" } else { "off" }
     );
     let _ = writeln!(
@@ -1060,6 +1067,7 @@ mod tests {
             mesh_nodes: tets / 5,
             surface_nodes: tets / 3,
             dt: 1e-8,
+            dt_iterations: 400,
             fragment_contact: true,
             mesh_s: 0.1,
             warmup: 200,
