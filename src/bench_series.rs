@@ -196,11 +196,11 @@ impl SeriesMesh {
     pub fn grain_toml(&self) -> String {
         match &self.source {
             GrainSource::File(p) => {
-                let path = bench::mesh_path(Some(PathBuf::from(p)));
-                let path = if path.exists() {
-                    path
+                let here = PathBuf::from(p);
+                let path = if here.exists() {
+                    here
                 } else {
-                    bench::mesh_path(None)
+                    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
                 };
                 let s = toml::Value::String(path.display().to_string()).to_string();
                 format!("mesh = {s}\nunits = \"m\"")
@@ -253,6 +253,17 @@ pub struct StepPlan {
 }
 
 impl StepPlan {
+    /// Reject a plan that times nothing.
+    pub fn check(&self) -> Result<()> {
+        if self.steps == 0 || self.min_steps == 0 {
+            return Err(Error::Other(format!(
+                "bench: --steps ({}) and --min-steps ({}) must be at least 1",
+                self.steps, self.min_steps
+            )));
+        }
+        Ok(())
+    }
+
     /// Timed steps on a mesh of `tets` tets: `steps` scaled by `REFERENCE_TETS / tets`
     /// (the same work per mesh), clamped to `[min(min_steps, steps), steps]`.
     pub fn timed_steps(&self, tets: usize) -> u64 {
@@ -454,6 +465,7 @@ pub fn run_mesh(m: &SeriesMesh, threads: &[usize], plan: &StepPlan) -> Result<Me
 /// `fdem bench --child NAME`: measure one mesh, print its JSON line on stdout.
 pub fn child(name: &str, threads: &str, plan: &StepPlan) -> Result<std::process::ExitCode> {
     let threads = bench::parse_threads(threads)?;
+    plan.check()?;
     let m = find(name)?;
     let run = run_mesh(&m, &threads, plan)?;
     let json = serde_json::to_string(&run)
@@ -905,6 +917,7 @@ pub struct SeriesArgs {
 /// exponents and the CSVs.
 pub fn run_series(args: &SeriesArgs) -> Result<std::process::ExitCode> {
     let threads = bench::parse_threads(&args.threads)?;
+    args.plan.check()?;
     if args.callgrind && threads != [1] {
         return Err(Error::Other(format!(
             "bench: --callgrind counts the instructions of one worker thread: use --threads 1 \
@@ -1027,6 +1040,13 @@ mod tests {
         for tets in [100, REFERENCE_TETS, 500_000] {
             assert_eq!(q.timed_steps(tets), 100);
         }
+        assert!(q.check().is_ok());
+        let none = StepPlan { steps: 0, ..q };
+        assert!(none
+            .check()
+            .unwrap_err()
+            .to_string()
+            .contains("--steps (0)"));
     }
 
     /// Split one CSV line on commas outside double quotes.
