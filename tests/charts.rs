@@ -55,6 +55,19 @@ fn richardson_recovers_an_exact_power_law() {
         (v - 3.0).abs() < 1e-9 && note.contains("Richardson"),
         "{v} {note}"
     );
+    // q = -1 + 20 h (p = 1, exact in three points) is positive at every size but its
+    // limit is negative (e.g. a stiffness falling with h): rejected, the finest case.
+    let lin = |h: f64| -1.0 + 20.0 * h;
+    let signed = [
+        (0.1, 1e-9, lin(0.1)),
+        (0.2, 1e-9, lin(0.2)),
+        (0.4, 1e-9, lin(0.4)),
+    ];
+    let (v, note) = reference(&signed).expect("a reference");
+    assert!(
+        (v - 1.0).abs() < 1e-12 && note.contains("changes sign"),
+        "{v} {note}"
+    );
     // Two sizes: the finest case.
     let (v, note) = reference(&vals[..2]).expect("a reference");
     assert_eq!(v, q(0.1));
@@ -169,6 +182,8 @@ fn fake_case(
 type = "linear_elastic"
 youngs_modulus = 94.4e9
 poisson_ratio = 0.118
+[cohesive]
+region = "all"
 [cohesive.law]
 k_n = 9.44e13
 [contact.law]
@@ -317,5 +332,214 @@ fn chart_files_of_a_fake_study() {
     assert!((h0 - 0.1e-3).abs() < 1e-12, "h = {h0}");
     assert_eq!(rows[0][5], "split");
     assert!(out.join("mesh_dependence.svg").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Rewrite a fake case's scene `[cohesive]` table (before `[cohesive.law]`) and, for a
+/// continuum case, its history with a strain-energy column.
+fn set_variant(dir: &Path, index: usize, cohesive: &str) {
+    let p = dir
+        .join("cases")
+        .join(format!("{index:03}-c{index}"))
+        .join("scene.toml");
+    let s = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{e}"));
+    let s = s.replace("[cohesive]\nregion = \"all\"\n", cohesive);
+    std::fs::write(&p, s).unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn model_variants_against_the_intrinsic_reference() {
+    let dir = tmp("variants");
+    // Intrinsic reference: F = 10 + 40 h[mm]^2 N at h = 0.1, 0.2, 0.4 mm (Richardson
+    // F(0) = 10 N, as in chart_files_of_a_fake_study).
+    for (i, &h) in [0.1e-3, 0.2e-3, 0.4e-3].iter().enumerate() {
+        let hm: f64 = h * 1e3;
+        let f = 10.0 + 40.0 * hm * hm;
+        let p = if i == 0 { "split" } else { "crushed" };
+        fake_case(
+            &dir,
+            i,
+            "ok",
+            None,
+            h,
+            10.0 / (i + 1) as f64,
+            1e6,
+            f,
+            (1e-9, 2e-9),
+            (0.01, 0.02),
+            0.2,
+            p,
+        );
+    }
+    // The finest intrinsic case stored at most E_c = 2e-4 J.
+    let s0 = dir.join("cases/000-c0/summary.json");
+    let t = std::fs::read_to_string(&s0).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(
+        &s0,
+        t.replace("\"steps\":100", "\"steps\":100,\"max_stored_elastic\":2e-4"),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    // Extrinsic, F_max 12 N, and a region-limited case, F_max 9 N (neither may move the
+    // reference): errors 0.2 and 0.1 against 10 N.
+    fake_case(
+        &dir,
+        3,
+        "ok",
+        None,
+        0.2e-3,
+        3.0,
+        1e6,
+        12.0,
+        (1e-9, 2e-9),
+        (0.01, 0.02),
+        0.2,
+        "split",
+    );
+    set_variant(
+        &dir,
+        3,
+        "[cohesive]\nregion = \"all\"\ninsertion = \"extrinsic\"\n",
+    );
+    fake_case(
+        &dir,
+        4,
+        "ok",
+        None,
+        0.2e-3,
+        2.0,
+        1e6,
+        9.0,
+        (1e-9, 2e-9),
+        (0.01, 0.02),
+        0.2,
+        "split",
+    );
+    set_variant(
+        &dir,
+        4,
+        "[cohesive]\nregion = { box = { min = [-1, -1, -1], max = [1, 1, 1] } }\n",
+    );
+    // Continuum: F = k x, E_S = k x^2 / 2 with k = 4e6 N/m, rows every 1 um. E_S reaches
+    // E_c = 2e-4 J exactly at the row x = 10 um, so the energy criterion predicts
+    // F = k x = 40 N (no interpolation error): error 3 against the reference 10 N. Its
+    // own F_max (80 N at the end of its travel) must not be used.
+    fake_case(
+        &dir,
+        5,
+        "ok",
+        None,
+        0.2e-3,
+        0.5,
+        4e6,
+        80.0,
+        (1e-9, 2e-9),
+        (0.01, 0.02),
+        0.2,
+        "intact",
+    );
+    set_variant(&dir, 5, "[cohesive]\nregion = \"none\"\n");
+    let k = 4e6;
+    let mut hist = String::from("step,time [s],travel [m],force [N],E_S [J]\n");
+    for i in 0..=20 {
+        let x = i as f64 * 1e-6;
+        hist.push_str(&format!(
+            "{i},{},{x},{},{}\n",
+            i as f64 * 1e-8,
+            k * x,
+            0.5 * k * x * x
+        ));
+    }
+    std::fs::write(dir.join("cases/005-c5/history.csv"), hist).unwrap_or_else(|e| panic!("{e}"));
+    // Cases 0-5 stopped on their breakage criteria; case 6 (intrinsic, h = 0.1 mm at a
+    // smaller dt, so it would represent that size) ran to its travel bound without
+    // breaking: its 1000 N is no breakage force and must change neither the reference
+    // nor E_c (it stored no energy in its summary, so as E_c source it would give none).
+    for i in 0..6 {
+        let p = dir.join(format!("cases/{i:03}-c{i}/summary.json"));
+        let t = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{e}"));
+        std::fs::write(&p, t.replace("\"travel\"", "\"breakage\""))
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+    fake_case(
+        &dir,
+        6,
+        "ok",
+        None,
+        0.1e-3,
+        20.0,
+        1e6,
+        1000.0,
+        (5e-10, 2e-9),
+        (0.01, 0.02),
+        0.2,
+        "crushed",
+    );
+
+    let out = dir.join("charts");
+    let w = write_speed_accuracy(&dir, &out).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        w.notes
+            .iter()
+            .any(|n| n.contains("reference model: intrinsic (4 case(s))")),
+        "{:?}",
+        w.notes
+    );
+    let rows = csv_rows(&out.join("speed_accuracy.csv"));
+    let by_id = |id: &str| {
+        rows.iter()
+            .find(|r| r[0] == id)
+            .unwrap_or_else(|| panic!("no row {id}"))
+            .clone()
+    };
+    // Columns: 3 F_max, 4 its error, 11 variant, 13 broke. Tolerance: the Richardson
+    // bisection converges far below 1e-6 relative.
+    let err = |id: &str| by_id(id)[4].parse::<f64>().unwrap_or(f64::NAN);
+    assert!((err("003-c3") - 0.2).abs() < 1e-6, "{}", err("003-c3"));
+    assert!((err("004-c4") - 0.1).abs() < 1e-6, "{}", err("004-c4"));
+    assert!((err("005-c5") - 3.0).abs() < 1e-6, "{}", err("005-c5"));
+    let f5: f64 = by_id("005-c5")[3].parse().unwrap_or(f64::NAN);
+    assert!((f5 - 40.0).abs() < 1e-9, "predicted {f5}");
+    let variants: Vec<String> = ["000-c0", "003-c3", "004-c4", "005-c5"]
+        .iter()
+        .map(|id| by_id(id)[11].clone())
+        .collect();
+    assert_eq!(
+        variants,
+        ["intrinsic", "extrinsic", "region-limited", "continuum"]
+    );
+    assert_eq!(
+        by_id("005-c5")[13],
+        "yes",
+        "the continuum prediction exists"
+    );
+    assert_eq!(
+        (by_id("006-c6")[4].as_str(), by_id("006-c6")[13].as_str()),
+        ("n/a", "no")
+    );
+    assert!(w
+        .notes
+        .iter()
+        .any(|n| n.starts_with("not broken") && n.contains("006-c6")));
+
+    // Mesh dependence: every case in the CSV, the continuum (which cannot break) in no
+    // chart series; the sigma_f of the intrinsic series has 3 sizes: a Richardson note.
+    let w = write_mesh_dependence(&dir, &out).unwrap_or_else(|e| panic!("{e}"));
+    let rows = csv_rows(&out.join("mesh_dependence.csv"));
+    assert_eq!(rows.len(), 7);
+    assert!(
+        w.notes
+            .iter()
+            .any(|n| n.starts_with("intrinsic sigma_f over h: Richardson")),
+        "{:?}",
+        w.notes
+    );
+    assert!(
+        !w.notes.iter().any(|n| n.starts_with("continuum")),
+        "{:?}",
+        w.notes
+    );
+    for stem in ["mesh_dependence", "mesh_dependence_fragments"] {
+        assert!(out.join(format!("{stem}.svg")).is_file(), "{stem}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,7 +1,9 @@
 #!/bin/sh
 # Regenerate every chart of docs/charts.md: run the two small studies (resumable: finished
 # cases are skipped) and write their charts and CSV into docs/figures/.
-# Usage: tools/charts.sh [path/to/fdem]   (default: fdem on PATH)
+# Usage: tools/charts.sh [path/to/fdem]   (default: fdem on PATH; use a release build)
+# The speed-accuracy study (15 cases, to breakage) takes about 4 min on 2 cores, the
+# stability study (11 short cases) about 10 s; `fdem study` runs 2 cases at a time there.
 set -eu
 FDEM=${1:-fdem}
 cd "$(dirname "$0")/.."

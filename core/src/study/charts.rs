@@ -12,13 +12,30 @@
 //!   [0.1 F_max, 0.4 F_max] (past the first contact, before damage spreads).
 //! * **Reference**: with at least 3 distinct element sizes, the Richardson extrapolation
 //!   q(h) = q_inf + C h^p through the three finest sizes (sizes within 5 % count as one;
-//!   each size represented by its
-//!   case with the smallest time step); otherwise the finest case. Accuracy = relative
+//!   each size represented by its case with the smallest time step); otherwise, or when
+//!   the values are not monotone in h or q_inf has the other sign than the finest value
+//!   (no physical limit), the finest case. Accuracy = relative
 //!   error |q - q_ref| / |q_ref|.
 //! * **Hertz** (sphere between two platens, both first tools platens and the grain volume
 //!   within 15 % of pi d^3 / 6: a coarse faceted sphere loses up to about 13 %): F_H(D) = (sqrt 2 / 3) E* sqrt(R) D^1.5, E* = E/(1 - nu^2),
 //!   R = d/2, D the total approach; error = |F(D_1) - F_H(D_1)| / F_H(D_1) at D_1 = the
 //!   approach at 0.4 F_max (the end of the stiffness window).
+//! * **Model variant** (from the scene as run): `continuum` (`cohesive.region = "none"`, the
+//!   default), `extrinsic` (`cohesive.insertion = "extrinsic"`), `intrinsic` (CIEs on every
+//!   interior facet, `region = "all"`) or `region-limited` (intrinsic CIEs in a box, sphere,
+//!   element set or between two sets). Each chart draws one series per variant (and per
+//!   `solver.safety_factor` when a variant has several), plus the Pareto front over all.
+//! * **Reference model**: the peak-force reference is taken over the `intrinsic` cases
+//!   (the full FDEM model) when there are any, else over all cases; with any case stopped
+//!   by its breakage criteria, cases that ran to their travel bound instead have no
+//!   breakage force and are left out of the peak-force figures. The initial-stiffness
+//!   reference is taken over the `continuum` cases when there are any (before cracking
+//!   the grain is elastic; intrinsic CIEs add a compliance that grows as h falls).
+//! * **Continuum peak force** (the cheapest model, which cannot break): the energy
+//!   criterion of the report's "Cheaper models" section, F_pred = the force at which
+//!   the continuum's stored elastic energy E_S + E_E first reaches E_c, with E_c =
+//!   max(E_S + E_E) of the reference model's finest case (smallest h, then smallest dt).
+//!   Calibrated on that one case: an in-sample figure for it.
 //! * **Stability classes**: `failed` (the solver stopped the run: non-finite values,
 //!   inverted element, excessive penetration, or another error, the cause from the
 //!   message); `energy_balance` (stopped by the energy-balance check, or its
@@ -256,6 +273,51 @@ pub struct CaseData {
     pub tool_speed: Option<f64>,
     /// The first two tools are platens.
     pub platens: bool,
+    /// The CIE model variant (see the module docs).
+    pub variant: Variant,
+    /// solver.safety_factor as run (summary `time_step.safety_factor`).
+    pub safety_factor: Option<f64>,
+}
+
+/// The CIE model variant of a case (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Variant {
+    /// Intrinsic CIEs on every interior facet.
+    Intrinsic,
+    /// Intrinsic CIEs on part of the interior facets.
+    RegionLimited,
+    /// Extrinsic insertion.
+    Extrinsic,
+    /// No CIEs.
+    Continuum,
+}
+
+impl Variant {
+    /// Short name used in the CSV and legends.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Intrinsic => "intrinsic",
+            Variant::RegionLimited => "region-limited",
+            Variant::Extrinsic => "extrinsic",
+            Variant::Continuum => "continuum",
+        }
+    }
+
+    /// The variant of a scene's `[cohesive]` table (`None`: no table, the continuum).
+    pub fn of_scene(cohesive: Option<&toml::Value>) -> Variant {
+        let Some(c) = cohesive else {
+            return Variant::Continuum;
+        };
+        if c.get("insertion").and_then(|v| v.as_str()) == Some("extrinsic") {
+            return Variant::Extrinsic;
+        }
+        match c.get("region") {
+            None => Variant::Continuum,
+            Some(toml::Value::String(r)) if r == "none" => Variant::Continuum,
+            Some(toml::Value::String(r)) if r == "all" => Variant::Intrinsic,
+            Some(_) => Variant::RegionLimited,
+        }
+    }
 }
 
 fn num(v: Option<&toml::Value>) -> Option<f64> {
@@ -333,6 +395,8 @@ pub fn load_cases(dir: &Path) -> Result<Vec<CaseData>> {
             penalty_scale: num(at(&["contact", "law", "penalty_scale"])).unwrap_or(1.0),
             tool_speed,
             platens,
+            variant: Variant::of_scene(at(&["cohesive"])),
+            safety_factor: g(&["time_step", "safety_factor"]),
             row,
         });
     }
@@ -409,13 +473,17 @@ fn write_chart(out: &Path, stem: &str, c: Chart, w: &mut Written) -> Result<()> 
 pub struct Accuracy {
     /// Case id.
     pub id: String,
+    /// Legend series: the variant, with the safety factor when the variant has several.
+    pub series: String,
+    /// Model variant.
+    pub variant: Variant,
     /// Wall time [s].
     pub wall: f64,
     /// Element size [m].
     pub h: Option<f64>,
-    /// F_max [N] and its relative error against the reference [-].
+    /// F_max [N] of the run (for the continuum: the energy-criterion prediction).
     pub f_max: Option<f64>,
-    /// Relative error of F_max [-].
+    /// Relative error of F_max against the reference [-].
     pub f_err: Option<f64>,
     /// Initial stiffness [N/m].
     pub k0: Option<f64>,
@@ -423,44 +491,46 @@ pub struct Accuracy {
     pub k_err: Option<f64>,
     /// Relative error against Hertz at the end of the stiffness window [-].
     pub hertz_err: Option<f64>,
+    /// At least one CIE failed (for the continuum: the prediction exists).
+    pub broke: bool,
 }
 
 /// The reference value of `q` over cases (h, dt, q): Richardson through the three finest
 /// sizes when there are 3 or more (each size by its case of smallest dt), else the value
 /// of the finest case (smallest h, then smallest dt). Returns the value and a note.
 pub fn reference(values: &[(f64, f64, f64)]) -> Option<(f64, String)> {
-    let mut by_h: Vec<(f64, f64, f64)> = Vec::new();
-    for &(h, dt, q) in values.iter().filter(|v| v.2.is_finite() && v.0 > 0.0) {
-        match by_h
-            .iter_mut()
-            .find(|b| (b.0 - h).abs() <= 0.05 * h.abs().max(b.0.abs()))
-        {
-            Some(b) if dt < b.1 => *b = (h, dt, q),
-            Some(_) => {}
-            None => by_h.push((h, dt, q)),
-        }
-    }
-    by_h.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let by_h = by_size(values);
     let finest = *by_h.first()?;
     if by_h.len() >= 3 {
-        if let Some(r) = richardson([
+        let fit = richardson([
             (by_h[0].0, by_h[0].2),
             (by_h[1].0, by_h[1].2),
             (by_h[2].0, by_h[2].2),
-        ]) {
+        ]);
+        if let Some(r) = fit.filter(|r| r.q_inf * finest.2 <= 0.0) {
+            return Some((
+                finest.2,
+                format!(
+                    "Richardson extrapolation over h = {:.4e}, {:.4e}, {:.4e} m (values {:.5e}, {:.5e}, {:.5e}) changes sign (q_inf = {:.4e}, p = {:.3}): rejected, the finest case is the reference",
+                    by_h[0].0, by_h[1].0, by_h[2].0, by_h[0].2, by_h[1].2, by_h[2].2, r.q_inf, r.order
+                ),
+            ));
+        }
+        if let Some(r) = fit {
             return Some((
                 r.q_inf,
                 format!(
-                    "Richardson extrapolation over h = {:.4e}, {:.4e}, {:.4e} m: q_inf = {:.6e}, observed order p = {:.3}",
-                    by_h[0].0, by_h[1].0, by_h[2].0, r.q_inf, r.order
+                    "Richardson extrapolation over h = {:.4e}, {:.4e}, {:.4e} m (values {:.5e}, {:.5e}, {:.5e}): q_inf = {:.6e}, observed order p = {:.3}",
+                    by_h[0].0, by_h[1].0, by_h[2].0, by_h[0].2, by_h[1].2, by_h[2].2, r.q_inf, r.order
                 ),
             ));
         }
         return Some((
             finest.2,
             format!(
-                "{} element sizes but not monotone in h: the finest case (h = {:.4e} m) is the reference",
+                "{} element sizes but not monotone in h (values {}): the finest case (h = {:.4e} m) is the reference",
                 by_h.len(),
+                by_h.iter().map(|b| format!("{:.5e}", b.2)).collect::<Vec<_>>().join(", "),
                 finest.0
             ),
         ));
@@ -475,9 +545,73 @@ pub fn reference(values: &[(f64, f64, f64)]) -> Option<(f64, String)> {
     ))
 }
 
+/// One (h, dt, q) per element size (sizes within 5 % are one; the case of the smallest
+/// dt represents it), sorted by h.
+fn by_size(values: &[(f64, f64, f64)]) -> Vec<(f64, f64, f64)> {
+    let mut by_h: Vec<(f64, f64, f64)> = Vec::new();
+    for &(h, dt, q) in values.iter().filter(|v| v.2.is_finite() && v.0 > 0.0) {
+        match by_h
+            .iter_mut()
+            .find(|b| (b.0 - h).abs() <= 0.05 * h.abs().max(b.0.abs()))
+        {
+            Some(b) if dt < b.1 => *b = (h, dt, q),
+            Some(_) => {}
+            None => by_h.push((h, dt, q)),
+        }
+    }
+    by_h.sort_by(|a, b| a.0.total_cmp(&b.0));
+    by_h
+}
+
 fn rel(q: Option<f64>, r: Option<f64>) -> Option<f64> {
     let (q, r) = (q?, r?);
     (r != 0.0).then(|| ((q - r) / r).abs())
+}
+
+/// Legend series of each case: its variant, with `, safety X` when cases of the same
+/// variant ran with different safety factors.
+pub fn series_names(cases: &[&CaseData]) -> Vec<String> {
+    cases
+        .iter()
+        .map(|c| {
+            let several = cases
+                .iter()
+                .any(|o| o.variant == c.variant && o.safety_factor != c.safety_factor);
+            match (several, c.safety_factor) {
+                (true, Some(sf)) => format!("{}, safety {sf}", c.variant.name()),
+                _ => c.variant.name().to_string(),
+            }
+        })
+        .collect()
+}
+
+/// Time step used [s] (infinite when unknown, so a known one is always preferred).
+fn dt_of(c: &CaseData) -> f64 {
+    c.dt.map(|d| d.0).unwrap_or(f64::INFINITY)
+}
+
+/// Peak force [N] of a continuum case by the energy criterion with critical stored
+/// elastic energy `e_c` [J]: the force at which E_S + E_E first reaches it (`None` if
+/// the history never does).
+pub fn energy_criterion_force(row: &CaseRow, e_c: f64) -> Option<f64> {
+    let level: Vec<f64> = row.energy_curve.iter().map(|p| p.1.e_s + p.1.e_e).collect();
+    let force: Vec<f64> = row
+        .energy_curve
+        .iter()
+        .zip(&row.curve)
+        .map(|(_, c)| c.1)
+        .collect();
+    if level.len() != force.len() {
+        return None;
+    }
+    crate::analysis::surrogate::force_at_level(&level, &force, e_c)
+        .ok()
+        .flatten()
+}
+
+/// The run stopped on its breakage criteria (summary `stop_reason = "breakage"`).
+fn stopped_by_breakage(c: &CaseData) -> bool {
+    c.row.stop_reason.as_deref() == Some("breakage")
 }
 
 /// Compute the accuracy of every finished case; notes say which references were used.
@@ -486,17 +620,57 @@ pub fn speed_accuracy(cases: &[CaseData]) -> (Vec<Accuracy>, Vec<String>) {
         .iter()
         .filter(|c| c.row.status == CaseStatus::Ok)
         .collect();
+    let series = series_names(&ok);
     let k0: Vec<Option<f64>> = ok.iter().map(|c| initial_stiffness(&c.row.curve)).collect();
-    let dt = |c: &CaseData| c.dt.map(|d| d.0).unwrap_or(f64::INFINITY);
     let mut notes = Vec::new();
+    let has_intrinsic = ok.iter().any(|c| c.variant == Variant::Intrinsic);
+    let in_ref = |c: &CaseData| !has_intrinsic || c.variant == Variant::Intrinsic;
+    notes.push(if has_intrinsic {
+        format!(
+            "reference model: intrinsic ({} case(s)); the other variants are measured against it",
+            ok.iter().filter(|c| in_ref(c)).count()
+        )
+    } else {
+        "no intrinsic case: the reference is taken over all cases".into()
+    });
+    // With any case stopped by breakage, only those have a breakage force; the others
+    // (stopped by the travel bound) are left out of the peak-force figures.
+    let any_breakage = ok.iter().any(|c| stopped_by_breakage(c));
+    let counts = |c: &CaseData| !any_breakage || stopped_by_breakage(c);
+    let unbroken: Vec<&str> = ok
+        .iter()
+        .filter(|c| c.variant != Variant::Continuum && !counts(c))
+        .map(|c| c.row.id.as_str())
+        .collect();
+    if !unbroken.is_empty() {
+        notes.push(format!(
+            "not broken within the travel (F_max is no breakage force, left out of the peak-force figures): {}",
+            unbroken.join(", ")
+        ));
+    }
     let f_vals: Vec<(f64, f64, f64)> = ok
         .iter()
-        .filter_map(|c| Some((c.h?, dt(c), c.row.f_max?)))
+        .filter(|c| in_ref(c) && counts(c))
+        .filter_map(|c| Some((c.h?, dt_of(c), c.row.f_max?)))
         .collect();
+    // The stiffness before cracking is the elastic one: the continuum is its reference
+    // model when present (intrinsic CIEs add a compliance that grows as h falls).
+    let has_continuum = ok.iter().any(|c| c.variant == Variant::Continuum);
+    let in_k_ref = |c: &CaseData| {
+        if has_continuum {
+            c.variant == Variant::Continuum
+        } else {
+            in_ref(c)
+        }
+    };
+    if has_continuum {
+        notes.push("initial stiffness reference model: continuum (the elastic stiffness)".into());
+    }
     let k_vals: Vec<(f64, f64, f64)> = ok
         .iter()
         .zip(&k0)
-        .filter_map(|(c, k)| Some((c.h?, dt(c), (*k)?)))
+        .filter(|(c, _)| in_k_ref(c))
+        .filter_map(|(c, k)| Some((c.h?, dt_of(c), (*k)?)))
         .collect();
     let f_ref = reference(&f_vals).map(|(v, n)| {
         notes.push(format!("peak force: {n}"));
@@ -506,11 +680,40 @@ pub fn speed_accuracy(cases: &[CaseData]) -> (Vec<Accuracy>, Vec<String>) {
         notes.push(format!("initial stiffness: {n}"));
         v
     });
+    // Each variant's own mesh convergence, for the notes.
+    for v in [
+        Variant::Intrinsic,
+        Variant::RegionLimited,
+        Variant::Extrinsic,
+        Variant::Continuum,
+    ] {
+        let vals: Vec<(f64, f64, f64)> = ok
+            .iter()
+            .filter(|c| c.variant == v && counts(c))
+            .filter_map(|c| Some((c.h?, dt_of(c), c.row.f_max?)))
+            .collect();
+        if v != Variant::Continuum && !vals.is_empty() {
+            if let Some((_, n)) = reference(&vals) {
+                notes.push(format!("{} F_max over h (own convergence): {n}", v.name()));
+            }
+        }
+    }
+    // The energy criterion's E_c: the finest reference case.
+    let finest = ok
+        .iter()
+        .filter(|c| in_ref(c) && counts(c) && c.h.is_some() && c.variant != Variant::Continuum)
+        .min_by(|a, b| {
+            let (ha, hb) = (a.h.unwrap_or(f64::INFINITY), b.h.unwrap_or(f64::INFINITY));
+            ha.total_cmp(&hb).then(dt_of(a).total_cmp(&dt_of(b)))
+        });
+    let e_c = finest.and_then(|c| c.row.max_stored_elastic.map(|e| (e, c.row.id.clone())));
+    let mut predicted = 0;
     let mut hertz_cases = 0;
     let acc = ok
         .iter()
         .zip(&k0)
-        .map(|(c, &k)| {
+        .zip(series)
+        .map(|((c, &k), series)| {
             let hertz_err = (|| {
                 let d = c.row.d?;
                 let (e, nu) = c.elastic?;
@@ -528,18 +731,46 @@ pub fn speed_accuracy(cases: &[CaseData]) -> (Vec<Accuracy>, Vec<String>) {
             if hertz_err.is_some() {
                 hertz_cases += 1;
             }
+            let (f_max, broke) = if has_intrinsic && c.variant == Variant::Continuum {
+                let f = e_c
+                    .as_ref()
+                    .and_then(|(e, _)| energy_criterion_force(&c.row, *e));
+                if f.is_some() {
+                    predicted += 1;
+                }
+                (f, f.is_some())
+            } else if counts(c) {
+                (c.row.f_max, c.row.broke())
+            } else {
+                (None, false)
+            };
             Accuracy {
                 id: c.row.id.clone(),
+                series,
+                variant: c.variant,
                 wall: c.row.wall_seconds.unwrap_or(f64::NAN),
                 h: c.h,
-                f_max: c.row.f_max,
-                f_err: rel(c.row.f_max, f_ref),
+                f_max,
+                f_err: rel(f_max, f_ref),
                 k0: k,
                 k_err: rel(k, k_ref),
                 hertz_err,
+                broke,
             }
         })
         .collect();
+    let n_cont = ok
+        .iter()
+        .filter(|c| has_intrinsic && c.variant == Variant::Continuum)
+        .count();
+    if n_cont > 0 {
+        notes.push(match &e_c {
+            Some((e, id)) => format!(
+                "continuum peak force: energy criterion, E_c = {e:.4e} J (max E_S + E_E of {id}); reached by {predicted} of {n_cont} continuum case(s)"
+            ),
+            None => "continuum peak force: no reference case with a stored elastic energy, no prediction".into(),
+        });
+    }
     if hertz_cases > 0 {
         notes.push(format!(
             "Hertz (sphere between platens) applies to {hertz_cases} case(s): force error at the approach of 0.4 F_max"
@@ -551,7 +782,8 @@ pub fn speed_accuracy(cases: &[CaseData]) -> (Vec<Accuracy>, Vec<String>) {
 }
 
 /// Write the accuracy CSV and the accuracy-against-wall-time charts (peak force, initial
-/// stiffness, Hertz where it applies), each with its Pareto front, into `out`.
+/// stiffness, Hertz where it applies), one series per model variant, each with its Pareto
+/// front over all cases, into `out`.
 pub fn write_speed_accuracy(study_dir: &Path, out: &Path) -> Result<Written> {
     let cases = load_cases(study_dir)?;
     let (acc, notes) = speed_accuracy(&cases);
@@ -587,6 +819,9 @@ pub fn write_speed_accuracy(study_dir: &Path, out: &Path) -> Result<Written> {
         "pareto peak force",
         "pareto initial stiffness",
         "pareto hertz",
+        "variant",
+        "series",
+        "broke",
     ]);
     for (i, a) in acc.iter().enumerate() {
         let mut r = vec![
@@ -602,35 +837,53 @@ pub fn write_speed_accuracy(study_dir: &Path, out: &Path) -> Result<Written> {
         for f in &fronts {
             r.push(if f.contains(&i) { "yes" } else { "no" }.into());
         }
+        r.push(a.variant.name().into());
+        r.push(a.series.clone());
+        r.push(if a.broke { "yes" } else { "no" }.into());
         t.rows.push(r);
     }
     write_csv(out, "speed_accuracy.csv", &t, &mut w)?;
+    let mut names: Vec<(Variant, String)> =
+        acc.iter().map(|a| (a.variant, a.series.clone())).collect();
+    names.sort();
+    names.dedup();
     for ((stem, what, g), front) in metrics.iter().zip(&fronts) {
-        let pts: Vec<(f64, f64)> = acc
-            .iter()
-            .filter_map(|a| Some((a.wall, 100.0 * g(a)?)))
-            .filter(|p| p.0 > 0.0 && p.0.is_finite() && p.1.is_finite())
-            .collect();
-        if pts.len() < 2 {
+        let shown = |a: &Accuracy| {
+            let y = 100.0 * g(a)?;
+            (a.wall > 0.0 && a.wall.is_finite() && y.is_finite()).then_some((a.wall, y))
+        };
+        let n = acc.iter().filter_map(shown).count();
+        if n < 2 {
             w.notes.push(format!(
-                "speed_accuracy_{stem} not drawn: {} case(s) with a value",
-                pts.len()
+                "speed_accuracy_{stem} not drawn: {n} case(s) with a value"
             ));
             continue;
         }
-        let (xs, ys): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
-        let (fx, fy): (Vec<f64>, Vec<f64>) = front
-            .iter()
-            .filter_map(|&i| Some((acc[i].wall, 100.0 * g(&acc[i])?)))
-            .unzip();
-        let c = Chart::new(
+        let mut c = Chart::new(
             &format!("Accuracy of the {what} against wall time"),
             "wall time [s]",
             &format!("relative error of the {what} [%]"),
         )
         .log_x()
-        .series("cases", &xs, &ys, Style::Markers)
-        .series("Pareto front", &fx, &fy, Style::LineMarkers);
+        .log_y();
+        for (_, name) in &names {
+            let (xs, ys): (Vec<f64>, Vec<f64>) = acc
+                .iter()
+                .filter(|a| &a.series == name)
+                .filter_map(shown)
+                // A zero error (the reference case itself) cannot be drawn on a log axis.
+                .map(|(x, y)| (x, y.max(1e-3)))
+                .unzip();
+            if !xs.is_empty() {
+                c = c.series(name, &xs, &ys, Style::Markers);
+            }
+        }
+        let (fx, fy): (Vec<f64>, Vec<f64>) = front
+            .iter()
+            .filter_map(|&i| shown(&acc[i]))
+            .map(|(x, y)| (x, y.max(1e-3)))
+            .unzip();
+        c = c.series("Pareto front", &fx, &fy, Style::LineMarkers);
         write_chart(out, &format!("speed_accuracy_{stem}"), c, &mut w)?;
     }
     Ok(w)
@@ -760,8 +1013,12 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
     Ok(w)
 }
 
-/// Write the mesh-dependence CSV (h, sigma_f, pattern per finished case) and the chart of
-/// sigma_f against h, one marker per pattern class.
+/// Write the mesh-dependence CSV (h, sigma_f, fragments, pattern, variant per finished
+/// case) and two charts against the element size, one series per model variant (the
+/// continuum, which cannot break, is left out): `mesh_dependence` (sigma_f) and
+/// `mesh_dependence_fragments` (fragment count). The notes give each variant's sigma_f
+/// convergence over h (Richardson with 3 or more sizes, see [`reference`]) and its
+/// pattern classes by size.
 pub fn write_mesh_dependence(study_dir: &Path, out: &Path) -> Result<Written> {
     let cases = load_cases(study_dir)?;
     let mut w = Written::default();
@@ -772,60 +1029,131 @@ pub fn write_mesh_dependence(study_dir: &Path, out: &Path) -> Result<Written> {
         "sigma_f [Pa]",
         "failed CIEs",
         "pattern",
+        "fragments",
+        "variant",
+        "series",
+        "broke",
+        "wall [s]",
     ]);
     let ok: Vec<&CaseData> = cases
         .iter()
         .filter(|c| c.row.status == CaseStatus::Ok)
         .collect();
-    for c in &ok {
+    let series = series_names(&ok);
+    // As in `speed_accuracy`: with any case stopped by breakage, only those have a sigma_f.
+    let any_breakage = ok.iter().any(|c| stopped_by_breakage(c));
+    let counts = |c: &CaseData| !any_breakage || stopped_by_breakage(c);
+    let pattern = |c: &CaseData| {
+        c.row
+            .fragments
+            .pattern
+            .clone()
+            .unwrap_or_else(|| "n/a".into())
+    };
+    for (c, s) in ok.iter().zip(&series) {
         t.rows.push(vec![
             c.row.id.clone(),
             cell(c.h),
             cell(c.tets),
             cell(c.row.sigma_f),
             cell(c.row.failed_cies),
-            c.row
-                .fragments
-                .pattern
-                .clone()
-                .unwrap_or_else(|| "n/a".into()),
+            pattern(c),
+            cell(c.row.fragments.count),
+            c.variant.name().into(),
+            s.clone(),
+            if c.variant != Variant::Continuum && counts(c) {
+                "yes"
+            } else {
+                "no"
+            }
+            .into(),
+            cell(c.row.wall_seconds),
         ]);
     }
     write_csv(out, "mesh_dependence.csv", &t, &mut w)?;
-    let mut patterns: Vec<String> = ok
+    let mut names: Vec<(Variant, String)> = ok
         .iter()
-        .map(|c| {
-            c.row
-                .fragments
-                .pattern
-                .clone()
-                .unwrap_or_else(|| "n/a".into())
-        })
+        .zip(&series)
+        .filter(|(c, _)| c.variant != Variant::Continuum)
+        .map(|(c, s)| (c.variant, s.clone()))
         .collect();
-    patterns.sort();
-    patterns.dedup();
+    names.sort();
+    names.dedup();
+    // The points of one series, sorted by h (so the line shows the trend).
+    let points = |name: &str, y: &dyn Fn(&CaseData) -> Option<f64>| -> (Vec<f64>, Vec<f64>) {
+        let mut p: Vec<(f64, f64)> = ok
+            .iter()
+            .zip(&series)
+            .filter(|(c, s)| s.as_str() == name && c.variant != Variant::Continuum)
+            .filter_map(|(c, _)| Some((c.h? * 1e3, y(c)?)))
+            .collect();
+        p.sort_by(|a, b| a.0.total_cmp(&b.0));
+        p.into_iter().unzip()
+    };
+    let sigma = |c: &CaseData| c.row.sigma_f.filter(|_| counts(c)).map(|s| s / 1e6);
+    let count = |c: &CaseData| c.row.fragments.count;
+    let mut drawn = [0usize; 2];
     let mut chart = Chart::new(
         "Breakage stress against element size",
         "element size h [mm]",
         "σ_f [MPa]",
     );
-    let mut n = 0;
-    for p in &patterns {
-        let (xs, ys): (Vec<f64>, Vec<f64>) = ok
-            .iter()
-            .filter(|c| c.row.fragments.pattern.as_deref().unwrap_or("n/a") == p)
-            .filter_map(|c| Some((c.h? * 1e3, c.row.sigma_f? / 1e6)))
-            .unzip();
-        n += xs.len();
+    let mut frag = Chart::new(
+        "Fragments against element size",
+        "element size h [mm]",
+        "fragments [-]",
+    );
+    for (v, name) in &names {
+        let (xs, ys) = points(name, &sigma);
+        drawn[0] += xs.len();
         if !xs.is_empty() {
-            chart = chart.series(&format!("pattern: {p}"), &xs, &ys, Style::Markers);
+            chart = chart.series(name, &xs, &ys, Style::LineMarkers);
         }
+        let (xs, ys) = points(name, &count);
+        drawn[1] += xs.len();
+        if !xs.is_empty() {
+            frag = frag.series(name, &xs, &ys, Style::LineMarkers);
+        }
+        // Convergence and patterns of this series (the smallest dt per size).
+        let vals: Vec<(f64, f64, f64)> = ok
+            .iter()
+            .zip(&series)
+            .filter(|(c, s)| *s == name && c.variant == *v && counts(c))
+            .filter_map(|(c, _)| Some((c.h?, dt_of(c), c.row.sigma_f?)))
+            .collect();
+        if let Some((_, n)) = reference(&vals) {
+            w.notes.push(format!("{name} sigma_f over h: {n}"));
+        }
+        let mut pats: Vec<(f64, String, String)> = ok
+            .iter()
+            .zip(&series)
+            .filter(|(_, s)| *s == name)
+            .filter_map(|(c, _)| {
+                let p = if counts(c) {
+                    pattern(c)
+                } else {
+                    format!("{}, not broken", pattern(c))
+                };
+                Some((c.h?, p, cell(c.row.fragments.count)))
+            })
+            .collect();
+        pats.sort_by(|a, b| a.0.total_cmp(&b.0));
+        w.notes.push(format!(
+            "{name} pattern by h: {}",
+            pats.iter()
+                .map(|(h, p, n)| format!("{:.3} mm {p} ({n} fragments)", h * 1e3))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
     }
-    if n >= 1 {
+    if drawn[0] >= 1 {
         write_chart(out, "mesh_dependence", chart, &mut w)?;
     } else {
         w.notes
             .push("mesh_dependence not drawn: no finished case with h and sigma_f".into());
+    }
+    if drawn[1] >= 1 {
+        write_chart(out, "mesh_dependence_fragments", frag, &mut w)?;
     }
     Ok(w)
 }
