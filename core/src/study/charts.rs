@@ -1134,7 +1134,8 @@ pub fn write_mesh_dependence(study_dir: &Path, out: &Path) -> Result<Written> {
                 } else {
                     format!("{}, not broken", pattern(c))
                 };
-                Some((c.h?, p, cell(c.row.fragments.count)))
+                let n = c.row.fragments.count.map_or("?".into(), |n| format!("{n}"));
+                Some((c.h?, p, n))
             })
             .collect();
         pats.sort_by(|a, b| a.0.total_cmp(&b.0));
