@@ -512,6 +512,8 @@ fn model_variants_against_the_intrinsic_reference() {
         "yes",
         "the continuum prediction exists"
     );
+    // Column 14: max_quasi_static_ratio_before_peak of the summary (written as 0.02).
+    assert_eq!(by_id("003-c3")[14].parse::<f64>().ok(), Some(0.02));
     assert_eq!(
         (by_id("006-c6")[4].as_str(), by_id("006-c6")[13].as_str()),
         ("n/a", "no")

@@ -493,6 +493,9 @@ pub struct Accuracy {
     pub hertz_err: Option<f64>,
     /// At least one CIE failed (for the continuum: the prediction exists).
     pub broke: bool,
+    /// Largest E_K / internal energy before the peak [-] (above
+    /// [`QUASI_STATIC_LIMIT`]: the run was not quasi-static).
+    pub quasi_static_ratio: Option<f64>,
 }
 
 /// The reference value of `q` over cases (h, dt, q): Richardson through the three finest
@@ -756,6 +759,7 @@ pub fn speed_accuracy(cases: &[CaseData]) -> (Vec<Accuracy>, Vec<String>) {
                 k_err: rel(k, k_ref),
                 hertz_err,
                 broke,
+                quasi_static_ratio: c.quasi_static_ratio,
             }
         })
         .collect();
@@ -822,6 +826,7 @@ pub fn write_speed_accuracy(study_dir: &Path, out: &Path) -> Result<Written> {
         "variant",
         "series",
         "broke",
+        "max quasi-static ratio [-]",
     ]);
     for (i, a) in acc.iter().enumerate() {
         let mut r = vec![
@@ -840,6 +845,7 @@ pub fn write_speed_accuracy(study_dir: &Path, out: &Path) -> Result<Written> {
         r.push(a.variant.name().into());
         r.push(a.series.clone());
         r.push(if a.broke { "yes" } else { "no" }.into());
+        r.push(cell(a.quasi_static_ratio));
         t.rows.push(r);
     }
     write_csv(out, "speed_accuracy.csv", &t, &mut w)?;
