@@ -14,11 +14,24 @@ use std::path::Path;
 ///   integration error is O(dt^2); the dynamic failure at the drop is the hardest part);
 /// * E_K < 10 % of the internal energy from the end of the tools' ramp to the peak
 ///   (quasi-static loading, PHYSICS.md section 2);
-/// * the two platens' forces agree within 2 % at the peak (equilibrium). Before the peak,
-///   local crushing at the contacts releases energy in bursts that make the undamped
-///   sphere ring: the platens then differ by up to ~6 % for a few microseconds. The test
-///   bounds that transient at 10 % and prints it; the 2 % throughout needs
-///   damping (not yet implemented).
+/// * the two platens' forces agree within 2 % at the peak (equilibrium);
+/// * before the peak (F >= 0.1 F_max) they differ by up to 6.2 % (0.26 N at 24 um travel,
+///   F = 4.1 N): a local crushing event stiffens one contact, its platen force rises
+///   0.26 N within 2 us while the other's does not, and the grain then rattles between
+///   its two contact stiffnesses (F_top + F_bot = M a_cm changes sign every 2-5 us). The
+///   test bounds that transient at 10 % and prints it; the 2 % throughout is not
+///   met. Bulk viscosity does not change it (6.3 % at b1 = 0.06, b2 = 1.2; 6.2 % at
+///   b1 = 0.5): it damps volumetric straining at a ratio ~ b1 L omega / c_d ~ 1e-3 for this
+///   mode. Nor do a 10 us ramp (6.1 %), rows every 20 steps (6.35 %: no aliasing at the
+///   default ~0.3 us rows), k_t / k_n = 0.1 (6.0 %) or a 0.3x platen penalty (6.7 %);
+///   see tools/crush_symmetry.py;
+/// * that difference is inertia, not a static imbalance: its impulse over the pre-peak
+///   window equals the change of the grain's momentum, M (v_cm(t1) - v_cm(t0)), and
+///   M |v_cm| <= sqrt(2 M E_K) (Cauchy-Schwarz over the nodes), so
+///   |int (F_top + F_bot) dt| <= 2 sqrt(2 M max E_K). Measured: 0.06 of that bound
+///   (8.5e-8 N s, against 8.9e-6 N s for int |F_top + F_bot| dt); the remaining margin
+///   covers the trapezoid rule on the history rows. A bias of 0.15 % of F between the
+///   platens over the window would already exceed the bound.
 #[test]
 fn coarse_sphere_crush_passes_its_peak_quasi_statically_with_balanced_energy() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/sphere_crush_coarse.toml");
@@ -26,6 +39,7 @@ fn coarse_sphere_crush_passes_its_peak_quasi_statically_with_balanced_energy() {
     let (mesh, _) = grain_mesh(&scene).unwrap();
     let (model, report) = build_model(&scene, &mesh).unwrap();
     assert_eq!((report.tets, report.cies), (898, 1606));
+    let mass = report.mass;
     let mut sim = Simulation::new(&scene, model, report).unwrap();
     let reason = sim.run(&mut NoObserver).unwrap();
     assert_eq!(reason, StopReason::Breakage);
@@ -33,6 +47,7 @@ fn coarse_sphere_crush_passes_its_peak_quasi_statically_with_balanced_energy() {
     assert!(b[0].broken, "stress criterion: {b:?}");
     let header = sim.history_header();
     let col = |name: &str| header.iter().position(|h| h.starts_with(name)).unwrap();
+    let (ctime, ck) = (col("time"), col("E_K"));
     let (cw, cb, cq, cf) = (
         col("E_W"),
         col("balance_error"),
@@ -58,6 +73,21 @@ fn coarse_sphere_crush_passes_its_peak_quasi_statically_with_balanced_energy() {
             worst_sym = worst_sym.max(a);
         }
     }
+    // Impulse of the net axial tool force F_top + F_bot (trapezoids on the rows) from the
+    // first row with F > 0.1 F_max to the peak, its absolute counterpart, and the
+    // largest E_K there.
+    let first = rows[..peak]
+        .iter()
+        .position(|r| r[cf] > 0.1 * f_max)
+        .unwrap();
+    let (mut impulse, mut impulse_abs, mut ek_max) = (0.0, 0.0, rows[first][ck]);
+    for w in rows[first..=peak].windows(2) {
+        let dt = w[1][ctime] - w[0][ctime];
+        let (n0, n1) = (w[0][ct] + w[0][cbot], w[1][ct] + w[1][cbot]);
+        impulse += 0.5 * (n0 + n1) * dt;
+        impulse_abs += 0.5 * (n0.abs() + n1.abs()) * dt;
+        ek_max = ek_max.max(w[1][ck]);
+    }
     eprintln!(
         "F_max {f_max:.4} N at travel {:.3e} m; steps {}; worst |balance|/E_W {:.4}; worst E_K/E_int before peak {:.4}; worst platen asymmetry {:.4}",
         rows[peak][2], sim.step, worst_balance, worst_qs, worst_sym
@@ -68,4 +98,9 @@ fn coarse_sphere_crush_passes_its_peak_quasi_statically_with_balanced_energy() {
     eprintln!("platen asymmetry at the peak {at_peak:.4}");
     assert!(at_peak < 0.02);
     assert!(worst_sym < 0.1);
+    let bound = 2.0 * (2.0 * mass * ek_max).sqrt();
+    eprintln!(
+        "pre-peak impulse of F_top + F_bot {impulse:.3e} N s (int |.| dt {impulse_abs:.3e}); momentum bound {bound:.3e} N s"
+    );
+    assert!(impulse.abs() < bound);
 }
