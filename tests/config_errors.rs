@@ -323,6 +323,20 @@ fn cases() -> Vec<Case> {
             Some("safety_factor"),
             &["solver.safety_factor = 0", "(0, 1]"],
         ),
+        base_case(
+            "time_step_factor_negative",
+            "safety_factor = 0.9",
+            "safety_factor = 0.9\ntime_step_factor = -2.0",
+            Some("time_step_factor"),
+            &["solver.time_step_factor = -2", "> 0"],
+        ),
+        base_case(
+            "time_step_factor_with_time_step",
+            "safety_factor = 0.9",
+            "safety_factor = 0.9\ntime_step_factor = 2.0\ntime_step = 1e-9",
+            Some("time_step_factor"),
+            &["solver.time_step_factor = 2", "solver.time_step"],
+        ),
         // --- Motion, outputs, end --------------------------------------------------------
         base_case(
             "zero_velocity",

@@ -721,6 +721,12 @@ pub struct SolverSettings {
     /// Explicit time step [s], overriding the computed one (a warning if above the limit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step: Option<f64>,
+    /// The step as this multiple of the computed critical step, overriding
+    /// `safety_factor` and allowed above 1: for stability studies that sweep the step
+    /// across the limit (a run above it is meant to go unstable and be stopped).
+    /// Exclusive with `time_step` and with mass scaling.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step_factor: Option<f64>,
     /// When the run ends.
     #[serde(default)]
     pub end: EndCondition,
@@ -799,6 +805,7 @@ impl Default for SolverSettings {
         SolverSettings {
             safety_factor: default_safety(),
             time_step: None,
+            time_step_factor: None,
             end: EndCondition::default(),
             energy_tolerance: default_energy_tol(),
             energy_check_floor: default_energy_floor(),

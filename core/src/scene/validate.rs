@@ -284,6 +284,27 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
             ));
         }
     }
+    if let Some(f) = s.solver.time_step_factor {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(ctx.err(
+                ctx.key("time_step_factor", solver_line),
+                format!("solver.time_step_factor = {f} must be a finite number > 0"),
+            ));
+        }
+        if s.solver.time_step.is_some() || s.solver.mass_scaling.is_some() {
+            return Err(ctx.err(
+                ctx.key("time_step_factor", solver_line),
+                format!(
+                    "solver.time_step_factor = {f} cannot be combined with {}",
+                    if s.solver.time_step.is_some() {
+                        "solver.time_step (give one of them)"
+                    } else {
+                        "solver.mass_scaling (it sets the step itself)"
+                    }
+                ),
+            ));
+        }
+    }
     if let Some(bv) = &s.solver.bulk_viscosity {
         for (key, v) in [("linear", bv.linear), ("quadratic", bv.quadratic)] {
             if !(v.is_finite() && v >= 0.0) {

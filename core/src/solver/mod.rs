@@ -281,6 +281,11 @@ impl<'s> Simulation<'s> {
                 dt_report.used = dt_report.safety_factor * dt_report.critical;
             }
         }
+        if let Some(f) = scene.solver.time_step_factor {
+            // Stability studies: a multiple of the critical step, above 1 on purpose.
+            dt_report.safety_factor = f;
+            dt_report.used = f * dt_report.critical;
+        }
         // phys: mass scaling (off by default) raises the masses before any buffer is made.
         let mut added_mass = Vec::new();
         if let Some(ms) = &scene.solver.mass_scaling {
