@@ -582,7 +582,7 @@ pub fn mesh_table(r: &MeshRun) -> String {
     let _ = writeln!(s, "== {} ({}): {}", r.name, r.family.label(), r.description);
     let _ = writeln!(
         s,
-        "   {} tets, {} CIEs, {} nodes ({} mesh nodes, {} surface); dt {:.4e} s ({} power-iteration sweeps); fragment contact {}",
+        "   {} tets, {} CIEs, {} nodes ({} mesh nodes, {} surface); dt {:.4e} s ({} Lanczos iterations); fragment contact {}",
         r.tets,
         r.cies,
         r.nodes,

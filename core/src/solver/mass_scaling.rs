@@ -13,10 +13,10 @@
 //! s_e = (target sqrt(margin) / (safety f_bv dt_e))^2
 //! ```
 //!
-//! (margin = the power iteration's 2 % [`super::timestep::EIGEN_MARGIN`], f_bv the bulk
+//! (margin = the eigenvalue margin, 2 % [`super::timestep::EIGEN_MARGIN`], f_bv the bulk
 //! viscosity's step factor, 1 without it); the added mass (s_e - 1) rho V / 4 goes to each
 //! of its four nodes. Every other tet keeps its mass. The stable step of the scaled model is
-//! then recomputed by the full power iteration (tets, CIE springs, contact penalties); if
+//! then recomputed by the full eigenvalue iteration (tets, CIE springs, contact penalties); if
 //! the CIE springs or the contact penalties still hold it below the target, the run is
 //! refused with the term named (mass scaling of tets cannot lift their limit).
 //!
