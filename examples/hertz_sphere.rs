@@ -33,8 +33,11 @@
 //! the ring 0.75 a..1.25 a of the top pole: the element size that resolves the contact edge.
 //!
 //! The CSV (written atomically) has one row per approach D = 1, 1.5, 2, 3, ..., 10 um: the
-//! force (mean of both platens), Hertz, their ratio, a, h_edge, a / h_edge, both platen
-//! forces and their relative difference, E_K / E_int, the steps and wall time so far, and
+//! force (mean of both platens), Hertz, their ratio, a, the distance from the axis of the
+//! outermost surface node inside the top platen (`a_nodes`, below a by up to one edge),
+//! h_edge, a / h_edge, the deepest penetration into the top platen (the penalty's
+//! compliance: the force lost to it is at most about 1.5 pen / (D/2)), both platen forces and
+//! their relative difference, E_K / E_int, the steps and wall time so far, and
 //! the run's constants (tets, dt, mesh parameters) repeated on every row.
 
 use fdem_core::mesh::mesher::{mesh_star_shaped, MesherOptions, RefinementMode, RefinementPoint};
@@ -222,6 +225,17 @@ fn graded_sphere(o: &Options) -> Result<(TetMesh, f64)> {
             *p = [0, 1, 2].map(|i| p[i] * cos + kxp[i] * sin + k[i] * kp * (1.0 - cos));
         }
     }
+    let low = m
+        .points
+        .iter()
+        .cloned()
+        .min_by(|a, b| a[2].total_cmp(&b[2]))
+        .unwrap_or([0.0, 0.0, -R]);
+    println!(
+        "after rotation: lowest node {:.3} um from the z axis, at z = -R + {:.3} um",
+        (low[0] * low[0] + low[1] * low[1]).sqrt() * 1e6,
+        (low[2] + R) * 1e6
+    );
     Ok((m, q.min_dihedral_deg))
 }
 
@@ -259,8 +273,29 @@ struct Row {
     top: f64,
     bottom: f64,
     quasi_static: f64,
+    /// Distance from the z axis of the outermost surface node inside the top platen [m].
+    a_nodes: f64,
+    /// Deepest penetration of a surface node into the top platen [m].
+    penetration: f64,
     step: u64,
     wall: f64,
+}
+
+/// The top platen's contact: (largest distance from the z axis of a surface node inside
+/// tool 0, deepest penetration) [m].
+fn top_contact(sim: &Simulation) -> (f64, f64) {
+    let m = &sim.model;
+    let tool = &m.tools[0];
+    let (mut a, mut pen) = (0.0f64, 0.0f64);
+    for &i in &m.surface_nodes {
+        let x = m.x[i as usize];
+        let (g, _) = tool.gap(&x);
+        if g < 0.0 {
+            a = a.max((x[0] * x[0] + x[1] * x[1]).sqrt());
+            pen = pen.max(-g);
+        }
+    }
+    (a, pen)
 }
 
 fn scene_text(o: &Options) -> String {
@@ -390,20 +425,26 @@ fn main() -> Result<()> {
             let target = TARGETS[rows.len()];
             let w = (target - d_prev) / (d - d_prev);
             let lerp = |a: f64, b: f64| a + w * (b - a);
+            let (a_nodes, penetration) = top_contact(&sim);
             rows.push(Row {
                 d: target,
                 force: lerp(f_prev, f),
                 top: lerp(top_prev, top),
                 bottom: lerp(bot_prev, bot),
                 quasi_static: sim.energies().quasi_static_ratio(),
+                a_nodes,
+                penetration,
                 step: sim.step,
                 wall: clock.elapsed().as_secs_f64(),
             });
             let r = rows[rows.len() - 1];
             println!(
-                "  D = {:4.1} um: F / F_Hertz = {:.4} (step {}, {:.0} s)",
+                "  D = {:4.1} um: F / F_Hertz = {:.4}, contact nodes out to {:.1} um, \
+                 penetration {:.3} um (step {}, {:.0} s)",
                 r.d * 1e6,
                 r.force / hertz(r.d),
+                r.a_nodes * 1e6,
+                r.penetration * 1e6,
                 r.step,
                 r.wall
             );
@@ -414,39 +455,45 @@ fn main() -> Result<()> {
     let e = sim.energies();
 
     println!(
-        "\n| D [um] | F [N] | F_Hertz [N] | ratio | a [um] | h_edge [um] | a/h_edge | \
-         (top-bottom)/F | E_K/E_int |"
+        "\n| D [um] | F [N] | F_Hertz [N] | ratio | a [um] | a_nodes [um] | h_edge [um] | \
+         a/h_edge | pen/(D/2) | (top-bottom)/F | E_K/E_int |"
     );
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
-    let header = "D_um,F_N,F_hertz_N,ratio,a_um,h_edge_um,a_over_h_edge,F_top_N,F_bottom_N,\
-                  top_bottom_rel_diff,EK_over_Eint,step,wall_s,tets,dt_s,min_dihedral_deg,\
-                  fine_size_um,fine_radius_um,growth,h_um,speed_m_s,penalty_scale,b1";
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let header = "D_um,F_N,F_hertz_N,ratio,a_um,a_nodes_um,h_edge_um,a_over_h_edge,\
+                  penetration_um,F_top_N,F_bottom_N,top_bottom_rel_diff,EK_over_Eint,step,\
+                  wall_s,tets,dt_s,min_dihedral_deg,fine_size_um,fine_radius_um,growth,h_um,\
+                  speed_m_s,penalty_scale,b1";
     let mut csv = format!("{header}\n");
     for (r, h) in rows.iter().zip(&h_edge) {
         let fh = hertz(r.d);
         let a = contact_radius(r.d);
         let rel = (r.top - r.bottom) / r.force;
         println!(
-            "| {:4.1} | {:.4} | {:.4} | {:.4} | {:5.1} | {:5.2} | {:5.2} | {:+.2e} | {:.1e} |",
+            "| {:4.1} | {:.4} | {:.4} | {:.4} | {:5.1} | {:5.1} | {:5.2} | {:5.2} | {:.4} | \
+             {:+.2e} | {:.1e} |",
             r.d * 1e6,
             r.force,
             fh,
             r.force / fh,
             a * 1e6,
+            r.a_nodes * 1e6,
             h * 1e6,
             a / h,
+            r.penetration / (0.5 * r.d),
             rel,
             r.quasi_static
         );
         csv.push_str(&format!(
-            "{},{:.6e},{:.6e},{:.6},{:.4},{:.4},{:.4},{:.6e},{:.6e},{:.4e},{:.4e},{},{:.2},{},{:.6e},{:.2},{},{},{},{},{},{},{}\n",
+            "{},{:.6e},{:.6e},{:.6},{:.4},{:.4},{:.4},{:.4},{:.5},{:.6e},{:.6e},{:.4e},{:.4e},{},{:.2},{},{:.6e},{:.2},{},{},{},{},{},{},{}\n",
             r.d * 1e6,
             r.force,
             fh,
             r.force / fh,
             a * 1e6,
+            r.a_nodes * 1e6,
             h * 1e6,
             a / h,
+            r.penetration * 1e6,
             r.top,
             r.bottom,
             rel,
