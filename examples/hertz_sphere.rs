@@ -131,7 +131,8 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Options> {
                     Some(Ok(x)) if x.is_finite() && x >= 0.0 => x,
                     _ => {
                         return Err(bad(format!(
-                            "option --viscosity = {v:?} must be a finite number >= 0"
+                            "option --viscosity = {:?} must be a finite number >= 0",
+                            v.unwrap_or_default()
                         )))
                     }
                 }
@@ -143,7 +144,8 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Options> {
                     Some(Ok(n)) if n > 0 => n,
                     _ => {
                         return Err(bad(format!(
-                            "option --threads = {v:?} must be a positive integer"
+                            "option --threads = {:?} must be a positive integer",
+                            v.unwrap_or_default()
                         )))
                     }
                 }
@@ -334,7 +336,18 @@ end = {{ travel = {dmax:e} }}
     )
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// The whole example: parse, mesh, run, print and write the table.
+fn run() -> Result<()> {
     let o = parse_args(std::env::args().skip(1))?;
     // Simulation::step runs on the calling thread's rayon pool: make the global pool the
     // requested size too (the machine is shared).
