@@ -4,10 +4,10 @@
 //! ```text
 //! cargo run --release --example hertz_sphere -- [options]
 //!   --fine-size UM       element size in the refined pole zones [um]        (default 10)
-//!   --fine-radius UM     radius of the refined zones around each pole [um]  (default 60)
+//!   --fine-radius UM     radius of the refined zones around each pole [um]  (default 80)
 //!   --growth G           size growth per unit distance beyond the radius [-] (default 1)
 //!   --h UM               element size inside the sphere [um]                (default 200)
-//!   --speed V            speed of each platen [m/s]                         (default 0.5)
+//!   --speed V            speed of each platen [m/s]                         (default 2)
 //!   --ramp US            ramp time of the platens [us]                      (default 1)
 //!   --penalty-scale S    multiplier on the default contact penalty [-]      (default 3)
 //!   --viscosity B1       linear bulk viscosity [-]                          (default 0.1)
@@ -16,6 +16,12 @@
 //!   --out PATH           CSV of the table                       (default hertz_sphere.csv)
 //!   --mesh-only          mesh, print the mesh figures and stop
 //! ```
+//!
+//! Measured (docs/physics.md, "Hertz over 1-10 um"): the defaults (127,382 tets, 13,868
+//! steps, 9-21 min at 1 thread on a shared 2-core machine) give F / F_Hertz = 0.981 to
+//! 1.063 over D = 1-10 um; `--fine-radius 60` (66,879 tets, 4.5 min) 0.983 to 1.076; the
+//! test's mesh `--fine-radius 20` 1.03 to 1.14. Platens at 1 m/s change no ratio by more
+//! than 0.35 %.
 //!
 //! The example lives in the `fdem` package (not in `fdem-core`) because it needs the
 //! built-in laws of `fdem-plugins`, which depend on `fdem-core`; it uses only public API.
@@ -81,10 +87,10 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             fine_size: 10e-6,
-            fine_radius: 60e-6,
+            fine_radius: 80e-6,
             growth: 1.0,
             h: 200e-6,
-            speed: 0.5,
+            speed: 2.0,
             ramp: 1e-6,
             penalty_scale: 3.0,
             viscosity: 0.1,
