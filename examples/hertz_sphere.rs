@@ -11,7 +11,7 @@
 //!   --ramp US            ramp time of the platens [us]                      (default 1)
 //!   --penalty-scale S    multiplier on the default contact penalty [-]      (default 3)
 //!   --viscosity B1       linear bulk viscosity [-]                          (default 0.1)
-//!   --d-max UM           stop at this approach [um]                         (default 10.5)
+//!   --d-max UM           stop at this approach (rows up to it only) [um]    (default 10.5)
 //!   --threads N          worker threads                                     (default 1)
 //!   --out PATH           CSV of the table                       (default hertz_sphere.csv)
 //!   --mesh-only          mesh, print the mesh figures and stop
@@ -421,7 +421,7 @@ fn run() -> Result<()> {
     let clock = Instant::now();
     let (mut d_prev, mut f_prev, mut top_prev, mut bot_prev) = (0.0, 0.0, 0.0, 0.0);
     let max_steps = (10.0 * estimate) as u64 + 1000;
-    while rows.len() < TARGETS.len() || sim.travel() < o.d_max {
+    while sim.travel() < o.d_max {
         if sim.step > max_steps {
             return Err(Error::Other(format!(
                 "hertz_sphere: travel {:.3e} m after {} steps, expected {:.3e} m",
