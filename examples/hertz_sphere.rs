@@ -9,7 +9,7 @@
 //!   --h UM               element size inside the sphere [um]                (default 200)
 //!   --speed V            speed of each platen [m/s]                         (default 2)
 //!   --ramp US            ramp time of the platens [us]                      (default 1)
-//!   --penalty-scale S    multiplier on the default contact penalty [-]      (default 3)
+//!   --penalty-scale S    multiplier on the default contact penalty [-]      (default 6)
 //!   --viscosity B1       linear bulk viscosity [-]                          (default 0.1)
 //!   --d-max UM           stop at this approach (rows up to it only) [um]    (default 10.5)
 //!   --threads N          worker threads                                     (default 1)
@@ -17,11 +17,11 @@
 //!   --mesh-only          mesh, print the mesh figures and stop
 //! ```
 //!
-//! Measured (docs/physics.md, "Hertz over 1-10 um"): the defaults (127,382 tets, 13,868
-//! steps, 9-21 min at 1 thread on a shared 2-core machine) give F / F_Hertz = 0.981 to
-//! 1.063 over D = 1-10 um; `--fine-radius 60` (66,879 tets, 4.5 min) 0.983 to 1.076; the
-//! test's mesh `--fine-radius 20` 1.03 to 1.14. Platens at 1 m/s change no ratio by more
-//! than 0.35 %.
+//! Measured (docs/physics.md, "Hertz over 1-10 um"): the defaults (127,382 tets, 18,361
+//! steps, 12 min at 1 thread on a shared 2-core machine) give F / F_Hertz = 0.990 (at
+//! 1 m/s; 0.994 at the default 2 m/s) to 1.068 over D = 1-10 um. At `--penalty-scale 3`
+//! the penalty's compliance softens the small approaches: 0.977 at 1 um (1 m/s) to 1.063;
+//! `--fine-radius 60` 0.980 to 1.076; the test's mesh `--fine-radius 20` 1.03 to 1.14.
 //!
 //! The example lives in the `fdem` package (not in `fdem-core`) because it needs the
 //! built-in laws of `fdem-plugins`, which depend on `fdem-core`; it uses only public API.
@@ -92,7 +92,7 @@ impl Default for Options {
             h: 200e-6,
             speed: 2.0,
             ramp: 1e-6,
-            penalty_scale: 3.0,
+            penalty_scale: 6.0,
             viscosity: 0.1,
             d_max: 10.5e-6,
             threads: 1,
