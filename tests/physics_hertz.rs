@@ -103,9 +103,9 @@ fn pole_edge(m: &TetMesh, r: f64) -> f64 {
 /// 1e-4 at the end: quasi-static; a run at twice the speed gave the same to 0.1 %). Beyond
 /// the refined cap the error grows (+11 % at 4 um, +14 % at 10 um with this mesh: the
 /// contact edge then lies in 20-40 um elements). Keeping 1-10 um within band needs the fine
-/// zone out beyond a = 50 um (10 um elements within 60 um of each pole: 66,879 tets, 0.98 to
-/// 1.08 of Hertz over 1-10 um), too slow for the suite: see `examples/hertz_sphere.rs` and
-/// "Hertz over 1-10 um" in docs/physics.md.
+/// zone out beyond a = 50 um (10 um elements within 80 um of each pole and penalty_scale 6:
+/// 127,382 tets, 0.990 to 1.068 of Hertz over 1-10 um), too slow for the suite: see
+/// `examples/hertz_sphere.rs` and "Hertz over 1-10 um" in docs/physics.md.
 #[test]
 fn sphere_between_platens_follows_hertz() {
     let mesh = graded_sphere(10e-6, 20e-6, 1.0, 0.2e-3);
