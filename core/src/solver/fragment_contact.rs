@@ -217,8 +217,15 @@ pub struct FragmentContact {
     pub slots: Vec<FaceContactSlot>,
     /// Law history, `max(n_state, 1)` per node.
     state: Vec<f64>,
-    /// Net contact force on each node (own contact plus reactions) [N].
+    /// Net contact force on each node (own contact plus reactions) [N]; zero but at
+    /// the nodes of [`FragmentContact::touched`].
     pub force: Vec<[f64; 3]>,
+    /// Nodes in contact at the last update, ascending (scratch).
+    #[serde(skip)]
+    active: Vec<u32>,
+    /// Nodes whose `force` the last update wrote (the contact nodes and the corners of
+    /// their faces; may repeat). Empty: every force is zero.
+    touched: Vec<u32>,
     /// Broad-phase counters.
     pub stats: SearchStats,
     /// Scratch: each face's plane at the current step (unit normal, offset, twice the
@@ -1001,17 +1008,24 @@ impl FragmentContact {
                 s.dissipated += r.dissipated;
                 s.stored = r.stored;
             });
-        // Scatter in ascending node order (one thread: fixed summation order).
-        for &v in &self.nodes {
+        // Scatter in ascending node order (one thread: fixed summation order), over the
+        // nodes in contact only, found in parallel (the collect keeps their order); only
+        // the entries the last scatter wrote are cleared first.
+        let slots = &self.slots;
+        self.active.clear();
+        self.active.par_extend(
+            self.nodes
+                .par_iter()
+                .with_min_len(1024)
+                .filter(|&&v| slots[v as usize].face != NO_FACE)
+                .copied(),
+        );
+        for &v in &self.touched {
             self.force[v as usize] = [0.0; 3];
         }
-        let mut active = 0;
-        for &v in &self.nodes {
+        self.touched.clear();
+        for &v in &self.active {
             let s = &self.slots[v as usize];
-            if s.face == NO_FACE {
-                continue;
-            }
-            active += 1;
             let fv = s.force;
             let tri = self.faces[s.face as usize];
             let nf = &mut self.force;
@@ -1023,12 +1037,19 @@ impl FragmentContact {
                     nf[tri[k] as usize][d] -= s.weights[k] * fv[d];
                 }
             }
+            self.touched.push(v);
+            self.touched.extend_from_slice(&tri);
         }
-        self.stats.active = active;
+        self.stats.active = self.active.len();
         // The hand-over window is this step only.
         for v in self.handover_nodes.drain(..) {
             self.handover_depth[v as usize] = 0.0;
         }
+    }
+
+    /// Is any contact force non-zero (did the last update write any)?
+    pub fn has_forces(&self) -> bool {
+        !self.touched.is_empty()
     }
 
     /// (friction dissipated so far, penalty energy stored now) [J], summed in node order.

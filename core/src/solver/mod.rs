@@ -542,7 +542,12 @@ impl<'s> Simulation<'s> {
         let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
         let cie_gather = &ws.cie_gather;
         let plan = &self.gather.nodes;
-        let frag_force = ws.fragment_contact.as_ref().map(|f| &f.force[..]); // fcontact
+        // fcontact: fragment contact forces, unless all zero (nothing touches).
+        let frag_force = ws
+            .fragment_contact
+            .as_ref()
+            .filter(|f| f.has_forces())
+            .map(|f| &f.force[..]);
         m.f.par_iter_mut()
             .zip(m.a.par_iter_mut())
             .zip(plan.par_iter())
