@@ -138,7 +138,10 @@ fn wait_for_lines(child: &mut Child, run: &Path, lines: usize) {
 fn summary(run: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(run.join("summary.json")).expect("summary.json");
     let mut v: serde_json::Value = serde_json::from_str(&text).expect("summary is JSON");
-    v.as_object_mut().expect("object").remove("wall_seconds");
+    // Wall times differ run to run; `timing` also counts only this process's steps.
+    let o = v.as_object_mut().expect("object");
+    o.remove("wall_seconds");
+    o.remove("timing");
     v
 }
 
