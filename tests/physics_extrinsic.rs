@@ -205,6 +205,12 @@ fn notched_bar_cracks_at_the_notch_only() {
     // summary.json reports the count: the active list against the flags.
     let summary = fdem_core::output::summarize(&sim, reason, 0.0);
     assert_eq!(summary.inserted_cies, Some(inserted.len()));
+    // ... and so does the history, in its last column (a history row now).
+    let header = sim.history_header();
+    assert_eq!(header.last().map(String::as_str), Some("cies_inserted [-]"));
+    let row = sim.history_row();
+    assert_eq!(row.len(), header.len());
+    assert_eq!(row.last().copied(), Some(inserted.len() as f64));
     for (&c, &x) in inserted.iter().zip(&xs) {
         assert!(
             (4.0 - 1e-9..=7.0 + 1e-9).contains(&x),

@@ -774,6 +774,10 @@ impl<'s> Simulation<'s> {
         }
         h.push("E_V [J]".into());
         h.push("E_K_added [J]".into()); // phys: mass scaling
+        if self.ws.extrinsic.is_some() {
+            // extrinsic: facets released so far (the last column, extrinsic runs only).
+            h.push("cies_inserted [-]".into());
+        }
         h
     }
 
@@ -848,6 +852,9 @@ impl<'s> Simulation<'s> {
         }
         r.push(e.viscous);
         r.push(e.kinetic_added); // phys: mass scaling
+        if let Some(ex) = &self.ws.extrinsic {
+            r.push(ex.inserted() as f64);
+        }
         r
     }
 
