@@ -248,6 +248,12 @@ impl<'s> Simulation<'s> {
         if let Some(e) = &ext {
             e.tie_surface_penalties(&mut model);
         }
+        // The fraction of the critical step used: `time_step_factor` (stability studies,
+        // above 1 on purpose) replaces the safety factor when given.
+        let step_factor = scene
+            .solver
+            .time_step_factor
+            .unwrap_or(scene.solver.safety_factor);
         let mut dt_report = pool.install(|| match ext_law {
             Some(l) => timestep::stable_time_step_springs(
                 &model,
@@ -256,7 +262,7 @@ impl<'s> Simulation<'s> {
                 l.max_stiffness(),
                 contact,
                 extra_springs,
-                scene.solver.safety_factor,
+                step_factor,
                 scene.solver.time_step,
             ),
             None => timestep::stable_time_step_with(
@@ -266,7 +272,7 @@ impl<'s> Simulation<'s> {
                 law,
                 contact,
                 extra_springs,
-                scene.solver.safety_factor,
+                step_factor,
                 scene.solver.time_step,
             ),
         });
@@ -280,11 +286,6 @@ impl<'s> Simulation<'s> {
             if scene.solver.time_step.is_none() {
                 dt_report.used = dt_report.safety_factor * dt_report.critical;
             }
-        }
-        if let Some(f) = scene.solver.time_step_factor {
-            // Stability studies: a multiple of the critical step, above 1 on purpose.
-            dt_report.safety_factor = f;
-            dt_report.used = f * dt_report.critical;
         }
         // phys: mass scaling (off by default) raises the masses before any buffer is made.
         let mut added_mass = Vec::new();
