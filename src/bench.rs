@@ -118,6 +118,21 @@ pub fn peak_memory_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// Are `x` the same bits as the positions of the first run (kept in `first`, which the
+/// first call fills and answers true)?
+pub fn same_as_first(first: &mut Option<Vec<[f64; 3]>>, x: &[[f64; 3]]) -> bool {
+    match first {
+        None => {
+            *first = Some(x.to_vec());
+            true
+        }
+        Some(f) => f
+            .iter()
+            .zip(x)
+            .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)),
+    }
+}
+
 /// CPU time used so far by all threads of this process [s] (from the scheduler's
 /// per-thread run times), if the OS reports it.
 pub fn cpu_seconds() -> Option<f64> {
@@ -235,16 +250,7 @@ pub fn bench(
                 damaged
             );
         }
-        let identical = match &reference_x {
-            None => {
-                reference_x = Some(sim.model.x.clone());
-                true
-            }
-            Some(x) => x
-                .iter()
-                .zip(&sim.model.x)
-                .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)),
-        };
+        let identical = same_as_first(&mut reference_x, &sim.model.x);
         rows.push(Timing {
             threads: n,
             ms_per_step: wall * 1e3 / steps as f64,

@@ -399,16 +399,7 @@ pub fn run_mesh(m: &SeriesMesh, threads: &[usize], plan: &StepPlan) -> Result<Me
         let cpu = bench::cpu_seconds().unwrap_or(f64::NAN) - c0;
         let load_after = load_average();
         let elements = sim.model.tets.len() + sim.model.cie_nodes.len();
-        let identical = match &reference_x {
-            None => {
-                reference_x = Some(sim.model.x.clone());
-                true
-            }
-            Some(x) => x
-                .iter()
-                .zip(&sim.model.x)
-                .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)),
-        };
+        let identical = bench::same_as_first(&mut reference_x, &sim.model.x);
         let run = ThreadRun {
             threads: n,
             build_s,
