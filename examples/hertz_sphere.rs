@@ -47,10 +47,11 @@
 //! the run's constants (tets, dt, mesh parameters) repeated on every row.
 
 use fdem_core::mesh::mesher::{mesh_star_shaped, MesherOptions, RefinementMode, RefinementPoint};
-use fdem_core::mesh::{cross, dot, norm, sub, TetMesh};
+use fdem_core::mesh::{norm, sub, TetMesh};
 use fdem_core::model::build_model;
 use fdem_core::scene::load_str;
 use fdem_core::solver::Simulation;
+use fdem_core::study::rotational::{rotate_mesh, rotation_onto_z};
 use fdem_core::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -213,26 +214,16 @@ fn graded_sphere(o: &Options) -> Result<(TetMesh, f64)> {
         100.0 * q.volume_error,
         clock.elapsed().as_secs_f64()
     );
-    // Rotate the highest node onto the z axis (Rodrigues, axis u x z).
+    // Rotate the highest node onto the z axis.
     let top = m
         .points
         .iter()
         .cloned()
         .max_by(|a, b| a[2].total_cmp(&b[2]))
         .unwrap_or([0.0, 0.0, R]);
-    let r = norm(&top);
-    let u = [top[0] / r, top[1] / r, top[2] / r];
-    let axis = [u[1], -u[0], 0.0];
-    let s = norm(&axis);
-    if s > 0.0 {
-        let k = [axis[0] / s, axis[1] / s, 0.0];
-        let (sin, cos) = (s, u[2]);
-        for p in &mut m.points {
-            let kxp = cross(&k, p);
-            let kp = dot(&k, p);
-            *p = [0, 1, 2].map(|i| p[i] * cos + kxp[i] * sin + k[i] * kp * (1.0 - cos));
-        }
-    }
+    let r = fdem_core::mesh::norm(&top);
+    let rot = rotation_onto_z(&[top[0] / r, top[1] / r, top[2] / r]);
+    m = rotate_mesh(&m, &rot, &[0.0; 3]);
     let low = m
         .points
         .iter()

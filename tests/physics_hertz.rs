@@ -18,6 +18,7 @@ mod common;
 use common::*;
 use fdem_core::mesh::mesher::{mesh_star_shaped, MesherOptions, RefinementMode, RefinementPoint};
 use fdem_core::mesh::TetMesh;
+use fdem_core::study::rotational::{rotate_mesh, rotation_onto_z};
 
 const R: f64 = 0.5e-3;
 const E: f64 = 94.4e9;
@@ -46,7 +47,7 @@ fn graded_sphere(size: f64, radius: f64, growth: f64, h: f64) -> TetMesh {
         q.min_dihedral_deg,
         100.0 * q.volume_error
     );
-    // Rotate the highest node onto the z axis (Rodrigues, axis u x z).
+    // Rotate the highest node onto the z axis.
     let top = m
         .points
         .iter()
@@ -54,18 +55,8 @@ fn graded_sphere(size: f64, radius: f64, growth: f64, h: f64) -> TetMesh {
         .max_by(|a, b| a[2].total_cmp(&b[2]))
         .unwrap_or([0.0, 0.0, R]);
     let r = fdem_core::mesh::norm(&top);
-    let u = [top[0] / r, top[1] / r, top[2] / r];
-    let axis = [u[1], -u[0], 0.0];
-    let s = fdem_core::mesh::norm(&axis);
-    if s > 0.0 {
-        let k = [axis[0] / s, axis[1] / s, 0.0];
-        let (sin, cos) = (s, u[2]);
-        for p in &mut m.points {
-            let kxp = fdem_core::mesh::cross(&k, p);
-            let kp = fdem_core::mesh::dot(&k, p);
-            *p = [0, 1, 2].map(|i| p[i] * cos + kxp[i] * sin + k[i] * kp * (1.0 - cos));
-        }
-    }
+    let rot = rotation_onto_z(&[top[0] / r, top[1] / r, top[2] / r]);
+    m = rotate_mesh(&m, &rot, &[0.0; 3]);
     m
 }
 
