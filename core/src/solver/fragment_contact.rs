@@ -232,6 +232,30 @@ pub struct FragmentContact {
     /// area), recomputed by every update.
     #[serde(skip)]
     planes: Vec<[f64; 5]>,
+    /// The nodes an update must visit, ascending: those with a candidate face or a
+    /// contact (any other contact node has nothing to find and nothing to release).
+    /// Derived from `cand` and `slots` after every build (and after a restart, where
+    /// `visit_ready` is false), so it needs no place in checkpoints.
+    #[serde(skip)]
+    visit: Vec<u32>,
+    /// The faces whose planes the visited nodes read (their candidates and their own
+    /// faces), ascending.
+    #[serde(skip)]
+    plane_faces: Vec<u32>,
+    /// `visit` and `plane_faces` match the current candidate list.
+    #[serde(skip)]
+    visit_ready: bool,
+}
+
+/// Entries per parallel task when an update walks a sorted subset of the nodes or faces.
+const SUBSET_CHUNK: usize = 512;
+
+/// The entries of the ascending list `list` that fall in `base..base + len`.
+#[inline]
+fn listed_in(list: &[u32], base: usize, len: usize) -> &[u32] {
+    let lo = list.partition_point(|&i| (i as usize) < base);
+    let hi = lo + list[lo..].partition_point(|&i| (i as usize) < base + len);
+    &list[lo..hi]
 }
 
 #[inline]
@@ -734,8 +758,32 @@ impl FragmentContact {
         });
         self.x_build.copy_from_slice(x);
         self.dirty = false;
+        self.visit_ready = false;
         self.stats.builds += 1;
         self.stats.pairs = self.cand.idx.len();
+    }
+
+    /// The nodes with a candidate face or a contact, and the faces whose planes they
+    /// read (see [`FragmentContact::visit`]).
+    fn prepare_visit(&mut self) {
+        let (cand, slots, node_faces) = (&self.cand, &self.slots, &self.node_faces);
+        self.visit.clear();
+        self.visit.extend(
+            self.nodes
+                .iter()
+                .copied()
+                .filter(|&v| !cand.of(v as usize).is_empty() || slots[v as usize].face != NO_FACE),
+        );
+        let mut used = vec![false; self.faces.len()];
+        for &v in &self.visit {
+            for &f in cand.of(v as usize).iter().chain(node_faces.of(v as usize)) {
+                used[f as usize] = true;
+            }
+        }
+        self.plane_faces.clear();
+        self.plane_faces
+            .extend((0..used.len() as u32).filter(|&f| used[f as usize]));
+        self.visit_ready = true;
     }
 
     /// Has any contact node moved more than half the margin since the last build?
@@ -783,22 +831,30 @@ impl FragmentContact {
         }
         let n_state = law.n_state();
         let ns = n_state.max(1);
-        // Each face's plane at x: unit normal, offset n . a, and twice its area.
+        if !self.visit_ready {
+            self.prepare_visit();
+        }
+        // The plane at x of each face a visited node reads: unit normal, offset n . a,
+        // and twice its area (the others are stale and never read).
         self.planes.resize(self.faces.len(), [0.0; 5]);
+        let (faces, plane_faces) = (&self.faces, &self.plane_faces);
         self.planes
-            .par_iter_mut()
-            .zip(self.faces.par_iter())
-            .with_min_len(1024)
-            .for_each(|(pl, t)| {
-                let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
-                let nr = cross(&sub(&b, &a), &sub(&c, &a));
-                let len = dot(&nr, &nr).sqrt();
-                *pl = if len > 0.0 {
-                    let n = nr.map(|k| k / len);
-                    [n[0], n[1], n[2], dot(&n, &a), len]
-                } else {
-                    [0.0; 5]
-                };
+            .par_chunks_mut(SUBSET_CHUNK)
+            .enumerate()
+            .for_each(|(ci, pls)| {
+                let base = ci * SUBSET_CHUNK;
+                for &f in listed_in(plane_faces, base, pls.len()) {
+                    let t = faces[f as usize];
+                    let (a, b, c) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+                    let nr = cross(&sub(&b, &a), &sub(&c, &a));
+                    let len = dot(&nr, &nr).sqrt();
+                    pls[f as usize - base] = if len > 0.0 {
+                        let n = nr.map(|k| k / len);
+                        [n[0], n[1], n[2], dot(&n, &a), len]
+                    } else {
+                        [0.0; 5]
+                    };
+                }
             });
         let planes = &self.planes;
         let (faces, fo, depth) = (&self.faces, &self.face_origin, &self.face_depth);
@@ -878,135 +934,141 @@ impl FragmentContact {
             }
             s
         };
-        self.slots
-            .par_iter_mut()
-            .zip(self.state.par_chunks_mut(ns))
-            .enumerate()
-            .with_min_len(512)
-            .for_each(|(v, (s, st))| {
-                if !is_node[v] {
-                    return;
+        // One visited node: its best admissible face, and its contact force.
+        let visit_node = |v: usize, s: &mut FaceContactSlot, st: &mut [f64]| {
+            debug_assert!(is_node[v]);
+            let hist = &mut st[..n_state];
+            let p = x[v];
+            let mut best: Option<Candidate> = None;
+            let mut nv: Option<[f64; 3]> = None;
+            for &f in cand.of(v) {
+                // Most candidates fail the gap test: one dot product on the face's
+                // plane of this step.
+                let [n0, n1, n2, d, len] = planes[f as usize];
+                if len <= 0.0 {
+                    continue;
                 }
-                let hist = &mut st[..n_state];
-                let p = x[v];
-                let mut best: Option<Candidate> = None;
-                let mut nv: Option<[f64; 3]> = None;
-                for &f in cand.of(v) {
-                    // Most candidates fail the gap test: one dot product on the face's
-                    // plane of this step.
-                    let [n0, n1, n2, d, len] = planes[f as usize];
-                    if len <= 0.0 {
-                        continue;
-                    }
-                    let n = [n0, n1, n2];
-                    let gap = dot(&p, &n) - d;
-                    if !(gap < 0.0 && gap > -depth[f as usize]) {
-                        continue;
-                    }
-                    // The surfaces must face each other (this drops the faces of the
-                    // node's own convex surface around it, which it lies behind).
-                    let nvv = *nv.get_or_insert_with(|| node_normal(v));
-                    if dot(&nvv, &n) >= 0.0 {
-                        continue;
-                    }
-                    let tri = faces[f as usize];
-                    let t3 = [x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]];
-                    let l = projected_barycentrics(&p, &t3, &n, gap, len);
-                    let k_min = (0..3).fold(0, |m, k| if l[k] < l[m] { k } else { m });
-                    let (phi, dphi) = edge_taper(l[k_min]);
-                    if phi <= 0.0 {
-                        continue;
-                    }
-                    if best.is_some_and(|bb| phi < bb.0 || (phi == bb.0 && -gap >= bb.1)) {
-                        continue;
-                    }
-                    // Energy continuity of a new contact or a switch: see `admissible`.
-                    if s.face != f && {
-                        let (e_cur, kn_area) = if s.face == NO_FACE {
-                            (0.0, 0.0)
-                        } else {
-                            (
-                                s.stored,
-                                law.stiffness(contact_penalty(v, s.face)).0 * s.area,
-                            )
-                        };
-                        !admissible(v, &tri, gap, handover[v], e_cur, kn_area)
-                    } {
-                        continue;
-                    }
-                    // d lambda_k / d p (in the face plane): n x (v2 - v1) / (2 area).
-                    let e = sub(&t3[(k_min + 2) % 3], &t3[(k_min + 1) % 3]);
-                    let g = cross(&n, &e).map(|c| c * dphi / len);
-                    best = Some((phi, -gap, f, n, gap, g));
+                let n = [n0, n1, n2];
+                let gap = dot(&p, &n) - d;
+                if !(gap < 0.0 && gap > -depth[f as usize]) {
+                    continue;
                 }
-                let release = |s: &mut FaceContactSlot, hist: &mut [f64]| {
-                    s.stored = 0.0;
-                    s.area = 0.0;
-                    s.force = [0.0; 3];
-                    s.normal_force = 0.0;
-                    s.face = NO_FACE;
-                    law.release(hist);
-                };
-                let Some((phi, _, f, n, gap, dphi_dp)) = best else {
-                    if s.face != NO_FACE {
-                        release(s, hist);
-                    }
-                    return;
-                };
-                if s.face != NO_FACE && s.face != f {
-                    let (o_old, o_new) = (fo[s.face as usize], fo[f as usize]);
-                    if !o_old.iter().any(|o| o_new.contains(o)) {
-                        release(s, hist);
-                    }
+                // The surfaces must face each other (this drops the faces of the
+                // node's own convex surface around it, which it lies behind).
+                let nvv = *nv.get_or_insert_with(|| node_normal(v));
+                if dot(&nvv, &n) >= 0.0 {
+                    continue;
                 }
-                if s.face == NO_FACE {
-                    // A new contact: its area is node v's tributary area projected on
-                    // the face it touches, sum over v's faces of A_f / 3 max(0, -n_f . n)
-                    // (a node at an edge presses with the faces that face the other
-                    // surface only), fixed for the contact's life so the penalty
-                    // stays a potential.
-                    let mut a = 0.0;
-                    for &g in node_faces.of(v) {
-                        let [n0, n1, n2, _, _] = planes[g as usize];
-                        let c = -dot(&[n0, n1, n2], &n);
-                        a += face_area[g as usize] / 3.0 * c.max(0.0);
-                    }
-                    s.area = a;
-                }
-                let pen = contact_penalty(v, f);
                 let tri = faces[f as usize];
-                let t = tri.map(|i| x[i as usize]);
-                let w = closest_point_weights(&p, &t[0], &t[1], &t[2]);
-                let mut rel = sub(&p, &x_prev[v]);
-                for k in 0..3 {
-                    let (xi, pi) = (x[tri[k] as usize], x_prev[tri[k] as usize]);
-                    for d in 0..3 {
-                        rel[d] -= w[k] * (xi[d] - pi[d]);
-                    }
+                let t3 = [x[tri[0] as usize], x[tri[1] as usize], x[tri[2] as usize]];
+                let l = projected_barycentrics(&p, &t3, &n, gap, len);
+                let k_min = (0..3).fold(0, |m, k| if l[k] < l[m] { k } else { m });
+                let (phi, dphi) = edge_taper(l[k_min]);
+                if phi <= 0.0 {
+                    continue;
                 }
-                let rn = dot(&rel, &n);
-                let kin = ContactKinematics {
-                    gap,
-                    normal: n,
-                    slip: [rel[0] - rn * n[0], rel[1] - rn * n[1], rel[2] - rn * n[2]],
-                    area: phi * s.area,
-                    default_penalty: pen,
-                };
-                let mut r = law.evaluate(&kin, hist);
-                // Taper force -U_n grad(phi), U_n the untapered normal penalty energy
-                // (1/2 F_n |g| / phi: exact for a linear penalty).
-                if phi < 1.0 {
-                    let u_n = 0.5 * r.normal_force * (-gap) / phi;
-                    for (fd, gd) in r.force.iter_mut().zip(dphi_dp) {
-                        *fd -= u_n * gd;
-                    }
+                if best.is_some_and(|bb| phi < bb.0 || (phi == bb.0 && -gap >= bb.1)) {
+                    continue;
                 }
-                s.face = f;
-                s.weights = w;
-                s.force = r.force;
-                s.normal_force = r.normal_force;
-                s.dissipated += r.dissipated;
-                s.stored = r.stored;
+                // Energy continuity of a new contact or a switch: see `admissible`.
+                if s.face != f && {
+                    let (e_cur, kn_area) = if s.face == NO_FACE {
+                        (0.0, 0.0)
+                    } else {
+                        (
+                            s.stored,
+                            law.stiffness(contact_penalty(v, s.face)).0 * s.area,
+                        )
+                    };
+                    !admissible(v, &tri, gap, handover[v], e_cur, kn_area)
+                } {
+                    continue;
+                }
+                // d lambda_k / d p (in the face plane): n x (v2 - v1) / (2 area).
+                let e = sub(&t3[(k_min + 2) % 3], &t3[(k_min + 1) % 3]);
+                let g = cross(&n, &e).map(|c| c * dphi / len);
+                best = Some((phi, -gap, f, n, gap, g));
+            }
+            let release = |s: &mut FaceContactSlot, hist: &mut [f64]| {
+                s.stored = 0.0;
+                s.area = 0.0;
+                s.force = [0.0; 3];
+                s.normal_force = 0.0;
+                s.face = NO_FACE;
+                law.release(hist);
+            };
+            let Some((phi, _, f, n, gap, dphi_dp)) = best else {
+                if s.face != NO_FACE {
+                    release(s, hist);
+                }
+                return;
+            };
+            if s.face != NO_FACE && s.face != f {
+                let (o_old, o_new) = (fo[s.face as usize], fo[f as usize]);
+                if !o_old.iter().any(|o| o_new.contains(o)) {
+                    release(s, hist);
+                }
+            }
+            if s.face == NO_FACE {
+                // A new contact: its area is node v's tributary area projected on
+                // the face it touches, sum over v's faces of A_f / 3 max(0, -n_f . n)
+                // (a node at an edge presses with the faces that face the other
+                // surface only), fixed for the contact's life so the penalty
+                // stays a potential.
+                let mut a = 0.0;
+                for &g in node_faces.of(v) {
+                    let [n0, n1, n2, _, _] = planes[g as usize];
+                    let c = -dot(&[n0, n1, n2], &n);
+                    a += face_area[g as usize] / 3.0 * c.max(0.0);
+                }
+                s.area = a;
+            }
+            let pen = contact_penalty(v, f);
+            let tri = faces[f as usize];
+            let t = tri.map(|i| x[i as usize]);
+            let w = closest_point_weights(&p, &t[0], &t[1], &t[2]);
+            let mut rel = sub(&p, &x_prev[v]);
+            for k in 0..3 {
+                let (xi, pi) = (x[tri[k] as usize], x_prev[tri[k] as usize]);
+                for d in 0..3 {
+                    rel[d] -= w[k] * (xi[d] - pi[d]);
+                }
+            }
+            let rn = dot(&rel, &n);
+            let kin = ContactKinematics {
+                gap,
+                normal: n,
+                slip: [rel[0] - rn * n[0], rel[1] - rn * n[1], rel[2] - rn * n[2]],
+                area: phi * s.area,
+                default_penalty: pen,
+            };
+            let mut r = law.evaluate(&kin, hist);
+            // Taper force -U_n grad(phi), U_n the untapered normal penalty energy
+            // (1/2 F_n |g| / phi: exact for a linear penalty).
+            if phi < 1.0 {
+                let u_n = 0.5 * r.normal_force * (-gap) / phi;
+                for (fd, gd) in r.force.iter_mut().zip(dphi_dp) {
+                    *fd -= u_n * gd;
+                }
+            }
+            s.face = f;
+            s.weights = w;
+            s.force = r.force;
+            s.normal_force = r.normal_force;
+            s.dissipated += r.dissipated;
+            s.stored = r.stored;
+        };
+        let visit = &self.visit;
+        self.slots
+            .par_chunks_mut(SUBSET_CHUNK)
+            .zip(self.state.par_chunks_mut(SUBSET_CHUNK * ns))
+            .enumerate()
+            .for_each(|(ci, (sl, stc))| {
+                let base = ci * SUBSET_CHUNK;
+                for &v in listed_in(visit, base, sl.len()) {
+                    let i = v as usize - base;
+                    visit_node(v as usize, &mut sl[i], &mut stc[i * ns..(i + 1) * ns]);
+                }
             });
         // Scatter in ascending node order (one thread: fixed summation order), over the
         // nodes in contact only, found in parallel (the collect keeps their order); only
@@ -1014,7 +1076,7 @@ impl FragmentContact {
         let slots = &self.slots;
         self.active.clear();
         self.active.par_extend(
-            self.nodes
+            self.visit
                 .par_iter()
                 .with_min_len(1024)
                 .filter(|&&v| slots[v as usize].face != NO_FACE)
