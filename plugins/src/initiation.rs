@@ -65,13 +65,21 @@ impl Strengths {
     fn floor(&self) -> f64 {
         self.n_max.min(self.s_max).min(self.t_max)
     }
+    /// 1 / N_max, 1 / S_max, 1 / T_max [1/Pa].
+    #[inline]
+    fn inverses(&self) -> [f64; 3] {
+        [1.0 / self.n_max, 1.0 / self.s_max, 1.0 / self.t_max]
+    }
+    /// The three stress ratios, as products with the inverse strengths (`inv` from
+    /// [`Strengths::inverses`]): a batch computes the inverses once and multiplies, and
+    /// the point formula gives the same bits.
+    #[inline(always)]
+    fn ratios_with(t: &[f64; 3], inv: &[f64; 3]) -> [f64; 3] {
+        [t[0].max(0.0) * inv[0], t[1].abs() * inv[1], t[2].abs() * inv[2]]
+    }
     #[inline]
     fn ratios(&self, t: &[f64; 3]) -> [f64; 3] {
-        [
-            t[0].max(0.0) / self.n_max,
-            t[1].abs() / self.s_max,
-            t[2].abs() / self.t_max,
-        ]
+        Self::ratios_with(t, &self.inverses())
     }
 }
 
@@ -109,8 +117,10 @@ impl InitiationCriterion for MaxNominalStress {
         _offset: usize,
         out: &mut [f64],
     ) {
+        let inv = self.0.inverses();
         for (ti, o) in t.iter().zip(out.iter_mut()) {
-            *o = self.index(ti, &[]);
+            let r = Strengths::ratios_with(ti, &inv);
+            *o = r[0].max(r[1]).max(r[2]);
         }
     }
     #[inline]
@@ -158,8 +168,10 @@ impl InitiationCriterion for QuadraticNominalStress {
         _offset: usize,
         out: &mut [f64],
     ) {
+        let inv = self.0.inverses();
         for (ti, o) in t.iter().zip(out.iter_mut()) {
-            *o = self.index(ti, &[]);
+            let r = Strengths::ratios_with(ti, &inv);
+            *o = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
         }
     }
     #[inline]

@@ -63,13 +63,21 @@ fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// `v / |v|` as `v * (1 / |v|)` (one division, not three), zero where `|v| = 0`.
 #[inline]
 fn unit(v: [f64; 3]) -> [f64; 3] {
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    if n > 0.0 {
-        [v[0] / n, v[1] / n, v[2] / n]
+    let r = inverse_or_zero((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
+    [v[0] * r, v[1] * r, v[2] * r]
+}
+
+/// `1 / len`, or 0 where `len` is not positive (a zero vector stays zero: its
+/// components are 0, and 0 * 0 = 0).
+#[inline(always)]
+fn inverse_or_zero(len: f64) -> f64 {
+    if len > 0.0 {
+        1.0 / len
     } else {
-        [0.0; 3]
+        0.0
     }
 }
 
@@ -172,16 +180,6 @@ pub fn cie_forces(
         .sum()
 }
 
-/// `v / |v|` lane by lane given `|v|` (zero where `|v| = 0`), as [`unit`] does.
-#[inline(always)]
-fn unit_lane(v: f64, len: f64) -> f64 {
-    if len > 0.0 {
-        v / len
-    } else {
-        0.0
-    }
-}
-
 /// Frames and separations of every lane (the arithmetic of [`frame`], operation for
 /// operation, so the results are the same bits).
 #[inline]
@@ -198,18 +196,10 @@ fn frames_and_separations(s: &mut Scratch) {
         let m2 = [mid(a2, b2, 0), mid(a2, b2, 1), mid(a2, b2, 2)];
         let e1 = sub(&m1, &m0);
         let c = cross(&e1, &sub(&m2, &m0));
-        let lc = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
-        let nv = [
-            unit_lane(c[0], lc),
-            unit_lane(c[1], lc),
-            unit_lane(c[2], lc),
-        ];
-        let le = (e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]).sqrt();
-        let sv = [
-            unit_lane(e1[0], le),
-            unit_lane(e1[1], le),
-            unit_lane(e1[2], le),
-        ];
+        let rc = inverse_or_zero((c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt());
+        let nv = [c[0] * rc, c[1] * rc, c[2] * rc];
+        let re = inverse_or_zero((e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]).sqrt());
+        let sv = [e1[0] * re, e1[1] * re, e1[2] * re];
         let tv = cross(&nv, &sv);
         for k in 0..3 {
             fr_n[k][i] = nv[k];

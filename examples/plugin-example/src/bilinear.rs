@@ -177,25 +177,25 @@ impl Law for Bilinear {
     }
 }
 
+/// The stress ratios <t_n>/N_max, |t_s|/S_max, |t_t|/T_max as products with the inverse
+/// strengths: the built-ins' expressions, so the results are the same bits.
+#[inline]
+fn ratios(s: &Strengths, t: &[f64; 3]) -> [f64; 3] {
+    let inv = [1.0 / s.n_max, 1.0 / s.s_max, 1.0 / s.t_max];
+    [t[0].max(0.0) * inv[0], t[1].abs() * inv[1], t[2].abs() * inv[2]]
+}
+
 /// (index, onset fraction) of the criterion; the same expressions as the built-ins.
 #[inline]
 fn onset(c: &Initiation, t: &[f64; 3]) -> (f64, f64) {
     match c {
         Initiation::MaxNominalStress(s) => {
-            let r = [
-                t[0].max(0.0) / s.n_max,
-                t[1].abs() / s.s_max,
-                t[2].abs() / s.t_max,
-            ];
+            let r = ratios(s, t);
             let index = r[0].max(r[1]).max(r[2]);
             (index, if index >= 1.0 { 1.0 / index } else { 1.0 })
         }
         Initiation::QuadraticNominalStress(s) => {
-            let r = [
-                t[0].max(0.0) / s.n_max,
-                t[1].abs() / s.s_max,
-                t[2].abs() / s.t_max,
-            ];
+            let r = ratios(s, t);
             let index = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
             (
                 index,
