@@ -189,6 +189,8 @@ struct Timing {
     element_steps_per_s: f64,
     digest: u64,
     identical: bool,
+    /// Phase times of the timed steps (the simulation's own timers).
+    phases: fdem_core::solver::phase_times::PhaseTimes,
 }
 
 /// `fdem bench`: print ms per step, element-steps per second, thread scaling and peak
@@ -212,6 +214,7 @@ pub fn bench(
         let mut sim = simulation(&scene)?;
         let setup = t_setup.elapsed().as_secs_f64();
         sim.advance(warmup);
+        sim.timing = Default::default();
         let c0 = cpu_seconds().unwrap_or(f64::NAN);
         let t0 = Instant::now();
         sim.advance(steps);
@@ -258,6 +261,7 @@ pub fn bench(
             element_steps_per_s: elements as f64 * steps as f64 / wall,
             digest: state_digest(&sim),
             identical,
+            phases: sim.timing,
         });
     }
     let base = rows
@@ -288,6 +292,24 @@ pub fn bench(
         );
     }
     println!("              ms/step is wall time (noisy on a shared machine); CPU ms/step sums all threads (idle workers spin, so it is not a scaling measure)");
+    println!(
+        "{:>7}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}   (ms/step by phase, timed on the calling thread)",
+        "threads", "integrate", "insertion", "elements", "fragments", "assemble", "bookkeep"
+    );
+    for r in &rows {
+        let p = &r.phases;
+        let ms = |t: f64| t * 1e3 / p.steps.max(1) as f64;
+        println!(
+            "{:>7}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}",
+            r.threads,
+            ms(p.integrate),
+            ms(p.insertion_check),
+            ms(p.element_forces),
+            ms(p.fragment_contact),
+            ms(p.assemble),
+            ms(p.bookkeeping)
+        );
+    }
     match peak_memory_bytes() {
         Some(b) => println!("peak memory   {:.1} MB (VmHWM)", b as f64 / 1e6),
         None => println!("peak memory   unknown (no /proc/self/status)"),
