@@ -75,7 +75,11 @@ impl Strengths {
     /// the point formula gives the same bits.
     #[inline(always)]
     fn ratios_with(t: &[f64; 3], inv: &[f64; 3]) -> [f64; 3] {
-        [t[0].max(0.0) * inv[0], t[1].abs() * inv[1], t[2].abs() * inv[2]]
+        [
+            t[0].max(0.0) * inv[0],
+            t[1].abs() * inv[1],
+            t[2].abs() * inv[2],
+        ]
     }
     #[inline]
     fn ratios(&self, t: &[f64; 3]) -> [f64; 3] {

@@ -8,6 +8,7 @@
 pub mod bisect;
 pub mod gmsh_run;
 pub mod mesher;
+pub mod reorder;
 pub mod structured;
 pub mod topology;
 

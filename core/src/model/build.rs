@@ -266,6 +266,18 @@ pub fn build_model(scene: &Scene, mesh: &TetMesh) -> Result<(Model, BuildReport)
             if inverted.len() > 20 { " ..." } else { "" }
         )));
     }
+    // Tets in Morton order (ids above are the input's; everything below uses the new
+    // order, which `tet_input_id` maps back).
+    let reordered;
+    let (mesh, input_id) = if scene.grain.renumber {
+        let order = crate::mesh::reorder::morton_order(mesh);
+        let mut r = mesh.clone();
+        r.permute_tets(&order);
+        reordered = r;
+        (&reordered, order)
+    } else {
+        (mesh, (0..mesh.tets.len()).collect())
+    };
     let facets = Facets::of(mesh).map_err(Error::Model)?;
     let cracked = cracked_facets(mesh, &facets, &scene.cohesive.region)
         .map_err(|m| scene.error_at(scene.line("[cohesive]", 0, Some("region")), m))?;
@@ -276,6 +288,7 @@ pub fn build_model(scene: &Scene, mesh: &TetMesh) -> Result<(Model, BuildReport)
     let mut m = Model {
         x0: split.origin.iter().map(|&o| mesh.points[o]).collect(),
         node_origin: split.origin.iter().map(|&o| o as u32).collect(),
+        tet_input_id: input_id.iter().map(|&e| e as u32).collect(),
         mass: vec![0.0; nn],
         ..Default::default()
     };

@@ -94,6 +94,9 @@ pub struct Model {
     pub tet_height: Vec<f64>,
     /// Region tag from the mesh.
     pub tet_tag: Vec<i64>,
+    /// Id of each tet in the input mesh (the model's tets are in Morton order unless
+    /// `grain.renumber = false`; see `mesh::reorder`).
+    pub tet_input_id: Vec<u32>,
     /// node -> 4 t + k.
     pub node_tets: Csr,
     // ---- CIEs

@@ -12,7 +12,8 @@ use std::path::Path;
 /// `damage` (the largest damage D of the CIE points on the tet's faces: 0 for a tet with
 /// no CIE, 1 once one face's CIE has failed), `chi` (the mode mix of that most damaged
 /// point, -1 where none initiated), `fragment_id` (the smallest tet id of the tet's
-/// fragment, see [`crate::fragments`]) and `region_tag`.
+/// fragment, see [`crate::fragments`]), `region_tag` and `input_id` (the tet's id in the
+/// input mesh: the model's tets are in Morton order, see [`crate::mesh::reorder`]).
 pub fn write_snapshot(sim: &Simulation, path: &Path) -> Result<()> {
     let m = &sim.model;
     let law = sim.scene.material.solid.as_ref();
@@ -51,6 +52,11 @@ pub fn write_snapshot(sim: &Simulation, path: &Path) -> Result<()> {
     data.cell_array("damage", 1, Values::F64(damage));
     data.cell_array("chi", 1, Values::F64(chi));
     data.cell_array("region_tag", 1, Values::I64(m.tet_tag.clone()));
+    data.cell_array(
+        "input_id",
+        1,
+        Values::I64(m.tet_input_id.iter().map(|&e| e as i64).collect()),
+    );
     let frag: Vec<i64> = sim
         .current_fragments()
         .labels()

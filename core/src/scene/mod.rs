@@ -152,6 +152,16 @@ pub struct Grain {
     /// A grain from a closed surface file (a scan surface), optionally SH-fitted, meshed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub surface: Option<SurfaceSource>,
+    /// Put the model's tets in Morton order of their centroids (`mesh::reorder`): the
+    /// step runs faster on several threads. Outputs list tets in that order; the VTU
+    /// snapshots carry each tet's id in the input mesh as `input_id`. `false` keeps the
+    /// input order.
+    #[serde(default = "default_renumber")]
+    pub renumber: bool,
+}
+
+fn default_renumber() -> bool {
+    true
 }
 
 /// Least-squares spherical-harmonic fit of a surface about its mass centre

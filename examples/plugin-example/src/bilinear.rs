@@ -182,7 +182,11 @@ impl Law for Bilinear {
 #[inline]
 fn ratios(s: &Strengths, t: &[f64; 3]) -> [f64; 3] {
     let inv = [1.0 / s.n_max, 1.0 / s.s_max, 1.0 / s.t_max];
-    [t[0].max(0.0) * inv[0], t[1].abs() * inv[1], t[2].abs() * inv[2]]
+    [
+        t[0].max(0.0) * inv[0],
+        t[1].abs() * inv[1],
+        t[2].abs() * inv[2],
+    ]
 }
 
 /// (index, onset fraction) of the criterion; the same expressions as the built-ins.
