@@ -20,7 +20,6 @@
 
 use crate::laws::{CohesiveLaw, CohesiveResponse};
 use crate::model::Model;
-use rayon::prelude::*;
 
 /// CIEs per law batch.
 pub const CHUNK: usize = 64;
@@ -143,16 +142,20 @@ thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = const { std::cell::RefCell::new(Scratch::ZERO) };
 }
 
-/// Evaluate every CIE: into `out` the force [N] on the b node of each of its three node
-/// pairs (the a node receives the opposite), history and per-point work updated in place.
-/// CIEs go to the law in batches of [`CHUNK`] (one `update_batch` call of `3 CHUNK`
-/// points); the result does not depend on the number of worker threads. Returns the
-/// number of failed CIEs after this step (removed ones included), so that fragment
-/// contact need not scan the slots for new failures.
+/// Evaluate the CIEs `start..start + slots.len()` (`state` and `out` are that stretch's
+/// too) on the calling thread, one element block of the step (see `solver::blocks`):
+/// into `out` the force [N] on the b node of each of its three node pairs (the a node
+/// receives the opposite), history and per-point work updated in place. CIEs go to the
+/// law in batches of [`CHUNK`] counted from `start` (one `update_batch` call of
+/// `3 CHUNK` points); each CIE is evaluated on its own, so the result depends neither on
+/// the blocks nor on the threads. Returns the number of failed CIEs in the stretch
+/// (removed ones included), so that fragment contact need not scan the slots for new
+/// failures.
 pub fn cie_forces(
     law: &dyn CohesiveLaw,
     m: &Model,
     x: &[[f64; 3]],
+    start: usize,
     state: &mut [f64],
     slots: &mut [CieSlot],
     out: &mut [[[f64; 3]; 3]],
@@ -162,22 +165,27 @@ pub fn cie_forces(
         return 0;
     }
     state
-        .par_chunks_mut(CHUNK * 3 * ns.max(1))
-        .zip(slots.par_chunks_mut(CHUNK))
-        .zip(out.par_chunks_mut(CHUNK))
+        .chunks_mut(CHUNK * 3 * ns.max(1))
+        .zip(slots.chunks_mut(CHUNK))
+        .zip(out.chunks_mut(CHUNK))
         .enumerate()
         .map(|(ci, ((st, sl), fo))| {
-            SCRATCH.with(|cell| match cell.try_borrow_mut() {
-                Ok(mut s) => batch(law, ns, m, x, ci * CHUNK, st, sl, fo, &mut s),
-                // Re-entered on this thread (a law that itself runs parallel work):
-                // use a scratch on the stack.
-                Err(_) => {
-                    let mut s = Scratch::ZERO;
-                    batch(law, ns, m, x, ci * CHUNK, st, sl, fo, &mut s)
-                }
-            })
+            with_scratch(|s| batch(law, ns, m, x, start + ci * CHUNK, st, sl, fo, s))
         })
         .sum()
+}
+
+/// Run `f` with this thread's scratch (or one on the stack when the thread is already
+/// inside `f`: a law that itself runs parallel work).
+#[inline]
+fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
+    SCRATCH.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut s) => f(&mut s),
+        Err(_) => {
+            let mut s = Scratch::ZERO;
+            f(&mut s)
+        }
+    })
 }
 
 /// Frames and separations of every lane (the arithmetic of [`frame`], operation for

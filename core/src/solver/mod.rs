@@ -10,6 +10,7 @@
 //!
 //! No allocation happens in the step loop: every buffer lives in [`Workspace`].
 
+pub mod blocks;
 pub mod broad_phase;
 pub mod checkpoint;
 pub mod cohesive;
@@ -196,6 +197,8 @@ pub struct Simulation<'s> {
     pub timing: phase_times::PhaseTimes,
     /// speed: per-node gather records of the force sum (static, rebuilt from the model).
     gather: gather::NodeGather,
+    /// speed: the element blocks of the step's element pass (static, from the model).
+    blocks: blocks::ElementBlocks,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
@@ -379,6 +382,7 @@ impl<'s> Simulation<'s> {
             });
         let fragments = crate::fragments::FragmentTracker::new(&model); // fragments (issue 4)
         let gather = gather::NodeGather::new(&model, &ws.cie_gather); // speed
+        let blocks = blocks::ElementBlocks::of(&model); // speed
         let mut sim = Simulation {
             scene,
             model,
@@ -404,6 +408,7 @@ impl<'s> Simulation<'s> {
             broken_at_travel: None,
             timing: Default::default(),
             gather,
+            blocks,
             pool,
         };
         sim.surface_heights = health::surface_heights(&sim.model);
@@ -447,70 +452,84 @@ impl<'s> Simulation<'s> {
         }
         lap.mark(&mut timing.insertion_check);
         let failed = {
-            // The three element terms write disjoint buffers: run them side by side so
-            // that one parallel region (one join) covers all of them.
+            // One pass over the element blocks (see `blocks`): each block's tets, their
+            // bulk viscosity, its intrinsic CIEs and its tool contacts, on one thread.
             let mr: &Model = m;
-            let (tet_force, tet_energy, tet_viscous) =
-                (&mut ws.tet_force, &mut ws.tet_energy, &mut ws.tet_viscous);
             let dt = self.dt;
-            let (cie_state, cie_slots, cie_force) =
-                (&mut ws.cie_state, &mut ws.cie_slots, &mut ws.cie_force);
-            let ext = ws.extrinsic.as_mut(); // extrinsic
             let (x_prev, dx_tool) = (&ws.x_prev, &ws.dx_tool);
-            let (contact_state, contact_slots) = (&mut ws.contact_state, &mut ws.contact_slots);
-            let solids = || {
-                solid::tet_forces(
-                    scene.material.solid.as_ref(),
-                    mr,
-                    &mr.x,
-                    tet_force,
-                    tet_energy,
-                );
+            let solid_law = scene.material.solid.as_ref();
+            let cie_law = scene.cohesive.law.as_deref();
+            let contact_law = scene.contact.as_ref().map(|c| c.law.as_ref());
+            let rho = scene.material.density;
+            let wave_speed = (scene.material.solid.wave_modulus() / rho).sqrt();
+            let strides = blocks::Strides {
+                cie_state: 3 * cie_law.map(|l| l.n_state()).unwrap_or(0).max(1),
+                surface_slots: nt,
+                surface_state: nt * contact_law.map(|l| l.n_state()).unwrap_or(0).max(1),
+            };
+            let parts = blocks::Parts {
+                tet_force: &mut ws.tet_force,
+                tet_energy: &mut ws.tet_energy,
+                tet_viscous: &mut ws.tet_viscous,
+                cie_state: &mut ws.cie_state,
+                cie_slots: &mut ws.cie_slots,
+                cie_force: &mut ws.cie_force,
+                contact_state: &mut ws.contact_state,
+                contact_slots: &mut ws.contact_slots,
+            };
+            let block = |start: [usize; 3], p: blocks::Parts<'_>| {
+                solid::tet_forces_serial(solid_law, mr, &mr.x, start[0], p.tet_force, p.tet_energy);
                 if let Some(bv) = &scene.solver.bulk_viscosity {
-                    let rho = scene.material.density;
-                    let c = (scene.material.solid.wave_modulus() / rho).sqrt();
                     viscous::add_bulk_viscosity(
                         bv,
                         rho,
-                        c,
+                        wave_speed,
                         mr,
                         &mr.x,
                         &mr.v,
                         dt,
-                        tet_force,
-                        tet_viscous,
+                        start[0],
+                        p.tet_force,
+                        p.tet_viscous,
                     );
                 }
-            };
-            // The number of failed CIEs when the intrinsic pass saw every slot (None with
-            // extrinsic insertion: fragment contact then scans the slots itself).
-            let cies = || {
-                let mut failed = scene.cohesive.law.as_deref().map(|law| {
-                    cohesive::cie_forces(law, mr, &mr.x, cie_state, cie_slots, cie_force)
-                });
-                // extrinsic: the inserted CIEs only (inactive ones are tied, no force).
-                if let (Some(ex), Some((law, _))) = (ext, ext_law) {
-                    ex.forces(law, mr, &mr.x, cie_slots, cie_force);
-                    failed = None;
+                let failed = cie_law
+                    .map(|law| {
+                        cohesive::cie_forces(
+                            law,
+                            mr,
+                            &mr.x,
+                            start[1],
+                            p.cie_state,
+                            p.cie_slots,
+                            p.cie_force,
+                        )
+                    })
+                    .unwrap_or(0);
+                if let (Some(law), true) = (contact_law, nt > 0) {
+                    tool_contact::tool_contact(
+                        law,
+                        mr,
+                        &mr.x,
+                        x_prev,
+                        dx_tool,
+                        start[2],
+                        p.contact_state,
+                        p.contact_slots,
+                    );
                 }
                 failed
             };
-            let contact = || {
-                if let Some(c) = &scene.contact {
-                    if nt > 0 {
-                        tool_contact::tool_contact(
-                            c.law.as_ref(),
-                            mr,
-                            &mr.x,
-                            x_prev,
-                            dx_tool,
-                            contact_state,
-                            contact_slots,
-                        );
-                    }
-                }
-            };
-            rayon::join(cies, || rayon::join(solids, contact)).0
+            let failed = blocks::for_each_block(&self.blocks.bounds, parts, strides, &block);
+            // The number of failed CIEs when the intrinsic pass saw every slot (None with
+            // extrinsic insertion: fragment contact then scans the slots itself).
+            let mut failed = cie_law.map(|_| failed);
+            // extrinsic: the inserted CIEs only (inactive ones are tied, no force).
+            if let (Some(ex), Some((law, _))) = (ws.extrinsic.as_mut(), ext_law) {
+                ex.forces(law, mr, &mr.x, &mut ws.cie_slots, &mut ws.cie_force);
+                failed = None;
+            }
+            failed
         };
         lap.mark(&mut timing.element_forces);
         // ---- fcontact: fragment contact, after the CIEs (their failures add faces)

@@ -80,17 +80,40 @@ pub fn tet_forces(
     out.par_chunks_mut(CHUNK)
         .zip(energy.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(ci, (fch, wch))| {
-            SCRATCH.with(|cell| match cell.try_borrow_mut() {
-                Ok(mut s) => batch(law, m, x, ci * CHUNK, fch, wch, &mut s),
-                // Re-entered on this thread (a law that itself runs parallel work):
-                // use a scratch on the stack.
-                Err(_) => {
-                    let mut s = Scratch::ZERO;
-                    batch(law, m, x, ci * CHUNK, fch, wch, &mut s)
-                }
-            })
-        });
+        .for_each(|(ci, (fch, wch))| with_scratch(|s| batch(law, m, x, ci * CHUNK, fch, wch, s)));
+}
+
+/// [`tet_forces`] of the tets `start..start + out.len()` on the calling thread (one
+/// element block of the step, see `solver::blocks`): the same batches of [`CHUNK`] tets
+/// counted from `start`, so the same results.
+pub fn tet_forces_serial(
+    law: &dyn SolidLaw,
+    m: &Model,
+    x: &[[f64; 3]],
+    start: usize,
+    out: &mut [[[f64; 3]; 4]],
+    energy: &mut [f64],
+) {
+    for (ci, (fch, wch)) in out
+        .chunks_mut(CHUNK)
+        .zip(energy.chunks_mut(CHUNK))
+        .enumerate()
+    {
+        with_scratch(|s| batch(law, m, x, start + ci * CHUNK, fch, wch, s));
+    }
+}
+
+/// Run `f` with this thread's scratch (or one on the stack when the thread is already
+/// inside `f`: a law that itself runs parallel work).
+#[inline]
+fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
+    SCRATCH.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut s) => f(&mut s),
+        Err(_) => {
+            let mut s = Scratch::ZERO;
+            f(&mut s)
+        }
+    })
 }
 
 /// One batch of tets `start..start + fch.len()`.

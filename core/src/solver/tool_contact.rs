@@ -3,7 +3,6 @@
 
 use crate::laws::{ContactKinematics, ContactLaw};
 use crate::model::Model;
-use rayon::prelude::*;
 
 /// Per (surface node, tool) running data.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
@@ -18,14 +17,12 @@ pub struct ContactSlot {
     pub active: bool,
 }
 
-/// Surface nodes per parallel task.
-const CHUNK: usize = 256;
-
-/// Evaluate contact of every surface node against every tool at positions `x`, given
-/// the positions `x_prev` at the previous step and each tool's displacement increment
-/// `dx_tool` over the step. `state` holds `n_state` values per (node, tool), node-major.
-/// A (node, tool) pair out of contact costs one gap test; its slot is written only when
-/// it leaves contact.
+/// Evaluate contact of the surface nodes `start..start + slots.len() / nt` against every
+/// tool at positions `x` (their slots and `state` only: `n_state` values per (node,
+/// tool), node-major), given the positions `x_prev` at the previous step and each tool's
+/// displacement increment `dx_tool` over the step, on the calling thread: one element
+/// block of the step (see `solver::blocks`). A (node, tool) pair out of contact costs
+/// one gap test; its slot is written only when it leaves contact.
 #[allow(clippy::too_many_arguments)]
 pub fn tool_contact(
     law: &dyn ContactLaw,
@@ -33,64 +30,74 @@ pub fn tool_contact(
     x: &[[f64; 3]],
     x_prev: &[[f64; 3]],
     dx_tool: &[[f64; 3]],
+    start: usize,
     state: &mut [f64],
     slots: &mut [ContactSlot],
 ) {
-    let nt = m.tools.len();
-    if nt == 0 {
+    if m.tools.is_empty() {
         return;
     }
+    contact_range(law, m, x, x_prev, dx_tool, start, state, slots);
+}
+
+/// The pairs of the surface nodes `start..start + sl.len() / nt`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn contact_range(
+    law: &dyn ContactLaw,
+    m: &Model,
+    x: &[[f64; 3]],
+    x_prev: &[[f64; 3]],
+    dx_tool: &[[f64; 3]],
+    start: usize,
+    st: &mut [f64],
+    sl: &mut [ContactSlot],
+) {
+    let nt = m.tools.len();
     let n_state = law.n_state();
     let ns = n_state.max(1);
-    state
-        .par_chunks_mut(CHUNK * nt * ns)
-        .zip(slots.par_chunks_mut(CHUNK * nt))
-        .enumerate()
-        .for_each(|(ci, (st, sl))| {
-            let start = ci * CHUNK;
-            for j in 0..sl.len() / nt {
-                let i = start + j;
-                let v = m.surface_nodes[i] as usize;
-                let p = x[v];
-                for (t, tool) in m.tools.iter().enumerate() {
-                    let (gap, normal) = tool.gap(&p);
-                    let s = &mut sl[j * nt + t];
-                    let o = (j * nt + t) * ns;
-                    let hist = &mut st[o..o + n_state];
-                    if gap >= 0.0 {
-                        if s.active {
-                            law.release(hist);
-                            s.active = false;
-                            s.force = [0.0; 3];
-                            s.stored = 0.0;
-                        }
-                        continue;
-                    }
-                    let q = x_prev[v];
-                    let rel = [
-                        (p[0] - q[0]) - dx_tool[t][0],
-                        (p[1] - q[1]) - dx_tool[t][1],
-                        (p[2] - q[2]) - dx_tool[t][2],
-                    ];
-                    let rn = rel[0] * normal[0] + rel[1] * normal[1] + rel[2] * normal[2];
-                    let slip = [
-                        rel[0] - rn * normal[0],
-                        rel[1] - rn * normal[1],
-                        rel[2] - rn * normal[2],
-                    ];
-                    let k = ContactKinematics {
-                        gap,
-                        normal,
-                        slip,
-                        area: m.surface_area[i],
-                        default_penalty: m.surface_penalty[i],
-                    };
-                    let r = law.evaluate(&k, hist);
-                    s.active = true;
-                    s.force = r.force;
-                    s.dissipated += r.dissipated;
-                    s.stored = r.stored;
+    for j in 0..sl.len() / nt {
+        let i = start + j;
+        let v = m.surface_nodes[i] as usize;
+        let p = x[v];
+        for (t, tool) in m.tools.iter().enumerate() {
+            let (gap, normal) = tool.gap(&p);
+            let s = &mut sl[j * nt + t];
+            let o = (j * nt + t) * ns;
+            let hist = &mut st[o..o + n_state];
+            if gap >= 0.0 {
+                if s.active {
+                    law.release(hist);
+                    s.active = false;
+                    s.force = [0.0; 3];
+                    s.stored = 0.0;
                 }
+                continue;
             }
-        });
+            let q = x_prev[v];
+            let rel = [
+                (p[0] - q[0]) - dx_tool[t][0],
+                (p[1] - q[1]) - dx_tool[t][1],
+                (p[2] - q[2]) - dx_tool[t][2],
+            ];
+            let rn = rel[0] * normal[0] + rel[1] * normal[1] + rel[2] * normal[2];
+            let slip = [
+                rel[0] - rn * normal[0],
+                rel[1] - rn * normal[1],
+                rel[2] - rn * normal[2],
+            ];
+            let k = ContactKinematics {
+                gap,
+                normal,
+                slip,
+                area: m.surface_area[i],
+                default_penalty: m.surface_penalty[i],
+            };
+            let r = law.evaluate(&k, hist);
+            s.active = true;
+            s.force = r.force;
+            s.dissipated += r.dissipated;
+            s.stored = r.stored;
+        }
+    }
 }

@@ -1,0 +1,207 @@
+//! Element blocks: the step's element loop (tets, intrinsic CIEs, tool contacts) as one
+//! parallel pass over contiguous stretches of the model, each stretch evaluated by one
+//! task on one thread.
+//!
+//! The model's nodes are numbered by first use along its tets (`mesh::topology`), which
+//! are in Morton order (`mesh::reorder`), and its CIEs are sorted by their first tet. A
+//! block is a range of tets together with the CIEs whose first tet is in it and the
+//! surface nodes of its node range, so a block reads and writes (nearly) only the node
+//! data of one stretch of the node array. The blocks are halved recursively with
+//! `rayon::join`, as the node loops of the step are, so with two threads one thread
+//! takes the first half of the elements and of the nodes and the other the second half:
+//! the node cache lines stay on the core that uses them. (With the three element kinds
+//! as three side-by-side parallel loops, one thread evaluated all the CIEs and the other
+//! all the tets, and every step moved the node positions between the cores.)
+//!
+//! Every element is evaluated on its own: the result does not depend on the blocks or
+//! on the number of threads.
+
+use super::cohesive::CieSlot;
+use super::tool_contact::ContactSlot;
+use super::viscous::ViscousSlot;
+use crate::model::Model;
+
+/// Tets per block: the reference sphere (6,041 tets) gets 12 blocks.
+pub const TETS_PER_BLOCK: usize = 512;
+
+/// Block boundaries: entry b is the first (tet, CIE, surface node) of block b; the last
+/// entry is one past the end of each.
+#[derive(Debug, Clone, Default)]
+pub struct ElementBlocks {
+    pub bounds: Vec<[usize; 3]>,
+}
+
+impl ElementBlocks {
+    /// Blocks of about [`TETS_PER_BLOCK`] tets over model `m`.
+    pub fn of(m: &Model) -> ElementBlocks {
+        let nt = m.tets.len();
+        let nc = m.cie_nodes.len();
+        let ns = m.surface_nodes.len();
+        let nb = nt.div_ceil(TETS_PER_BLOCK).max(1);
+        // Nodes first used by the tets below t: ids below first_new[t].
+        let mut first_new = Vec::with_capacity(nt + 1);
+        let mut next = 0usize;
+        first_new.push(0);
+        for t in &m.tets {
+            for &v in t {
+                next = next.max(v as usize + 1);
+            }
+            first_new.push(next);
+        }
+        // CIEs sorted by first tet (interior facets are): blocks follow the tets. Else
+        // (a model built another way) equal stretches, still correct, less local.
+        let sorted = m.cie_tets.windows(2).all(|w| w[0][0] <= w[1][0]);
+        let bounds = (0..=nb)
+            .map(|b| {
+                if b == nb {
+                    return [nt, nc, ns];
+                }
+                let t0 = b * nt / nb;
+                let c0 = if sorted && m.cie_tets.len() == nc {
+                    m.cie_tets.partition_point(|ct| (ct[0] as usize) < t0)
+                } else {
+                    b * nc / nb
+                };
+                let n0 = first_new[t0];
+                let s0 = m.surface_nodes.partition_point(|&v| (v as usize) < n0);
+                [t0, c0, s0]
+            })
+            .collect();
+        ElementBlocks { bounds }
+    }
+}
+
+/// The per-element buffers of the step, or of one stretch of blocks.
+pub(crate) struct Parts<'a> {
+    pub tet_force: &'a mut [[[f64; 3]; 4]],
+    pub tet_energy: &'a mut [f64],
+    pub tet_viscous: &'a mut [ViscousSlot],
+    pub cie_state: &'a mut [f64],
+    pub cie_slots: &'a mut [CieSlot],
+    pub cie_force: &'a mut [[[f64; 3]; 3]],
+    pub contact_state: &'a mut [f64],
+    pub contact_slots: &'a mut [ContactSlot],
+}
+
+/// Split `s` after `n` entries of `per` values each.
+fn cut<T>(s: &mut [T], n: usize, per: usize) -> (&mut [T], &mut [T]) {
+    s.split_at_mut((n * per).min(s.len()))
+}
+
+impl<'a> Parts<'a> {
+    /// The first `at` = (tets, CIEs, surface nodes) and the rest; `cie_per` state values
+    /// per CIE, `surface_slots` contact slots and `surface_state` state values per
+    /// surface node.
+    fn split(
+        self,
+        at: [usize; 3],
+        cie_per: usize,
+        surface_slots: usize,
+        surface_state: usize,
+    ) -> (Parts<'a>, Parts<'a>) {
+        let (f0, f1) = cut(self.tet_force, at[0], 1);
+        let (e0, e1) = cut(self.tet_energy, at[0], 1);
+        let (v0, v1) = cut(self.tet_viscous, at[0], 1);
+        let (s0, s1) = cut(self.cie_state, at[1], cie_per);
+        let (l0, l1) = cut(self.cie_slots, at[1], 1);
+        let (c0, c1) = cut(self.cie_force, at[1], 1);
+        let (q0, q1) = cut(self.contact_state, at[2], surface_state);
+        let (k0, k1) = cut(self.contact_slots, at[2], surface_slots);
+        (
+            Parts {
+                tet_force: f0,
+                tet_energy: e0,
+                tet_viscous: v0,
+                cie_state: s0,
+                cie_slots: l0,
+                cie_force: c0,
+                contact_state: q0,
+                contact_slots: k0,
+            },
+            Parts {
+                tet_force: f1,
+                tet_energy: e1,
+                tet_viscous: v1,
+                cie_state: s1,
+                cie_slots: l1,
+                cie_force: c1,
+                contact_state: q1,
+                contact_slots: k1,
+            },
+        )
+    }
+}
+
+/// Strides of the buffers: state values per CIE, contact slots and contact state values
+/// per surface node.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Strides {
+    pub cie_state: usize,
+    pub surface_slots: usize,
+    pub surface_state: usize,
+}
+
+/// Run `f(first (tet, CIE, surface node), parts)` on every block of `bounds` (at least
+/// two entries), halving recursively with `rayon::join`; returns the sum of the results.
+pub(crate) fn for_each_block<F>(
+    bounds: &[[usize; 3]],
+    parts: Parts<'_>,
+    st: Strides,
+    f: &F,
+) -> usize
+where
+    F: Fn([usize; 3], Parts<'_>) -> usize + Sync,
+{
+    let nb = bounds.len() - 1;
+    if nb <= 1 {
+        return f(bounds[0], parts);
+    }
+    let mid = nb / 2;
+    let at = [0, 1, 2].map(|k| bounds[mid][k] - bounds[0][k]);
+    let (left, right) = parts.split(at, st.cie_state, st.surface_slots, st.surface_state);
+    let (a, b) = rayon::join(
+        || for_each_block(&bounds[..=mid], left, st, f),
+        || for_each_block(&bounds[mid..], right, st, f),
+    );
+    a + b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Model;
+
+    /// Bounds are monotone, start at zero, end at the totals, follow the CIEs' first tets
+    /// and the node ranges of the tets.
+    #[test]
+    fn bounds_cover_everything_in_order() {
+        let mut m = Model::default();
+        let nt = 1300;
+        for t in 0..nt as u32 {
+            m.tets.push([4 * t, 4 * t + 1, 4 * t + 2, 4 * t + 3]);
+        }
+        for t in 0..(nt as u32 - 1) {
+            m.cie_nodes.push([0; 6]);
+            m.cie_tets.push([t, t + 1]);
+            m.cie_nodes.push([0; 6]);
+            m.cie_tets.push([t, t + 1]);
+        }
+        m.surface_nodes = (0..4 * nt as u32).step_by(7).collect();
+        let b = ElementBlocks::of(&m);
+        let nb = b.bounds.len() - 1;
+        assert_eq!(nb, 3);
+        assert_eq!(b.bounds[0], [0, 0, 0]);
+        assert_eq!(b.bounds[nb], [nt, m.cie_nodes.len(), m.surface_nodes.len()]);
+        for w in b.bounds.windows(2) {
+            assert!(w[0].iter().zip(&w[1]).all(|(a, b)| a <= b), "{w:?}");
+        }
+        for &[t0, c0, s0] in &b.bounds[1..nb] {
+            // The CIEs of block b start with the first one whose first tet is t0.
+            assert_eq!(m.cie_tets[c0][0] as usize, t0);
+            assert!(m.cie_tets[c0 - 1][0] as usize == t0 - 1);
+            // The surface nodes of block b start at node 4 t0.
+            assert!(m.surface_nodes[s0] as usize >= 4 * t0);
+            assert!((m.surface_nodes[s0 - 1] as usize) < 4 * t0);
+        }
+    }
+}
