@@ -834,6 +834,12 @@ impl FragmentContact {
         if !self.visit_ready {
             self.prepare_visit();
         }
+        if self.visit.is_empty() && self.touched.is_empty() && self.handover_nodes.is_empty() {
+            // Nothing to find, release or clear (an intact convex grain between builds).
+            self.active.clear();
+            self.stats.active = 0;
+            return;
+        }
         // The plane at x of each face a visited node reads: unit normal, offset n . a,
         // and twice its area (the others are stale and never read).
         self.planes.resize(self.faces.len(), [0.0; 5]);

@@ -549,6 +549,7 @@ impl<'s> Simulation<'s> {
             m.tools[t].force = f;
         }
         let g = scene.solver.gravity;
+        let gravity = g != [0.0; 3];
         // Element forces seen flat: a tet entry 4 t + k and a recoded CIE entry 3 c + pair
         // index them directly. An a-side node takes the opposite of the stored b force
         // (a multiplication by -1, exact).
@@ -574,7 +575,12 @@ impl<'s> Simulation<'s> {
             .enumerate()
             .with_min_len(NODES_PER_TASK)
             .for_each(|(v, ((f, a), p))| {
-                let mut s = [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]];
+                // Without gravity start from zero (the same bits: m 0 + f = f).
+                let mut s = if gravity {
+                    [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]]
+                } else {
+                    [0.0; 3]
+                };
                 let add = |s: &mut [f64; 3], e: u32| {
                     let fe = cf[(e & !A_SIDE) as usize];
                     let sign = if e & A_SIDE != 0 { -1.0 } else { 1.0 };
