@@ -10,8 +10,15 @@
 //! places, 97 % of the facets have both tets in the same half of the array (71 % in
 //! file order), and two threads step the reference sphere about 15 % faster.
 //!
-//! Only the tets are permuted (with their tags and the element sets); node ids do not
-//! change, so node sets and a model's `node_origin` keep meaning the same mesh points.
+//! Only the mesh's tets are permuted (with their tags and the element sets); mesh point
+//! ids do not change, so node sets and a model's `node_origin` keep meaning the same
+//! mesh points. The model's own numbering does change: its tets, its nodes (numbered by
+//! first use along the tets) and its CIEs (sorted by first tet) come in the new order,
+//! and so do the integration-point indices a law sees in `init_state` (a law that draws
+//! per-point properties from a seed and that index, such as random strengths, gives
+//! another realisation of the same distribution). `grain.renumber = false` keeps the
+//! input order; a scene's fingerprint includes the setting, so a checkpoint written
+//! before it existed does not resume.
 
 use super::TetMesh;
 
@@ -84,12 +91,19 @@ impl TetMesh {
             new_of[old] = new;
         }
         self.tets = order.iter().map(|&old| self.tets[old]).collect();
-        if self.tet_tags.len() == order.len() {
+        if !self.tet_tags.is_empty() {
+            // A tag list of another length means tag 0 past its end (as the model
+            // build reads it), so pad or cut it first: each tag stays with its tet.
+            self.tet_tags.resize(order.len(), 0);
             self.tet_tags = order.iter().map(|&old| self.tet_tags[old]).collect();
         }
         for set in self.element_sets.values_mut() {
+            // Ids past the last tet select nothing (as the model build reads them) and
+            // stay past it.
             for e in set.iter_mut() {
-                *e = new_of[*e];
+                if let Some(&n) = new_of.get(*e) {
+                    *e = n;
+                }
             }
             set.sort_unstable();
         }
@@ -140,6 +154,22 @@ mod tests {
         got.sort_unstable();
         assert_eq!(got, want);
         assert_eq!(mesh.points, before.points);
+    }
+
+    /// Ids past the last tet stay past it (they select nothing, as the model build reads
+    /// them), and a short tag list means tag 0 for the tets past its end.
+    #[test]
+    fn out_of_range_set_ids_and_short_tags_keep_their_meaning() {
+        let mut mesh = structured::box_mesh([0.0; 3], [1.0; 3], [2, 1, 1]);
+        let n = mesh.tets.len();
+        mesh.tet_tags = vec![7; 3];
+        mesh.element_sets.insert("s".into(), vec![1, n + 5]);
+        let rev: Vec<usize> = (0..n).rev().collect();
+        mesh.permute_tets(&rev);
+        assert_eq!(mesh.element_sets["s"], vec![n - 2, n + 5]);
+        assert_eq!(mesh.tet_tags.len(), n);
+        assert_eq!(&mesh.tet_tags[n - 3..], &[7, 7, 7]);
+        assert!(mesh.tet_tags[..n - 3].iter().all(|&t| t == 0));
     }
 
     /// The curve keeps neighbours close: on a structured box, the two tets of most

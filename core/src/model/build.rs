@@ -308,9 +308,12 @@ pub fn build_model(scene: &Scene, mesh: &TetMesh) -> Result<(Model, BuildReport)
             e1[0], e2[0], e3[0], e1[1], e2[1], e3[1], e1[2], e2[2], e3[2],
         );
         let vol = dm.determinant() / 6.0;
-        let inv = dm
-            .try_inverse()
-            .ok_or_else(|| Error::Model(format!("tet {t} is singular")))?;
+        let inv = dm.try_inverse().ok_or_else(|| {
+            Error::Model(format!(
+                "tet {} (0-based, input order) is singular",
+                input_id[t]
+            ))
+        })?;
         let amax = LOCAL_FACES
             .iter()
             .map(|f| 0.5 * norm(&cross(&sub(&p[f[1]], &p[f[0]]), &sub(&p[f[2]], &p[f[0]]))))

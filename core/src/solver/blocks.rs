@@ -51,6 +51,10 @@ impl ElementBlocks {
         // CIEs sorted by first tet (interior facets are): blocks follow the tets. Else
         // (a model built another way) equal stretches, still correct, less local.
         let sorted = m.cie_tets.windows(2).all(|w| w[0][0] <= w[1][0]);
+        debug_assert!(
+            m.surface_nodes.windows(2).all(|w| w[0] < w[1]),
+            "surface nodes must be ascending"
+        );
         let bounds = (0..=nb)
             .map(|b| {
                 if b == nb {
@@ -83,9 +87,10 @@ pub(crate) struct Parts<'a> {
     pub contact_slots: &'a mut [ContactSlot],
 }
 
-/// Split `s` after `n` entries of `per` values each.
+/// Split `s` after `n` entries of `per` values each (the buffers always hold their
+/// full stride: a shorter one would be a bug upstream, so it panics).
 fn cut<T>(s: &mut [T], n: usize, per: usize) -> (&mut [T], &mut [T]) {
-    s.split_at_mut((n * per).min(s.len()))
+    s.split_at_mut(n * per)
 }
 
 impl<'a> Parts<'a> {

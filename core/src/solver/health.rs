@@ -26,7 +26,7 @@ use rayon::prelude::*;
 /// A tet with det F <= 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InvertedTet {
-    /// Tet index (the mesh's tet order).
+    /// Tet index in the model's order (`Model::tet_input_id` maps it to the input mesh).
     pub tet: usize,
     /// det F = current volume / reference volume [-].
     pub det_f: f64,

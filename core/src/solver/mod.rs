@@ -999,8 +999,13 @@ impl<'s> Simulation<'s> {
         let m = &self.model;
         if let Some(inv) = health::first_inverted(m, &m.x) {
             return Err(self.stop_error(format!(
-                "inverted element: tet {} has det F = {:.3e} (limit: det F > 0): the run is unstable or overloaded (time step {:.3e} s against a computed limit of {:.3e} s; limited by {})",
-                inv.tet, inv.det_f, self.dt, self.dt_report.critical, self.dt_report.limited_by
+                "inverted element: tet {} (input mesh tet {}) has det F = {:.3e} (limit: det F > 0): the run is unstable or overloaded (time step {:.3e} s against a computed limit of {:.3e} s; limited by {})",
+                inv.tet,
+                m.tet_input_id.get(inv.tet).copied().unwrap_or(inv.tet as u32),
+                inv.det_f,
+                self.dt,
+                self.dt_report.critical,
+                self.dt_report.limited_by
             )));
         }
         let limit = self.scene.solver.max_penetration;
