@@ -85,6 +85,27 @@ impl Strengths {
     fn ratios(&self, t: &[f64; 3]) -> [f64; 3] {
         Self::ratios_with(t, &self.inverses())
     }
+    /// `combine(ratios)` of every traction into `out`, the inverses computed once: the
+    /// batch form of a criterion whose index is a function of the three ratios.
+    #[inline]
+    fn index_batch(&self, t: &[[f64; 3]], out: &mut [f64], combine: impl Fn([f64; 3]) -> f64) {
+        let inv = self.inverses();
+        for (ti, o) in t.iter().zip(out.iter_mut()) {
+            *o = combine(Self::ratios_with(ti, &inv));
+        }
+    }
+}
+
+/// max of the three ratios (the maximum nominal stress index).
+#[inline(always)]
+fn max_ratio(r: [f64; 3]) -> f64 {
+    r[0].max(r[1]).max(r[2])
+}
+
+/// Sum of the squared ratios (the quadratic nominal stress index).
+#[inline(always)]
+fn sum_of_squares(r: [f64; 3]) -> f64 {
+    r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
 }
 
 /// Maximum nominal stress: f = max(<t_n>/N_max, |t_s|/S_max, |t_t|/T_max).
@@ -109,23 +130,11 @@ impl InitiationCriterion for MaxNominalStress {
     }
     #[inline]
     fn index(&self, t: &[f64; 3], _state: &[f64]) -> f64 {
-        let r = self.0.ratios(t);
-        r[0].max(r[1]).max(r[2])
+        max_ratio(self.0.ratios(t))
     }
     /// The point formula in one loop (the criterion has no per-point history).
-    fn index_batch(
-        &self,
-        t: &[[f64; 3]],
-        _state: &[f64],
-        _stride: usize,
-        _offset: usize,
-        out: &mut [f64],
-    ) {
-        let inv = self.0.inverses();
-        for (ti, o) in t.iter().zip(out.iter_mut()) {
-            let r = Strengths::ratios_with(ti, &inv);
-            *o = r[0].max(r[1]).max(r[2]);
-        }
+    fn index_batch(&self, t: &[[f64; 3]], _: &[f64], _: usize, _: usize, out: &mut [f64]) {
+        self.0.index_batch(t, out, max_ratio)
     }
     #[inline]
     fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
@@ -160,23 +169,11 @@ impl InitiationCriterion for QuadraticNominalStress {
     }
     #[inline]
     fn index(&self, t: &[f64; 3], _state: &[f64]) -> f64 {
-        let r = self.0.ratios(t);
-        r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+        sum_of_squares(self.0.ratios(t))
     }
     /// The point formula in one loop (the criterion has no per-point history).
-    fn index_batch(
-        &self,
-        t: &[[f64; 3]],
-        _state: &[f64],
-        _stride: usize,
-        _offset: usize,
-        out: &mut [f64],
-    ) {
-        let inv = self.0.inverses();
-        for (ti, o) in t.iter().zip(out.iter_mut()) {
-            let r = Strengths::ratios_with(ti, &inv);
-            *o = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-        }
+    fn index_batch(&self, t: &[[f64; 3]], _: &[f64], _: usize, _: usize, out: &mut [f64]) {
+        self.0.index_batch(t, out, sum_of_squares)
     }
     #[inline]
     fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
