@@ -71,7 +71,7 @@ fn search(c: &mut Criterion) {
         );
         let (x_prev, cie) = (ws.x_prev.clone(), ws.cie_slots.clone());
         group.bench_with_input(BenchmarkId::new("evaluate", faces), &n, |b, _| {
-            b.iter(|| fc.update(law, m, &m.x, &x_prev, &cie))
+            b.iter(|| fc.update(law, m, &m.x, &x_prev, &cie, None))
         });
     }
     group.finish();

@@ -175,17 +175,10 @@ pub fn cie_forces(
         .sum()
 }
 
-/// Run `f` with this thread's scratch (or one on the stack when the thread is already
-/// inside `f`: a law that itself runs parallel work).
+/// This thread's scratch (see [`super::with_scratch`]).
 #[inline]
 fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
-    SCRATCH.with(|cell| match cell.try_borrow_mut() {
-        Ok(mut s) => f(&mut s),
-        Err(_) => {
-            let mut s = Scratch::ZERO;
-            f(&mut s)
-        }
-    })
+    super::with_scratch(&SCRATCH, || Scratch::ZERO, f)
 }
 
 /// Frames and separations of every lane (the arithmetic of [`frame`], operation for

@@ -797,23 +797,12 @@ impl FragmentContact {
 
     /// Contact forces at positions `x` [m], given the positions `x_prev` [m] one step
     /// before, after the CIEs of this step were evaluated (`cie_slots`). Fills
-    /// [`FragmentContact::force`] for every contact node.
+    /// [`FragmentContact::force`] for every contact node. `failed` is the number of
+    /// CIEs failed by now when known (from [`super::cohesive::cie_forces`]): when it
+    /// equals the number whose faces were added already, the scan of the slots for new
+    /// failures is skipped (failure is irreversible, so equal counts mean no new ones);
+    /// `None` always scans.
     pub fn update(
-        &mut self,
-        law: &dyn ContactLaw,
-        m: &Model,
-        x: &[[f64; 3]],
-        x_prev: &[[f64; 3]],
-        cie_slots: &[CieSlot],
-    ) {
-        self.update_counted(law, m, x, x_prev, cie_slots, None)
-    }
-
-    /// [`FragmentContact::update`], told how many CIEs have failed by now (`failed`,
-    /// from [`super::cohesive::cie_forces`]): when that equals the number whose faces
-    /// were added already, the scan of the slots for new failures is skipped (failure
-    /// is irreversible, so equal counts mean no new ones).
-    pub fn update_counted(
         &mut self,
         law: &dyn ContactLaw,
         m: &Model,

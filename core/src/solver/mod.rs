@@ -28,6 +28,22 @@ pub mod timestep;
 pub mod tool_contact;
 pub mod viscous;
 
+/// Run `f` with this thread's scratch in `key` (the element kernels keep one per worker
+/// thread, in static thread-local storage: no allocation, no zeroing per batch), or with
+/// `fresh()` on the stack when the thread is already inside `f` (a law that itself runs
+/// parallel work).
+#[inline]
+pub(crate) fn with_scratch<S: 'static, R>(
+    key: &'static std::thread::LocalKey<std::cell::RefCell<S>>,
+    fresh: impl FnOnce() -> S,
+    f: impl FnOnce(&mut S) -> R,
+) -> R {
+    key.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut s) => f(&mut s),
+        Err(_) => f(&mut fresh()),
+    })
+}
+
 pub use ledger::{Energies, FailureShares};
 pub use mass_scaling::MassScalingReport;
 pub use peak::PeakForce;
@@ -534,7 +550,7 @@ impl<'s> Simulation<'s> {
         lap.mark(&mut timing.element_forces);
         // ---- fcontact: fragment contact, after the CIEs (their failures add faces)
         if let (Some(fc), Some(c)) = (ws.fragment_contact.as_mut(), scene.contact.as_ref()) {
-            fc.update_counted(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots, failed);
+            fc.update(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots, failed);
         }
         lap.mark(&mut timing.fragment_contact);
         // Tool reactions, summed in a fixed order.

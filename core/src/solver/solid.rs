@@ -80,7 +80,7 @@ pub fn tet_forces(
     out.par_chunks_mut(CHUNK)
         .zip(energy.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(ci, (fch, wch))| with_scratch(|s| batch(law, m, x, ci * CHUNK, fch, wch, s)));
+        .for_each(|(ci, (fch, wch))| tet_forces_serial(law, m, x, ci * CHUNK, fch, wch));
 }
 
 /// [`tet_forces`] of the tets `start..start + out.len()` on the calling thread (one
@@ -103,17 +103,10 @@ pub fn tet_forces_serial(
     }
 }
 
-/// Run `f` with this thread's scratch (or one on the stack when the thread is already
-/// inside `f`: a law that itself runs parallel work).
+/// This thread's scratch (see [`super::with_scratch`]).
 #[inline]
 fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
-    SCRATCH.with(|cell| match cell.try_borrow_mut() {
-        Ok(mut s) => f(&mut s),
-        Err(_) => {
-            let mut s = Scratch::ZERO;
-            f(&mut s)
-        }
-    })
+    super::with_scratch(&SCRATCH, || Scratch::ZERO, f)
 }
 
 /// One batch of tets `start..start + fch.len()`.

@@ -34,37 +34,21 @@ pub fn tool_contact(
     state: &mut [f64],
     slots: &mut [ContactSlot],
 ) {
-    if m.tools.is_empty() {
+    let nt = m.tools.len();
+    if nt == 0 {
         return;
     }
-    contact_range(law, m, x, x_prev, dx_tool, start, state, slots);
-}
-
-/// The pairs of the surface nodes `start..start + sl.len() / nt`.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn contact_range(
-    law: &dyn ContactLaw,
-    m: &Model,
-    x: &[[f64; 3]],
-    x_prev: &[[f64; 3]],
-    dx_tool: &[[f64; 3]],
-    start: usize,
-    st: &mut [f64],
-    sl: &mut [ContactSlot],
-) {
-    let nt = m.tools.len();
     let n_state = law.n_state();
     let ns = n_state.max(1);
-    for j in 0..sl.len() / nt {
+    for j in 0..slots.len() / nt {
         let i = start + j;
         let v = m.surface_nodes[i] as usize;
         let p = x[v];
         for (t, tool) in m.tools.iter().enumerate() {
             let (gap, normal) = tool.gap(&p);
-            let s = &mut sl[j * nt + t];
+            let s = &mut slots[j * nt + t];
             let o = (j * nt + t) * ns;
-            let hist = &mut st[o..o + n_state];
+            let hist = &mut state[o..o + n_state];
             if gap >= 0.0 {
                 if s.active {
                     law.release(hist);

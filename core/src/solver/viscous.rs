@@ -53,53 +53,36 @@ pub fn add_bulk_viscosity(
     slots: &mut [ViscousSlot],
 ) {
     for (i, (fe, de)) in out.iter_mut().zip(slots.iter_mut()).enumerate() {
-        viscous_tet(bv, rho, wave_speed, m, x, v, dt, start + i, fe, de);
-    }
-}
-
-/// The viscous force of tet `e` added to `fe`, its slot `de` updated.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn viscous_tet(
-    bv: &BulkViscosity,
-    rho: f64,
-    wave_speed: f64,
-    m: &Model,
-    x: &[[f64; 3]],
-    v: &[[f64; 3]],
-    dt: f64,
-    e: usize,
-    fe: &mut [[f64; 3]; 4],
-    de: &mut ViscousSlot,
-) {
-    let vs = edge_matrix(m, v, e);
-    let f = deformation_gradient(m, x, e);
-    let Some(finv) = f.try_inverse() else {
-        return;
-    };
-    let l = vs * m.tet_dm_inv[e] * finv;
-    let e_vol = l.trace();
-    let h = m.tet_height[e];
-    let mut s = bv.linear * rho * wave_speed * h * e_vol;
-    if e_vol < 0.0 {
-        s -= rho * (bv.quadratic * h * e_vol).powi(2);
-    }
-    let vol = m.tet_volume[e];
-    let j = f.determinant();
-    de.dissipated += vol * j * de.stress * 0.5 * (de.rate + e_vol) * dt;
-    de.stress = s;
-    de.rate = e_vol;
-    // Cauchy s I as first Piola-Kirchhoff P = J s F^-T (objective: no force under
-    // rigid rotation); node forces -V0 P grad N_a = columns of -V0 P Dm^-T.
-    let h = -(finv.transpose() * m.tet_dm_inv[e].transpose()) * (vol * j * s);
-    let mut sum = [0.0; 3];
-    for k in 0..3 {
-        for jj in 0..3 {
-            fe[k + 1][jj] += h[(jj, k)];
-            sum[jj] += h[(jj, k)];
+        let e = start + i;
+        let vs = edge_matrix(m, v, e);
+        let f = deformation_gradient(m, x, e);
+        let Some(finv) = f.try_inverse() else {
+            continue;
+        };
+        let l = vs * m.tet_dm_inv[e] * finv;
+        let e_vol = l.trace();
+        let h = m.tet_height[e];
+        let mut s = bv.linear * rho * wave_speed * h * e_vol;
+        if e_vol < 0.0 {
+            s -= rho * (bv.quadratic * h * e_vol).powi(2);
         }
-    }
-    for jj in 0..3 {
-        fe[0][jj] -= sum[jj];
+        let vol = m.tet_volume[e];
+        let j = f.determinant();
+        de.dissipated += vol * j * de.stress * 0.5 * (de.rate + e_vol) * dt;
+        de.stress = s;
+        de.rate = e_vol;
+        // Cauchy s I as first Piola-Kirchhoff P = J s F^-T (objective: no force under
+        // rigid rotation); node forces -V0 P grad N_a = columns of -V0 P Dm^-T.
+        let h = -(finv.transpose() * m.tet_dm_inv[e].transpose()) * (vol * j * s);
+        let mut sum = [0.0; 3];
+        for k in 0..3 {
+            for jj in 0..3 {
+                fe[k + 1][jj] += h[(jj, k)];
+                sum[jj] += h[(jj, k)];
+            }
+        }
+        for jj in 0..3 {
+            fe[0][jj] -= sum[jj];
+        }
     }
 }
