@@ -3,7 +3,7 @@
 
 use fdem_core::study::charts::{
     classify, element_size, hertz_platens, initial_stiffness, pareto_front, reference, richardson,
-    write_mesh_dependence, write_speed_accuracy, write_stability, StabilityClass,
+    varies_jointly, write_mesh_dependence, write_speed_accuracy, write_stability, StabilityClass,
 };
 use fdem_core::study::runner::CaseStatus;
 use std::path::{Path, PathBuf};
@@ -13,6 +13,35 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("{e}"));
     d
+}
+
+/// A product of two parameters varies them jointly; a one-at-a-time sweep from a
+/// reference, a single line, or a single value of either does not.
+#[test]
+fn joint_variation_is_a_product_not_a_sweep() {
+    // 3 x 2 product of dt ratios and speeds.
+    let product: Vec<[f64; 2]> = [0.5, 1.0, 2.0]
+        .iter()
+        .flat_map(|&d| [0.2, 2.0].map(|v| [d, v]))
+        .collect();
+    assert!(varies_jointly(&product));
+    // One at a time from the reference (0.9, 0.2): dt swept at 0.2 m/s, speed swept at 0.9.
+    let sweep = [
+        [0.9, 0.2],
+        [0.5, 0.2],
+        [2.0, 0.2],
+        [0.9, 0.02],
+        [0.9, 2.0],
+        [0.9, 20.0],
+    ];
+    assert!(!varies_jointly(&sweep));
+    // The same with rounding noise below 1e-9 relative on the reference dt ratio.
+    let noisy = sweep.map(|[d, v]| [if d == 0.9 { d * (1.0 + 1e-12) } else { d }, v]);
+    assert!(!varies_jointly(&noisy));
+    // One speed only, or one dt only.
+    assert!(!varies_jointly(&[[0.5, 0.2], [1.0, 0.2], [2.0, 0.2]]));
+    assert!(!varies_jointly(&[[0.9, 0.2], [0.9, 2.0]]));
+    assert!(!varies_jointly(&[]));
 }
 
 #[test]
@@ -313,7 +342,9 @@ fn chart_files_of_a_fake_study() {
     assert_eq!(rows[4][12], "inverted_element");
     // dt/dt_crit of the failed case: 4e-9 / 2e-9.
     assert_eq!(rows[4][2].parse::<f64>().ok(), Some(2.0));
-    // dt and speed vary; k_n and the penalty do not: two maps.
+    // dt and speed vary, k_n and the penalty do not: two one-parameter maps. The speed
+    // cases off the common 0.2 m/s (2 and 20 m/s) have two dt ratios (0.5 and 2): dt and
+    // speed vary jointly, so a two-parameter map too.
     let stems: Vec<String> = w
         .charts
         .iter()
@@ -324,7 +355,10 @@ fn chart_files_of_a_fake_study() {
                 .into_owned()
         })
         .collect();
-    assert_eq!(stems, ["stability_dt", "stability_speed"]);
+    assert_eq!(
+        stems,
+        ["stability_dt", "stability_speed", "stability_dt_speed"]
+    );
     write_mesh_dependence(&dir, &out).unwrap_or_else(|e| panic!("{e}"));
     let rows = csv_rows(&out.join("mesh_dependence.csv"));
     assert_eq!(rows.len(), 4);

@@ -11,8 +11,10 @@ cd "$(dirname "$0")/.."
 "$FDEM" study configs/studies/speed_accuracy.toml --out runs/speed_accuracy --no-report
 "$FDEM" study configs/studies/mesh_dependence.toml --out runs/mesh_dependence --no-report
 "$FDEM" study configs/studies/stability.toml --out runs/stability --no-report
+"$FDEM" study configs/studies/stability_map.toml --out runs/stability_map --no-report
 "$FDEM" chart speed-accuracy runs/speed_accuracy --out docs/figures
 "$FDEM" chart mesh-dependence runs/speed_accuracy --out docs/figures
 "$FDEM" chart mesh-dependence runs/mesh_dependence --out docs/figures/mesh_study
 "$FDEM" chart stability runs/stability --out docs/figures
-rm -f docs/figures/*.png docs/figures/mesh_study/*.png   # the docs show the SVGs
+"$FDEM" chart stability runs/stability_map --out docs/figures/stability_map
+rm -f docs/figures/*.png docs/figures/mesh_study/*.png docs/figures/stability_map/*.png   # the docs show the SVGs

@@ -1016,7 +1016,85 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
             write_chart(out, &format!("stability_{stem}"), c, &mut w)?;
         }
     }
+    // Two-parameter maps, where the study varied two parameters jointly (a product axis).
+    for k in 0..names.len() {
+        for l in k + 1..names.len() {
+            let pts: Vec<([f64; 2], StabilityClass)> = classified
+                .iter()
+                .filter_map(|c| Some(([c.0[k]?, c.0[l]?], c.2)))
+                .collect();
+            if !varies_jointly(&pts.iter().map(|p| p.0).collect::<Vec<_>>()) {
+                continue;
+            }
+            let (xl, yl) = (names[k].1, names[l].1);
+            let mut c = Chart::new(
+                &format!(
+                    "Stability map: {} and {}",
+                    xl.split(" [").next().unwrap_or(xl),
+                    yl.split(" [").next().unwrap_or(yl)
+                ),
+                xl,
+                yl,
+            )
+            .log_x()
+            .log_y();
+            for class in [
+                StabilityClass::Stable,
+                StabilityClass::QuasiStatic,
+                StabilityClass::EnergyBalance,
+                StabilityClass::Failed,
+            ] {
+                let (xs, ys): (Vec<f64>, Vec<f64>) = pts
+                    .iter()
+                    .filter(|p| p.1 == class && p.0[0] > 0.0 && p.0[1] > 0.0)
+                    .map(|p| (p.0[0], p.0[1]))
+                    .unzip();
+                if !xs.is_empty() {
+                    c = c.series(class.name(), &xs, &ys, Style::Markers);
+                }
+            }
+            let stem = format!("stability_{}_{}", names[k].0, names[l].0);
+            write_chart(out, &stem, c, &mut w)?;
+        }
+    }
     Ok(w)
+}
+
+/// Do the points (values of two parameters, one point per case) vary the two jointly:
+/// at least two distinct values of each, and at least two distinct values of the first
+/// among the points whose second is off its most common value? A one-at-a-time sweep
+/// (every point at the reference of one parameter or the other) does not; a product of
+/// the two does. Values within 1e-9 relative count as one.
+pub fn varies_jointly(points: &[[f64; 2]]) -> bool {
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
+    let distinct = |vals: &mut dyn Iterator<Item = f64>| {
+        let mut d: Vec<f64> = Vec::new();
+        for v in vals {
+            if !d.iter().any(|&u| same(u, v)) {
+                d.push(v);
+            }
+        }
+        d
+    };
+    let ys = distinct(&mut points.iter().map(|p| p[1]));
+    if ys.len() < 2 || distinct(&mut points.iter().map(|p| p[0])).len() < 2 {
+        return false;
+    }
+    // The most common second value (the first such on a tie).
+    let count = |y: f64| points.iter().filter(|p| same(p[1], y)).count();
+    let mode = ys
+        .iter()
+        .copied()
+        .fold((f64::NAN, 0), |(m, n), y| {
+            let c = count(y);
+            if c > n {
+                (y, c)
+            } else {
+                (m, n)
+            }
+        })
+        .0;
+    distinct(&mut points.iter().filter(|p| !same(p[1], mode)).map(|p| p[0])).len() >= 2
 }
 
 /// Write the mesh-dependence CSV (h, sigma_f, fragments, pattern, variant per finished
