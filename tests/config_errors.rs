@@ -457,6 +457,34 @@ fn cases() -> Vec<Case> {
     g.files
         .push(("garbage.msh", "this is not a mesh\n\u{1}\u{2}\n".into()));
     v.push(g);
+    // grain.refinement: only for a mesh file, and its values checked against the mesh.
+    let c = edit(
+        BASE,
+        "units = \"m\"\n",
+        "units = \"m\"\nrefinement = [{ point = [0, 0, 1e-4], size = 3e-5, radius = 5e-5 }]\n",
+    );
+    v.push(case(
+        "refinement_without_a_mesh_file",
+        c.clone(),
+        Some(line_of(&c, "refinement =")),
+        &["grain.refinement", "mesh file", "mesh.refinement"],
+    ));
+    let sphere = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/meshes/sphere_h75um.msh");
+    let c = edit(
+        &mesh_scene(&sphere.display().to_string()),
+        "units = \"m\"\n",
+        "units = \"m\"\nrefinement = [{ point = [0, 0, 5e-4], size = 1e-6, radius = 6e-5 }]\n",
+    );
+    v.push(case(
+        "refinement_size_below_a_quarter_of_h",
+        c.clone(),
+        Some(line_of(&c, "refinement =")),
+        &[
+            "grain.refinement",
+            "[0].size = 0.000001",
+            "between h/4 and h",
+        ],
+    ));
     let c = mesh_scene("grain.stl");
     let mut g = case(
         "surface_mesh_as_grain",

@@ -385,14 +385,14 @@ fn direction_warp(radius: &dyn Fn(&Point) -> f64, gamma: f64) -> Result<impl Fn(
 }
 
 /// Smooth step `w(x)` on [0, 1]: 0 at 0, 1 at 1, zero slope at both ends.
-fn smooth_step(x: f64) -> f64 {
+pub(crate) fn smooth_step(x: f64) -> f64 {
     let x = x.clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
 }
 
 /// Rotate direction `u` towards `p` by the r-refinement map (module docs), with strength
 /// `str` in [0, 1] (1 at the surface).
-fn refine_direction(u: &Point, p: &Point, q: f64, psi1: f64, strength: f64) -> Point {
+pub(crate) fn refine_direction(u: &Point, p: &Point, q: f64, psi1: f64, strength: f64) -> Point {
     let c = dot(u, p).clamp(-1.0, 1.0);
     let psi = c.acos();
     if psi >= psi1 || psi < 1e-14 {

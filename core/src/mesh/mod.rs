@@ -9,6 +9,7 @@ pub mod bisect;
 pub mod gmsh_run;
 pub mod mesher;
 pub mod reorder;
+pub mod sphere_refine;
 pub mod structured;
 pub mod topology;
 

@@ -54,22 +54,46 @@ pub fn grain_mesh(scene: &Scene) -> Result<(TetMesh, Vec<String>)> {
                 format!(" (grain.mesh of {}{l})", s.path.display())
             })
             .unwrap_or_default();
-        return crate::io::read_mesh(path, scene.grain.units.to_metres()).map_err(|e| match e {
-            Error::Io { path: p, source } => scene.error_at(
-                line,
-                format!("grain.mesh: cannot read {}: {source}", p.display()),
-            ),
-            Error::Mesh {
-                path,
-                location,
-                message,
-            } => Error::Mesh {
-                path,
-                location,
-                message: format!("{message}{at}"),
-            },
-            other => other,
-        });
+        let (mut mesh, mut notes) = crate::io::read_mesh(path, scene.grain.units.to_metres())
+            .map_err(|e| match e {
+                Error::Io { path: p, source } => scene.error_at(
+                    line,
+                    format!("grain.mesh: cannot read {}: {source}", p.display()),
+                ),
+                Error::Mesh {
+                    path,
+                    location,
+                    message,
+                } => Error::Mesh {
+                    path,
+                    location,
+                    message: format!("{message}{at}"),
+                },
+                other => other,
+            })?;
+        if !scene.grain.refinement.is_empty() {
+            let r =
+                crate::mesh::sphere_refine::refine_sphere_mesh(&mut mesh, &scene.grain.refinement)
+                    .map_err(|e| {
+                        let m = match e {
+                            Error::Model(m) => m,
+                            other => other.to_string(),
+                        };
+                        scene.error_at(scene.line("[grain]", 0, Some("refinement")), m)
+                    })?;
+            notes.push(format!(
+                "grain.refinement: {} nodes moved towards {} point(s) on the sphere of radius {:.4e} m (mean boundary edge h = {:.4e} m); min dihedral {:.1} -> {:.1} deg, min radius ratio {:.2} -> {:.2}",
+                mesh.points.len(),
+                scene.grain.refinement.len(),
+                r.radius,
+                r.h,
+                r.before.min_dihedral_deg,
+                r.after.min_dihedral_deg,
+                r.before.min_radius_ratio,
+                r.after.min_radius_ratio
+            ));
+        }
+        return Ok((mesh, notes));
     }
     if let Some(ct) = &scene.grain.ct {
         return super::grain_source::ct_grain_mesh(scene, ct);

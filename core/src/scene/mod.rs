@@ -158,6 +158,12 @@ pub struct Grain {
     /// input order.
     #[serde(default = "default_renumber")]
     pub renumber: bool,
+    /// With `mesh` (a spherical grain): move the file's nodes towards these contact points
+    /// (r-refinement, the built-in mesher's map; topology and tet count unchanged; see
+    /// `mesh::sphere_refine`). Each point: `point` [m], target `size` [m] between h/4 and
+    /// h (h the mesh's mean boundary edge), `radius` of the refined region [m].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub refinement: Vec<crate::mesh::mesher::RefinementPoint>,
 }
 
 fn default_renumber() -> bool {

@@ -87,6 +87,14 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
     .filter(|(_, set)| *set)
     .map(|(k, _)| *k)
     .collect();
+    if !s.grain.refinement.is_empty() && s.grain.mesh.is_none() {
+        return Err(ctx.err(
+            line_of_key(text, "refinement", grain_line.unwrap_or(1)).or(grain_line),
+            "grain.refinement moves the nodes of a mesh file (`grain.mesh`); a generated, CT or \
+             surface grain is refined by its mesher's `mesh.refinement`"
+                .into(),
+        ));
+    }
     match sources.len() {
         0 => {
             return Err(ctx.err(

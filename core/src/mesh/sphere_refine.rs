@@ -1,0 +1,172 @@
+//! r-refinement of a spherical mesh read from a file, around contact poles.
+//!
+//! The built-in mesher refines its own meshes around `refinement` points by moving nodes
+//! towards them (`mesher` module docs, "Local refinement"). This applies the same map to
+//! a mesh from a file (`grain.refinement` with `grain.mesh`), so that a given mesh, for
+//! instance the Gmsh reference sphere, keeps its topology and tet count and gets finer
+//! where the tools touch it: every node at distance `r` from the centre in direction `u`
+//! moves to `r u'`, where `u'` is `u` rotated towards each point's direction by the
+//! mesher's angle map `psi -> psi (q + (1 - q) w(psi / psi_1))` (`q` = size / h, `h` the
+//! mean boundary edge length of the file's mesh, `psi_1` three times the angular radius
+//! of the region), with a strength fading from 1 at the surface to 0 at 30 % of the radius.
+//!
+//! Nodes move on spheres about the centre, so boundary nodes stay on the surface only if
+//! the surface is a sphere: a mesh whose boundary nodes are not all at one distance from
+//! their least-squares sphere centre (within 1e-3 relative) is rejected. A map that folds a tet
+//! (sizes far below the local spacing) is an error naming the tets; the quality of the
+//! result is reported.
+
+use super::mesher::{mesh_quality, refine_direction, smooth_step, MeshQuality, RefinementPoint};
+use super::topology::{Facets, LOCAL_FACES};
+use super::{norm, sub, Point, TetMesh};
+use crate::error::{Error, Result};
+
+/// Largest spread of the boundary-node radii, relative to their mean, of a sphere.
+const SPHERE_TOLERANCE: f64 = 1e-3;
+
+/// What [`refine_sphere_mesh`] did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SphereRefinement {
+    /// Centre [m] (the least-squares sphere through the boundary nodes).
+    pub centre: Point,
+    /// Mean radius of the boundary nodes [m].
+    pub radius: f64,
+    /// Mean boundary edge length of the input mesh [m] (the `h` of `size / h`).
+    pub h: f64,
+    /// Quality before and after.
+    pub before: MeshQuality,
+    /// Quality after the map.
+    pub after: MeshQuality,
+}
+
+/// Move the nodes of the spherical `mesh` towards the `points` (module docs).
+pub fn refine_sphere_mesh(
+    mesh: &mut TetMesh,
+    points: &[RefinementPoint],
+) -> Result<SphereRefinement> {
+    let err = |m: String| Error::Model(format!("grain.refinement: {m}"));
+    let facets = Facets::of(mesh).map_err(err)?;
+    let mut on_boundary = vec![false; mesh.points.len()];
+    let mut edge_sum = 0.0;
+    let mut edges = 0usize;
+    for &(t, f) in &facets.boundary {
+        let tri = LOCAL_FACES[f].map(|k| mesh.tets[t][k]);
+        for k in 0..3 {
+            on_boundary[tri[k]] = true;
+            // Each boundary edge is seen from its two boundary faces: the mean is unchanged.
+            edge_sum += norm(&sub(&mesh.points[tri[k]], &mesh.points[tri[(k + 1) % 3]]));
+            edges += 1;
+        }
+    }
+    let boundary: Vec<Point> = (0..mesh.points.len())
+        .filter(|&v| on_boundary[v])
+        .map(|v| mesh.points[v])
+        .collect();
+    if boundary.is_empty() {
+        return Err(err("the mesh has no boundary".into()));
+    }
+    let centre = sphere_centre(&boundary).ok_or_else(|| {
+        err("the boundary nodes do not determine a sphere (coplanar or too few)".into())
+    })?;
+    let radii: Vec<f64> = boundary.iter().map(|p| norm(&sub(p, &centre))).collect();
+    let radius = radii.iter().sum::<f64>() / radii.len() as f64;
+    let (rmin, rmax) = radii
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+    if radius.is_nan() || radius <= 0.0 || (rmax - rmin) > SPHERE_TOLERANCE * radius {
+        return Err(err(format!(
+            "needs a spherical grain (nodes move on spheres about the centre): the boundary \
+             nodes lie {rmin:.6e} to {rmax:.6e} m from the centre {centre:?} (spread {:.2e} of \
+             the mean radius, limit {SPHERE_TOLERANCE:e}); refine a generated grain with its \
+             generator's `mesh.refinement` instead",
+            (rmax - rmin) / radius
+        )));
+    }
+    let h = edge_sum / edges as f64;
+    let mut refs = Vec::new();
+    for (i, rp) in points.iter().enumerate() {
+        let d = sub(&rp.point, &centre);
+        let dn = norm(&d);
+        if !(dn > 1e-9 * radius && dn.is_finite()) {
+            return Err(err(format!(
+                "[{i}].point = {:?} is at the centre (or not finite)",
+                rp.point
+            )));
+        }
+        let q = rp.size / h;
+        if !(q.is_finite() && (0.25..=1.0).contains(&q)) {
+            return Err(err(format!(
+                "[{i}].size = {} m: must be between h/4 and h ({:.4e} .. {:.4e} m, h = the mesh's \
+                 mean boundary edge)",
+                rp.size,
+                h / 4.0,
+                h
+            )));
+        }
+        if !(rp.radius.is_finite() && rp.radius > 0.0) {
+            return Err(err(format!(
+                "[{i}].radius = {}: must be > 0 [m]",
+                rp.radius
+            )));
+        }
+        let p = [d[0] / dn, d[1] / dn, d[2] / dn];
+        refs.push((p, q, (3.0 * rp.radius / radius).min(1.5)));
+    }
+    let reference_volume = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+    let before = mesh_quality(mesh, reference_volume);
+    for x in mesh.points.iter_mut() {
+        let d = sub(x, &centre);
+        let r = norm(&d);
+        if r == 0.0 {
+            continue;
+        }
+        let strength = smooth_step((r / radius - 0.3) / 0.7);
+        let mut u = [d[0] / r, d[1] / r, d[2] / r];
+        for &(p, q, psi1) in &refs {
+            u = refine_direction(&u, &p, q, psi1, strength);
+        }
+        *x = [0, 1, 2].map(|k| centre[k] + r * u[k]);
+    }
+    let (inverted, degenerate) = mesh.bad_tets(1e-12);
+    if !degenerate.is_empty() || !inverted.is_empty() {
+        let ids: Vec<usize> = inverted
+            .iter()
+            .chain(&degenerate)
+            .copied()
+            .take(20)
+            .collect();
+        return Err(err(format!(
+            "the map folds {} tet(s) (input ids, 0-based, first 20: {ids:?}): choose a larger \
+             `size` or `radius`",
+            inverted.len() + degenerate.len()
+        )));
+    }
+    let after = mesh_quality(mesh, reference_volume);
+    Ok(SphereRefinement {
+        centre,
+        radius,
+        h,
+        before,
+        after,
+    })
+}
+
+/// Centre of the least-squares sphere through `points`: |x|^2 = 2 c . x + (R^2 - |c|^2)
+/// is linear in (c, R^2 - |c|^2); exact for points on a sphere. None when the normal
+/// equations are singular (fewer than 4 points, or all in a plane).
+fn sphere_centre(points: &[Point]) -> Option<Point> {
+    // Relative to the mean, for conditioning.
+    let n = points.len() as f64;
+    let m = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).sum::<f64>() / n);
+    let mut a = nalgebra::Matrix4::<f64>::zeros();
+    let mut b = nalgebra::Vector4::<f64>::zeros();
+    for p in points {
+        let d = sub(p, &m);
+        let row = nalgebra::Vector4::new(2.0 * d[0], 2.0 * d[1], 2.0 * d[2], 1.0);
+        a += row * row.transpose();
+        b += row * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    }
+    let c = a.lu().solve(&b)?;
+    let c = [m[0] + c[0], m[1] + c[1], m[2] + c[2]];
+    c.iter().all(|v| v.is_finite()).then_some(c)
+}
