@@ -46,12 +46,12 @@
 //! their relative difference, E_K / E_int, the steps and wall time so far, and
 //! the run's constants (tets, dt, mesh parameters) repeated on every row.
 
-use fdem_core::mesh::mesher::{mesh_star_shaped, MesherOptions, RefinementMode, RefinementPoint};
 use fdem_core::mesh::{norm, sub, TetMesh};
 use fdem_core::model::build_model;
 use fdem_core::scene::load_str;
+use fdem_core::scene::presets::{self, HertzSqueeze};
 use fdem_core::solver::Simulation;
-use fdem_core::study::rotational::{rotate_mesh, rotation_onto_z};
+use fdem_core::study::charts::hertz_platens;
 use fdem_core::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -179,7 +179,7 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Options> {
 
 /// Hertz force of the two-platen squeeze at approach `d` [m] -> [N].
 fn hertz(d: f64) -> f64 {
-    2f64.sqrt() / 3.0 * E / (1.0 - NU * NU) * R.sqrt() * d.powf(1.5)
+    hertz_platens(E, NU, R, d)
 }
 
 /// Hertz contact radius at approach `d` [m] -> [m].
@@ -187,22 +187,11 @@ fn contact_radius(d: f64) -> f64 {
     (R * d / 2.0).sqrt()
 }
 
-/// The graded sphere, rotated so that its highest surface node sits on the +z axis.
+/// The graded sphere of `presets::graded_sphere` (highest surface node on +z).
 /// Returns the mesh and its minimum dihedral angle [deg].
 fn graded_sphere(o: &Options) -> Result<(TetMesh, f64)> {
-    let mut m_opts = MesherOptions::new(o.h);
-    m_opts.refinement_growth = o.growth;
-    m_opts.refinement_mode = RefinementMode::Split;
-    m_opts.refinement = [R, -R]
-        .iter()
-        .map(|&z| RefinementPoint {
-            point: [0.0, 0.0, z],
-            size: o.fine_size,
-            radius: o.fine_radius,
-        })
-        .collect();
     let clock = Instant::now();
-    let (mut m, q) = mesh_star_shaped([0.0; 3], &|_u| R, &m_opts)?;
+    let (m, q) = presets::graded_sphere(R, o.fine_size, o.fine_radius, o.growth, o.h)?;
     println!(
         "mesh: {} tets, {} nodes, min dihedral {:.1} deg, max dihedral {:.1} deg, \
          min radius ratio {:.3}, volume error {:.3} %, {:.2} s",
@@ -214,16 +203,6 @@ fn graded_sphere(o: &Options) -> Result<(TetMesh, f64)> {
         100.0 * q.volume_error,
         clock.elapsed().as_secs_f64()
     );
-    // Rotate the highest node onto the z axis.
-    let top = m
-        .points
-        .iter()
-        .cloned()
-        .max_by(|a, b| a[2].total_cmp(&b[2]))
-        .unwrap_or([0.0, 0.0, R]);
-    let r = fdem_core::mesh::norm(&top);
-    let rot = rotation_onto_z(&[top[0] / r, top[1] / r, top[2] / r]);
-    m = rotate_mesh(&m, &rot, &[0.0; 3]);
     let low = m
         .points
         .iter()
@@ -298,39 +277,18 @@ fn top_contact(sim: &Simulation) -> (f64, f64) {
 }
 
 fn scene_text(o: &Options) -> String {
-    let (v, ramp) = (o.speed, o.ramp);
-    format!(
-        r#"
-[grain]
-generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1] }}
-[material]
-density = 2650.0
-[material.solid]
-type = "linear_elastic"
-youngs_modulus = {E:e}
-poisson_ratio = {NU}
-[contact.law]
-type = "penalty_coulomb"
-friction = 0.0
-penalty_scale = {ps:e}
-[[tools]]
-name = "top"
-shape = {{ type = "platen", normal = [0, 0, -1] }}
-motion = {{ type = "ramp", velocity = [0, 0, -{v:e}], ramp_time = {ramp:e} }}
-[[tools]]
-name = "bottom"
-shape = {{ type = "platen", normal = [0, 0, 1] }}
-motion = {{ type = "ramp", velocity = [0, 0, {v:e}], ramp_time = {ramp:e} }}
-[solver]
-threads = {threads}
-bulk_viscosity = {{ linear = {b1:e}, quadratic = 0.0 }}
-end = {{ travel = {dmax:e} }}
-"#,
-        ps = o.penalty_scale,
-        threads = o.threads,
-        b1 = o.viscosity,
-        dmax = o.d_max,
-    )
+    HertzSqueeze {
+        youngs_modulus: E,
+        poisson_ratio: NU,
+        density: 2650.0,
+        speed: o.speed,
+        ramp: o.ramp,
+        penalty_scale: o.penalty_scale,
+        viscosity: o.viscosity,
+        travel: o.d_max,
+        threads: Some(o.threads),
+    }
+    .toml()
 }
 
 fn main() -> std::process::ExitCode {

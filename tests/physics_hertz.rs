@@ -16,30 +16,18 @@
 mod common;
 
 use common::*;
-use fdem_core::mesh::mesher::{mesh_star_shaped, MesherOptions, RefinementMode, RefinementPoint};
 use fdem_core::mesh::TetMesh;
-use fdem_core::study::rotational::{rotate_mesh, rotation_onto_z};
+use fdem_core::scene::presets::{self, HertzSqueeze};
+use fdem_core::study::charts::hertz_platens;
 
 const R: f64 = 0.5e-3;
 const E: f64 = 94.4e9;
 const NU: f64 = 0.118;
 
-/// The graded sphere: element size `h` inside, `size` within `radius` of both poles,
-/// growing by `growth` per unit distance beyond. The mesh is then rotated so that its
-/// highest surface node sits exactly on the +z pole (first contact there).
+/// The graded sphere of [`presets::graded_sphere`] (highest node on +z).
 fn graded_sphere(size: f64, radius: f64, growth: f64, h: f64) -> TetMesh {
-    let mut o = MesherOptions::new(h);
-    o.refinement_growth = growth;
-    o.refinement_mode = RefinementMode::Split;
-    o.refinement = [R, -R]
-        .iter()
-        .map(|&z| RefinementPoint {
-            point: [0.0, 0.0, z],
-            size,
-            radius,
-        })
-        .collect();
-    let (mut m, q) = mesh_star_shaped([0.0; 3], &|_u| R, &o).unwrap_or_else(|e| panic!("{e}"));
+    let (m, q) =
+        presets::graded_sphere(R, size, radius, growth, h).unwrap_or_else(|e| panic!("{e}"));
     eprintln!(
         "graded sphere: {} tets, {} nodes, min dihedral {:.1} deg, volume error {:.2} %",
         q.tets,
@@ -47,21 +35,11 @@ fn graded_sphere(size: f64, radius: f64, growth: f64, h: f64) -> TetMesh {
         q.min_dihedral_deg,
         100.0 * q.volume_error
     );
-    // Rotate the highest node onto the z axis.
-    let top = m
-        .points
-        .iter()
-        .cloned()
-        .max_by(|a, b| a[2].total_cmp(&b[2]))
-        .unwrap_or([0.0, 0.0, R]);
-    let r = fdem_core::mesh::norm(&top);
-    let rot = rotation_onto_z(&[top[0] / r, top[1] / r, top[2] / r]);
-    m = rotate_mesh(&m, &rot, &[0.0; 3]);
     m
 }
 
 fn hertz(d: f64) -> f64 {
-    2f64.sqrt() / 3.0 * E / (1.0 - NU * NU) * R.sqrt() * d.powf(1.5)
+    hertz_platens(E, NU, R, d)
 }
 
 /// Mean length of the surface edges within `r` of the +z pole [m].
@@ -105,33 +83,20 @@ fn sphere_between_platens_follows_hertz() {
         pole_edge(&mesh, 20e-6) * 1e6
     );
     let v = 0.5;
-    let sc = scene(&format!(
-        r#"
-[grain]
-generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1] }}
-[material]
-density = 2650.0
-[material.solid]
-type = "linear_elastic"
-youngs_modulus = {E:e}
-poisson_ratio = {NU}
-[contact.law]
-type = "penalty_coulomb"
-friction = 0.0
-penalty_scale = 3.0
-[[tools]]
-name = "top"
-shape = {{ type = "platen", normal = [0, 0, -1] }}
-motion = {{ type = "ramp", velocity = [0, 0, -{v}], ramp_time = 1e-6 }}
-[[tools]]
-name = "bottom"
-shape = {{ type = "platen", normal = [0, 0, 1] }}
-motion = {{ type = "ramp", velocity = [0, 0, {v}], ramp_time = 1e-6 }}
-[solver]
-bulk_viscosity = {{ linear = 0.1, quadratic = 0.0 }}
-end = {{ travel = 2.1e-6 }}
-"#
-    ));
+    let sc = scene(
+        &HertzSqueeze {
+            youngs_modulus: E,
+            poisson_ratio: NU,
+            density: 2650.0,
+            speed: v,
+            ramp: 1e-6,
+            penalty_scale: 3.0,
+            viscosity: 0.1,
+            travel: 2.1e-6,
+            threads: None,
+        }
+        .toml(),
+    );
     let mut sim = simulation(&sc, &mesh);
     eprintln!("time step {:?}", sim.dt_report);
     let targets = [1e-6, 1.5e-6, 2e-6];

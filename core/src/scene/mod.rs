@@ -9,6 +9,7 @@
 
 mod fragments; // fragments (issue 4)
 mod load;
+pub mod presets;
 mod validate;
 
 pub use fragments::FragmentSettings; // fragments (issue 4)
