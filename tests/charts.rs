@@ -2,8 +2,9 @@
 //! classification, and the chart files of tiny fake study directories (no simulation).
 
 use fdem_core::study::charts::{
-    classify, element_size, hertz_platens, initial_stiffness, pareto_front, reference, richardson,
-    varies_jointly, write_mesh_dependence, write_speed_accuracy, write_stability, StabilityClass,
+    classify, element_size, hertz_platens, hertz_sphere, initial_stiffness, pareto_front,
+    reference, richardson, varies_jointly, write_mesh_dependence, write_speed_accuracy,
+    write_stability, StabilityClass,
 };
 use fdem_core::study::runner::CaseStatus;
 use std::path::{Path, PathBuf};
@@ -42,6 +43,38 @@ fn joint_variation_is_a_product_not_a_sweep() {
     assert!(!varies_jointly(&[[0.5, 0.2], [1.0, 0.2], [2.0, 0.2]]));
     assert!(!varies_jointly(&[[0.9, 0.2], [0.9, 2.0]]));
     assert!(!varies_jointly(&[]));
+}
+
+/// Hertz between two rigid tools against its closed forms: two platens give
+/// (sqrt 2 / 3) E* sqrt(R) D^1.5; two equal caps of radius R_t give (4/3) E* sqrt(R_eq)
+/// (D/2)^1.5 with R_eq = R R_t / (R + R_t) (each contact takes half the approach); a platen
+/// and a cap split D so that both carry the same force. Tolerance 1e-12 relative: the
+/// same arithmetic in another order (powf of 2/3 and 1.5 round at 1e-16).
+#[test]
+fn hertz_between_platens_and_caps() {
+    let (e, nu, r) = (94.4e9, 0.118, 0.5e-3);
+    let e_star = e / (1.0 - nu * nu);
+    for d in [1e-7, 1e-6, 1e-5] {
+        let platens = hertz_sphere(e, nu, r, [0.0, 0.0], d).unwrap_or(f64::NAN);
+        let closed = hertz_platens(e, nu, r, d);
+        assert!(
+            (platens - closed).abs() <= 1e-12 * closed,
+            "{platens} {closed}"
+        );
+        let rt = 0.2e-3;
+        let caps = hertz_sphere(e, nu, r, [1.0 / rt, 1.0 / rt], d).unwrap_or(f64::NAN);
+        let r_eq = r * rt / (r + rt);
+        let closed = 4.0 / 3.0 * e_star * r_eq.sqrt() * (d / 2.0).powf(1.5);
+        assert!((caps - closed).abs() <= 1e-12 * closed, "{caps} {closed}");
+        // Platen + cap: the force F gives each contact its own approach; they add to d.
+        let f = hertz_sphere(e, nu, r, [0.0, 1.0 / rt], d).unwrap_or(f64::NAN);
+        let d_i = |r_i: f64| (f / (4.0 / 3.0 * e_star * r_i.sqrt())).powf(2.0 / 3.0);
+        let sum = d_i(r) + d_i(r_eq);
+        assert!((sum - d).abs() <= 1e-12 * d, "{sum} {d}");
+    }
+    // Two flat surfaces are no Hertz contact; nor is a non-positive modulus.
+    assert!(hertz_sphere(e, nu, f64::INFINITY, [0.0, 0.0], 1e-6).is_none());
+    assert!(hertz_sphere(-e, nu, r, [0.0, 0.0], 1e-6).is_none());
 }
 
 #[test]

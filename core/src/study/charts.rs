@@ -16,10 +16,13 @@
 //!   the values are not monotone in h or q_inf has the other sign than the finest value
 //!   (no physical limit), the finest case. Accuracy = relative
 //!   error |q - q_ref| / |q_ref|.
-//! * **Hertz** (sphere between two platens, both first tools platens and the grain volume
-//!   within 15 % of pi d^3 / 6: a coarse faceted sphere loses up to about 13 %): F_H(D) = (sqrt 2 / 3) E* sqrt(R) D^1.5, E* = E/(1 - nu^2),
-//!   R = d/2, D the total approach; error = |F(D_1) - F_H(D_1)| / F_H(D_1) at D_1 = the
-//!   approach at 0.4 F_max (the end of the stiffness window).
+//! * **Hertz** (a sphere between two rigid tools: both first tools platens or spheres, and
+//!   the grain volume within 15 % of pi d^3 / 6: a coarse faceted sphere loses up to about
+//!   13 %): two contacts in series, each F = (4/3) E* sqrt(R_i) D_i^1.5 with
+//!   1/R_i = 2/d + 1/R_tool,i (0 for a platen), E* = E/(1 - nu^2), D = D_1 + D_2 the total
+//!   approach; between platens F_H(D) = (sqrt 2 / 3) E* sqrt(d/2) D^1.5; error =
+//!   |F(D_0.4) - F_H(D_0.4)| / F_H(D_0.4) at D_0.4 = the approach at 0.4 F_max (the end of
+//!   the stiffness window).
 //! * **Model variant** (from the scene as run): `continuum` (`cohesive.region = "none"`, the
 //!   default), `extrinsic` (`cohesive.insertion = "extrinsic"`), `intrinsic` (CIEs on every
 //!   interior facet, `region = "all"`) or `region-limited` (intrinsic CIEs in a box, sphere,
@@ -172,6 +175,21 @@ pub fn hertz_platens(e: f64, nu: f64, r: f64, d: f64) -> f64 {
     2f64.sqrt() / 3.0 * e / (1.0 - nu * nu) * r.sqrt() * d.max(0.0).powf(1.5)
 }
 
+/// Hertz force [N] of an elastic sphere (radius `r` [m], Young's modulus `e` [Pa],
+/// Poisson ratio `nu`) between two rigid tools of curvatures `k_tools` [1/m] (0 for a
+/// platen, 1/radius for a sphere) at total approach `d` [m]: the two contacts in series
+/// of [`crate::analysis::hertz::HertzSeries`], equivalent radii 1/R_i = 1/r + k_i. Two
+/// platens give [`hertz_platens`]. None for a non-physical input (see `HertzSeries`).
+pub fn hertz_sphere(e: f64, nu: f64, r: f64, k_tools: [f64; 2], d: f64) -> Option<f64> {
+    use crate::analysis::hertz::{equivalent_radius, rigid_contact_modulus, HertzSeries};
+    let e_star = rigid_contact_modulus(e, nu).ok()?;
+    let radii = [
+        equivalent_radius(1.0 / r, k_tools[0]).ok()?,
+        equivalent_radius(1.0 / r, k_tools[1]).ok()?,
+    ];
+    Some(HertzSeries::new(e_star, radii).ok()?.force(d))
+}
+
 /// Element size [m] from the grain volume [m^3] and the tet count: the edge of the
 /// regular tet of the mean volume.
 pub fn element_size(volume: f64, tets: f64) -> f64 {
@@ -271,8 +289,9 @@ pub struct CaseData {
     pub penalty_scale: f64,
     /// Speed of tool 0 [m/s].
     pub tool_speed: Option<f64>,
-    /// The first two tools are platens.
-    pub platens: bool,
+    /// Curvatures 1/R [1/m] of the first two tools when both are platens (0) or spheres
+    /// (caps, 1/radius); None otherwise (fewer tools, other shapes).
+    pub tool_curvatures: Option<[f64; 2]>,
     /// The CIE model variant (see the module docs).
     pub variant: Variant,
     /// solver.safety_factor as run (summary `time_step.safety_factor`).
@@ -374,15 +393,19 @@ pub fn load_cases(dir: &Path) -> Result<Vec<CaseData>> {
                     .sum::<f64>()
                     .sqrt()
             });
-        let platens = tools.is_some_and(|t| {
-            t.len() >= 2
-                && t[..2].iter().all(|t| {
-                    t.get("shape")
-                        .and_then(|s| s.get("type"))
-                        .and_then(|s| s.as_str())
-                        == Some("platen")
-                })
-        });
+        let curvature = |t: &toml::Value| -> Option<f64> {
+            let shape = t.get("shape")?;
+            match shape.get("type")?.as_str()? {
+                "platen" => Some(0.0),
+                "sphere" => num(shape.get("radius"))
+                    .filter(|r| r.is_finite() && *r > 0.0)
+                    .map(|r| 1.0 / r),
+                _ => None,
+            }
+        };
+        let tool_curvatures = tools
+            .filter(|t| t.len() >= 2)
+            .and_then(|t| Some([curvature(&t[0])?, curvature(&t[1])?]));
         out.push(CaseData {
             h,
             tets,
@@ -394,7 +417,7 @@ pub fn load_cases(dir: &Path) -> Result<Vec<CaseData>> {
             elastic,
             penalty_scale: num(at(&["contact", "law", "penalty_scale"])).unwrap_or(1.0),
             tool_speed,
-            platens,
+            tool_curvatures,
             variant: Variant::of_scene(at(&["cohesive"])),
             safety_factor: g(&["time_step", "safety_factor"]),
             row,
@@ -722,13 +745,14 @@ pub fn speed_accuracy(cases: &[CaseData]) -> (Vec<Accuracy>, Vec<String>) {
                 let (e, nu) = c.elastic?;
                 let v = c.row.volume?;
                 let sphere = std::f64::consts::PI / 6.0 * d.powi(3);
-                if !c.platens || ((v - sphere) / sphere).abs() > 0.15 {
+                let k_tools = c.tool_curvatures?;
+                if ((v - sphere) / sphere).abs() > 0.15 {
                     return None;
                 }
                 let (_, f_max) = peak(&c.row.curve)?;
                 let f1 = STIFFNESS_WINDOW.1 * f_max;
                 let d1 = approach_at_force(&c.row.curve, f1)?;
-                let fh = hertz_platens(e, nu, d / 2.0, d1);
+                let fh = hertz_sphere(e, nu, d / 2.0, k_tools, d1)?;
                 (fh > 0.0).then(|| ((f1 - fh) / fh).abs())
             })();
             if hertz_err.is_some() {
@@ -777,10 +801,10 @@ pub fn speed_accuracy(cases: &[CaseData]) -> (Vec<Accuracy>, Vec<String>) {
     }
     if hertz_cases > 0 {
         notes.push(format!(
-            "Hertz (sphere between platens) applies to {hertz_cases} case(s): force error at the approach of 0.4 F_max"
+            "Hertz (sphere between two platens or rigid spheres) applies to {hertz_cases} case(s): force error at the approach of 0.4 F_max"
         ));
     } else {
-        notes.push("Hertz does not apply to any case (needs a sphere between two platens and a linear-elastic solid)".into());
+        notes.push("Hertz does not apply to any case (needs a sphere between two platens or rigid spheres and a linear-elastic solid)".into());
     }
     (acc, notes)
 }
