@@ -39,6 +39,19 @@ fn joint_variation_is_a_product_not_a_sweep() {
     // The same with rounding noise below 1e-9 relative on the reference dt ratio.
     let noisy = sweep.map(|[d, v]| [if d == 0.9 { d * (1.0 + 1e-12) } else { d }, v]);
     assert!(!varies_jointly(&noisy));
+    // Neither the order of the points nor that of the parameters matters: a cross about
+    // (0.9, 0.2) with a tie between two values of the second parameter, in every order.
+    let tie = [[0.9, 0.02], [0.5, 0.2], [0.9, 2.0]];
+    for order in [[0, 1, 2], [1, 0, 2], [2, 1, 0], [1, 2, 0]] {
+        let p: Vec<[f64; 2]> = order.iter().map(|&i| tie[i]).collect();
+        let swapped: Vec<[f64; 2]> = p.iter().map(|&[a, b]| [b, a]).collect();
+        assert!(!varies_jointly(&p) && !varies_jointly(&swapped), "{p:?}");
+    }
+    // A product with one extra point off the grid stays joint, in either parameter order.
+    let mut extra = product.clone();
+    extra.push([4.0, 20.0]);
+    let swapped: Vec<[f64; 2]> = extra.iter().map(|&[a, b]| [b, a]).collect();
+    assert!(varies_jointly(&extra) && varies_jointly(&swapped));
     // One speed only, or one dt only.
     assert!(!varies_jointly(&[[0.5, 0.2], [1.0, 0.2], [2.0, 0.2]]));
     assert!(!varies_jointly(&[[0.9, 0.2], [0.9, 2.0]]));
@@ -375,9 +388,9 @@ fn chart_files_of_a_fake_study() {
     assert_eq!(rows[4][12], "inverted_element");
     // dt/dt_crit of the failed case: 4e-9 / 2e-9.
     assert_eq!(rows[4][2].parse::<f64>().ok(), Some(2.0));
-    // dt and speed vary, k_n and the penalty do not: two one-parameter maps. The speed
-    // cases off the common 0.2 m/s (2 and 20 m/s) have two dt ratios (0.5 and 2): dt and
-    // speed vary jointly, so a two-parameter map too.
+    // dt and speed vary, k_n and the penalty do not: two one-parameter maps. The (dt,
+    // speed) points (0.5, 0.2) x 3, (0.5, 2) and (2, 20) are a cross about (0.5, 20), not
+    // a product: no two-parameter map.
     let stems: Vec<String> = w
         .charts
         .iter()
@@ -388,10 +401,7 @@ fn chart_files_of_a_fake_study() {
                 .into_owned()
         })
         .collect();
-    assert_eq!(
-        stems,
-        ["stability_dt", "stability_speed", "stability_dt_speed"]
-    );
+    assert_eq!(stems, ["stability_dt", "stability_speed"]);
     write_mesh_dependence(&dir, &out).unwrap_or_else(|e| panic!("{e}"));
     let rows = csv_rows(&out.join("mesh_dependence.csv"));
     assert_eq!(rows.len(), 4);

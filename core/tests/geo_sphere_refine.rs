@@ -37,10 +37,11 @@ fn angle_from_pole(x: &[f64; 3]) -> f64 {
 }
 
 /// The map of the module docs with one point at the +z pole, `q = size / h`, `psi_1 =
-/// 3 radius / R`: on the surface (strength 1) every node closer to the pole than psi_1/3
-/// moves to q times its angle; nodes at psi_1 or beyond and nodes within 0.3 R of the
-/// centre stay; every node keeps its distance from the centre; the topology is the
-/// file's. Tolerances: angles 1e-9 relative (atan2 and the map's acos/sin/cos round at
+/// 3 radius / R`: every node closer to the pole than psi_1/3 moves to q_s times its angle,
+/// q_s = 1 - w (1 - q) with the strength w = smoothstep((r/R - 0.3)/0.7) of its radius r
+/// (q on the surface); nodes at psi_1 or beyond and nodes within 0.3 R of the centre stay;
+/// every node keeps its distance from the centre; the topology is the file's; the report
+/// counts exactly the nodes within psi_1 beyond 0.3 R as moved. Tolerances: angles 1e-9 relative (atan2 and the map's acos/sin/cos round at
 /// 1e-16 relative; the smallest angle considered is 1e-3 rad), positions 1e-12 of R.
 #[test]
 fn reference_sphere_pole_follows_the_angle_map() {
@@ -66,7 +67,8 @@ fn reference_sphere_pole_follows_the_angle_map() {
     assert!((rep.h - h).abs() < 1e-12 * h);
     assert_eq!(mesh.tets, mesh0.tets);
     assert_eq!(mesh.points.len(), mesh0.points.len());
-    let (mut plateau, mut outside, mut inner) = (0, 0, 0);
+    let (mut plateau, mut interior, mut outside, mut inner) = (0, 0, 0, 0);
+    let mut expect_moved = 0;
     for (v, (x0, x)) in mesh0.points.iter().zip(&mesh.points).enumerate() {
         let (r0, r) = (norm(x0), norm(x));
         assert!((r - r0).abs() < 1e-12 * r_sphere, "node {v}: r {r0} -> {r}");
@@ -78,18 +80,30 @@ fn reference_sphere_pole_follows_the_angle_map() {
             } else {
                 outside += 1;
             }
-        } else if on[v] && a0 < psi1 / 3.0 && a0 > 1e-3 {
-            assert!((a - q * a0).abs() < 1e-9 * a0, "node {v}: {a0} -> {a}");
-            plateau += 1;
+        } else {
+            if a0 > 1e-14 {
+                expect_moved += 1;
+            }
+            if a0 < psi1 / 3.0 && a0 > 1e-3 {
+                let x = ((r0 / r_sphere - 0.3) / 0.7).clamp(0.0, 1.0);
+                let q_s = 1.0 - x * x * (3.0 - 2.0 * x) * (1.0 - q);
+                assert!((a - q_s * a0).abs() < 1e-9 * a0, "node {v}: {a0} -> {a}");
+                if on[v] {
+                    plateau += 1;
+                } else {
+                    interior += 1;
+                }
+            }
         }
         // Nowhere does a node move away from the pole.
         assert!(a <= a0 + 1e-12, "node {v}: {a0} -> {a}");
     }
     // The closed form was checked on real nodes of each kind.
     assert!(
-        plateau >= 3 && outside > 1000 && inner > 0,
-        "{plateau} {outside} {inner}"
+        plateau >= 3 && interior >= 3 && outside > 1000 && inner > 0,
+        "{plateau} {interior} {outside} {inner}"
     );
+    assert_eq!(rep.moved, expect_moved);
     // Every tet stays positive; the quality report matches the mesh.
     let (inv, deg) = mesh.bad_tets(1e-12);
     assert!(inv.is_empty() && deg.is_empty());

@@ -37,6 +37,8 @@ pub struct SphereRefinement {
     pub before: MeshQuality,
     /// Quality after the map.
     pub after: MeshQuality,
+    /// Nodes the map moved (those within `psi_1` of a point and beyond 0.3 R).
+    pub moved: usize,
 }
 
 /// Move the nodes of the spherical `mesh` towards the `points` (module docs).
@@ -114,6 +116,7 @@ pub fn refine_sphere_mesh(
     }
     let reference_volume = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
     let before = mesh_quality(mesh, reference_volume);
+    let mut moved = 0;
     for x in mesh.points.iter_mut() {
         let d = sub(x, &centre);
         let r = norm(&d);
@@ -121,11 +124,18 @@ pub fn refine_sphere_mesh(
             continue;
         }
         let strength = smooth_step((r / radius - 0.3) / 0.7);
-        let mut u = [d[0] / r, d[1] / r, d[2] / r];
+        if strength == 0.0 {
+            continue;
+        }
+        let u0 = [d[0] / r, d[1] / r, d[2] / r];
+        let mut u = u0;
         for &(p, q, psi1) in &refs {
             u = refine_direction(&u, &p, q, psi1, strength);
         }
-        *x = [0, 1, 2].map(|k| centre[k] + r * u[k]);
+        if u != u0 {
+            *x = [0, 1, 2].map(|k| centre[k] + r * u[k]);
+            moved += 1;
+        }
     }
     let (inverted, degenerate) = mesh.bad_tets(1e-12);
     if !degenerate.is_empty() || !inverted.is_empty() {
@@ -136,8 +146,8 @@ pub fn refine_sphere_mesh(
             .take(20)
             .collect();
         return Err(err(format!(
-            "the map folds {} tet(s) (input ids, 0-based, first 20: {ids:?}): choose a larger \
-             `size` or `radius`",
+            "the map folds {} tet(s) (tet indices in the file's order, 0-based, first 20: \
+             {ids:?}): choose a larger `size` or `radius`",
             inverted.len() + degenerate.len()
         )));
     }
@@ -148,6 +158,7 @@ pub fn refine_sphere_mesh(
         h,
         before,
         after,
+        moved,
     })
 }
 
@@ -155,18 +166,37 @@ pub fn refine_sphere_mesh(
 /// is linear in (c, R^2 - |c|^2); exact for points on a sphere. None when the normal
 /// equations are singular (fewer than 4 points, or all in a plane).
 fn sphere_centre(points: &[Point]) -> Option<Point> {
-    // Relative to the mean, for conditioning.
+    // Relative to the mean and in units of the RMS distance from it, for conditioning
+    // (the normal equations in metres would scale like 1/R^2).
     let n = points.len() as f64;
     let m = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).sum::<f64>() / n);
+    let rms = (points
+        .iter()
+        .map(|p| {
+            let d = sub(p, &m);
+            d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        })
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    if !(rms > 0.0 && rms.is_finite()) {
+        return None;
+    }
     let mut a = nalgebra::Matrix4::<f64>::zeros();
     let mut b = nalgebra::Vector4::<f64>::zeros();
     for p in points {
-        let d = sub(p, &m);
+        let d = sub(p, &m).map(|v| v / rms);
         let row = nalgebra::Vector4::new(2.0 * d[0], 2.0 * d[1], 2.0 * d[2], 1.0);
         a += row * row.transpose();
         b += row * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     }
-    let c = a.lu().solve(&b)?;
-    let c = [m[0] + c[0], m[1] + c[1], m[2] + c[2]];
+    // A pivot below 1e-12 of the (order-one) matrix: the points do not fix a sphere.
+    let lu = a.lu();
+    let u = lu.u();
+    if (0..4).any(|i| u[(i, i)].abs() < 1e-12 * a.norm()) {
+        return None;
+    }
+    let c = lu.solve(&b)?;
+    let c = [m[0] + rms * c[0], m[1] + rms * c[1], m[2] + rms * c[2]];
     c.iter().all(|v| v.is_finite()).then_some(c)
 }

@@ -79,10 +79,14 @@ pub fn grain_mesh(scene: &Scene) -> Result<(TetMesh, Vec<String>)> {
                             Error::Model(m) => m,
                             other => other.to_string(),
                         };
-                        scene.error_at(scene.line("[grain]", 0, Some("refinement")), m)
+                        scene.error_at(
+                            scene.line("[grain]", 0, Some("refinement")),
+                            format!("{m} (mesh {})", path.display()),
+                        )
                     })?;
             notes.push(format!(
-                "grain.refinement: {} nodes moved towards {} point(s) on the sphere of radius {:.4e} m (mean boundary edge h = {:.4e} m); min dihedral {:.1} -> {:.1} deg, min radius ratio {:.2} -> {:.2}",
+                "grain.refinement: {} of {} nodes moved towards {} point(s) on the sphere of radius {:.4e} m (mean boundary edge h = {:.4e} m); min dihedral {:.1} -> {:.1} deg, min radius ratio {:.2} -> {:.2}",
+                r.moved,
                 mesh.points.len(),
                 scene.grain.refinement.len(),
                 r.radius,

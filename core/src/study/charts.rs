@@ -1043,9 +1043,11 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
     // Two-parameter maps, where the study varied two parameters jointly (a product axis).
     for k in 0..names.len() {
         for l in k + 1..names.len() {
+            // Only what the log axes can show decides and is drawn.
             let pts: Vec<([f64; 2], StabilityClass)> = classified
                 .iter()
                 .filter_map(|c| Some(([c.0[k]?, c.0[l]?], c.2)))
+                .filter(|(p, _)| p.iter().all(|v| v.is_finite() && *v > 0.0))
                 .collect();
             if !varies_jointly(&pts.iter().map(|p| p.0).collect::<Vec<_>>()) {
                 continue;
@@ -1070,7 +1072,7 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
             ] {
                 let (xs, ys): (Vec<f64>, Vec<f64>) = pts
                     .iter()
-                    .filter(|p| p.1 == class && p.0[0] > 0.0 && p.0[1] > 0.0)
+                    .filter(|p| p.1 == class)
                     .map(|p| (p.0[0], p.0[1]))
                     .unzip();
                 if !xs.is_empty() {
@@ -1084,41 +1086,29 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
     Ok(w)
 }
 
-/// Do the points (values of two parameters, one point per case) vary the two jointly:
-/// at least two distinct values of each, and at least two distinct values of the first
-/// among the points whose second is off its most common value? A one-at-a-time sweep
-/// (every point at the reference of one parameter or the other) does not; a product of
-/// the two does. Values within 1e-9 relative count as one.
+/// Do the points (values of two parameters, one point per case) vary the two jointly?
+/// True when each parameter takes at least two distinct values and the points are not a
+/// cross: there is no reference (x0, y0) with every point at x0 or at y0. A one-at-a-time
+/// sweep from a reference is a cross; a product of two or more values of each is not.
+/// Neither the order of the points nor that of the two parameters matters. Values within
+/// 1e-9 relative count as one; call it with finite values only.
 pub fn varies_jointly(points: &[[f64; 2]]) -> bool {
     let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
-    let distinct = |vals: &mut dyn Iterator<Item = f64>| {
+    let distinct = |k: usize| {
         let mut d: Vec<f64> = Vec::new();
-        for v in vals {
-            if !d.iter().any(|&u| same(u, v)) {
-                d.push(v);
+        for p in points {
+            if !d.iter().any(|&u| same(u, p[k])) {
+                d.push(p[k]);
             }
         }
         d
     };
-    let ys = distinct(&mut points.iter().map(|p| p[1]));
-    if ys.len() < 2 || distinct(&mut points.iter().map(|p| p[0])).len() < 2 {
+    let (xs, ys) = (distinct(0), distinct(1));
+    if xs.len() < 2 || ys.len() < 2 {
         return false;
     }
-    // The most common second value (the first such on a tie).
-    let count = |y: f64| points.iter().filter(|p| same(p[1], y)).count();
-    let mode = ys
-        .iter()
-        .copied()
-        .fold((f64::NAN, 0), |(m, n), y| {
-            let c = count(y);
-            if c > n {
-                (y, c)
-            } else {
-                (m, n)
-            }
-        })
-        .0;
-    distinct(&mut points.iter().filter(|p| !same(p[1], mode)).map(|p| p[0])).len() >= 2
+    let cross = |x0: f64, y0: f64| points.iter().all(|p| same(p[0], x0) || same(p[1], y0));
+    !xs.iter().any(|&x0| ys.iter().any(|&y0| cross(x0, y0)))
 }
 
 /// Write the mesh-dependence CSV (h, sigma_f, fragments, pattern, variant per finished
