@@ -1,11 +1,11 @@
 #!/bin/sh
-# Regenerate every chart of docs/charts.md: run the five small studies (resumable:
+# Regenerate every chart of docs/charts.md: run the six small studies (resumable:
 # finished cases are skipped) and write their charts and CSV into docs/figures/.
 # Usage: tools/charts.sh [path/to/fdem]   (default: fdem on PATH; use a release build)
 # On 2 quiet cores (`fdem study` runs 2 cases at a time there; session 6): the speed-accuracy
 # study (15 cases, to breakage) about 25 s, its point-load twin (caps, 15 cases) about 10 s,
-# the mesh-dependence study (8 cases, to breakage) about 22 s, the two stability studies
-# (13 and 20 short cases) a few seconds.
+# the mesh-dependence study (8 cases, to breakage) about 22 s, the three stability studies
+# (13, 20 and 15 short cases) a few seconds each.
 set -eu
 FDEM=${1:-fdem}
 cd "$(dirname "$0")/.."
@@ -14,10 +14,12 @@ cd "$(dirname "$0")/.."
 "$FDEM" study configs/studies/mesh_dependence.toml --out runs/mesh_dependence --no-report
 "$FDEM" study configs/studies/stability.toml --out runs/stability --no-report
 "$FDEM" study configs/studies/stability_map.toml --out runs/stability_map --no-report
+"$FDEM" study configs/studies/stability_map_kn.toml --out runs/stability_map_kn --no-report
 "$FDEM" chart speed-accuracy runs/speed_accuracy --out docs/figures
 "$FDEM" chart speed-accuracy runs/speed_accuracy_caps --out docs/figures/caps
 "$FDEM" chart mesh-dependence runs/speed_accuracy --out docs/figures
 "$FDEM" chart mesh-dependence runs/mesh_dependence --out docs/figures/mesh_study
 "$FDEM" chart stability runs/stability --out docs/figures
 "$FDEM" chart stability runs/stability_map --out docs/figures/stability_map
-rm -f docs/figures/*.png docs/figures/mesh_study/*.png docs/figures/stability_map/*.png docs/figures/caps/*.png   # the docs show the SVGs
+"$FDEM" chart stability runs/stability_map_kn --out docs/figures/stability_map_kn
+rm -f docs/figures/*.png docs/figures/mesh_study/*.png docs/figures/stability_map/*.png docs/figures/stability_map_kn/*.png docs/figures/caps/*.png   # the docs show the SVGs
