@@ -390,6 +390,53 @@ pub(crate) fn smooth_step(x: f64) -> f64 {
     x * x * (3.0 - 2.0 * x)
 }
 
+/// Check the refinement point `rp` for element size `h` about `centre` (`split`: the
+/// h-refinement bounds, size in (0, h]; else the r-refinement ones, size in [h/4, h]) and,
+/// for r-refinement, return the angle map's (unit direction p, q = size / h, psi_1 =
+/// min(3 radius / R(p), 1.5)) with `surface_radius` R along p (module docs). The error
+/// names the field and its value (`.size = ...: must ...`), for the caller to prefix.
+pub(crate) fn refinement_map(
+    rp: &RefinementPoint,
+    centre: &Point,
+    h: f64,
+    split: bool,
+    surface_radius: impl Fn(&Point) -> f64,
+) -> std::result::Result<Option<(Point, f64, f64)>, String> {
+    let d = sub(&rp.point, centre);
+    let dn = norm(&d);
+    let q = rp.size / h;
+    // Relative to h: a centre fitted to a mesh is off by rounding.
+    if !(dn > 1e-9 * h && dn.is_finite()) {
+        return Err(format!(".point = {:?} is at the centre", rp.point));
+    }
+    if split {
+        if !(q.is_finite() && q > 0.0 && q <= 1.0) {
+            return Err(format!(
+                ".size = {} m: must be > 0 and at most h = {h} m",
+                rp.size
+            ));
+        }
+    } else if !(q.is_finite() && (0.25..=1.0).contains(&q)) {
+        return Err(format!(
+            ".size = {} m: must be between h/4 and h ({} .. {h} m)",
+            rp.size,
+            h / 4.0
+        ));
+    }
+    if !(rp.radius.is_finite() && rp.radius > 0.0) {
+        return Err(format!(".radius = {}: must be > 0 [m]", rp.radius));
+    }
+    if split {
+        return Ok(None);
+    }
+    let p = normalize(&d);
+    Ok(Some((
+        p,
+        q,
+        (3.0 * rp.radius / surface_radius(&p)).min(1.5),
+    )))
+}
+
 /// Rotate direction `u` towards `p` by the r-refinement map (module docs), with strength
 /// `str` in [0, 1] (1 at the surface).
 pub(crate) fn refine_direction(u: &Point, p: &Point, q: f64, psi1: f64, strength: f64) -> Point {
@@ -544,42 +591,10 @@ fn mesh_impl(
         )));
     }
     for (i, rp) in opts.refinement.iter().enumerate() {
-        let d = sub(&rp.point, &centre);
-        let dn = norm(&d);
-        let q = rp.size / opts.h;
-        if !(dn > 0.0 && dn.is_finite()) {
-            return Err(Error::Model(format!(
-                "mesher: refinement[{i}].point = {:?} is at the centre",
-                rp.point
-            )));
-        }
-        if split {
-            if !(q.is_finite() && q > 0.0 && q <= 1.0) {
-                return Err(Error::Model(format!(
-                    "mesher: refinement[{i}].size = {} m: must be > 0 and at most h = {} m",
-                    rp.size, opts.h
-                )));
-            }
-        } else if !(q.is_finite() && (0.25..=1.0).contains(&q)) {
-            return Err(Error::Model(format!(
-                "mesher: refinement[{i}].size = {} m: must be between h/4 and h ({} .. {} m)",
-                rp.size,
-                opts.h / 4.0,
-                opts.h
-            )));
-        }
-        if !(rp.radius.is_finite() && rp.radius > 0.0) {
-            return Err(Error::Model(format!(
-                "mesher: refinement[{i}].radius = {}: must be > 0 [m]",
-                rp.radius
-            )));
-        }
-        if split {
-            continue;
-        }
-        let p = normalize(&d);
-        let psi1 = (3.0 * rp.radius / radius(&p)).min(1.5);
-        refs.push((p, q, psi1));
+        refs.extend(
+            refinement_map(rp, &centre, opts.h, split, radius)
+                .map_err(|m| Error::Model(format!("mesher: refinement[{i}]{m}")))?,
+        );
     }
     // Node ids: centre 0, then shells from the innermost outwards.
     let ns = shells.len();

@@ -16,7 +16,9 @@
 //! (sizes far below the local spacing) is an error naming the tets; the quality of the
 //! result is reported.
 
-use super::mesher::{mesh_quality, refine_direction, smooth_step, MeshQuality, RefinementPoint};
+use super::mesher::{
+    mesh_quality, refine_direction, refinement_map, smooth_step, MeshQuality, RefinementPoint,
+};
 use super::topology::{Facets, LOCAL_FACES};
 use super::{norm, sub, Point, TetMesh};
 use crate::error::{Error, Result};
@@ -87,32 +89,13 @@ pub fn refine_sphere_mesh(
     let h = edge_sum / edges as f64;
     let mut refs = Vec::new();
     for (i, rp) in points.iter().enumerate() {
-        let d = sub(&rp.point, &centre);
-        let dn = norm(&d);
-        if !(dn > 1e-9 * radius && dn.is_finite()) {
-            return Err(err(format!(
-                "[{i}].point = {:?} is at the centre (or not finite)",
-                rp.point
-            )));
-        }
-        let q = rp.size / h;
-        if !(q.is_finite() && (0.25..=1.0).contains(&q)) {
-            return Err(err(format!(
-                "[{i}].size = {} m: must be between h/4 and h ({:.4e} .. {:.4e} m, h = the mesh's \
-                 mean boundary edge)",
-                rp.size,
-                h / 4.0,
-                h
-            )));
-        }
-        if !(rp.radius.is_finite() && rp.radius > 0.0) {
-            return Err(err(format!(
-                "[{i}].radius = {}: must be > 0 [m]",
-                rp.radius
-            )));
-        }
-        let p = [d[0] / dn, d[1] / dn, d[2] / dn];
-        refs.push((p, q, (3.0 * rp.radius / radius).min(1.5)));
+        refs.extend(
+            refinement_map(rp, &centre, h, false, |_| radius).map_err(|m| {
+                err(format!(
+                    "[{i}]{m} (h = {h:.4e} m, the mesh's mean boundary edge)"
+                ))
+            })?,
+        );
     }
     let reference_volume = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
     let before = mesh_quality(mesh, reference_volume);
