@@ -1006,7 +1006,7 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
         if vals.len() < 2 || !distinct {
             continue;
         }
-        let mut c = Chart::new(
+        let c = Chart::new(
             &format!(
                 "Stability map: {}",
                 label.split(" [").next().unwrap_or(label)
@@ -1016,26 +1016,12 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
         )
         .log_x()
         .log_y();
-        let mut any = false;
-        for class in [
-            StabilityClass::Stable,
-            StabilityClass::QuasiStatic,
-            StabilityClass::EnergyBalance,
-            StabilityClass::Failed,
-        ] {
-            // A class with no case in this sweep still takes its marker slot, so each
-            // class keeps one marker shape across the maps.
-            let (xs, ys): (Vec<f64>, Vec<f64>) = classified
-                .iter()
-                .filter(|c| c.2 == class)
-                .filter_map(|c| Some((c.0[k]?, c.1.unwrap_or(1.0).max(1e-4))))
-                .filter(|p| p.0 > 0.0)
-                .unzip();
-            if !xs.is_empty() {
-                c = c.series(class.name(), &xs, &ys, Style::Markers);
-                any = true;
-            }
-        }
+        let pts: Vec<(f64, f64, StabilityClass)> = classified
+            .iter()
+            .filter_map(|c| Some((c.0[k]?, c.1.unwrap_or(1.0).max(1e-4), c.2)))
+            .filter(|p| p.0 > 0.0)
+            .collect();
+        let (c, any) = class_series(c, &pts);
         if any {
             write_chart(out, &format!("stability_{stem}"), c, &mut w)?;
         }
@@ -1053,7 +1039,7 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
                 continue;
             }
             let (xl, yl) = (names[k].1, names[l].1);
-            let mut c = Chart::new(
+            let c = Chart::new(
                 &format!(
                     "Stability map: {} and {}",
                     xl.split(" [").next().unwrap_or(xl),
@@ -1064,26 +1050,39 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
             )
             .log_x()
             .log_y();
-            for class in [
-                StabilityClass::Stable,
-                StabilityClass::QuasiStatic,
-                StabilityClass::EnergyBalance,
-                StabilityClass::Failed,
-            ] {
-                let (xs, ys): (Vec<f64>, Vec<f64>) = pts
-                    .iter()
-                    .filter(|p| p.1 == class)
-                    .map(|p| (p.0[0], p.0[1]))
-                    .unzip();
-                if !xs.is_empty() {
-                    c = c.series(class.name(), &xs, &ys, Style::Markers);
-                }
-            }
+            let xy: Vec<(f64, f64, StabilityClass)> =
+                pts.iter().map(|p| (p.0[0], p.0[1], p.1)).collect();
+            let (c, _) = class_series(c, &xy);
             let stem = format!("stability_{}_{}", names[k].0, names[l].0);
             write_chart(out, &stem, c, &mut w)?;
         }
     }
     Ok(w)
+}
+
+/// One marker series per stability class (in the order stable, quasi-static, energy
+/// balance, failed) of the points (x, y, class) on `c`; a class with no point gets no
+/// series (so a marker shape follows the series index, not the class, across maps).
+/// Also returns whether any series was added.
+fn class_series(mut c: Chart, pts: &[(f64, f64, StabilityClass)]) -> (Chart, bool) {
+    let mut any = false;
+    for class in [
+        StabilityClass::Stable,
+        StabilityClass::QuasiStatic,
+        StabilityClass::EnergyBalance,
+        StabilityClass::Failed,
+    ] {
+        let (xs, ys): (Vec<f64>, Vec<f64>) = pts
+            .iter()
+            .filter(|p| p.2 == class)
+            .map(|p| (p.0, p.1))
+            .unzip();
+        if !xs.is_empty() {
+            c = c.series(class.name(), &xs, &ys, Style::Markers);
+            any = true;
+        }
+    }
+    (c, any)
 }
 
 /// Do the points (values of two parameters, one point per case) vary the two jointly?
