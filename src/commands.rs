@@ -348,26 +348,6 @@ pub fn plugins(config: Option<&Path>) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The outer surface of a tet mesh, with its own compact vertex numbering.
-fn boundary_surface(mesh: &fdem_core::mesh::TetMesh) -> Result<fdem_core::mesh::SurfaceMesh> {
-    use fdem_core::mesh::topology::{Facets, LOCAL_FACES};
-    let facets = Facets::of(mesh).map_err(Error::Model)?;
-    let mut map = vec![usize::MAX; mesh.points.len()];
-    let mut s = fdem_core::mesh::SurfaceMesh::default();
-    for &(t, f) in &facets.boundary {
-        let tri = LOCAL_FACES[f].map(|l| mesh.tets[t][l]);
-        let tri = tri.map(|v| {
-            if map[v] == usize::MAX {
-                map[v] = s.points.len();
-                s.points.push(mesh.points[v]);
-            }
-            map[v]
-        });
-        s.triangles.push(tri);
-    }
-    Ok(s)
-}
-
 /// `fdem shape`.
 pub fn shape(input: &Path, directions: usize, out: Option<&Path>, units: &str) -> Result<ExitCode> {
     let scale = match units {
@@ -388,9 +368,11 @@ pub fn shape(input: &Path, directions: usize, out: Option<&Path>, units: &str) -
         "stl" | "obj" | "ply" | "off" => fdem_core::io::read_surface(input, scale)?,
         "toml" => {
             let Loaded { scene, .. } = load(input)?;
-            boundary_surface(&grain_mesh(&scene)?.0)?
+            fdem_core::mesh::topology::boundary_surface(&grain_mesh(&scene)?.0)?
         }
-        _ => boundary_surface(&fdem_core::io::read_mesh(input, scale)?.0)?,
+        _ => {
+            fdem_core::mesh::topology::boundary_surface(&fdem_core::io::read_mesh(input, scale)?.0)?
+        }
     };
     let r = fdem_core::geometry::shape_report(&surface, directions);
     println!("input                {}", input.display());

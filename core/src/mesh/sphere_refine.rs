@@ -19,7 +19,7 @@
 use super::mesher::{
     mesh_quality, refine_direction, refinement_map, smooth_step, MeshQuality, RefinementPoint,
 };
-use super::topology::{Facets, LOCAL_FACES};
+use super::topology::boundary_surface;
 use super::{norm, sub, Point, TetMesh};
 use crate::error::{Error, Result};
 
@@ -49,27 +49,23 @@ pub fn refine_sphere_mesh(
     points: &[RefinementPoint],
 ) -> Result<SphereRefinement> {
     let err = |m: String| Error::Model(format!("grain.refinement: {m}"));
-    let facets = Facets::of(mesh).map_err(err)?;
-    let mut on_boundary = vec![false; mesh.points.len()];
+    let surface = boundary_surface(mesh).map_err(|e| match e {
+        Error::Model(m) => err(m),
+        other => other,
+    })?;
+    let boundary = &surface.points;
     let mut edge_sum = 0.0;
-    let mut edges = 0usize;
-    for &(t, f) in &facets.boundary {
-        let tri = LOCAL_FACES[f].map(|k| mesh.tets[t][k]);
+    for tri in &surface.triangles {
         for k in 0..3 {
-            on_boundary[tri[k]] = true;
-            // Each boundary edge is seen from its two boundary faces: the mean is unchanged.
-            edge_sum += norm(&sub(&mesh.points[tri[k]], &mesh.points[tri[(k + 1) % 3]]));
-            edges += 1;
+            // Each boundary edge is seen from its two faces: the mean is unchanged.
+            edge_sum += norm(&sub(&boundary[tri[k]], &boundary[tri[(k + 1) % 3]]));
         }
     }
-    let boundary: Vec<Point> = (0..mesh.points.len())
-        .filter(|&v| on_boundary[v])
-        .map(|v| mesh.points[v])
-        .collect();
+    let edges = 3 * surface.triangles.len();
     if boundary.is_empty() {
         return Err(err("the mesh has no boundary".into()));
     }
-    let centre = sphere_centre(&boundary).ok_or_else(|| {
+    let centre = sphere_centre(boundary).ok_or_else(|| {
         err("the boundary nodes do not determine a sphere (coplanar or too few)".into())
     })?;
     let radii: Vec<f64> = boundary.iter().map(|p| norm(&sub(p, &centre))).collect();

@@ -1,17 +1,38 @@
 //! Facets of a tet mesh and FDEM node splitting.
 //!
 //! * [`Facets::of`] finds interior facets (shared by two tets) and boundary facets;
+//! * [`boundary_surface`] is the outer surface as a triangle mesh of its own;
 //! * [`split_nodes`] gives every group of tets that stays connected around a node through
 //!   un-cracked facets its own copy of that node: with every interior facet cracked each
 //!   tet owns its 4 nodes (the FDEM body), with none the mesh keeps shared nodes (a
 //!   continuum body), and anything in between models CIEs only inside a region.
 
-use super::TetMesh;
+use super::{SurfaceMesh, TetMesh};
 use std::collections::HashMap;
 
 /// Local vertex ids of the face opposite vertex `i`, ordered so the face normal
 /// `(p1-p0)×(p2-p0)` points out of a positively oriented tet.
 pub const LOCAL_FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
+
+/// The outer surface of a tet mesh (its boundary facets, outward), with its own compact
+/// vertex numbering. Errors as [`Facets::of`].
+pub fn boundary_surface(mesh: &TetMesh) -> crate::error::Result<SurfaceMesh> {
+    let facets = Facets::of(mesh).map_err(crate::error::Error::Model)?;
+    let mut map = vec![usize::MAX; mesh.points.len()];
+    let mut s = SurfaceMesh::default();
+    for &(t, f) in &facets.boundary {
+        let tri = LOCAL_FACES[f].map(|l| mesh.tets[t][l]);
+        let tri = tri.map(|v| {
+            if map[v] == usize::MAX {
+                map[v] = s.points.len();
+                s.points.push(mesh.points[v]);
+            }
+            map[v]
+        });
+        s.triangles.push(tri);
+    }
+    Ok(s)
+}
 
 /// A facet shared by two tets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

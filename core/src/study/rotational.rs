@@ -27,8 +27,7 @@
 
 use crate::error::{Error, Result};
 use crate::geometry::report::shape_report;
-use crate::mesh::topology::{Facets, LOCAL_FACES};
-use crate::mesh::{Point, SurfaceMesh, TetMesh};
+use crate::mesh::{Point, TetMesh};
 use serde::{Deserialize, Serialize};
 
 /// The `[rotational]` table of a study.
@@ -181,24 +180,7 @@ pub fn cap_centre(points: &[Point], vertex: &Point, radius: f64, up: bool) -> Po
     [vertex[0], vertex[1], vertex[2] + s * (radius + e)]
 }
 
-/// The outer surface of a tet mesh, with its own compact vertex numbering.
-pub fn boundary_surface(mesh: &TetMesh) -> Result<SurfaceMesh> {
-    let facets = Facets::of(mesh).map_err(Error::Model)?;
-    let mut map = vec![usize::MAX; mesh.points.len()];
-    let mut s = SurfaceMesh::default();
-    for &(t, f) in &facets.boundary {
-        let tri = LOCAL_FACES[f].map(|l| mesh.tets[t][l]);
-        let tri = tri.map(|v| {
-            if map[v] == usize::MAX {
-                map[v] = s.points.len();
-                s.points.push(mesh.points[v]);
-            }
-            map[v]
-        });
-        s.triangles.push(tri);
-    }
-    Ok(s)
-}
+pub use crate::mesh::topology::boundary_surface;
 
 /// A direction left out because it loads the same pair of contact vertices as another.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
