@@ -46,30 +46,15 @@ pub struct BuildReport {
 pub fn grain_mesh(scene: &Scene) -> Result<(TetMesh, Vec<String>)> {
     if let Some(path) = &scene.grain.mesh {
         let line = scene.line("[grain]", 0, Some("mesh"));
-        let at = scene
-            .source
-            .as_ref()
-            .map(|s| {
-                let l = line.map(|l| format!(":{l}")).unwrap_or_default();
-                format!(" (grain.mesh of {}{l})", s.path.display())
-            })
-            .unwrap_or_default();
         let (mut mesh, mut notes) = crate::io::read_mesh(path, scene.grain.units.to_metres())
-            .map_err(|e| match e {
-                Error::Io { path: p, source } => scene.error_at(
+            .map_err(|e| {
+                super::grain_source::mesh_error_in_config(
+                    scene,
+                    e,
                     line,
-                    format!("grain.mesh: cannot read {}: {source}", p.display()),
-                ),
-                Error::Mesh {
-                    path,
-                    location,
-                    message,
-                } => Error::Mesh {
-                    path,
-                    location,
-                    message: format!("{message}{at}"),
-                },
-                other => other,
+                    "grain.mesh",
+                    "grain.mesh",
+                )
             })?;
         if !scene.grain.refinement.is_empty() {
             let r =

@@ -226,41 +226,59 @@ fn line(scene: &Scene, table: &str, key: Option<&str>) -> Option<usize> {
         .or_else(|| scene.line("[grain]", 0, Some(table)))
 }
 
-/// Put a scan error into the config's context: I/O errors become config errors at the
-/// `path` line; mesh-file errors keep their file and location with the config line
-/// appended; model errors (fit, selection) become config errors at `key`'s line.
-fn in_config(scene: &Scene, table: &str, key: &str, e: Error) -> Error {
-    let at = scene
-        .source
-        .as_ref()
-        .map(|s| {
-            let l = line(scene, table, Some("path"))
-                .map(|l| format!(":{l}"))
-                .unwrap_or_default();
-            format!(" (grain.{table} of {}{l})", s.path.display())
-        })
-        .unwrap_or_default();
+/// A mesh-file error in the config's context: an I/O error becomes a config error at
+/// `line` ("`field`: cannot read PATH: ..."), a parse error keeps its file and location
+/// with " (`owner` of CONFIG:LINE)" appended; other errors pass unchanged.
+pub(super) fn mesh_error_in_config(
+    scene: &Scene,
+    e: Error,
+    line: Option<usize>,
+    field: &str,
+    owner: &str,
+) -> Error {
     match e {
         Error::Io { path, source } => scene.error_at(
-            line(scene, table, Some("path")),
-            format!(
-                "grain.{table}.path: cannot read {}: {source}",
-                path.display()
-            ),
+            line,
+            format!("{field}: cannot read {}: {source}", path.display()),
         ),
         Error::Mesh {
             path,
             location,
             message,
-        } => Error::Mesh {
-            path,
-            location,
-            message: format!("{message}{at}"),
-        },
+        } => {
+            let at = scene
+                .source
+                .as_ref()
+                .map(|s| {
+                    let l = line.map(|l| format!(":{l}")).unwrap_or_default();
+                    format!(" ({owner} of {}{l})", s.path.display())
+                })
+                .unwrap_or_default();
+            Error::Mesh {
+                path,
+                location,
+                message: format!("{message}{at}"),
+            }
+        }
+        other => other,
+    }
+}
+
+/// Put a scan error into the config's context: I/O errors become config errors at the
+/// `path` line; mesh-file errors keep their file and location with the config line
+/// appended; model errors (fit, selection) become config errors at `key`'s line.
+fn in_config(scene: &Scene, table: &str, key: &str, e: Error) -> Error {
+    match e {
         Error::Model(m) | Error::Other(m) => {
             scene.error_at(line(scene, table, Some(key)), format!("grain.{table}: {m}"))
         }
-        other => other,
+        other => mesh_error_in_config(
+            scene,
+            other,
+            line(scene, table, Some("path")),
+            &format!("grain.{table}.path"),
+            &format!("grain.{table}"),
+        ),
     }
 }
 
