@@ -50,8 +50,8 @@ fn search(c: &mut Criterion) {
         let mesh = box_mesh([0.0; 3], [1e-3; 3], [n, n, n]);
         let (model, report) = build_model(&sc, &mesh).unwrap_or_else(|e| panic!("{e}"));
         let mut sim = Simulation::new(&sc, model, report).unwrap_or_else(|e| panic!("{e}"));
-        for s in sim.ws.cie_slots.iter_mut() {
-            s.damage = [1.0; 3];
+        for c in 0..sim.ws.cie_slots.len() {
+            sim.fail_cie(c);
         }
         // Adds every facet, builds the candidate list once.
         sim.advance(1);

@@ -231,9 +231,9 @@ pub fn bench(
                 .count();
             let loaded = sim
                 .ws
-                .cie_slots
+                .cie_force
                 .iter()
-                .filter(|s| s.traction.iter().any(|t| t[0] != 0.0))
+                .filter(|f| f.iter().any(|p| p.iter().any(|&v| v != 0.0)))
                 .count();
             println!("mesh          {}", mesh.display());
             println!(

@@ -406,8 +406,8 @@ fn precut_box_faces_stay_apart() {
         let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
         let mut sim = simulation(&sc, &mesh);
         assert_eq!(sim.ws.fragment_contact.is_some(), fragments);
-        for s in sim.ws.cie_slots.iter_mut() {
-            s.damage = [1.0; 3];
+        for c in 0..sim.ws.cie_slots.len() {
+            sim.fail_cie(c);
         }
         let h = h_min(&sim);
         let m = &sim.model;
@@ -508,7 +508,7 @@ end = {{ steps = 1 }}
     for failed in [false, true] {
         let mut sim = simulation(&sc, &two_tets(a));
         if failed {
-            sim.ws.cie_slots[0].damage = [1.0; 3];
+            sim.fail_cie(0);
         }
         let h = h_min(&sim);
         let nd = sim.model.cie_nodes[0];
@@ -559,8 +559,8 @@ fn precut_box_pressed_and_sheared() {
     let sc = scene(&text);
     let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
     let mut sim = simulation(&sc, &mesh);
-    for s in sim.ws.cie_slots.iter_mut() {
-        s.damage = [1.0; 3];
+    for c in 0..sim.ws.cie_slots.len() {
+        sim.fail_cie(c);
     }
     let h = h_min(&sim);
     let m = &sim.model;

@@ -206,6 +206,28 @@ impl CohesiveLaw for Bilinear {
         self.update_point(d, state)
     }
 
+    /// Until initiation the law is t = K delta in tension and compression alike, with
+    /// the criterion's index of it deciding onset: the solver may evaluate that itself.
+    fn intact_stiffness(&self) -> Option<[f64; 3]> {
+        Some([self.k_n, self.k_s, self.k_t])
+    }
+
+    fn is_intact(&self, state: &[f64]) -> bool {
+        state[slot::INITIATED] == 0.0
+    }
+
+    fn intact_index_lanes(
+        &self,
+        trial: [&[f64]; 3],
+        state: &[f64],
+        stride: usize,
+        first: usize,
+        out: &mut [f64],
+    ) {
+        self.initiation
+            .index_lanes(trial, state, stride, first + slot::COUNT, out);
+    }
+
     /// The whole slice in sub-batches of [`SUB_BATCH`] points: trial tractions K delta,
     /// one [`InitiationCriterion::index_batch`] call for all of them, then a tight loop
     /// that answers the points that stay intact (index below 1) in place and hands the
@@ -478,6 +500,83 @@ mod tests {
     #[test]
     fn batch_equals_point_updates_criterion_with_history() {
         batch_equals_points(&Bilinear {
+            initiation: Box::new(ScaledStrength),
+            ..Bilinear::default()
+        });
+    }
+
+    /// The intact-branch contract the solver relies on (`CohesiveLaw::intact_stiffness`):
+    /// for intact points, `intact_index_lanes` (lanes laid out as the solver lays out
+    /// one pair of a CIE batch: stride 3 n_state, first k n_state) is the criterion's
+    /// index of K delta, and wherever it is below 1 `update` answers exactly t = K delta,
+    /// D = 0, 1/2 t . delta, chi = -1 and leaves the history as it was. Tolerance zero:
+    /// the solver books these values instead of calling the law. The separations of
+    /// [`separation`] put a quarter of the points below the strength and the rest beyond
+    /// it, in tension, shear and compression.
+    fn intact_branch_holds(law: &Bilinear) {
+        let ns = law.n_state();
+        let k = law
+            .intact_stiffness()
+            .expect("bilinear has an intact branch");
+        let (cies, pair) = (40, 2);
+        let mut state = vec![0.0; 3 * cies * ns];
+        for (p, st) in state.chunks_exact_mut(ns).enumerate() {
+            law.init_state(p, st);
+        }
+        let (mut below, mut beyond) = (0, 0);
+        for inc in [3, 30, 150, 300] {
+            // Point `pair` of every CIE: global point 3 i + pair.
+            let d: Vec<[f64; 3]> = (0..cies).map(|i| separation(3 * i + pair, inc)).collect();
+            let t: Vec<[f64; 3]> = d.iter().map(|d| [0, 1, 2].map(|c| k[c] * d[c])).collect();
+            let lanes: [Vec<f64>; 3] = [0, 1, 2].map(|c| t.iter().map(|t| t[c]).collect());
+            let mut index = vec![0.0; cies];
+            law.intact_index_lanes(
+                [&lanes[0], &lanes[1], &lanes[2]],
+                &state,
+                3 * ns,
+                pair * ns,
+                &mut index,
+            );
+            for i in 0..cies {
+                let q = 3 * i + pair;
+                let st = &mut state[q * ns..(q + 1) * ns];
+                assert!(law.is_intact(st));
+                let want = law.initiation.index(&t[i], &st[slot::COUNT..]);
+                assert_eq!(index[i].to_bits(), want.to_bits(), "point {q}");
+                if index[i] >= 1.0 {
+                    beyond += 1;
+                    continue;
+                }
+                below += 1;
+                let before = st.to_vec();
+                let r = law.update(&d[i], st);
+                let e = 0.5 * (t[i][0] * d[i][0] + (t[i][1] * d[i][1] + t[i][2] * d[i][2]));
+                let expected = CohesiveResponse {
+                    traction: t[i],
+                    damage: 0.0,
+                    recoverable: e,
+                    mode_mix: -1.0,
+                };
+                assert_eq!(r, expected, "point {q}, increment {inc}");
+                assert_eq!(before, st.to_vec(), "history changed at point {q}");
+            }
+        }
+        assert!(below > 0 && beyond > 0, "{below} below, {beyond} beyond");
+    }
+
+    #[test]
+    fn intact_branch_contract_builtin_criteria() {
+        intact_branch_holds(&Bilinear::default());
+        intact_branch_holds(&Bilinear {
+            initiation: Box::new(QuadraticNominalStress::default()),
+            ..Bilinear::default()
+        });
+    }
+
+    /// The same with per-point strengths, through the trait's default `index_lanes`.
+    #[test]
+    fn intact_branch_contract_criterion_with_history() {
+        intact_branch_holds(&Bilinear {
             initiation: Box::new(ScaledStrength),
             ..Bilinear::default()
         });

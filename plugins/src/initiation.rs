@@ -94,6 +94,31 @@ impl Strengths {
             *o = combine(Self::ratios_with(ti, &inv));
         }
     }
+    /// The same over tractions given as lanes (`t[c][i]`, component c of point i).
+    #[inline]
+    fn index_lanes(&self, t: [&[f64]; 3], out: &mut [f64], quadratic: bool) {
+        ratio_lanes(&self.inverses(), t, out, quadratic)
+    }
+}
+
+/// [`max_ratio`] (or, `quadratic`, [`sum_of_squares`]) of the ratios over lanes of
+/// tractions, the inverse strengths `inv` given. Compiled for the baseline instruction
+/// set and with AVX, picked at run time (`multiversion`); both give the same bits (no
+/// FMA contraction).
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn ratio_lanes(inv: &[f64; 3], t: [&[f64]; 3], out: &mut [f64], quadratic: bool) {
+    let n = out.len();
+    let (t0, t1, t2) = (&t[0][..n], &t[1][..n], &t[2][..n]);
+    let ratios = |i: usize| Strengths::ratios_with(&[t0[i], t1[i], t2[i]], inv);
+    if quadratic {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = sum_of_squares(ratios(i));
+        }
+    } else {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = max_ratio(ratios(i));
+        }
+    }
 }
 
 /// max of the three ratios (the maximum nominal stress index).
@@ -136,6 +161,10 @@ impl InitiationCriterion for MaxNominalStress {
     fn index_batch(&self, t: &[[f64; 3]], _: &[f64], _: usize, _: usize, out: &mut [f64]) {
         self.0.index_batch(t, out, max_ratio)
     }
+    /// The point formula over contiguous lanes.
+    fn index_lanes(&self, t: [&[f64]; 3], _: &[f64], _: usize, _: usize, out: &mut [f64]) {
+        self.0.index_lanes(t, out, false)
+    }
     #[inline]
     fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {
         let index = self.index(t, state);
@@ -174,6 +203,10 @@ impl InitiationCriterion for QuadraticNominalStress {
     /// The point formula in one loop (the criterion has no per-point history).
     fn index_batch(&self, t: &[[f64; 3]], _: &[f64], _: usize, _: usize, out: &mut [f64]) {
         self.0.index_batch(t, out, sum_of_squares)
+    }
+    /// The point formula over contiguous lanes.
+    fn index_lanes(&self, t: [&[f64]; 3], _: &[f64], _: usize, _: usize, out: &mut [f64]) {
+        self.0.index_lanes(t, out, true)
     }
     #[inline]
     fn check(&self, t: &[f64; 3], delta: &[f64; 3], state: &[f64]) -> Onset {

@@ -88,6 +88,39 @@ pub trait CohesiveLaw: Send + Sync + Debug {
             *o = self.update(d, &mut state[i * n..(i + 1) * n]);
         }
     }
+    /// The law's intact branch, if it has one the solver may evaluate without the law
+    /// (`None`, the default: every point goes through [`CohesiveLaw::update_batch`]).
+    ///
+    /// `Some(K)` promises, for every history `state` with [`CohesiveLaw::is_intact`] and
+    /// every separation `delta` whose trial traction `t = K delta` (component by
+    /// component, compression included) has [`CohesiveLaw::intact_index_batch`] below 1:
+    /// `update(delta, state)` returns exactly `traction = t`, `damage = 0`,
+    /// `recoverable = (t_n d_n + (t_s d_s + t_t d_t)) / 2` and `mode_mix = -1`, and
+    /// leaves `state` unchanged. The solver then keeps no per-step history for such
+    /// points (`solver::cohesive`): an intact point's work is its elastic energy.
+    fn intact_stiffness(&self) -> Option<[f64; 3]> {
+        None
+    }
+    /// Is the point with history `state` on the intact branch (see
+    /// [`CohesiveLaw::intact_stiffness`])? The default, `false`, is always safe.
+    fn is_intact(&self, _state: &[f64]) -> bool {
+        false
+    }
+    /// Failure indices of the trial tractions of `out.len()` points given as lanes,
+    /// `trial[c][i]` component c of point i [Pa], the history of point i at
+    /// `state[i * stride + first..][..n_state()]`: a point whose index is 1 or more (or
+    /// NaN) leaves the intact branch and goes to [`CohesiveLaw::update`]. The default
+    /// answers infinity (never stay intact).
+    fn intact_index_lanes(
+        &self,
+        _trial: [&[f64]; 3],
+        _state: &[f64],
+        _stride: usize,
+        _first: usize,
+        out: &mut [f64],
+    ) {
+        out.fill(f64::INFINITY);
+    }
 }
 
 /// Outcome of an initiation check.
@@ -133,6 +166,29 @@ pub trait InitiationCriterion: Send + Sync + Debug {
         for (i, (ti, o)) in t.iter().zip(out.iter_mut()).enumerate() {
             let s = i * stride + offset;
             *o = self.index(ti, &state[s..s + n]);
+        }
+    }
+    /// [`InitiationCriterion::index_batch`] with the tractions as lanes: `t[c][i]` is
+    /// component c of point i's traction [Pa], for the `out.len()` points. A built-in
+    /// criterion without history runs a loop over contiguous lanes here (packed SIMD);
+    /// the default copies the lanes into points, 64 at a time, and calls `index_batch`.
+    fn index_lanes(
+        &self,
+        t: [&[f64]; 3],
+        state: &[f64],
+        stride: usize,
+        offset: usize,
+        out: &mut [f64],
+    ) {
+        const N: usize = 64;
+        let mut points = [[0.0; 3]; N];
+        for (j, o) in out.chunks_mut(N).enumerate() {
+            let base = j * N;
+            for (i, p) in points[..o.len()].iter_mut().enumerate() {
+                *p = [t[0][base + i], t[1][base + i], t[2][base + i]];
+            }
+            let st = state.get(base * stride..).unwrap_or(&[]);
+            self.index_batch(&points[..o.len()], st, stride, offset, o);
         }
     }
     /// A traction magnitude [Pa] below which the index is certainly below 1 at every

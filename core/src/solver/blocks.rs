@@ -82,6 +82,7 @@ pub(crate) struct Parts<'a> {
     pub tet_viscous: &'a mut [ViscousSlot],
     pub cie_state: &'a mut [f64],
     pub cie_slots: &'a mut [CieSlot],
+    pub cie_intact: &'a mut [bool],
     pub cie_force: &'a mut [[[f64; 3]; 3]],
     pub contact_state: &'a mut [f64],
     pub contact_slots: &'a mut [ContactSlot],
@@ -109,6 +110,7 @@ impl<'a> Parts<'a> {
         let (v0, v1) = cut(self.tet_viscous, at[0], 1);
         let (s0, s1) = cut(self.cie_state, at[1], cie_per);
         let (l0, l1) = cut(self.cie_slots, at[1], 1);
+        let (i0, i1) = cut(self.cie_intact, at[1], 1);
         let (c0, c1) = cut(self.cie_force, at[1], 1);
         let (q0, q1) = cut(self.contact_state, at[2], surface_state);
         let (k0, k1) = cut(self.contact_slots, at[2], surface_slots);
@@ -119,6 +121,7 @@ impl<'a> Parts<'a> {
                 tet_viscous: v0,
                 cie_state: s0,
                 cie_slots: l0,
+                cie_intact: i0,
                 cie_force: c0,
                 contact_state: q0,
                 contact_slots: k0,
@@ -129,6 +132,7 @@ impl<'a> Parts<'a> {
                 tet_viscous: v1,
                 cie_state: s1,
                 cie_slots: l1,
+                cie_intact: i1,
                 cie_force: c1,
                 contact_state: q1,
                 contact_slots: k1,

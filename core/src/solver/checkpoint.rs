@@ -35,7 +35,7 @@ pub const MAGIC: &[u8; 8] = b"FDEMCKPT";
 
 /// Version of the file layout and of [`Checkpoint`]'s encoding; bump it whenever a
 /// field is added to, removed from or reordered in any type stored in a checkpoint.
-pub const FORMAT_VERSION: u32 = 5; // 3: extrinsic insertion state; 4: no per-node area in fragment contact; 5: fragment contact keeps the nodes its forces touched
+pub const FORMAT_VERSION: u32 = 6; // 3: extrinsic insertion state; 4: no per-node area in fragment contact; 5: fragment contact keeps the nodes its forces touched; 6: intact CIE flags
 
 /// Name of the latest checkpoint in a run directory.
 pub const FILE_NAME: &str = "checkpoint.bin";
@@ -149,6 +149,7 @@ impl<'a> SimState<'a> {
             ("tet forces", ws.tet_force.len(), sim.ws.tet_force.len()),
             ("CIE law state", ws.cie_state.len(), sim.ws.cie_state.len()),
             ("CIE slots", ws.cie_slots.len(), sim.ws.cie_slots.len()),
+            ("CIE flags", ws.cie_intact.len(), sim.ws.cie_intact.len()),
             (
                 "contact state",
                 ws.contact_state.len(),

@@ -114,7 +114,7 @@ type Lanes = [f64; CHUNK];
 
 const ZERO_LANES: Lanes = [0.0; CHUNK];
 
-/// Scratch of one law batch. The frame loop runs over every lane: lanes past the batch's
+/// Scratch of one law batch. The lane loops run over every lane: lanes past the batch's
 /// `n` CIEs hold values of an earlier batch (or zeros), are computed and never read; the
 /// law sees only the first `3 n` points, all written first.
 struct Scratch {
@@ -122,7 +122,17 @@ struct Scratch {
     pos: [[[Lanes; 3]; 2]; 3],
     /// Frame rows (n, s, t) by row, component, lane.
     frame: [[Lanes; 3]; 3],
-    /// Separations [m] in the frame, point by point (3 i + k), for the law.
+    /// Separations [m] in the frame by pair, component (n, s, t), lane.
+    sep: [[Lanes; 3]; 3],
+    /// Weights A / 3 [m^2] by lane (the intact branch).
+    weight: Lanes,
+    /// Trial tractions K delta [Pa] by pair, component, lane (the intact branch).
+    trial: [[Lanes; 3]; 3],
+    /// The b-node forces [N] of the trial tractions by pair, global component, lane.
+    force: [[Lanes; 3]; 3],
+    /// The law's failure indices of `trial` by pair and lane.
+    index: [Lanes; 3],
+    /// Separations point by point (3 i + k), for a law's `update_batch`.
     deltas: [[f64; 3]; 3 * CHUNK],
     resp: [CohesiveResponse; 3 * CHUNK],
 }
@@ -131,6 +141,11 @@ impl Scratch {
     const ZERO: Scratch = Scratch {
         pos: [[[ZERO_LANES; 3]; 2]; 3],
         frame: [[ZERO_LANES; 3]; 3],
+        sep: [[ZERO_LANES; 3]; 3],
+        weight: ZERO_LANES,
+        trial: [[ZERO_LANES; 3]; 3],
+        force: [[ZERO_LANES; 3]; 3],
+        index: [ZERO_LANES; 3],
         deltas: [[0.0; 3]; 3 * CHUNK],
         resp: [ZERO_RESPONSE; 3 * CHUNK],
     };
@@ -151,28 +166,98 @@ thread_local! {
 /// the blocks nor on the threads. Returns the number of failed CIEs in the stretch
 /// (removed ones included), so that fragment contact need not scan the slots for new
 /// failures.
+///
+/// With a law that has an intact branch ([`CohesiveLaw::intact_stiffness`]) a CIE whose
+/// three points are intact (`intact`) is evaluated without its history: t = K delta, the
+/// law's failure index of it, the force. Its slot is left as it was at the start of the
+/// run (damage 0, chi -1) and its work is its elastic energy ([`intact_history`]). The
+/// step a point's index reaches 1, the CIE's slot is filled in from the positions of the
+/// previous step `x_prev` (what the full bookkeeping would hold there), its flag is
+/// cleared, and from then on it goes point by point through [`CohesiveLaw::update`] and
+/// the trapezoidal work as before.
+#[allow(clippy::too_many_arguments)]
 pub fn cie_forces(
     law: &dyn CohesiveLaw,
     m: &Model,
     x: &[[f64; 3]],
+    x_prev: &[[f64; 3]],
     start: usize,
     state: &mut [f64],
     slots: &mut [CieSlot],
+    intact: &mut [bool],
     out: &mut [[[f64; 3]; 3]],
 ) -> usize {
     let ns = law.n_state();
     if slots.is_empty() {
         return 0;
     }
+    let stiffness = law.intact_stiffness();
     state
         .chunks_mut(CHUNK * 3 * ns.max(1))
         .zip(slots.chunks_mut(CHUNK))
+        .zip(intact.chunks_mut(CHUNK))
         .zip(out.chunks_mut(CHUNK))
         .enumerate()
-        .map(|(ci, ((st, sl), fo))| {
-            with_scratch(|s| batch(law, ns, m, x, start + ci * CHUNK, st, sl, fo, s))
+        .map(|(ci, (((st, sl), it), fo))| {
+            let first = start + ci * CHUNK;
+            with_scratch(|s| match stiffness {
+                Some(k) => {
+                    let ctx = Batch {
+                        law,
+                        ns,
+                        m,
+                        x,
+                        start: first,
+                    };
+                    batch_intact(&ctx, k, x_prev, st, sl, it, fo, s)
+                }
+                None => batch(law, ns, m, x, first, st, sl, fo, s),
+            })
         })
         .sum()
+}
+
+/// What every batch of a block shares.
+struct Batch<'a> {
+    law: &'a dyn CohesiveLaw,
+    ns: usize,
+    m: &'a Model,
+    x: &'a [[f64; 3]],
+    /// First CIE of the batch.
+    start: usize,
+}
+
+/// The separations (pair by pair, in the frame), the trial tractions K delta and the
+/// elastic energies of an intact CIE `c` at positions `x`, weighted by A / 3 [J]: what
+/// the full bookkeeping holds for it ([`CieSlot::delta`], [`CieSlot::traction`],
+/// [`CieSlot::work`] = [`CieSlot::recoverable`]), in the arithmetic of the batch (the
+/// frame of [`frame`], the energy of the law's intact-branch contract).
+pub fn intact_history(m: &Model, x: &[[f64; 3]], c: usize, k: &[f64; 3]) -> CieSlot {
+    let r = frame(m, x, c);
+    let nd = m.cie_nodes[c];
+    let w = m.cie_area[c] / 3.0;
+    let mut s = CieSlot {
+        chi: [-1.0; 3],
+        ..CieSlot::default()
+    };
+    for p in 0..3 {
+        let g = sub(&x[nd[p + 3] as usize], &x[nd[p] as usize]);
+        let d = [0, 1, 2].map(|i| r[i][0] * g[0] + r[i][1] * g[1] + r[i][2] * g[2]);
+        let t = [k[0] * d[0], k[1] * d[1], k[2] * d[2]];
+        let e = w * intact_energy(&t, &d);
+        s.delta[p] = d;
+        s.traction[p] = t;
+        s.work[p] = e;
+        s.recoverable[p] = e;
+    }
+    s
+}
+
+/// Elastic energy per unit area of an intact point [J/m^2] (the intact-branch contract
+/// of [`CohesiveLaw::intact_stiffness`]).
+#[inline(always)]
+fn intact_energy(t: &[f64; 3], d: &[f64; 3]) -> f64 {
+    0.5 * (t[0] * d[0] + (t[1] * d[1] + t[2] * d[2]))
 }
 
 /// This thread's scratch (see [`super::with_scratch`]).
@@ -183,10 +268,14 @@ fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
 
 /// Frames and separations of every lane (the arithmetic of [`frame`], operation for
 /// operation, so the results are the same bits).
-#[inline]
+///
+/// Compiled twice, for the baseline instruction set and with AVX (four lanes per
+/// instruction instead of two), and picked at run time by `multiversion`: AVX packs the
+/// same IEEE operations (Rust contracts nothing to FMA), so both give the same bits.
+#[multiversion::multiversion(targets("x86_64+avx"))]
 fn frames_and_separations(s: &mut Scratch) {
     let Scratch {
-        pos, frame, deltas, ..
+        pos, frame, sep, ..
     } = s;
     let [[a0, b0], [a1, b1], [a2, b2]] = pos;
     let [fr_n, fr_s, fr_t] = frame;
@@ -212,13 +301,144 @@ fn frames_and_separations(s: &mut Scratch) {
             .enumerate()
         {
             let d = [b[0][i] - a[0][i], b[1][i] - a[1][i], b[2][i] - a[2][i]];
-            deltas[3 * i + k] = [
-                nv[0] * d[0] + nv[1] * d[1] + nv[2] * d[2],
-                sv[0] * d[0] + sv[1] * d[1] + sv[2] * d[2],
-                tv[0] * d[0] + tv[1] * d[1] + tv[2] * d[2],
-            ];
+            sep[k][0][i] = nv[0] * d[0] + nv[1] * d[1] + nv[2] * d[2];
+            sep[k][1][i] = sv[0] * d[0] + sv[1] * d[1] + sv[2] * d[2];
+            sep[k][2][i] = tv[0] * d[0] + tv[1] * d[1] + tv[2] * d[2];
         }
     }
+}
+
+/// The separation of pair `k` in lane `i`.
+#[inline(always)]
+fn separation(sep: &[[Lanes; 3]; 3], k: usize, i: usize) -> [f64; 3] {
+    [sep[k][0][i], sep[k][1][i], sep[k][2][i]]
+}
+
+/// The intact branch in every lane: trial tractions K delta and their b-node forces
+/// -w R^T t (the arithmetic of [`global_force`], operation for operation; compiled as
+/// [`frames_and_separations`] is).
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn intact_lanes(s: &mut Scratch, k: &[f64; 3]) {
+    let Scratch {
+        frame,
+        sep,
+        weight,
+        trial,
+        force,
+        ..
+    } = s;
+    for p in 0..3 {
+        for c in 0..3 {
+            for i in 0..CHUNK {
+                trial[p][c][i] = k[c] * sep[p][c][i];
+            }
+        }
+        for g in 0..3 {
+            for i in 0..CHUNK {
+                force[p][g][i] = -weight[i]
+                    * (trial[p][0][i] * frame[0][g][i]
+                        + trial[p][1][i] * frame[1][g][i]
+                        + trial[p][2][i] * frame[2][g][i]);
+            }
+        }
+    }
+}
+
+/// Gather the six node positions of the CIEs `nodes` into the lanes of `s`.
+#[inline(always)]
+fn gather(nodes: &[[u32; 6]], x: &[[f64; 3]], s: &mut Scratch) {
+    for (i, nd) in nodes.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (x[nd[k] as usize], x[nd[k + 3] as usize]);
+            let p = &mut s.pos[k];
+            p[0][0][i] = a[0];
+            p[0][1][i] = a[1];
+            p[0][2][i] = a[2];
+            p[1][0][i] = b[0];
+            p[1][1][i] = b[1];
+            p[1][2][i] = b[2];
+        }
+    }
+}
+
+/// One batch of CIEs with a law that has an intact branch (see [`cie_forces`]); returns
+/// how many of them have failed.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn batch_intact(
+    b: &Batch<'_>,
+    k: [f64; 3],
+    x_prev: &[[f64; 3]],
+    st: &mut [f64],
+    sl: &mut [CieSlot],
+    intact: &mut [bool],
+    fo: &mut [[[f64; 3]; 3]],
+    s: &mut Scratch,
+) -> usize {
+    let (n, ns, m) = (sl.len(), b.ns, b.m);
+    gather(&m.cie_nodes[b.start..b.start + n], b.x, s);
+    let area = &m.cie_area[b.start..b.start + n];
+    for (w, &a) in s.weight.iter_mut().zip(area) {
+        *w = a / 3.0;
+    }
+    frames_and_separations(s);
+    if intact.iter().any(|&i| i) {
+        intact_lanes(s, &k);
+        let Scratch { trial, index, .. } = &mut *s;
+        for (p, (t, ix)) in trial.iter().zip(index.iter_mut()).enumerate() {
+            let lanes = [&t[0][..n], &t[1][..n], &t[2][..n]];
+            b.law
+                .intact_index_lanes(lanes, st, 3 * ns, p * ns, &mut ix[..n]);
+        }
+    }
+    let Scratch {
+        frame,
+        sep,
+        weight,
+        force,
+        index,
+        ..
+    } = s;
+    let mut failed = 0;
+    for (i, ((s, f), it)) in sl
+        .iter_mut()
+        .zip(fo.iter_mut())
+        .zip(intact.iter_mut())
+        .enumerate()
+    {
+        if *it {
+            // A NaN index is not below 1: it leaves the branch.
+            if index[0][i] < 1.0 && index[1][i] < 1.0 && index[2][i] < 1.0 {
+                for (p, fp) in f.iter_mut().enumerate() {
+                    *fp = [force[p][0][i], force[p][1][i], force[p][2][i]];
+                }
+                continue;
+            }
+            // Leaves the intact branch: the history the full bookkeeping would hold.
+            *s = intact_history(m, x_prev, b.start + i, &k);
+            *it = false;
+        }
+        if s.failed() {
+            // Removed at D = 1 (all three points): no force, no further work.
+            *f = [[0.0; 3]; 3];
+            s.recoverable = [0.0; 3];
+            failed += 1;
+            continue;
+        }
+        let r = [
+            [frame[0][0][i], frame[0][1][i], frame[0][2][i]],
+            [frame[1][0][i], frame[1][1][i], frame[1][2][i]],
+            [frame[2][0][i], frame[2][1][i], frame[2][2][i]],
+        ];
+        for (p, fp) in f.iter_mut().enumerate() {
+            let q = 3 * i + p;
+            let d = separation(sep, p, i);
+            let resp = b.law.update(&d, &mut st[q * ns..(q + 1) * ns]);
+            *fp = record_point(s, p, weight[i], &r, &d, &resp);
+        }
+        failed += s.failed() as usize;
+    }
+    failed
 }
 
 /// One batch of CIEs `start..start + sl.len()`; returns how many of them have failed.
@@ -236,28 +456,21 @@ fn batch(
     s: &mut Scratch,
 ) -> usize {
     let n = sl.len();
-    let nodes = &m.cie_nodes[start..start + n];
-    // Gather the six node positions into lanes.
-    for (i, nd) in nodes.iter().enumerate() {
-        for k in 0..3 {
-            let (a, b) = (x[nd[k] as usize], x[nd[k + 3] as usize]);
-            let p = &mut s.pos[k];
-            p[0][0][i] = a[0];
-            p[0][1][i] = a[1];
-            p[0][2][i] = a[2];
-            p[1][0][i] = b[0];
-            p[1][1][i] = b[1];
-            p[1][2][i] = b[2];
-        }
-    }
+    gather(&m.cie_nodes[start..start + n], x, s);
     frames_and_separations(s);
     let Scratch {
         frame,
+        sep,
         deltas,
         resp,
         ..
     } = s;
     let deltas = &mut deltas[..3 * n];
+    for (i, d) in deltas.chunks_exact_mut(3).enumerate() {
+        for (p, dp) in d.iter_mut().enumerate() {
+            *dp = separation(sep, p, i);
+        }
+    }
     let resp = &mut resp[..3 * n];
     law.update_batch(deltas, &mut st[..3 * n * ns], resp);
     let area = &m.cie_area[start..start + n];
@@ -315,6 +528,13 @@ pub(crate) fn record_point(
     s.damage[k] = p.damage;
     s.recoverable[k] = w * p.recoverable;
     s.chi[k] = p.mode_mix;
+    global_force(w, r, &t)
+}
+
+/// The force on the b node [N] of a point with traction `t` [Pa] in the frame rows `r`
+/// and weight `w` = A / 3 [m^2].
+#[inline(always)]
+fn global_force(w: f64, r: &[[f64; 3]; 3], t: &[f64; 3]) -> [f64; 3] {
     [
         -w * (t[0] * r[0][0] + t[1] * r[1][0] + t[2] * r[2][0]),
         -w * (t[0] * r[0][1] + t[1] * r[1][1] + t[2] * r[2][1]),
@@ -376,7 +596,7 @@ mod tests {
             }
             for k in 0..3 {
                 let g = sub(&m.x[nd[k + 3] as usize], &m.x[nd[k] as usize]);
-                for (got, rr) in s.deltas[3 * c + k].iter().zip(&r) {
+                for (got, rr) in separation(&s.sep, k, c).iter().zip(&r) {
                     let want = rr[0] * g[0] + rr[1] * g[1] + rr[2] * g[2];
                     assert_eq!(bits(*got), bits(want), "CIE {c} pair {k}");
                 }

@@ -166,7 +166,9 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
     let strain: f64 = ws.tet_energy.iter().sum();
     let mut recoverable = 0.0;
     let mut cie_work = 0.0;
-    for s in &ws.cie_slots {
+    for c in 0..ws.cie_slots.len() {
+        // An intact CIE's slot is not kept up to date: its history is its elastic state.
+        let s = sim.cie_slot(c);
         for k in 0..3 {
             recoverable += s.recoverable[k];
             cie_work += s.work[k];

@@ -79,8 +79,13 @@ pub struct Workspace {
     pub cie_force: Vec<[[f64; 3]; 3]>,
     /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
     pub cie_state: Vec<f64>,
-    /// CIE running data.
+    /// CIE running data (left as at the start while the CIE is intact, see
+    /// [`Workspace::cie_intact`]).
     pub cie_slots: Vec<CieSlot>,
+    /// CIEs on their law's intact branch ([`crate::laws::CohesiveLaw::intact_stiffness`]):
+    /// evaluated without history, their slot untouched, their work their elastic energy
+    /// ([`cohesive::intact_history`]). Cleared for good when a point initiates.
+    pub cie_intact: Vec<bool>,
     /// Contact history per (surface node, tool).
     pub contact_state: Vec<f64>,
     /// Contact running data per (surface node, tool).
@@ -347,6 +352,14 @@ impl<'s> Simulation<'s> {
             };
             nc
         ];
+        let cie_intact = (0..nc)
+            .map(|c| {
+                law.filter(|l| l.intact_stiffness().is_some())
+                    .is_some_and(|l| {
+                        (3 * c..3 * c + 3).all(|p| l.is_intact(&cie_state[p * ns..(p + 1) * ns]))
+                    })
+            })
+            .collect();
         let nt = model.tools.len();
         let cns = contact.map(|l| l.n_state()).unwrap_or(0).max(1);
         let nsurf = model.surface_nodes.len();
@@ -361,6 +374,7 @@ impl<'s> Simulation<'s> {
             cie_force: vec![[[0.0; 3]; 3]; nc],
             cie_state,
             cie_slots,
+            cie_intact,
             contact_state: vec![0.0; nsurf * nt * cns],
             contact_slots: vec![ContactSlot::default(); nsurf * nt],
             contact_node_force: vec![[0.0; 3]; model.n_nodes()],
@@ -489,6 +503,7 @@ impl<'s> Simulation<'s> {
                 tet_viscous: &mut ws.tet_viscous,
                 cie_state: &mut ws.cie_state,
                 cie_slots: &mut ws.cie_slots,
+                cie_intact: &mut ws.cie_intact,
                 cie_force: &mut ws.cie_force,
                 contact_state: &mut ws.contact_state,
                 contact_slots: &mut ws.contact_slots,
@@ -515,9 +530,11 @@ impl<'s> Simulation<'s> {
                             law,
                             mr,
                             &mr.x,
+                            x_prev,
                             start[1],
                             p.cie_state,
                             p.cie_slots,
+                            p.cie_intact,
                             p.cie_force,
                         )
                     })
@@ -661,6 +678,31 @@ impl<'s> Simulation<'s> {
                 self.step();
             }
         });
+    }
+
+    /// The running data of CIE `c` now: its slot, or for an intact CIE (whose slot is not
+    /// kept, see [`Workspace::cie_intact`]) what the full bookkeeping would hold at the
+    /// current positions.
+    pub fn cie_slot(&self, c: usize) -> CieSlot {
+        let k = self
+            .scene
+            .cohesive
+            .law
+            .as_ref()
+            .and_then(|l| l.intact_stiffness());
+        match (self.ws.cie_intact.get(c), k) {
+            (Some(true), Some(k)) => cohesive::intact_history(&self.model, &self.model.x, c, &k),
+            _ => self.ws.cie_slots[c],
+        }
+    }
+
+    /// Mark CIE `c` as failed (D = 1 at its three points: a pre-cracked interface, set
+    /// before the run starts): it carries no force from the next evaluation on.
+    pub fn fail_cie(&mut self, c: usize) {
+        self.ws.cie_slots[c].damage = [1.0; 3];
+        if let Some(i) = self.ws.cie_intact.get_mut(c) {
+            *i = false;
+        }
     }
 
     /// Advance one step.
