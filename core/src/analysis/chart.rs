@@ -39,7 +39,8 @@ use std::path::{Path, PathBuf};
 pub enum Style {
     /// Straight segments between the points, in the order given.
     Line,
-    /// One marker per point (the shape cycles with the series index).
+    /// One marker per point (the shape cycles with the series index, or its slot, see
+    /// [`Chart::series_in_slot`]).
     Markers,
     /// Segments and markers.
     LineMarkers,
@@ -67,6 +68,8 @@ struct Series {
     fit: Option<Fit>,
     /// Palette index (a fit of a group shares the group's colour).
     color: usize,
+    /// Marker shape index.
+    marker: usize,
     /// The x range (value space) a fit is drawn over; the data's when None.
     fit_range: Option<(f64, f64)>,
 }
@@ -140,16 +143,32 @@ impl Chart {
         self
     }
 
-    /// Add a data series; the name is shown in the legend.
-    pub fn series(mut self, name: &str, xs: &[f64], ys: &[f64], style: Style) -> Self {
-        let color = self.series.len();
+    /// Add a data series; the name is shown in the legend. Its colour and marker shape
+    /// follow its index among the chart's series.
+    pub fn series(self, name: &str, xs: &[f64], ys: &[f64], style: Style) -> Self {
+        let slot = self.series.len();
+        self.series_in_slot(name, xs, ys, style, slot)
+    }
+
+    /// Add a data series drawn with the colour and marker shape of `slot` (rather than
+    /// of its index), so that a category keeps its look on every chart it appears on,
+    /// whichever other categories are present.
+    pub fn series_in_slot(
+        mut self,
+        name: &str,
+        xs: &[f64],
+        ys: &[f64],
+        style: Style,
+        slot: usize,
+    ) -> Self {
         self.series.push(Series {
             name: name.to_string(),
             x: xs.to_vec(),
             y: ys.to_vec(),
             style,
             fit: None,
-            color,
+            color: slot,
+            marker: slot,
             fit_range: None,
         });
         self
@@ -178,6 +197,7 @@ impl Chart {
             style: Style::Dashed,
             fit: Some(fit),
             color,
+            marker: color,
             fit_range: None,
         });
     }
@@ -219,6 +239,7 @@ impl Chart {
             let (x, p) = weibull_plot_points(values).map_err(|e| err(&what, e))?;
             let y: Vec<f64> = p.iter().map(|p| (-(-p).ln_1p()).ln()).collect();
             let range = (x[0], x[x.len() - 1]);
+            let marker = c.series.len();
             c.series.push(Series {
                 name: name.to_string(),
                 x,
@@ -226,6 +247,7 @@ impl Chart {
                 style: Style::Markers,
                 fit: None,
                 color: g,
+                marker,
                 fit_range: None,
             });
             // The fitted line in Weibull-plot coordinates: Y = m ln x - m ln x0.
@@ -248,6 +270,7 @@ impl Chart {
                 style: Style::Dashed,
                 fit: Some(Fit::LineLnX(line)),
                 color: g,
+                marker: marker + 1,
                 fit_range: Some(range),
             });
         }
@@ -317,7 +340,7 @@ impl Chart {
         }
         // Evaluate fits over the x extent.
         let mut series = Vec::with_capacity(self.series.len());
-        for (i, s) in self.series.iter().enumerate() {
+        for s in &self.series {
             let (x, y) = match s.fit {
                 None => (s.x.clone(), s.y.clone()),
                 Some(f) => {
@@ -330,7 +353,7 @@ impl Chart {
                 name: s.name.clone(),
                 style: s.style,
                 color: color(s.color),
-                marker: i,
+                marker: s.marker,
                 pts,
             });
         }
@@ -631,4 +654,25 @@ fn fit_points(f: Fit, x0: f64, x1: f64, log_x: bool, log_y: bool) -> (Vec<f64>, 
         }
     }
     (xs, ys)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A series added in a slot takes that slot's colour and marker, whatever its index;
+    /// plain series keep following their index.
+    #[test]
+    fn a_slot_fixes_colour_and_marker() {
+        let (x, y) = ([1.0, 2.0], [3.0, 4.0]);
+        let c = Chart::new("t", "x [-]", "y [-]")
+            .series_in_slot("third class", &x, &y, Style::Markers, 2)
+            .series("plain", &x, &y, Style::Markers);
+        let plan = c.plan().expect("plan");
+        let Content::Xy(series) = plan.content else {
+            panic!("an x-y chart");
+        };
+        assert_eq!((series[0].marker, series[0].color), (2, color(2)));
+        assert_eq!((series[1].marker, series[1].color), (1, color(1)));
+    }
 }

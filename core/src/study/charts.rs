@@ -1062,23 +1062,26 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
 
 /// One marker series per stability class (in the order stable, quasi-static, energy
 /// balance, failed) of the points (x, y, class) on `c`; a class with no point gets no
-/// series (so a marker shape follows the series index, not the class, across maps).
-/// Also returns whether any series was added.
+/// series, and each class keeps its own colour and marker shape (its slot in that
+/// order) on every map. Also returns whether any series was added.
 fn class_series(mut c: Chart, pts: &[(f64, f64, StabilityClass)]) -> (Chart, bool) {
     let mut any = false;
-    for class in [
+    for (slot, class) in [
         StabilityClass::Stable,
         StabilityClass::QuasiStatic,
         StabilityClass::EnergyBalance,
         StabilityClass::Failed,
-    ] {
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let (xs, ys): (Vec<f64>, Vec<f64>) = pts
             .iter()
             .filter(|p| p.2 == class)
             .map(|p| (p.0, p.1))
             .unzip();
         if !xs.is_empty() {
-            c = c.series(class.name(), &xs, &ys, Style::Markers);
+            c = c.series_in_slot(class.name(), &xs, &ys, Style::Markers, slot);
             any = true;
         }
     }
