@@ -7,9 +7,13 @@
 //! block is a range of tets together with the CIEs whose first tet is in it and the
 //! surface nodes of its node range, so a block reads and writes (nearly) only the node
 //! data of one stretch of the node array. The blocks are halved recursively with
-//! `rayon::join`, as the node loops of the step are, so with two threads one thread
-//! takes the first half of the elements and of the nodes and the other the second half:
-//! the node cache lines stay on the core that uses them. (With the three element kinds
+//! `rayon::join`, and so are the node loops of the step (integration and assembly,
+//! [`for_each_node_range`] over the blocks' node ranges, in the same tree), so with two
+//! threads one thread takes the first half of the elements and of the nodes and the
+//! other the second half: the node cache lines stay on the core that uses them. (With
+//! the assembly as a rayon parallel iterator over the nodes, the split followed work
+//! stealing instead: on the reference sphere it took 0.25 ms per step on two threads
+//! against 0.27 on one; over the blocks' node ranges, 0.17 against 0.23.) (With the three element kinds
 //! as three side-by-side parallel loops, one thread evaluated all the CIEs and the other
 //! all the tets, and every step moved the node positions between the cores.)
 //!
@@ -29,6 +33,11 @@ pub const TETS_PER_BLOCK: usize = 512;
 #[derive(Debug, Clone, Default)]
 pub struct ElementBlocks {
     pub bounds: Vec<[usize; 3]>,
+    /// Entry b is the first node of block b's node range (the nodes first used by its
+    /// tets); the last entry is the node count. The node loops of the step split along
+    /// these, halving as [`for_each_block`] does, so each node stays with the thread
+    /// that evaluated its elements.
+    pub nodes: Vec<usize>,
 }
 
 impl ElementBlocks {
@@ -70,9 +79,58 @@ impl ElementBlocks {
                 let s0 = m.surface_nodes.partition_point(|&v| (v as usize) < n0);
                 [t0, c0, s0]
             })
-            .collect();
-        ElementBlocks { bounds }
+            .collect::<Vec<_>>();
+        let n_nodes = m.x.len().max(next);
+        let mut nodes: Vec<usize> = bounds[..nb].iter().map(|b| first_new[b[0]]).collect();
+        nodes.push(n_nodes);
+        ElementBlocks { bounds, nodes }
     }
+}
+
+/// Slices (or tuples of slices) of per-node data that can be cut at a node.
+pub(crate) trait NodeSplit: Sized + Send {
+    /// The first `n` nodes and the rest.
+    fn cut(self, n: usize) -> (Self, Self);
+}
+
+impl<T: Send> NodeSplit for &mut [T] {
+    fn cut(self, n: usize) -> (Self, Self) {
+        self.split_at_mut(n)
+    }
+}
+
+impl<T: Sync> NodeSplit for &[T] {
+    fn cut(self, n: usize) -> (Self, Self) {
+        self.split_at(n)
+    }
+}
+
+impl<A: NodeSplit, B: NodeSplit> NodeSplit for (A, B) {
+    fn cut(self, n: usize) -> (Self, Self) {
+        let (a0, a1) = self.0.cut(n);
+        let (b0, b1) = self.1.cut(n);
+        ((a0, b0), (a1, b1))
+    }
+}
+
+/// Run `f(first node, parts)` on the node range of every block (`nodes`, at least two
+/// entries, from [`ElementBlocks::nodes`]), halving recursively with `rayon::join` in
+/// the same tree as [`for_each_block`].
+pub(crate) fn for_each_node_range<S, F>(nodes: &[usize], parts: S, f: &F)
+where
+    S: NodeSplit,
+    F: Fn(usize, S) + Sync,
+{
+    let nb = nodes.len() - 1;
+    if nb <= 1 {
+        return f(nodes[0], parts);
+    }
+    let mid = nb / 2;
+    let (left, right) = parts.cut(nodes[mid] - nodes[0]);
+    rayon::join(
+        || for_each_node_range(&nodes[..=mid], left, f),
+        || for_each_node_range(&nodes[mid..], right, f),
+    );
 }
 
 /// The per-element buffers of the step, or of one stretch of blocks.
@@ -203,6 +261,13 @@ mod tests {
         assert_eq!(b.bounds[nb], [nt, m.cie_nodes.len(), m.surface_nodes.len()]);
         for w in b.bounds.windows(2) {
             assert!(w[0].iter().zip(&w[1]).all(|(a, b)| a <= b), "{w:?}");
+        }
+        assert_eq!(b.nodes.len(), nb + 1);
+        assert_eq!(b.nodes[0], 0);
+        assert_eq!(b.nodes[nb], 4 * nt);
+        for (w, n) in b.bounds.windows(2).zip(b.nodes.windows(2)) {
+            // Each block's tets use exactly its node range here (private nodes 4 t + k).
+            assert_eq!(n, [4 * w[0][0], 4 * w[1][0]]);
         }
         for &[t0, c0, s0] in &b.bounds[1..nb] {
             // The CIEs of block b start with the first one whose first tet is t0.

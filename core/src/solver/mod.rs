@@ -54,14 +54,10 @@ use crate::laws::{Breakage, HistoryView};
 use crate::model::{tools, BuildReport, Model};
 use crate::scene::{Motion, Scene};
 use cohesive::CieSlot;
-use rayon::prelude::*;
 use tool_contact::ContactSlot;
 
 /// Flag in [`Workspace::cie_gather`]: the node is on side a and takes the opposite force.
 pub const A_SIDE: u32 = 1 << 31;
-
-/// Nodes per parallel task in the node loops (amortises the task overhead).
-const NODES_PER_TASK: usize = 2048;
 
 /// Buffers the step loop writes into.
 ///
@@ -602,12 +598,10 @@ impl<'s> Simulation<'s> {
             .as_ref()
             .filter(|f| f.has_forces())
             .map(|f| &f.force[..]);
-        m.f.par_iter_mut()
-            .zip(m.a.par_iter_mut())
-            .zip(plan.par_iter())
-            .enumerate()
-            .with_min_len(NODES_PER_TASK)
-            .for_each(|(v, ((f, a), p))| {
+        let node_range = |v0: usize, (fs, as_): (&mut [[f64; 3]], &mut [[f64; 3]])| {
+            for (j, (f, a)) in fs.iter_mut().zip(as_.iter_mut()).enumerate() {
+                let v = v0 + j;
+                let p = &plan[v];
                 // Without gravity start from zero (the same bits: m 0 + f = f).
                 let mut s = if gravity {
                     [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]]
@@ -661,7 +655,13 @@ impl<'s> Simulation<'s> {
                 *f = s;
                 let im = inv_mass[v];
                 *a = [s[0] * im, s[1] * im, s[2] * im];
-            });
+            }
+        };
+        blocks::for_each_node_range(
+            &self.blocks.nodes,
+            (&mut m.f[..], &mut m.a[..]),
+            &node_range,
+        );
         // extrinsic: tied copies move as one node, a = sum f / sum m per group.
         if let Some(ex) = ws.extrinsic.as_mut() {
             ex.groups.reduce(&m.f, &mut m.a);
@@ -715,20 +715,26 @@ impl<'s> Simulation<'s> {
             let m = &mut self.model;
             let x_prev = &mut self.ws.x_prev;
             // 1.-2. Velocities and positions in one pass (x_prev keeps x_n), over the
-            // flat component arrays: element by element, so the loop is packed SIMD.
-            let chunk = 3 * NODES_PER_TASK;
-            m.x.as_flattened_mut()
-                .par_chunks_mut(chunk)
-                .zip(m.v.as_flattened_mut().par_chunks_mut(chunk))
-                .zip(m.a.as_flattened().par_chunks(chunk))
-                .zip(x_prev.as_flattened_mut().par_chunks_mut(chunk))
-                .for_each(|(((x, v), a), xp)| {
-                    for (((x, v), a), xp) in x.iter_mut().zip(v).zip(a).zip(xp) {
-                        *v += dt * a;
-                        *xp = *x;
-                        *x += dt * *v;
-                    }
-                });
+            // flat component arrays: element by element, so the loop is packed SIMD. Node
+            // ranges follow the element blocks (each stays on the thread that uses it).
+            type Integrate<'a> = (
+                (&'a mut [[f64; 3]], &'a mut [[f64; 3]]),
+                (&'a [[f64; 3]], &'a mut [[f64; 3]]),
+            );
+            let range = |_: usize, ((x, v), (a, xp)): Integrate<'_>| {
+                let (x, v) = (x.as_flattened_mut(), v.as_flattened_mut());
+                let (a, xp) = (a.as_flattened(), xp.as_flattened_mut());
+                for (((x, v), a), xp) in x.iter_mut().zip(v).zip(a).zip(xp) {
+                    *v += dt * a;
+                    *xp = *x;
+                    *x += dt * *v;
+                }
+            };
+            blocks::for_each_node_range(
+                &self.blocks.nodes,
+                ((&mut m.x[..], &mut m.v[..]), (&m.a[..], &mut x_prev[..])),
+                &range,
+            );
             // Prescribed components (exact displacement increments), and their positions
             // redone from x_n: the same operations as if v had been set before x moved.
             for c in &m.constraints {
