@@ -246,7 +246,7 @@ pub fn bench(
                 setup
             );
             println!(
-                "state         after {} steps: {} tool contacts active, {} CIEs loaded, {} damaged",
+                "state         after {} steps: {} tool contacts active, {} CIEs carrying force, {} damaged",
                 warmup + steps,
                 active,
                 loaded,

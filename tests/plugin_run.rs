@@ -95,14 +95,15 @@ fn plugin_bilinear_matches_the_built_in_on_a_scene() {
     assert!(damaged > 0.0, "no CIE damaged: {last}");
     // The plugin law has no intact branch, so its run keeps the full per-step bookkeeping
     // (trapezoidal work, slot history) of every point; the built-in law's intact CIEs are
-    // evaluated without history (`solver::cohesive`). The forces are the same arithmetic,
-    // so every kinematic and force column is identical bit for bit. The CIE energies
-    // differ in rounding only: for an intact point the trapezoidal sum telescopes to
-    // 1/2 delta K delta in exact arithmetic, and the built-in run books that closed form.
-    // Each step adds a few ulps per point to the summed form (5,484 steps here; measured
-    // 1.9e-13 E_W at most, in the balance error), so 1e-10 E_W bounds the difference with
-    // margin while lying six orders below the 1e-4 E_W balance errors that mean anything
-    // physically; leaving out the intact CIEs' energy would miss by about E_E itself.
+    // evaluated without history (`solver::cohesive`). The forces are the same arithmetic
+    // (raw bits: tests/intact_branch.rs), so every kinematic and force column prints the
+    // same. The CIE energies differ in rounding only: for an intact point the trapezoidal
+    // sum telescopes to 1/2 delta K delta in exact arithmetic, and the built-in run books
+    // that closed form (measured: 1.9e-13 E_W at most, in the balance error). The file
+    // prints 10 significant digits, so a value may also flip its last digit: the bound is
+    // 1e-10 E_W or two units of the 10th digit, whichever is larger, six orders below the
+    // 1e-4 E_W balance errors that mean anything physically; leaving out the intact CIEs'
+    // energy would miss by about E_E itself.
     let columns: Vec<&str> = histories[0].lines().next().unwrap().split(',').collect();
     let rounding_only = ["E_E [J]", "E_D [J]", "E_stored [J]", "balance_error [J]"];
     let e_w = columns.iter().position(|c| *c == "E_W [J]").unwrap();
@@ -119,7 +120,7 @@ fn plugin_bilinear_matches_the_built_in_on_a_scene() {
             if rounding_only.contains(name) {
                 let (x, y): (f64, f64) = (a[c].parse().unwrap(), b[c].parse().unwrap());
                 assert!(
-                    (x - y).abs() <= 1e-10 * scale,
+                    (x - y).abs() <= (1e-10 * scale).max(2e-9 * x.abs().max(y.abs())),
                     "row {row}, {name}: {x:e} against {y:e} (E_W {scale:e})"
                 );
             } else {

@@ -93,7 +93,7 @@ pub trait CohesiveLaw: Send + Sync + Debug {
     ///
     /// `Some(K)` promises, for every history `state` with [`CohesiveLaw::is_intact`] and
     /// every separation `delta` whose trial traction `t = K delta` (component by
-    /// component, compression included) has [`CohesiveLaw::intact_index_batch`] below 1:
+    /// component, compression included) has [`CohesiveLaw::intact_index_lanes`] below 1:
     /// `update(delta, state)` returns exactly `traction = t`, `damage = 0`,
     /// `recoverable = (t_n d_n + (t_s d_s + t_t d_t)) / 2` and `mode_mix = -1`, and
     /// leaves `state` unchanged. The solver then keeps no per-step history for such

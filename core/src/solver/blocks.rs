@@ -238,6 +238,44 @@ mod tests {
     use super::*;
     use crate::model::Model;
 
+    /// Every node is visited exactly once, by the range that holds it, with the right
+    /// first node: over blocks of a model whose last nodes no tet uses, on a pool of two
+    /// threads, and over a single block.
+    #[test]
+    fn node_ranges_visit_every_node_once() {
+        let mut m = Model::default();
+        let nt = 1300;
+        for t in 0..nt as u32 {
+            m.tets.push([4 * t, 4 * t + 1, 4 * t + 2, 4 * t + 3]);
+        }
+        // 37 trailing nodes used by no tet.
+        m.x = vec![[0.0; 3]; 4 * nt + 37];
+        let b = ElementBlocks::of(&m);
+        assert!(b.nodes.len() > 2);
+        assert_eq!(*b.nodes.last().unwrap(), m.x.len());
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        for nodes in [&b.nodes[..], &[0, m.x.len()][..]] {
+            let mut seen = vec![(usize::MAX, 0u32); m.x.len()];
+            pool.install(|| {
+                for_each_node_range(
+                    nodes,
+                    &mut seen[..],
+                    &|v0: usize, part: &mut [(usize, u32)]| {
+                        for (j, s) in part.iter_mut().enumerate() {
+                            *s = (v0 + j, s.1 + 1);
+                        }
+                    },
+                );
+            });
+            for (v, s) in seen.iter().enumerate() {
+                assert_eq!(*s, (v, 1), "node {v}");
+            }
+        }
+    }
+
     /// Bounds are monotone, start at zero, end at the totals, follow the CIEs' first tets
     /// and the node ranges of the tets.
     #[test]

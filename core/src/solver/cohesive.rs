@@ -603,5 +603,25 @@ mod tests {
             }
         }
         assert!(s.frame[0][0][5] == 0.0 && s.frame[1][0][5] == 0.0);
+        // The intact branch in lanes (the AVX version where the CPU has it) against the
+        // scalar point formulas compiled for the baseline: trial tractions K delta and
+        // the b-node force of record_point, bit for bit.
+        let k = [9.44e13, 4.22e13, 4.1e13];
+        for (i, w) in s.weight.iter_mut().enumerate() {
+            *w = (1.0 + i as f64) * 1e-9 / 3.0;
+        }
+        intact_lanes(&mut s, &k);
+        for c in 0..n {
+            let r = [0, 1, 2].map(|row| [0, 1, 2].map(|g| s.frame[row][g][c]));
+            for p in 0..3 {
+                let d = separation(&s.sep, p, c);
+                let t = [k[0] * d[0], k[1] * d[1], k[2] * d[2]];
+                let f = global_force(s.weight[c], &r, &t);
+                for q in 0..3 {
+                    assert_eq!(bits(s.trial[p][q][c]), bits(t[q]), "CIE {c} pair {p}");
+                    assert_eq!(bits(s.force[p][q][c]), bits(f[q]), "CIE {c} pair {p}");
+                }
+            }
+        }
     }
 }

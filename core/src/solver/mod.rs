@@ -76,7 +76,9 @@ pub struct Workspace {
     /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
     pub cie_state: Vec<f64>,
     /// CIE running data (left as at the start while the CIE is intact, see
-    /// [`Workspace::cie_intact`]).
+    /// [`Workspace::cie_intact`]: read it through [`Simulation::cie_slot`], and fail a CIE
+    /// with [`Simulation::fail_cie`]; a damage written here into an intact CIE's slot is
+    /// not seen by the solver).
     pub cie_slots: Vec<CieSlot>,
     /// CIEs on their law's intact branch ([`crate::laws::CohesiveLaw::intact_stiffness`]):
     /// evaluated without history, their slot untouched, their work their elastic energy
@@ -697,8 +699,11 @@ impl<'s> Simulation<'s> {
     }
 
     /// Mark CIE `c` as failed (D = 1 at its three points: a pre-cracked interface, set
-    /// before the run starts): it carries no force from the next evaluation on.
+    /// before the run starts, or a CIE removed by hand): it carries no force from the next
+    /// evaluation on. An intact CIE first gets the history of its current state (its work
+    /// so far is its elastic energy), so the ledger keeps that work.
     pub fn fail_cie(&mut self, c: usize) {
+        self.ws.cie_slots[c] = self.cie_slot(c);
         self.ws.cie_slots[c].damage = [1.0; 3];
         if let Some(i) = self.ws.cie_intact.get_mut(c) {
             *i = false;
