@@ -179,6 +179,7 @@ fn intact_path_equals_the_full_bookkeeping() {
     }
     // The comparison must have gone through onsets and failures.
     let failed = b.ws.cie_slots.iter().filter(|s| s.failed()).count();
+    println!("{left} CIEs left the intact branch, {failed} failed");
     assert!(
         left > 0 && failed > 0,
         "{left} CIEs left the branch, {failed} failed"
