@@ -91,8 +91,8 @@ impl Source {
 
 impl Scene {
     /// An error about this scene found after parsing (an empty region, a tool inside the
-    /// grain...): [`Error::Config`] naming the config file and `line` when the scene was
-    /// read from one, else [`Error::Model`].
+    /// grain...): [`Error::Config`](crate::error::Error::Config) naming the config file and `line` when the scene was
+    /// read from one, else [`Error::Model`](crate::error::Error::Model).
     pub fn error_at(&self, line: Option<usize>, message: String) -> crate::error::Error {
         match &self.source {
             Some(s) => crate::error::Error::Config {
