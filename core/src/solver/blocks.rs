@@ -10,12 +10,14 @@
 //! `rayon::join`, and so are the node loops of the step (integration and assembly,
 //! [`for_each_node_range`] over the blocks' node ranges, in the same tree), so with two
 //! threads one thread takes the first half of the elements and of the nodes and the
-//! other the second half: the node cache lines stay on the core that uses them. (With
-//! the assembly as a rayon parallel iterator over the nodes, the split followed work
-//! stealing instead: on the reference sphere it took 0.25 ms per step on two threads
-//! against 0.27 on one; over the blocks' node ranges, 0.17 against 0.23.) (With the three element kinds
-//! as three side-by-side parallel loops, one thread evaluated all the CIEs and the other
-//! all the tets, and every step moved the node positions between the cores.)
+//! other the second half: the node cache lines stay on the core that uses them.
+//!
+//! Two earlier layouts broke that. With the three element kinds as three side-by-side
+//! parallel loops, one thread evaluated all the CIEs and the other all the tets, and
+//! every step moved the node positions between the cores. With the assembly as a rayon
+//! parallel iterator over the nodes, its split followed work stealing: on the reference
+//! sphere it took 0.25 ms per step on two threads against 0.27 on one; over the blocks'
+//! node ranges it takes 0.17 against 0.23.
 //!
 //! Every element is evaluated on its own: the result does not depend on the blocks or
 //! on the number of threads.

@@ -199,19 +199,16 @@ pub fn cie_forces(
         .zip(out.chunks_mut(CHUNK))
         .enumerate()
         .map(|(ci, (((st, sl), it), fo))| {
-            let first = start + ci * CHUNK;
+            let b = Batch {
+                law,
+                ns,
+                m,
+                x,
+                start: start + ci * CHUNK,
+            };
             with_scratch(|s| match stiffness {
-                Some(k) => {
-                    let ctx = Batch {
-                        law,
-                        ns,
-                        m,
-                        x,
-                        start: first,
-                    };
-                    batch_intact(&ctx, k, x_prev, st, sl, it, fo, s)
-                }
-                None => batch(law, ns, m, x, first, st, sl, fo, s),
+                Some(k) => batch_intact(&b, k, x_prev, st, sl, it, fo, s),
+                None => batch(&b, st, sl, fo, s),
             })
         })
         .sum()
@@ -306,6 +303,12 @@ fn frames_and_separations(s: &mut Scratch) {
             sep[k][2][i] = tv[0] * d[0] + tv[1] * d[1] + tv[2] * d[2];
         }
     }
+}
+
+/// The frame rows (n, s, t) of lane `i`.
+#[inline(always)]
+fn frame_rows(frame: &[[Lanes; 3]; 3], i: usize) -> [[f64; 3]; 3] {
+    [0, 1, 2].map(|row| [frame[row][0][i], frame[row][1][i], frame[row][2][i]])
 }
 
 /// The separation of pair `k` in lane `i`.
@@ -425,11 +428,7 @@ fn batch_intact(
             failed += 1;
             continue;
         }
-        let r = [
-            [frame[0][0][i], frame[0][1][i], frame[0][2][i]],
-            [frame[1][0][i], frame[1][1][i], frame[1][2][i]],
-            [frame[2][0][i], frame[2][1][i], frame[2][2][i]],
-        ];
+        let r = frame_rows(frame, i);
         for (p, fp) in f.iter_mut().enumerate() {
             let q = 3 * i + p;
             let d = separation(sep, p, i);
@@ -441,22 +440,19 @@ fn batch_intact(
     failed
 }
 
-/// One batch of CIEs `start..start + sl.len()`; returns how many of them have failed.
-#[allow(clippy::too_many_arguments)]
+/// One batch of CIEs `b.start..b.start + sl.len()` with a law without an intact branch;
+/// returns how many of them have failed.
 #[inline]
 fn batch(
-    law: &dyn CohesiveLaw,
-    ns: usize,
-    m: &Model,
-    x: &[[f64; 3]],
-    start: usize,
+    b: &Batch<'_>,
     st: &mut [f64],
     sl: &mut [CieSlot],
     fo: &mut [[[f64; 3]; 3]],
     s: &mut Scratch,
 ) -> usize {
+    let (law, ns, m, start) = (b.law, b.ns, b.m, b.start);
     let n = sl.len();
-    gather(&m.cie_nodes[start..start + n], x, s);
+    gather(&m.cie_nodes[start..start + n], b.x, s);
     frames_and_separations(s);
     let Scratch {
         frame,
@@ -490,11 +486,7 @@ fn batch(
             continue;
         }
         let w = a / 3.0;
-        let r = [
-            [frame[0][0][i], frame[0][1][i], frame[0][2][i]],
-            [frame[1][0][i], frame[1][1][i], frame[1][2][i]],
-            [frame[2][0][i], frame[2][1][i], frame[2][2][i]],
-        ];
+        let r = frame_rows(frame, i);
         for k in 0..3 {
             f[k] = record_point(s, k, w, &r, &dl[k], &rp[k]);
         }
@@ -612,7 +604,7 @@ mod tests {
         }
         intact_lanes(&mut s, &k);
         for c in 0..n {
-            let r = [0, 1, 2].map(|row| [0, 1, 2].map(|g| s.frame[row][g][c]));
+            let r = frame_rows(&s.frame, c);
             for p in 0..3 {
                 let d = separation(&s.sep, p, c);
                 let t = [k[0] * d[0], k[1] * d[1], k[2] * d[2]];

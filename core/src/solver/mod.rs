@@ -350,12 +350,12 @@ impl<'s> Simulation<'s> {
             };
             nc
         ];
+        let intact_law = law.filter(|l| l.intact_stiffness().is_some());
         let cie_intact = (0..nc)
             .map(|c| {
-                law.filter(|l| l.intact_stiffness().is_some())
-                    .is_some_and(|l| {
-                        (3 * c..3 * c + 3).all(|p| l.is_intact(&cie_state[p * ns..(p + 1) * ns]))
-                    })
+                intact_law.is_some_and(|l| {
+                    (3 * c..3 * c + 3).all(|p| l.is_intact(&cie_state[p * ns..(p + 1) * ns]))
+                })
             })
             .collect();
         let nt = model.tools.len();
