@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{scene, simulation, split_box};
+use common::{cube_platens_with_default_nested_laws, scene, simulation};
 use fdem_core::error::ParamError;
 use fdem_core::laws::{CohesiveLaw, CohesiveResponse};
 use fdem_plugins::bilinear::Bilinear;
@@ -39,38 +39,6 @@ impl CohesiveLaw for FullBookkeeping {
     }
 }
 
-const SCENE: &str = r#"
-[grain]
-generator = { type = "box", min = [-0.1, -0.1, -0.1], max = [0.1, 0.1, 0.1], cells = [3, 3, 3] }
-units = "mm"
-[material]
-density = 2650.0
-[material.solid]
-type = "linear_elastic"
-youngs_modulus = 94.4e9
-poisson_ratio = 0.118
-[cohesive]
-region = "all"
-[cohesive.law]
-type = "bilinear"
-g_nc = 1.0
-g_sc = 2.0
-[contact.law]
-type = "penalty_coulomb"
-friction = 0.5
-[[tools]]
-name = "top"
-shape = { type = "platen", normal = [0, 0, -1] }
-motion = { type = "ramp", velocity = [0, 0, -0.2], ramp_time = 1e-6 }
-[[tools]]
-name = "bottom"
-shape = { type = "platen", normal = [0, 0, 1] }
-motion = { type = "ramp", velocity = [0, 0, 0.2], ramp_time = 1e-6 }
-[solver]
-safety_factor = 0.9
-end = { steps = 9000 }
-"#;
-
 fn bits(v: &[[f64; 3]]) -> Vec<u64> {
     v.iter().flatten().map(|x| x.to_bits()).collect()
 }
@@ -90,16 +58,21 @@ fn bits(v: &[[f64; 3]]) -> Vec<u64> {
 /// exceed it by orders.
 #[test]
 fn intact_path_equals_the_full_bookkeeping() {
-    let intact = scene(SCENE);
-    let mut full = scene(SCENE);
-    // The same parameters as the TOML: the defaults with brittle fracture energies, so
-    // that CIEs fail (all three points at D = 1) soon after onset.
+    // The shipped cube crush with brittle interfaces, so that CIEs fail (all three points
+    // at D = 1) soon after onset.
+    let text = cube_platens_with_default_nested_laws().replace(
+        "[cohesive.law]\n",
+        "[cohesive.law]\ng_nc = 1.0\ng_sc = 2.0\n",
+    );
+    let intact = scene(&text);
+    let mut full = scene(&text);
+    // The same parameters as the TOML: the defaults with those fracture energies.
     full.cohesive.law = Some(Box::new(FullBookkeeping(Bilinear {
         g_nc: 1.0,
         g_sc: 2.0,
         ..Bilinear::default()
     })));
-    let mesh = split_box([-1e-4; 3], [1e-4; 3], [3, 3, 3]);
+    let (mesh, _) = fdem_core::model::grain_mesh(&intact).unwrap_or_else(|e| panic!("{e}"));
     let mut a = simulation(&intact, &mesh);
     let mut b = simulation(&full, &mesh);
     assert!(a.ws.cie_intact.iter().all(|&i| i));

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::plugin_dir;
+use common::{cube_platens_with_default_nested_laws, plugin_dir};
 use std::path::Path;
 use std::process::Command;
 
@@ -51,20 +51,12 @@ fn shipped_plugin_config_runs() {
 #[test]
 fn plugin_bilinear_matches_the_built_in_on_a_scene() {
     let dir = plugin_dir();
-    let base = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/cube_platens.toml"),
-    )
-    .unwrap();
+    // The plugin law nests its own criterion and rule: use their defaults in both runs.
+    let base = cube_platens_with_default_nested_laws();
     let tmp = tempfile::tempdir().unwrap();
     let mut histories = Vec::new();
     for (name, law) in [("builtin", "bilinear"), ("plugin", "example/bilinear")] {
         let mut text = base.replace("type = \"bilinear\"", &format!("type = \"{law}\""));
-        // The plugin law nests its own criterion and rule: use their defaults in both runs.
-        text = text
-            .lines()
-            .filter(|l| !l.starts_with("initiation =") && !l.starts_with("mixed_mode ="))
-            .collect::<Vec<_>>()
-            .join("\n");
         if law.contains('/') {
             text = format!("plugins = [\"libfdem_plugin_example.so\"]\n{text}");
         }

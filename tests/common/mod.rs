@@ -42,6 +42,20 @@ pub fn two_tets(a: f64) -> TetMesh {
     }
 }
 
+/// The shipped `configs/cube_platens.toml` with its cohesive law's nested `initiation`
+/// and `mixed_mode` lines removed, so that the law's defaults apply (as they do for a
+/// law built in code with `..Default::default()` and for the plugin copy of the law).
+pub fn cube_platens_with_default_nested_laws() -> String {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/cube_platens.toml"),
+    )
+    .unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with("initiation =") && !l.starts_with("mixed_mode ="))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
 /// Reference material block.
 pub const QUARTZ: &str = r#"
 [material]
