@@ -240,16 +240,22 @@ mod tests {
     use super::*;
     use crate::model::Model;
 
+    /// `nt` tets with private nodes (tet t uses nodes 4 t .. 4 t + 3), nothing else.
+    fn private_node_tets(nt: usize) -> Model {
+        let mut m = Model::default();
+        for t in 0..nt as u32 {
+            m.tets.push([4 * t, 4 * t + 1, 4 * t + 2, 4 * t + 3]);
+        }
+        m
+    }
+
     /// Every node is visited exactly once, by the range that holds it, with the right
     /// first node: over blocks of a model whose last nodes no tet uses, on a pool of two
     /// threads, and over a single block.
     #[test]
     fn node_ranges_visit_every_node_once() {
-        let mut m = Model::default();
         let nt = 1300;
-        for t in 0..nt as u32 {
-            m.tets.push([4 * t, 4 * t + 1, 4 * t + 2, 4 * t + 3]);
-        }
+        let mut m = private_node_tets(nt);
         // 37 trailing nodes used by no tet.
         m.x = vec![[0.0; 3]; 4 * nt + 37];
         let b = ElementBlocks::of(&m);
@@ -282,11 +288,8 @@ mod tests {
     /// and the node ranges of the tets.
     #[test]
     fn bounds_cover_everything_in_order() {
-        let mut m = Model::default();
         let nt = 1300;
-        for t in 0..nt as u32 {
-            m.tets.push([4 * t, 4 * t + 1, 4 * t + 2, 4 * t + 3]);
-        }
+        let mut m = private_node_tets(nt);
         for t in 0..(nt as u32 - 1) {
             m.cie_nodes.push([0; 6]);
             m.cie_tets.push([t, t + 1]);
