@@ -119,3 +119,49 @@ fn runs_with_failing_cies_are_bit_identical_across_threads_and_runs() {
     assert_eq!(bits(&one), bits(&two), "1 vs 2 threads");
     assert_eq!(bits(&two), bits(&again), "run to run");
 }
+
+/// The solver's own step loops (`Simulation::advance`, `Simulation::run`) compute the
+/// next step's integration inside the force sum (`solver::Next`) and then only swap
+/// buffers; a caller's loop of `Simulation::step` runs the integration pass every step.
+/// Both are the same operations in the same order, so over 1,000 steps of the breaking
+/// scene (with gravity on, so the mass term of the force sum is in play too, and CIEs
+/// failing) positions, velocities and accelerations must agree bit for bit (tolerance
+/// zero), on 1 thread and on 2.
+#[test]
+fn chained_steps_equal_single_steps() {
+    for threads in [1, 2] {
+        let mut scene = breaking_scene(threads);
+        scene.solver.gravity = [0.0, 0.0, -9.81];
+        scene.solver.end.travel = None;
+        scene.solver.end.steps = Some(1000);
+        let new = || bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+        let (mut chained, mut single, mut run) = (new(), new(), new());
+        chained.advance(1000);
+        for _ in 0..1000 {
+            single.step();
+        }
+        run.run(&mut NoObserver).unwrap_or_else(|e| panic!("{e}"));
+        let failed = single
+            .ws
+            .cie_slots
+            .iter()
+            .filter(|s| s.damage == [1.0; 3])
+            .count();
+        assert!(failed >= 10, "{failed} CIEs failed by step 1000");
+        let state = |s: &fdem_core::solver::Simulation| {
+            let m = &s.model;
+            [&m.x, &m.v, &m.a].map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>())
+        };
+        assert_eq!(
+            state(&chained),
+            state(&single),
+            "advance vs step, {threads} threads"
+        );
+        assert_eq!(
+            state(&run),
+            state(&single),
+            "run vs step, {threads} threads"
+        );
+        assert_eq!(run.step, 1000);
+    }
+}

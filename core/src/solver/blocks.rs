@@ -7,8 +7,10 @@
 //! block is a range of tets together with the CIEs whose first tet is in it and the
 //! surface nodes of its node range, so a block reads and writes (nearly) only the node
 //! data of one stretch of the node array. The blocks are halved recursively with
-//! `rayon::join`, and so are the node loops of the step (integration and assembly,
-//! [`for_each_node_range`] over the blocks' node ranges, in the same tree), so with two
+//! `rayon::join`, and so are the node loops of the step (the assembly, with the next
+//! step's integration when the solver chains steps, see `super::Next`, or else the
+//! integration on its own: [`for_each_node_range`] over the blocks' node ranges, in the
+//! same tree), so with two
 //! threads one thread takes the first half of the elements and of the nodes and the
 //! other the second half: the node cache lines stay on the core that uses them.
 //!
@@ -104,6 +106,19 @@ impl<T: Send> NodeSplit for &mut [T] {
 impl<T: Sync> NodeSplit for &[T] {
     fn cut(self, n: usize) -> (Self, Self) {
         self.split_at(n)
+    }
+}
+
+/// Optional per-node data: cut when present.
+impl<S: NodeSplit> NodeSplit for Option<S> {
+    fn cut(self, n: usize) -> (Self, Self) {
+        match self {
+            Some(s) => {
+                let (a, b) = s.cut(n);
+                (Some(a), Some(b))
+            }
+            None => (None, None),
+        }
     }
 }
 

@@ -7,8 +7,13 @@
 //! region-limited CIEs) keep the general lists. The entries are the same and in the same
 //! order as in `Model::node_tets` and `Model::node_cies`, so the sums are bit for bit
 //! those of the general path.
+//!
+//! [`NodeSum`] is the sum itself over a node range, with the accelerations and, when the
+//! solver's loops chain steps, the next step's integration (`super::Next`).
 
-use crate::model::Model;
+use super::tool_contact::ContactSlot;
+use super::A_SIDE;
+use crate::model::{Csr, Model};
 
 /// `n_cie` of a node that takes the general path.
 pub const GENERAL: u32 = u32::MAX;
@@ -62,10 +67,154 @@ impl NodeGather {
     }
 }
 
+/// The sources of the node force sum of one step, and the sum itself. A struct of
+/// slices rather than a closure: its loops are compiled once, with every slice held in
+/// registers across the nodes.
+pub(crate) struct NodeSum<'a> {
+    /// Gather records ([`NodeGather::nodes`]).
+    pub plan: &'a [FastNode],
+    /// Tet forces, flat (4 t + local node).
+    pub tet: &'a [[f64; 3]],
+    /// CIE forces on the b nodes, flat (3 c + pair).
+    pub cie: &'a [[f64; 3]],
+    /// General path: tet entries per node.
+    pub node_tets: &'a Csr,
+    /// General path: offsets of each node's entries in `cie_gather`.
+    pub node_cies: &'a Csr,
+    /// General path: recoded CIE entries (`Workspace::cie_gather`).
+    pub cie_gather: &'a [u32],
+    /// Node -> surface index, or `u32::MAX`.
+    pub surface_index: &'a [u32],
+    /// Tool contact slots per (surface node, tool).
+    pub contact: &'a [ContactSlot],
+    /// Number of tools.
+    pub n_tools: usize,
+    /// Fragment contact forces per node, unless all zero.
+    pub fragment: Option<&'a [[f64; 3]]>,
+    /// Node masses and gravity, when gravity is not zero.
+    pub gravity: Option<(&'a [f64], [f64; 3])>,
+    /// Inverse lumped masses.
+    pub inv_mass: &'a [f64],
+}
+
+/// Positions and velocities of a node range, and where the next step's go.
+pub(crate) type Predict<'a> = (
+    (&'a [[f64; 3]], &'a [[f64; 3]]),
+    (&'a mut [[f64; 3]], &'a mut [[f64; 3]]),
+);
+
+#[inline(always)]
+fn add(s: &mut [f64; 3], f: &[f64; 3]) {
+    s[0] += f[0];
+    s[1] += f[1];
+    s[2] += f[2];
+}
+
+/// Add the CIE entry `e` of the flat `cf` (3 c + pair, [`A_SIDE`] for an a-side node,
+/// which takes the opposite of the stored b force) to `s`. The sign is a multiplication
+/// by -1 or 1, both exact.
+#[inline(always)]
+fn add_cie(s: &mut [f64; 3], cf: &[[f64; 3]], e: u32) {
+    let fe = &cf[(e & !A_SIDE) as usize];
+    let sign = if e & A_SIDE != 0 { -1.0 } else { 1.0 };
+    s[0] += sign * fe[0];
+    s[1] += sign * fe[1];
+    s[2] += sign * fe[2];
+}
+
+impl NodeSum<'_> {
+    /// The force on node `v`: gravity, its tet(s), its CIEs, tool contacts, fragment
+    /// contact, summed in that fixed order.
+    #[inline(always)]
+    pub fn force(&self, v: usize) -> [f64; 3] {
+        // Without gravity start from zero (the same bits: m 0 + f = f).
+        let mut s = match self.gravity {
+            Some((mass, g)) => [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]],
+            None => [0.0; 3],
+        };
+        let p = &self.plan[v];
+        let cf = self.cie;
+        if p.n_cie != GENERAL {
+            // One tet, at most three CIEs (the FDEM body): one fixed record. Most nodes
+            // have three; the match unrolls each count.
+            add(&mut s, &self.tet[p.tet as usize]);
+            let c = &p.cie;
+            match p.n_cie {
+                3 => {
+                    add_cie(&mut s, cf, c[0]);
+                    add_cie(&mut s, cf, c[1]);
+                    add_cie(&mut s, cf, c[2]);
+                }
+                2 => {
+                    add_cie(&mut s, cf, c[0]);
+                    add_cie(&mut s, cf, c[1]);
+                }
+                1 => add_cie(&mut s, cf, c[0]),
+                _ => {}
+            }
+        } else {
+            for &e in self.node_tets.of(v) {
+                add(&mut s, &self.tet[e as usize]);
+            }
+            let ptr = &self.node_cies.ptr;
+            for &e in &self.cie_gather[ptr[v] as usize..ptr[v + 1] as usize] {
+                add_cie(&mut s, cf, e);
+            }
+        }
+        let si = self.surface_index[v];
+        if si != u32::MAX {
+            let nt = self.n_tools;
+            for slot in &self.contact[si as usize * nt..(si as usize + 1) * nt] {
+                add(&mut s, &slot.force);
+            }
+        }
+        if let Some(ff) = self.fragment {
+            // fcontact: fragment contact (own contact and face reactions)
+            add(&mut s, &ff[v]);
+        }
+        s
+    }
+
+    /// Forces `f` and accelerations `a` of the nodes `v0..v0 + f.len()`; with `next`,
+    /// also the next step's velocities v + dt a and positions x + dt v (in that order:
+    /// the operations of the integration pass).
+    pub fn range(
+        &self,
+        v0: usize,
+        f: &mut [[f64; 3]],
+        a: &mut [[f64; 3]],
+        next: Option<Predict<'_>>,
+        dt: f64,
+    ) {
+        let im = &self.inv_mass[v0..v0 + f.len()];
+        let nodes = f.iter_mut().zip(a.iter_mut()).zip(im).enumerate();
+        match next {
+            None => {
+                for (j, ((f, a), &im)) in nodes {
+                    let s = self.force(v0 + j);
+                    *f = s;
+                    *a = [s[0] * im, s[1] * im, s[2] * im];
+                }
+            }
+            Some(((x, v), (xn, vn))) => {
+                let next = x.iter().zip(v).zip(xn.iter_mut().zip(vn.iter_mut()));
+                for ((j, ((f, a), &im)), ((x, v), (xn, vn))) in nodes.zip(next) {
+                    let s = self.force(v0 + j);
+                    *f = s;
+                    let acc = [s[0] * im, s[1] * im, s[2] * im];
+                    *a = acc;
+                    let nv = [v[0] + dt * acc[0], v[1] + dt * acc[1], v[2] + dt * acc[2]];
+                    *vn = nv;
+                    *xn = [x[0] + dt * nv[0], x[1] + dt * nv[1], x[2] + dt * nv[2]];
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Csr;
 
     /// The records hold exactly the entries of the general lists, in their order, for
     /// every node that fits (one tet, at most three CIEs), and send the others to the

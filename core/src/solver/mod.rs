@@ -113,8 +113,33 @@ pub struct Workspace {
     // extrinsic: insertion state (None with intrinsic CIEs)
     /// Extrinsic insertion: activation flags, law history, tied groups ([`extrinsic`]).
     pub extrinsic: Option<extrinsic::Extrinsic>,
+    /// The next step's velocities and positions, computed by the force sum of this one
+    /// (see [`Next`]). Not in checkpoints: a restored run starts with an integration pass.
+    #[serde(skip)]
+    pub next: Next,
 }
 
+/// The next step's velocities v + dt a and positions x + dt v, computed node by node
+/// right after the force sum gives a: the integration then reads data already in cache
+/// and needs no parallel region of its own, and the next step only swaps buffers. The
+/// same operations in the same order as the integration pass, so the same bits.
+///
+/// Only the solver's own step loops ([`Simulation::advance`], [`Simulation::run`]) use
+/// it, between two steps they run back to back: a caller that changes positions or
+/// velocities between two calls of [`Simulation::step`] is always seen.
+#[derive(Debug, Clone, Default)]
+pub struct Next {
+    /// Positions of the next step [m].
+    pub x: Vec<[f64; 3]>,
+    /// Velocities of the next step [m/s].
+    pub v: Vec<[f64; 3]>,
+    /// Whether `x` and `v` follow from the current state (set by the force sum, cleared
+    /// when used or when a step is started from outside).
+    pub valid: bool,
+}
+
+/// The node force and acceleration slices of a node range.
+type ForceAcc<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]]);
 /// Why a run ended.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -398,6 +423,7 @@ impl<'s> Simulation<'s> {
             reaction_prev: vec![[0.0; 3]; model.constraints.len()],
             fragment_contact: frag_contact,
             extrinsic: ext, // extrinsic
+            next: Next::default(),
         };
         let axis = build.loading_axis.unwrap_or([0.0, 0.0, 1.0]);
         let loading_distance = scene
@@ -441,7 +467,7 @@ impl<'s> Simulation<'s> {
         };
         sim.surface_heights = health::surface_heights(&sim.model);
         let pool = sim.pool.clone();
-        pool.install(|| sim.compute_forces());
+        pool.install(|| sim.compute_forces(false));
         sim.fragments.update(&sim.model, &sim.ws.cie_slots); // fragments (issue 4)
                                                              // Start central differences: v_{-1/2} = v_0 - dt/2 a_0 (v_0 = 0).
         let half = 0.5 * sim.dt;
@@ -458,8 +484,9 @@ impl<'s> Simulation<'s> {
         Ok(sim)
     }
 
-    /// Forces and accelerations at the current positions.
-    fn compute_forces(&mut self) {
+    /// Forces and accelerations at the current positions; with `predict`, also the next
+    /// step's velocities and positions ([`Next`]).
+    fn compute_forces(&mut self, predict: bool) {
         let mut lap = phase_times::Lap::start();
         let scene = self.scene;
         let m = &mut self.model;
@@ -580,90 +607,49 @@ impl<'s> Simulation<'s> {
             m.tools[t].force = f;
         }
         let g = scene.solver.gravity;
-        let gravity = g != [0.0; 3];
         // Element forces seen flat: a tet entry 4 t + k and a recoded CIE entry 3 c + pair
-        // index them directly. An a-side node takes the opposite of the stored b force
-        // (a multiplication by -1, exact).
-        let (tf, cf, slots, sidx, inv_mass) = (
-            ws.tet_force.as_flattened(),
-            ws.cie_force.as_flattened(),
-            &ws.contact_slots,
-            &ws.surface_index,
-            &ws.inv_mass,
-        );
-        let (node_tets, node_cies, mass) = (&m.node_tets, &m.node_cies, &m.mass);
-        let cie_gather = &ws.cie_gather;
-        let plan = &self.gather.nodes;
-        // fcontact: fragment contact forces, unless all zero (nothing touches).
-        let frag_force = ws
-            .fragment_contact
-            .as_ref()
-            .filter(|f| f.has_forces())
-            .map(|f| &f.force[..]);
-        let node_range = |v0: usize, (fs, as_): (&mut [[f64; 3]], &mut [[f64; 3]])| {
-            for (j, (f, a)) in fs.iter_mut().zip(as_.iter_mut()).enumerate() {
-                let v = v0 + j;
-                let p = &plan[v];
-                // Without gravity start from zero (the same bits: m 0 + f = f).
-                let mut s = if gravity {
-                    [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]]
-                } else {
-                    [0.0; 3]
-                };
-                let add = |s: &mut [f64; 3], e: u32| {
-                    let fe = cf[(e & !A_SIDE) as usize];
-                    let sign = if e & A_SIDE != 0 { -1.0 } else { 1.0 };
-                    s[0] += sign * fe[0];
-                    s[1] += sign * fe[1];
-                    s[2] += sign * fe[2];
-                };
-                if p.n_cie != gather::GENERAL {
-                    // One tet, at most three CIEs (the FDEM body): one fixed record.
-                    let fe = tf[p.tet as usize];
-                    s[0] += fe[0];
-                    s[1] += fe[1];
-                    s[2] += fe[2];
-                    for &e in &p.cie[..p.n_cie as usize] {
-                        add(&mut s, e);
-                    }
-                } else {
-                    for &e in node_tets.of(v) {
-                        let fe = tf[e as usize];
-                        s[0] += fe[0];
-                        s[1] += fe[1];
-                        s[2] += fe[2];
-                    }
-                    let range = node_cies.ptr[v] as usize..node_cies.ptr[v + 1] as usize;
-                    for &e in &cie_gather[range] {
-                        add(&mut s, e);
-                    }
-                }
-                let si = sidx[v];
-                if si != u32::MAX {
-                    for t in 0..nt {
-                        let fc = slots[si as usize * nt + t].force;
-                        s[0] += fc[0];
-                        s[1] += fc[1];
-                        s[2] += fc[2];
-                    }
-                }
-                if let Some(ff) = frag_force {
-                    // fcontact: fragment contact (own contact and face reactions)
-                    let fc = ff[v];
-                    s[0] += fc[0];
-                    s[1] += fc[1];
-                    s[2] += fc[2];
-                }
-                *f = s;
-                let im = inv_mass[v];
-                *a = [s[0] * im, s[1] * im, s[2] * im];
-            }
+        // index them directly (see `gather`).
+        let sum = gather::NodeSum {
+            plan: &self.gather.nodes,
+            tet: ws.tet_force.as_flattened(),
+            cie: ws.cie_force.as_flattened(),
+            node_tets: &m.node_tets,
+            node_cies: &m.node_cies,
+            cie_gather: &ws.cie_gather,
+            surface_index: &ws.surface_index,
+            contact: &ws.contact_slots,
+            n_tools: nt,
+            // fcontact: fragment contact forces, unless all zero (nothing touches).
+            fragment: ws
+                .fragment_contact
+                .as_ref()
+                .filter(|f| f.has_forces())
+                .map(|f| &f.force[..]),
+            gravity: (g != [0.0; 3]).then_some((&m.mass[..], g)),
+            inv_mass: &ws.inv_mass,
         };
+        // With extrinsic insertion the tied groups change a after this pass: no prediction.
+        let predict = predict && ws.extrinsic.is_none();
+        let n_nodes = m.x.len();
+        if predict && ws.next.x.len() != n_nodes {
+            ws.next.x = vec![[0.0; 3]; n_nodes];
+            ws.next.v = vec![[0.0; 3]; n_nodes];
+        }
+        let dt = self.dt;
+        let next = predict.then_some((
+            (&m.x[..], &m.v[..]),
+            (&mut ws.next.x[..], &mut ws.next.v[..]),
+        ));
+        let node_range =
+            |v0: usize, ((f, a), next): (ForceAcc<'_>, Option<gather::Predict<'_>>)| {
+                sum.range(v0, f, a, next, dt)
+            };
         blocks::for_each_node_range(
             &self.blocks.nodes,
-            (&mut m.f[..], &mut m.a[..]),
+            ((&mut m.f[..], &mut m.a[..]), next),
             &node_range,
         );
+        ws.next.valid = predict;
         // extrinsic: tied copies move as one node, a = sum f / sum m per group.
         if let Some(ex) = ws.extrinsic.as_mut() {
             ex.groups.reduce(&m.f, &mut m.a);
@@ -675,11 +661,13 @@ impl<'s> Simulation<'s> {
     /// rule: for benchmarks and tests).
     pub fn advance(&mut self, n: u64) {
         let pool = self.pool.clone();
+        self.ws.next.valid = false;
         pool.install(|| {
-            for _ in 0..n {
-                self.step();
+            for i in 0..n {
+                self.step_chained(i + 1 < n);
             }
         });
+        self.ws.next.valid = false;
     }
 
     /// The running data of CIE `c` now: its slot, or for an intact CIE (whose slot is not
@@ -712,6 +700,14 @@ impl<'s> Simulation<'s> {
 
     /// Advance one step.
     pub fn step(&mut self) {
+        self.ws.next.valid = false;
+        self.step_chained(false);
+    }
+
+    /// Advance one step; with `predict`, the force sum also computes the next step's
+    /// integration ([`Next`]), for a loop that calls this again right away. A valid
+    /// prediction is used instead of the integration pass.
+    fn step_chained(&mut self, predict: bool) {
         let mut lap = phase_times::Lap::start();
         let dt = self.dt;
         let t0 = self.time;
@@ -735,11 +731,20 @@ impl<'s> Simulation<'s> {
                     *x += dt * *v;
                 }
             };
-            blocks::for_each_node_range(
-                &self.blocks.nodes,
-                ((&mut m.x[..], &mut m.v[..]), (&m.a[..], &mut x_prev[..])),
-                &range,
-            );
+            let next = &mut self.ws.next;
+            if next.valid {
+                // Computed by the last force sum: x_prev takes x_n, x and v the new values.
+                std::mem::swap(x_prev, &mut m.x);
+                std::mem::swap(&mut m.x, &mut next.x);
+                std::mem::swap(&mut m.v, &mut next.v);
+                next.valid = false;
+            } else {
+                blocks::for_each_node_range(
+                    &self.blocks.nodes,
+                    ((&mut m.x[..], &mut m.v[..]), (&m.a[..], &mut x_prev[..])),
+                    &range,
+                );
+            }
             // Prescribed components (exact displacement increments), and their positions
             // redone from x_n: the same operations as if v had been set before x moved.
             for c in &m.constraints {
@@ -765,7 +770,7 @@ impl<'s> Simulation<'s> {
         }
         lap.mark(&mut self.timing.integrate);
         // 3.-4. Forces and accelerations at t1 (timed phase by phase inside).
-        self.compute_forces();
+        self.compute_forces(predict);
         let mut lap = phase_times::Lap::start();
         self.constraint_work(t0, t1);
         // Work of the tools and of gravity over the step.
@@ -1137,9 +1142,11 @@ impl<'s> Simulation<'s> {
             .checkpoint_minutes
             .map(|m| std::time::Duration::from_secs_f64(60.0 * m));
         let mut last_ckpt = std::time::Instant::now();
+        // The loop runs the steps back to back (observers see the simulation read-only).
+        self.ws.next.valid = false;
         loop {
             let t_before = self.time;
-            self.step();
+            self.step_chained(true);
             // fragments (issue 4): intermediate fragments CSV.
             if self.scene.fragments.csv_due(self.step, t_before, self.time) {
                 self.fragments.update(&self.model, &self.ws.cie_slots);
