@@ -10,9 +10,9 @@
 //! `rayon::join`, and so are the node loops of the step (the assembly, with the next
 //! step's integration when the solver chains steps, see `super::Next`, or else the
 //! integration on its own: [`for_each_node_range`] over the blocks' node ranges, in the
-//! same tree), so with two
-//! threads one thread takes the first half of the elements and of the nodes and the
-//! other the second half: the node cache lines stay on the core that uses them.
+//! same tree), so with two threads one thread takes the first half of the elements and
+//! of the nodes and the other the second half: the node cache lines stay on the core
+//! that uses them.
 //!
 //! Two earlier layouts broke that. With the three element kinds as three side-by-side
 //! parallel loops, one thread evaluated all the CIEs and the other all the tets, and
