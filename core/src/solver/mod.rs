@@ -138,6 +138,10 @@ pub struct Next {
     pub valid: bool,
 }
 
+/// Tools whose reactions are summed in one pass over the contact slots (more take one
+/// pass per tool; the sums are the same).
+const MAX_TOOLS_ON_STACK: usize = 8;
+
 /// The node force and acceleration slices of a node range.
 type ForceAcc<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]]);
 /// Why a run ended.
@@ -595,16 +599,31 @@ impl<'s> Simulation<'s> {
             fc.update(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots, failed);
         }
         lap.mark(&mut timing.fragment_contact);
-        // Tool reactions, summed in a fixed order.
-        for t in 0..nt {
-            let mut f = [0.0; 3];
-            for i in 0..m.surface_nodes.len() {
-                let s = &ws.contact_slots[i * nt + t];
-                for (fk, sk) in f.iter_mut().zip(s.force) {
-                    *fk += sk;
+        // Tool reactions, each summed over the surface nodes in their order, in one pass
+        // over the slots (node-major).
+        let mut reaction = [[0.0; 3]; MAX_TOOLS_ON_STACK];
+        if nt <= MAX_TOOLS_ON_STACK {
+            for node in ws.contact_slots.chunks_exact(nt.max(1)) {
+                for (f, s) in reaction.iter_mut().zip(node) {
+                    f[0] += s.force[0];
+                    f[1] += s.force[1];
+                    f[2] += s.force[2];
                 }
             }
-            m.tools[t].force = f;
+            for (tool, f) in m.tools.iter_mut().zip(reaction) {
+                tool.force = f;
+            }
+        } else {
+            for t in 0..nt {
+                let mut f = [0.0; 3];
+                for node in ws.contact_slots.chunks_exact(nt) {
+                    let s = &node[t].force;
+                    f[0] += s[0];
+                    f[1] += s[1];
+                    f[2] += s[2];
+                }
+                m.tools[t].force = f;
+            }
         }
         let g = scene.solver.gravity;
         // Element forces seen flat: a tet entry 4 t + k and a recoded CIE entry 3 c + pair
