@@ -123,16 +123,27 @@ fn add_cie(s: &mut [f64; 3], cf: &[[f64; 3]], e: u32) {
 }
 
 impl NodeSum<'_> {
-    /// The force on node `v`: gravity, its tet(s), its CIEs, tool contacts, fragment
-    /// contact, summed in that fixed order.
+    /// The force on node `v` with record `p` and surface index `si`: gravity, its
+    /// tet(s), its CIEs, tool contacts, fragment contact, summed in that fixed order.
+    /// Compiled for each combination of gravity `G` (masses `mass`, acceleration `g`)
+    /// and fragment contact `FRAG` (forces `frag`), so the loop tests neither per node.
     #[inline(always)]
-    pub fn force(&self, v: usize) -> [f64; 3] {
+    #[allow(clippy::too_many_arguments)]
+    fn force_with<const G: bool, const FRAG: bool>(
+        &self,
+        v: usize,
+        p: &FastNode,
+        si: u32,
+        mass: &[f64],
+        g: [f64; 3],
+        frag: &[[f64; 3]],
+    ) -> [f64; 3] {
         // Without gravity start from zero (the same bits: m 0 + f = f).
-        let mut s = match self.gravity {
-            Some((mass, g)) => [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]],
-            None => [0.0; 3],
+        let mut s = if G {
+            [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]]
+        } else {
+            [0.0; 3]
         };
-        let p = &self.plan[v];
         let cf = self.cie;
         if p.n_cie != GENERAL {
             // One tet, at most three CIEs (the FDEM body): one fixed record. Most nodes
@@ -161,16 +172,15 @@ impl NodeSum<'_> {
                 add_cie(&mut s, cf, e);
             }
         }
-        let si = self.surface_index[v];
         if si != u32::MAX {
             let nt = self.n_tools;
             for slot in &self.contact[si as usize * nt..(si as usize + 1) * nt] {
                 add(&mut s, &slot.force);
             }
         }
-        if let Some(ff) = self.fragment {
+        if FRAG {
             // fcontact: fragment contact (own contact and face reactions)
-            add(&mut s, &ff[v]);
+            add(&mut s, &frag[v]);
         }
         s
     }
@@ -186,20 +196,44 @@ impl NodeSum<'_> {
         next: Option<Predict<'_>>,
         dt: f64,
     ) {
-        let im = &self.inv_mass[v0..v0 + f.len()];
-        let nodes = f.iter_mut().zip(a.iter_mut()).zip(im).enumerate();
+        match (self.gravity.is_some(), self.fragment.is_some()) {
+            (false, false) => self.range_with::<false, false>(v0, f, a, next, dt),
+            (false, true) => self.range_with::<false, true>(v0, f, a, next, dt),
+            (true, false) => self.range_with::<true, false>(v0, f, a, next, dt),
+            (true, true) => self.range_with::<true, true>(v0, f, a, next, dt),
+        }
+    }
+
+    /// [`NodeSum::range`] compiled for gravity `G` and fragment contact `FRAG`.
+    fn range_with<const G: bool, const FRAG: bool>(
+        &self,
+        v0: usize,
+        f: &mut [[f64; 3]],
+        a: &mut [[f64; 3]],
+        next: Option<Predict<'_>>,
+        dt: f64,
+    ) {
+        let (mass, g) = self.gravity.unwrap_or((&[], [0.0; 3]));
+        let frag = self.fragment.unwrap_or(&[]);
+        let n = f.len();
+        let (plan, si) = (&self.plan[v0..v0 + n], &self.surface_index[v0..v0 + n]);
+        let nodes = f
+            .iter_mut()
+            .zip(a.iter_mut())
+            .zip(self.inv_mass[v0..v0 + n].iter().zip(plan.iter().zip(si)))
+            .enumerate();
         match next {
             None => {
-                for (j, ((f, a), &im)) in nodes {
-                    let s = self.force(v0 + j);
+                for (j, ((f, a), (&im, (p, &si)))) in nodes {
+                    let s = self.force_with::<G, FRAG>(v0 + j, p, si, mass, g, frag);
                     *f = s;
                     *a = [s[0] * im, s[1] * im, s[2] * im];
                 }
             }
             Some(((x, v), (xn, vn))) => {
                 let next = x.iter().zip(v).zip(xn.iter_mut().zip(vn.iter_mut()));
-                for ((j, ((f, a), &im)), ((x, v), (xn, vn))) in nodes.zip(next) {
-                    let s = self.force(v0 + j);
+                for ((j, ((f, a), (&im, (p, &si)))), ((x, v), (xn, vn))) in nodes.zip(next) {
+                    let s = self.force_with::<G, FRAG>(v0 + j, p, si, mass, g, frag);
                     *f = s;
                     let acc = [s[0] * im, s[1] * im, s[2] * im];
                     *a = acc;
