@@ -46,8 +46,9 @@ fn shipped_plugin_config_runs() {
 }
 
 /// The same scene with the built-in bilinear law and with the plugin's re-implementation:
-/// the forces and motions are identical bit for bit (same arithmetic in the same order),
-/// the CIE energies to rounding (the two bookkeepings of intact points, see below).
+/// both declare the intact branch (the plugin through the interface), so the solver
+/// evaluates their intact CIEs the same way and calls the laws for the same points with
+/// the same arithmetic: every column of the history prints the same.
 #[test]
 fn plugin_bilinear_matches_the_built_in_on_a_scene() {
     let dir = plugin_dir();
@@ -85,39 +86,12 @@ fn plugin_bilinear_matches_the_built_in_on_a_scene() {
     let last = histories[0].lines().last().unwrap();
     let damaged: f64 = last.split(',').nth(14).unwrap().parse().unwrap();
     assert!(damaged > 0.0, "no CIE damaged: {last}");
-    // The plugin law has no intact branch, so its run keeps the full per-step bookkeeping
-    // (trapezoidal work, slot history) of every point; the built-in law's intact CIEs are
-    // evaluated without history (`solver::cohesive`). The forces are the same arithmetic
-    // (raw bits: tests/intact_branch.rs), so every kinematic and force column prints the
-    // same. The CIE energies differ in rounding only: for an intact point the trapezoidal
-    // sum telescopes to 1/2 delta K delta in exact arithmetic, and the built-in run books
-    // that closed form (measured: 1.9e-13 E_W at most, in the balance error). The file
-    // prints 10 significant digits, so a value may also flip its last digit: the bound is
-    // 1e-10 E_W or two units of the 10th digit, whichever is larger, six orders below the
-    // 1e-4 E_W balance errors that mean anything physically; leaving out the intact CIEs'
-    // energy would miss by about E_E itself.
-    let columns: Vec<&str> = histories[0].lines().next().unwrap().split(',').collect();
-    let rounding_only = ["E_E [J]", "E_D [J]", "E_stored [J]", "balance_error [J]"];
-    let e_w = columns.iter().position(|c| *c == "E_W [J]").unwrap();
+    // Zero tolerance: the plugin law is the built-in's arithmetic, operation for
+    // operation (examples/plugin-example/tests/plugin_exact.rs), and with the intact
+    // branch on both sides the bookkeeping is the same too (before interface v2 the plugin
+    // law took the full per-step bookkeeping, and its CIE energies differed in rounding).
     assert_eq!(histories[0].lines().count(), histories[1].lines().count());
-    for (row, (a, b)) in histories[0]
-        .lines()
-        .zip(histories[1].lines())
-        .enumerate()
-        .skip(1)
-    {
-        let (a, b): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
-        let scale = a[e_w].parse::<f64>().unwrap().abs().max(1e-30);
-        for (c, name) in columns.iter().enumerate() {
-            if rounding_only.contains(name) {
-                let (x, y): (f64, f64) = (a[c].parse().unwrap(), b[c].parse().unwrap());
-                assert!(
-                    (x - y).abs() <= (1e-10 * scale).max(2e-9 * x.abs().max(y.abs())),
-                    "row {row}, {name}: {x:e} against {y:e} (E_W {scale:e})"
-                );
-            } else {
-                assert_eq!(a[c], b[c], "row {row}, {name}");
-            }
-        }
+    for (row, (a, b)) in histories[0].lines().zip(histories[1].lines()).enumerate() {
+        assert_eq!(a, b, "row {row}");
     }
 }

@@ -23,8 +23,10 @@
 
 use std::ffi::{c_char, c_void};
 
-/// Interface version; bumped on any change to this module.
-pub const ABI_VERSION: u32 = 1;
+/// Interface version; bumped on any change to this module. Version 2 added the intact
+/// branch of cohesive laws ([`Instance::intact`], [`LawEntry::cohesive_is_intact`],
+/// [`LawEntry::cohesive_intact_index`]).
+pub const ABI_VERSION: u32 = 2;
 
 /// Name of the entry point, NUL-terminated.
 pub const ENTRY_SYMBOL: &[u8] = b"fdem_plugin_v1\0";
@@ -105,6 +107,14 @@ pub struct Instance {
     pub youngs_modulus: f64,
     /// Solid laws: bound of the P-wave modulus [Pa]; zero otherwise.
     pub wave_modulus: f64,
+    /// Cohesive laws: 1 if the law has an intact branch with stiffness
+    /// `intact_stiffness` (see `fdem_core::laws::CohesiveLaw::intact_stiffness`: while a
+    /// point's history is intact and the failure index of t = K delta is below 1, the
+    /// update returns exactly t, damage 0, recoverable (t_n d_n + (t_s d_s + t_t d_t)) / 2
+    /// and mode mix -1, and leaves the history unchanged); 0 otherwise.
+    pub intact: u32,
+    /// Cohesive laws with `intact = 1`: K = (k_n, k_s, k_t) [Pa/m]; zeros otherwise.
+    pub intact_stiffness: [f64; 3],
 }
 
 /// One point's cohesive response (see `fdem_core::laws::CohesiveResponse`).
@@ -204,6 +214,34 @@ pub type SolidStressFn = unsafe extern "C" fn(
     err: *mut Buf,
 ) -> Status;
 
+/// Which of `n` points (histories back to back, `n_state` values each, at `state`) are on
+/// the intact branch: `out[i]` = 1 or 0.
+pub type IsIntactFn = unsafe extern "C" fn(
+    handle: *mut c_void,
+    n: usize,
+    state: *const f64,
+    out: *mut u8,
+    err: *mut Buf,
+) -> Status;
+
+/// Failure indices of the trial tractions of `n` points given as three lanes (`t_n`,
+/// `t_s`, `t_t`, n values each [Pa]); the history of point i is at
+/// `state[i * stride + first..][..n_state]` (`state_len` values in all). A point whose
+/// index is 1 or more (or NaN) leaves the intact branch.
+pub type IntactIndexFn = unsafe extern "C" fn(
+    handle: *mut c_void,
+    n: usize,
+    t_n: *const f64,
+    t_s: *const f64,
+    t_t: *const f64,
+    state: *const f64,
+    state_len: usize,
+    stride: usize,
+    first: usize,
+    out: *mut f64,
+    err: *mut Buf,
+) -> Status;
+
 /// One law of a plugin. Functions that do not apply to `kind` are `None`.
 #[repr(C)]
 pub struct LawEntry {
@@ -233,6 +271,10 @@ pub struct LawEntry {
     pub initiation_check: Option<CheckFn>,
     /// Solid laws.
     pub solid_stress: Option<SolidStressFn>,
+    /// Cohesive laws with an intact branch ([`Instance::intact`]).
+    pub cohesive_is_intact: Option<IsIntactFn>,
+    /// Cohesive laws with an intact branch ([`Instance::intact`]).
+    pub cohesive_intact_index: Option<IntactIndexFn>,
 }
 
 const fn mix(h: u64, x: u64) -> u64 {

@@ -80,11 +80,14 @@ unsafe extern "C" fn create_cohesive<L: CohesiveLaw>(
 ) -> Status {
     guard(err, || {
         let law: L = parse_law(params_text(p, len)?)?;
+        let intact = law.intact_stiffness();
         let inst = Instance {
             n_state: law.n_state(),
             max_stiffness: law.max_stiffness(),
             youngs_modulus: 0.0,
             wave_modulus: 0.0,
+            intact: intact.is_some() as u32,
+            intact_stiffness: intact.unwrap_or([0.0; 3]),
             handle: Box::into_raw(Box::new(law)) as *mut c_void,
         };
         out.write(inst);
@@ -105,6 +108,8 @@ unsafe extern "C" fn create_initiation<L: InitiationCriterion>(
             max_stiffness: [0.0; 3],
             youngs_modulus: 0.0,
             wave_modulus: 0.0,
+            intact: 0,
+            intact_stiffness: [0.0; 3],
             handle: Box::into_raw(Box::new(law)) as *mut c_void,
         };
         out.write(inst);
@@ -125,6 +130,8 @@ unsafe extern "C" fn create_solid<L: SolidLaw>(
             max_stiffness: [0.0; 3],
             youngs_modulus: law.youngs_modulus(),
             wave_modulus: law.wave_modulus(),
+            intact: 0,
+            intact_stiffness: [0.0; 3],
             handle: Box::into_raw(Box::new(law)) as *mut c_void,
         };
         out.write(inst);
@@ -249,6 +256,63 @@ unsafe extern "C" fn cohesive_update<L: CohesiveLaw>(
     })
 }
 
+unsafe extern "C" fn cohesive_is_intact<L: CohesiveLaw>(
+    h: *mut c_void,
+    n: usize,
+    state: *const f64,
+    out: *mut u8,
+    err: *mut Buf,
+) -> Status {
+    guard(err, || {
+        if n == 0 {
+            return Ok(());
+        }
+        let law = &*(h as *const L);
+        let ns = law.n_state();
+        let s = state_slice(state, n * ns);
+        let o = std::slice::from_raw_parts_mut(out, n);
+        for (i, o) in o.iter_mut().enumerate() {
+            *o = law.is_intact(&s[i * ns..(i + 1) * ns]) as u8;
+        }
+        Ok(())
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+unsafe extern "C" fn cohesive_intact_index<L: CohesiveLaw>(
+    h: *mut c_void,
+    n: usize,
+    t_n: *const f64,
+    t_s: *const f64,
+    t_t: *const f64,
+    state: *const f64,
+    state_len: usize,
+    stride: usize,
+    first: usize,
+    out: *mut f64,
+    err: *mut Buf,
+) -> Status {
+    guard(err, || {
+        if n == 0 {
+            return Ok(());
+        }
+        let law = &*(h as *const L);
+        let ns = law.n_state();
+        if ns > 0 && (n - 1) * stride + first + ns > state_len {
+            return Err(format!(
+                "intact index: {n} points at stride {stride} from {first} need more than \
+                 the {state_len} history values given"
+            ));
+        }
+        let lane = |p: *const f64| std::slice::from_raw_parts(p, n);
+        let trial = [lane(t_n), lane(t_s), lane(t_t)];
+        let s = state_slice(state, state_len);
+        let o = std::slice::from_raw_parts_mut(out, n);
+        law.intact_index(trial, s, stride, first, o);
+        Ok(())
+    })
+}
+
 unsafe fn state_slice<'a>(state: *const f64, len: usize) -> &'a [f64] {
     if len == 0 {
         &[]
@@ -360,6 +424,8 @@ pub fn cohesive_spec<L: CohesiveLaw>() -> LawSpec {
             initiation_index: None,
             initiation_check: None,
             solid_stress: None,
+            cohesive_is_intact: Some(cohesive_is_intact::<L>),
+            cohesive_intact_index: Some(cohesive_intact_index::<L>),
         },
     }
 }
@@ -385,6 +451,8 @@ pub fn initiation_spec<L: InitiationCriterion>() -> LawSpec {
             initiation_index: Some(initiation_index::<L>),
             initiation_check: Some(initiation_check::<L>),
             solid_stress: None,
+            cohesive_is_intact: None,
+            cohesive_intact_index: None,
         },
     }
 }
@@ -410,6 +478,8 @@ pub fn solid_spec<L: SolidLaw>() -> LawSpec {
             initiation_index: None,
             initiation_check: None,
             solid_stress: Some(solid_stress::<L>),
+            cohesive_is_intact: None,
+            cohesive_intact_index: None,
         },
     }
 }

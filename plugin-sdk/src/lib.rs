@@ -153,6 +153,36 @@ pub trait CohesiveLaw: Law {
         }
         Ok(())
     }
+    /// The stiffness K of the law's intact branch, if it has one (see
+    /// `fdem_core::laws::CohesiveLaw::intact_stiffness`). `Some(K)` promises, for every
+    /// history with [`CohesiveLaw::is_intact`] and every separation whose trial traction
+    /// t = K delta has [`CohesiveLaw::intact_index`] below 1: `update` returns exactly
+    /// `traction = t`, `damage = 0`, `recoverable = (t_n d_n + (t_s d_s + t_t d_t)) / 2`
+    /// and `mode_mix = -1`, and leaves the history unchanged. fdem then evaluates such
+    /// points itself, without calling the plugin per step, so an intact interface costs
+    /// what the built-in laws' does. The default, `None`, is always safe.
+    fn intact_stiffness(&self) -> Option<[f64; 3]> {
+        None
+    }
+    /// Is the point with history `state` on the intact branch? Asked once per point when
+    /// a run starts.
+    fn is_intact(&self, _state: &[f64]) -> bool {
+        false
+    }
+    /// Failure indices of trial tractions given as lanes (`trial[c][i]` component c of
+    /// point i [Pa]; history of point i at `state[i * stride + first..][..n_state()]`);
+    /// the same index `update` compares with 1. The default answers infinity (never
+    /// stay intact).
+    fn intact_index(
+        &self,
+        _trial: [&[f64]; 3],
+        _state: &[f64],
+        _stride: usize,
+        _first: usize,
+        out: &mut [f64],
+    ) {
+        out.fill(f64::INFINITY);
+    }
 }
 
 /// Decides when an undamaged interface point starts to soften (the plugin side of

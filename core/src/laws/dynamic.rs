@@ -27,8 +27,9 @@ use super::{
 use crate::error::{Error, ParamError, Result};
 use fdem_plugin_sdk::abi::{
     self, Buf, CheckFn, CohesiveOut, CohesiveUpdateFn, CreateFn, DescribeFn, DestroyFn, IndexFn,
-    InitStateFn, Instance, LawEntry, OnsetOut, PluginHeader, SolidStressFn, Status, ABI_VERSION,
-    FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, KIND_SOLID, STATUS_OK, STATUS_PANIC,
+    InitStateFn, Instance, IntactIndexFn, IsIntactFn, LawEntry, OnsetOut, PluginHeader,
+    SolidStressFn, Status, ABI_VERSION, FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, KIND_SOLID,
+    STATUS_OK, STATUS_PANIC,
 };
 use nalgebra::Matrix3;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -234,6 +235,8 @@ struct Fns {
     index: Option<IndexFn>,
     check: Option<CheckFn>,
     stress: Option<SolidStressFn>,
+    is_intact: Option<IsIntactFn>,
+    intact_index: Option<IntactIndexFn>,
 }
 
 /// Room for a plugin's error message; longer messages are truncated.
@@ -294,6 +297,8 @@ struct Core {
     max_stiffness: [f64; 3],
     youngs_modulus: f64,
     wave_modulus: f64,
+    /// Cohesive laws: the stiffness of the intact branch, if the law declares one.
+    intact_stiffness: Option<[f64; 3]>,
 }
 
 // SAFETY: the SDK only exports laws that are `Send + Sync` (its traits require it) and
@@ -463,6 +468,80 @@ impl CohesiveLaw for PluginCohesive {
 
     fn max_stiffness(&self) -> [f64; 3] {
         self.0.max_stiffness
+    }
+
+    fn intact_stiffness(&self) -> Option<[f64; 3]> {
+        self.0.intact_stiffness
+    }
+
+    /// One plugin call per point (the solver asks once per point when a run starts).
+    fn is_intact(&self, state: &[f64]) -> bool {
+        let c = &self.0;
+        let (Some(_), Some(is_intact)) = (c.intact_stiffness, c.fns.is_intact) else {
+            return false;
+        };
+        if state.len() < c.n_state {
+            return false;
+        }
+        let mut out = 0u8;
+        let mut err = ErrBuf::new();
+        // SAFETY: `state` holds at least n_state values and `out` one byte, both alive for
+        // the call.
+        let st = unsafe { is_intact(c.handle, 1, state.as_ptr(), &mut out, err.ptr()) };
+        if st != STATUS_OK {
+            c.fail(st, "is_intact", &err);
+            return false;
+        }
+        out != 0
+    }
+
+    /// One plugin call for the lanes; on failure every point leaves the branch (and the
+    /// error stops the run at the next check).
+    fn intact_index_lanes(
+        &self,
+        trial: [&[f64]; 3],
+        state: &[f64],
+        stride: usize,
+        first: usize,
+        out: &mut [f64],
+    ) {
+        let c = &self.0;
+        let n = out.len();
+        let Some(index) = c.fns.intact_index.filter(|_| c.intact_stiffness.is_some()) else {
+            out.fill(f64::INFINITY);
+            return;
+        };
+        let needed = if n == 0 || c.n_state == 0 {
+            0
+        } else {
+            (n - 1) * stride + first + c.n_state
+        };
+        if n == 0 || trial.iter().any(|t| t.len() < n) || state.len() < needed {
+            out.fill(f64::INFINITY);
+            return;
+        }
+        let mut err = ErrBuf::new();
+        // SAFETY: each lane holds n values, `state` at least the values the points read
+        // (checked above), `out` n outputs; all alive for the call.
+        let st = unsafe {
+            index(
+                c.handle,
+                n,
+                trial[0].as_ptr(),
+                trial[1].as_ptr(),
+                trial[2].as_ptr(),
+                state.as_ptr(),
+                state.len(),
+                stride,
+                first,
+                out.as_mut_ptr(),
+                err.ptr(),
+            )
+        };
+        if st != STATUS_OK {
+            c.fail(st, "intact_index", &err);
+            out.fill(f64::INFINITY);
+        }
     }
 
     fn update(&self, delta: &[f64; 3], state: &mut [f64]) -> CohesiveResponse {
@@ -809,6 +888,8 @@ fn build_core(
         max_stiffness: [0.0; 3],
         youngs_modulus: 0.0,
         wave_modulus: 0.0,
+        intact: 0,
+        intact_stiffness: [0.0; 3],
     };
     let mut err = ErrBuf::new();
     // SAFETY: `text` is alive for the call; `inst` and `err` are valid outputs.
@@ -832,7 +913,27 @@ fn build_core(
         max_stiffness: inst.max_stiffness,
         youngs_modulus: inst.youngs_modulus,
         wave_modulus: inst.wave_modulus,
+        intact_stiffness: None,
     };
+    if kind == LawKind::Cohesive && inst.intact != 0 {
+        // The branch needs both functions (the SDK always exports them) and a finite,
+        // positive stiffness: otherwise refuse the law rather than run it wrongly.
+        let k = inst.intact_stiffness;
+        if fns.is_intact.is_none() || fns.intact_index.is_none() {
+            return Err(format!(
+                "plugin {} declares an intact branch for `{name}` without its functions",
+                lib.name
+            ));
+        }
+        if !k.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return Err(format!(
+                "plugin {} declares an intact branch for `{name}` with stiffness {k:?} \
+                 (each component must be finite and > 0)",
+                lib.name
+            ));
+        }
+        core.intact_stiffness = Some(k);
+    }
     // Resolved parameters, so the run directory records the defaults the plugin filled in.
     let mut cap = 4096;
     loop {
@@ -1028,6 +1129,8 @@ pub fn load_plugin(path: &Path, reg: &mut Registry) -> Result<PluginInfo> {
             index: e.initiation_index,
             check: e.initiation_check,
             stress: e.solid_stress,
+            is_intact: e.cohesive_is_intact,
+            intact_index: e.cohesive_intact_index,
         };
         laws.push((info, fns));
     }

@@ -255,6 +255,31 @@ impl CohesiveLaw for Bilinear {
         [self.k_n, self.k_s, self.k_t]
     }
 
+    /// Before initiation `update` returns t = K delta, damage 0, the elastic energy and
+    /// mode mix -1, and writes no history, while the criterion's index of t is below 1:
+    /// the intact branch, so fdem evaluates intact points without calling the plugin.
+    fn intact_stiffness(&self) -> Option<[f64; 3]> {
+        Some([self.k_n, self.k_s, self.k_t])
+    }
+
+    fn is_intact(&self, state: &[f64]) -> bool {
+        state[INITIATED] == 0.0
+    }
+
+    /// The index `update` compares with 1 (the criterion has no per-point history).
+    fn intact_index(
+        &self,
+        trial: [&[f64]; 3],
+        _state: &[f64],
+        _stride: usize,
+        _first: usize,
+        out: &mut [f64],
+    ) {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = onset(&self.initiation, &[trial[0][i], trial[1][i], trial[2][i]]).0;
+        }
+    }
+
     #[inline]
     fn update(&self, d: &[f64; 3], own: &mut [f64]) -> Result<CohesiveResponse, String> {
         if own[INITIATED] == 0.0 {

@@ -148,6 +148,58 @@ fn batches_are_bit_identical() {
     );
 }
 
+/// The intact branch through the interface (ABI v2: `Instance::intact`,
+/// `cohesive_is_intact`, `cohesive_intact_index`) against the built-in's: the same
+/// stiffness, the same intact flags before and after onset, and bit-identical failure
+/// indices of trial-traction lanes read with the solver's stride and offset (3 points of
+/// history per CIE, point 1 of each), for both criteria.
+#[test]
+fn intact_branch_is_bit_identical() {
+    for params in [
+        "",
+        ", k_n = 5e13, initiation = { type = \"quadratic_nominal_stress\", n_max = 20e6, s_max = 15e6, t_max = 10e6 }",
+    ] {
+        let (b, p) = pair(params);
+        let k = b.intact_stiffness().expect("the built-in declares the branch");
+        assert_eq!(p.intact_stiffness(), Some(k), "{params}");
+        let ns = b.n_state();
+        // Histories of 20 CIEs x 3 points, as the solver lays them out.
+        let n = 20;
+        let mut sb = vec![0.0; 3 * n * ns];
+        let mut sp = sb.clone();
+        for q in 0..3 * n {
+            b.init_state(q, &mut sb[q * ns..(q + 1) * ns]);
+            p.init_state(q, &mut sp[q * ns..(q + 1) * ns]);
+            assert!(b.is_intact(&sb[q * ns..(q + 1) * ns]));
+            assert!(p.is_intact(&sp[q * ns..(q + 1) * ns]), "{params} point {q}");
+        }
+        // Trial tractions K delta over directions and magnitudes from well below to well
+        // above onset (indices from 0 to about 40).
+        let lanes: [Vec<f64>; 3] = std::array::from_fn(|c| {
+            (0..n)
+                .map(|i| {
+                    let dir = DIRECTIONS[i % DIRECTIONS.len()];
+                    k[c] * dir[c] * 1e-6 * i as f64
+                })
+                .collect()
+        });
+        let trial = [&lanes[0][..], &lanes[1][..], &lanes[2][..]];
+        let (mut ib, mut ip) = (vec![0.0; n], vec![0.0; n]);
+        b.intact_index_lanes(trial, &sb, 3 * ns, ns, &mut ib);
+        p.intact_index_lanes(trial, &sp, 3 * ns, ns, &mut ip);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&ib), bits(&ip), "{params}: {ib:?} vs {ip:?}");
+        assert!(ib.iter().any(|&x| x < 1.0) && ib.iter().any(|&x| x >= 1.0), "{ib:?}");
+        // Past onset a point is off the branch for both.
+        let q = 5;
+        let d = [40e-6, 0.0, 0.0];
+        b.update(&d, &mut sb[q * ns..(q + 1) * ns]);
+        p.update(&d, &mut sp[q * ns..(q + 1) * ns]);
+        assert!(!b.is_intact(&sb[q * ns..(q + 1) * ns]));
+        assert!(!p.is_intact(&sp[q * ns..(q + 1) * ns]), "{params}");
+    }
+}
+
 /// `example/linear_elastic` against the built-in `linear_elastic`: the same stress and
 /// energy bits, per point and in one batch, for stretches, shears, a compression and a
 /// rigid rotation (where the small-strain law gives large spurious stresses).
