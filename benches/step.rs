@@ -37,8 +37,17 @@ fn step(c: &mut Criterion) {
         let mut sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
         // Get tool contact and CIE loading going before timing.
         sim.advance(300);
-        c.bench_function(name, |b| b.iter(|| sim.advance(1)));
+        // `advance(n)` chains the steps as a run does (the next step's integration
+        // inside the force sum, `solver::Next`); `advance(1)` would time `step()`.
+        c.bench_function(name, |b| b.iter_custom(|n| timed(&mut sim, n)));
     }
+}
+
+/// Wall time of `n` chained steps.
+fn timed(sim: &mut fdem_core::solver::Simulation<'_>, n: u64) -> std::time::Duration {
+    let t = std::time::Instant::now();
+    sim.advance(n);
+    t.elapsed()
 }
 
 fn series(c: &mut Criterion) {
@@ -51,7 +60,7 @@ fn series(c: &mut Criterion) {
         sim.advance(100);
         let elements = sim.model.tets.len() + sim.model.cie_nodes.len();
         g.throughput(Throughput::Elements(elements as u64));
-        g.bench_function(name, |b| b.iter(|| sim.advance(1)));
+        g.bench_function(name, |b| b.iter_custom(|n| timed(&mut sim, n)));
     }
     g.finish();
 }

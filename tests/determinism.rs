@@ -29,6 +29,16 @@ fn history(threads: usize, steps: u64) -> Vec<Vec<f64>> {
 /// viscosity on, so that within 1,000 steps CIEs damage, fail and are removed (and
 /// fragment contact, on by default with CIEs, starts on their faces).
 fn breaking_scene(threads: usize) -> Scene {
+    load(&breaking_text(threads))
+}
+
+fn load(text: &str) -> Scene {
+    let registry = Arc::new(fdem_plugins::builtin_registry());
+    load_str(text, Path::new("breaking.toml"), &registry).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The TOML of [`breaking_scene`].
+fn breaking_text(threads: usize) -> String {
     let text = bench::reference_scene_text(&coarse_mesh(), threads)
         .replace("velocity = [0, 0, -0.2]", "velocity = [0, 0, -2.4]")
         .replace("velocity = [0, 0, 0.2]", "velocity = [0, 0, 2.4]")
@@ -43,8 +53,7 @@ fn breaking_scene(threads: usize) -> Scene {
             "bulk_viscosity = { linear = 0.06, quadratic = 1.2 }\n[output]",
         );
     assert!(text.contains("n_max = 8e6") && text.contains("bulk_viscosity"));
-    let registry = Arc::new(fdem_plugins::builtin_registry());
-    load_str(&text, Path::new("breaking.toml"), &registry).unwrap_or_else(|e| panic!("{e}"))
+    text
 }
 
 /// Bit patterns of every history row.
@@ -124,13 +133,18 @@ fn runs_with_failing_cies_are_bit_identical_across_threads_and_runs() {
 /// next step's integration inside the force sum (`solver::Next`) and then only swap
 /// buffers; a caller's loop of `Simulation::step` runs the integration pass every step.
 /// Both are the same operations in the same order, so over 1,000 steps of the breaking
-/// scene (with gravity on, so the mass term of the force sum is in play too, and CIEs
-/// failing) positions, velocities and accelerations must agree bit for bit (tolerance
-/// zero), on 1 thread and on 2.
+/// scene (with gravity on, so the mass term of the force sum is in play too, CIEs
+/// failing, and a cap of nodes under a prescribed motion, whose components are redone
+/// after the buffer swap) positions, velocities and accelerations must agree bit for bit
+/// (tolerance zero), on 1 thread and on 2.
 #[test]
 fn chained_steps_equal_single_steps() {
+    let pinned = "\n[[constraints]]\nname = \"cap\"\n\
+        nodes = { box = { min = [0.4e-3, -1, -1], max = [1, 1, 1] } }\n\
+        motion = { type = \"ramp\", velocity = [0.05, 0, 0], ramp_time = 1e-7 }\n";
     for threads in [1, 2] {
-        let mut scene = breaking_scene(threads);
+        let mut scene = load(&(breaking_text(threads) + pinned));
+        assert!(!scene.constraints.is_empty());
         scene.solver.gravity = [0.0, 0.0, -9.81];
         scene.solver.end.travel = None;
         scene.solver.end.steps = Some(1000);
@@ -163,5 +177,8 @@ fn chained_steps_equal_single_steps() {
             "run vs step, {threads} threads"
         );
         assert_eq!(run.step, 1000);
+        assert!(!single.model.constraints.is_empty(), "the cap has nodes");
+        // The run did take the chained path: its last force sum predicted a next step.
+        assert!(run.ws.next.is_valid() && !single.ws.next.is_valid());
     }
 }

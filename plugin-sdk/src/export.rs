@@ -298,7 +298,11 @@ unsafe extern "C" fn cohesive_intact_index<L: CohesiveLaw>(
         }
         let law = &*(h as *const L);
         let ns = law.n_state();
-        if ns > 0 && (n - 1) * stride + first + ns > state_len {
+        let end = (n - 1)
+            .checked_mul(stride)
+            .and_then(|v| v.checked_add(first))
+            .and_then(|v| v.checked_add(ns));
+        if ns > 0 && end.is_none_or(|e| e > state_len) {
             return Err(format!(
                 "intact index: {n} points at stride {stride} from {first} need more than \
                  the {state_len} history values given"

@@ -481,6 +481,15 @@ impl CohesiveLaw for PluginCohesive {
             return false;
         };
         if state.len() < c.n_state {
+            c.lib.errors.record(
+                &c.lib.name,
+                format!(
+                    "cohesive law `{}`: is_intact given {} history values (needs {})",
+                    c.name,
+                    state.len(),
+                    c.n_state
+                ),
+            );
             return false;
         }
         let mut out = 0u8;
@@ -511,12 +520,29 @@ impl CohesiveLaw for PluginCohesive {
             out.fill(f64::INFINITY);
             return;
         };
-        let needed = if n == 0 || c.n_state == 0 {
-            0
+        if n == 0 {
+            return;
+        }
+        // The last point's history ends at (n - 1) stride + first + n_state.
+        let needed = if c.n_state == 0 {
+            Some(0)
         } else {
-            (n - 1) * stride + first + c.n_state
+            (n - 1)
+                .checked_mul(stride)
+                .and_then(|v| v.checked_add(first))
+                .and_then(|v| v.checked_add(c.n_state))
         };
-        if n == 0 || trial.iter().any(|t| t.len() < n) || state.len() < needed {
+        if trial.iter().any(|t| t.len() < n) || needed.is_none_or(|k| state.len() < k) {
+            c.lib.errors.record(
+                &c.lib.name,
+                format!(
+                    "cohesive law `{}`: intact index of {n} points given lanes of {:?} \
+                     values and {} history values (stride {stride}, first {first})",
+                    c.name,
+                    trial.map(|t| t.len()),
+                    state.len()
+                ),
+            );
             out.fill(f64::INFINITY);
             return;
         }

@@ -161,7 +161,9 @@ impl NodeSum<'_> {
                     add_cie(&mut s, cf, c[1]);
                 }
                 1 => add_cie(&mut s, cf, c[0]),
-                _ => {}
+                0 => {}
+                // `NodeGather::new` records at most three (more take the general path).
+                n => unreachable!("a gather record with {n} CIE entries"),
             }
         } else {
             for &e in self.node_tets.of(v) {

@@ -135,7 +135,15 @@ pub struct Next {
     pub v: Vec<[f64; 3]>,
     /// Whether `x` and `v` follow from the current state (set by the force sum, cleared
     /// when used or when a step is started from outside).
-    pub valid: bool,
+    pub(crate) valid: bool,
+}
+
+impl Next {
+    /// Whether the next step's integration is computed already (the solver's loops
+    /// leave it so after their last step).
+    pub fn is_valid(&self) -> bool {
+        self.valid
+    }
 }
 
 /// Tools whose reactions are summed in one pass over the contact slots (more take one
@@ -686,7 +694,6 @@ impl<'s> Simulation<'s> {
                 self.step_chained(i + 1 < n);
             }
         });
-        self.ws.next.valid = false;
     }
 
     /// The running data of CIE `c` now: its slot, or for an intact CIE (whose slot is not

@@ -13,7 +13,10 @@ use std::time::Instant;
 pub struct PhaseTimes {
     /// Steps timed.
     pub steps: u64,
-    /// Velocity and position update, prescribed motions and tools [s].
+    /// Velocity and position update, prescribed motions and tools [s]. In the solver's
+    /// own loops (`Simulation::run`, `advance`) the update itself is computed by the
+    /// previous step's force sum (`solver::Next`, timed in `assemble`), and this is only
+    /// the buffer swap, the prescribed motions and the tools.
     pub integrate: f64,
     /// Extrinsic insertion check (0 for intrinsic runs) [s].
     pub insertion_check: f64,
@@ -21,7 +24,8 @@ pub struct PhaseTimes {
     pub element_forces: f64,
     /// Fragment contact: new crack faces, broad phase, contact forces [s].
     pub fragment_contact: f64,
-    /// Tool reactions and the node force sum with accelerations [s].
+    /// Tool reactions and the node force sum with accelerations, and in the solver's own
+    /// loops the next step's velocities and positions [s].
     pub assemble: f64,
     /// The rest of the step: work of the tools and gravity, peak sampling [s].
     pub bookkeeping: f64,

@@ -151,8 +151,9 @@ fn batches_are_bit_identical() {
 /// The intact branch through the interface (ABI v2: `Instance::intact`,
 /// `cohesive_is_intact`, `cohesive_intact_index`) against the built-in's: the same
 /// stiffness, the same intact flags before and after onset, and bit-identical failure
-/// indices of trial-traction lanes read with the solver's stride and offset (3 points of
-/// history per CIE, point 1 of each), for both criteria.
+/// indices of trial-traction lanes, for both criteria. The history is passed with the
+/// solver's stride and offset (3 points per CIE, point 1 of each); these criteria have
+/// no per-point history, so only the interface's bounds on it are exercised here.
 #[test]
 fn intact_branch_is_bit_identical() {
     for params in [
