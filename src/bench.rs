@@ -160,6 +160,154 @@ pub fn state_digest(sim: &Simulation) -> u64 {
     h
 }
 
+/// Time one fresh simulation on `n` threads: `warmup` untimed steps, then `steps` timed;
+/// `first` prints the model and its state. The final positions are compared with the
+/// first run's (`reference_x`).
+fn time_one(
+    mesh: &Path,
+    n: usize,
+    warmup: u64,
+    steps: u64,
+    first: bool,
+    reference_x: &mut Option<Vec<[f64; 3]>>,
+) -> Result<Timing> {
+    let scene = reference_scene(mesh, n)?;
+    let t_setup = Instant::now();
+    let mut sim = simulation(&scene)?;
+    let setup = t_setup.elapsed().as_secs_f64();
+    sim.advance(warmup);
+    sim.timing = Default::default();
+    let c0 = cpu_seconds().unwrap_or(f64::NAN);
+    let t0 = Instant::now();
+    sim.advance(steps);
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds().unwrap_or(f64::NAN) - c0;
+    let elements = sim.model.tets.len() + sim.model.cie_nodes.len();
+    if first {
+        let active = sim.ws.contact_slots.iter().filter(|s| s.active).count();
+        let damaged = sim
+            .ws
+            .cie_slots
+            .iter()
+            .filter(|s| s.damage.iter().any(|&d| d > 0.0))
+            .count();
+        let loaded = sim
+            .ws
+            .cie_force
+            .iter()
+            .filter(|f| f.iter().any(|p| p.iter().any(|&v| v != 0.0)))
+            .count();
+        println!("mesh          {}", mesh.display());
+        println!(
+            "model         {} nodes, {} tets, {} CIEs, {} surface nodes; dt {:.4e} s; setup {:.2} s",
+            sim.model.n_nodes(),
+            sim.model.tets.len(),
+            sim.model.cie_nodes.len(),
+            sim.model.surface_nodes.len(),
+            sim.dt,
+            setup
+        );
+        println!(
+            "state         after {} steps: {} tool contacts active, {} CIEs carrying force, {} damaged",
+            warmup + steps,
+            active,
+            loaded,
+            damaged
+        );
+    }
+    let identical = same_as_first(reference_x, &sim.model.x);
+    Ok(Timing {
+        threads: n,
+        ms_per_step: wall * 1e3 / steps as f64,
+        cpu_ms_per_step: cpu * 1e3 / steps as f64,
+        element_steps_per_s: elements as f64 * steps as f64 / wall,
+        digest: state_digest(&sim),
+        identical,
+        phases: sim.timing,
+    })
+}
+
+/// The table of one run per thread count.
+fn print_single(rows: &[Timing]) {
+    let base = rows
+        .iter()
+        .find(|r| r.threads == 1)
+        .map(|r| r.ms_per_step)
+        .unwrap_or(rows[0].ms_per_step);
+    println!(
+        "{:>7}  {:>10}  {:>14}  {:>16}  {:>8}  {:>9}  {:>16}",
+        "threads",
+        "ms/step",
+        "CPU ms/step",
+        "element-steps/s",
+        "speed-up",
+        "identical",
+        "state digest"
+    );
+    for r in rows {
+        println!(
+            "{:>7}  {:>10.4}  {:>14.4}  {:>16.4e}  {:>8.2}  {:>9}  {:>16x}",
+            r.threads,
+            r.ms_per_step,
+            r.cpu_ms_per_step,
+            r.element_steps_per_s,
+            base / r.ms_per_step,
+            if r.identical { "yes" } else { "NO" },
+            r.digest
+        );
+    }
+    println!("              ms/step is wall time (noisy on a shared machine); CPU ms/step sums all threads (idle workers spin, so it is not a scaling measure)");
+}
+
+/// (minimum, median, maximum) of `v` (not empty).
+pub fn spread(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    let median = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
+    (v[0], median, v[n - 1])
+}
+
+/// The table of repeated runs: ms per step and the speed-up against one thread of the
+/// same repetition (or the first thread count), each as minimum / median / maximum.
+fn print_repeated(runs: &[Vec<Timing>], threads: &[usize]) {
+    let base = threads.iter().position(|&n| n == 1).unwrap_or(0);
+    println!(
+        "{:>7}  {:>26}  {:>20}  {:>9}  {:>16}   ({} runs each, alternating)",
+        "threads",
+        "ms/step min / median / max",
+        "speed-up min / med / max",
+        "identical",
+        "state digest",
+        runs.len()
+    );
+    for (i, &n) in threads.iter().enumerate() {
+        let ms = spread(runs.iter().map(|r| r[i].ms_per_step).collect());
+        let up = spread(
+            runs.iter()
+                .map(|r| r[base].ms_per_step / r[i].ms_per_step)
+                .collect(),
+        );
+        let identical = runs.iter().all(|r| r[i].identical);
+        println!(
+            "{:>7}  {:>8.4} / {:>6.4} / {:>6.4}  {:>6.2} / {:>5.2} / {:>5.2}  {:>9}  {:>16x}",
+            n,
+            ms.0,
+            ms.1,
+            ms.2,
+            up.0,
+            up.1,
+            up.2,
+            if identical { "yes" } else { "NO" },
+            runs[0][i].digest
+        );
+    }
+    println!("              ms/step is wall time; the minimum is the least disturbed run on a shared machine");
+}
+
 /// Parse a thread list such as `1,2`.
 pub fn parse_threads(list: &str) -> Result<Vec<usize>> {
     let mut out = Vec::new();
@@ -194,109 +342,54 @@ struct Timing {
 }
 
 /// `fdem bench`: print ms per step, element-steps per second, thread scaling and peak
-/// memory for each thread count in `threads`.
+/// memory for each thread count in `threads`; with `repeat` > 1, every thread count is
+/// timed `repeat` times, alternating, and the minimum, median and maximum are printed.
 pub fn bench(
     mesh: Option<PathBuf>,
     steps: u64,
     warmup: u64,
     threads: &str,
+    repeat: u32,
 ) -> Result<std::process::ExitCode> {
     let threads = parse_threads(threads)?;
     if steps == 0 {
         return Err(Error::Other("--steps must be at least 1".into()));
     }
+    if repeat == 0 {
+        return Err(Error::Other("--repeat must be at least 1".into()));
+    }
     let mesh = mesh_path(mesh);
     let mut reference_x: Option<Vec<[f64; 3]>> = None;
-    let mut rows: Vec<Timing> = Vec::new();
-    for &n in &threads {
-        let scene = reference_scene(&mesh, n)?;
-        let t_setup = Instant::now();
-        let mut sim = simulation(&scene)?;
-        let setup = t_setup.elapsed().as_secs_f64();
-        sim.advance(warmup);
-        sim.timing = Default::default();
-        let c0 = cpu_seconds().unwrap_or(f64::NAN);
-        let t0 = Instant::now();
-        sim.advance(steps);
-        let wall = t0.elapsed().as_secs_f64();
-        let cpu = cpu_seconds().unwrap_or(f64::NAN) - c0;
-        let elements = sim.model.tets.len() + sim.model.cie_nodes.len();
-        if rows.is_empty() {
-            let active = sim.ws.contact_slots.iter().filter(|s| s.active).count();
-            let damaged = sim
-                .ws
-                .cie_slots
-                .iter()
-                .filter(|s| s.damage.iter().any(|&d| d > 0.0))
-                .count();
-            let loaded = sim
-                .ws
-                .cie_force
-                .iter()
-                .filter(|f| f.iter().any(|p| p.iter().any(|&v| v != 0.0)))
-                .count();
-            println!("mesh          {}", mesh.display());
-            println!(
-                "model         {} nodes, {} tets, {} CIEs, {} surface nodes; dt {:.4e} s; setup {:.2} s",
-                sim.model.n_nodes(),
-                sim.model.tets.len(),
-                sim.model.cie_nodes.len(),
-                sim.model.surface_nodes.len(),
-                sim.dt,
-                setup
-            );
-            println!(
-                "state         after {} steps: {} tool contacts active, {} CIEs carrying force, {} damaged",
-                warmup + steps,
-                active,
-                loaded,
-                damaged
-            );
+    // runs[r][i]: repetition r of thread count threads[i].
+    let mut runs: Vec<Vec<Timing>> = Vec::new();
+    for _ in 0..repeat {
+        let mut rows = Vec::new();
+        for &n in &threads {
+            let first = runs.is_empty() && rows.is_empty();
+            rows.push(time_one(&mesh, n, warmup, steps, first, &mut reference_x)?);
         }
-        let identical = same_as_first(&mut reference_x, &sim.model.x);
-        rows.push(Timing {
-            threads: n,
-            ms_per_step: wall * 1e3 / steps as f64,
-            cpu_ms_per_step: cpu * 1e3 / steps as f64,
-            element_steps_per_s: elements as f64 * steps as f64 / wall,
-            digest: state_digest(&sim),
-            identical,
-            phases: sim.timing,
-        });
+        runs.push(rows);
     }
-    let base = rows
-        .iter()
-        .find(|r| r.threads == 1)
-        .map(|r| r.ms_per_step)
-        .unwrap_or(rows[0].ms_per_step);
-    println!(
-        "{:>7}  {:>10}  {:>14}  {:>16}  {:>8}  {:>9}  {:>16}",
-        "threads",
-        "ms/step",
-        "CPU ms/step",
-        "element-steps/s",
-        "speed-up",
-        "identical",
-        "state digest"
-    );
-    for r in &rows {
-        println!(
-            "{:>7}  {:>10.4}  {:>14.4}  {:>16.4e}  {:>8.2}  {:>9}  {:>16x}",
-            r.threads,
-            r.ms_per_step,
-            r.cpu_ms_per_step,
-            r.element_steps_per_s,
-            base / r.ms_per_step,
-            if r.identical { "yes" } else { "NO" },
-            r.digest
-        );
+    if repeat == 1 {
+        print_single(&runs[0]);
+    } else {
+        print_repeated(&runs, &threads);
     }
-    println!("              ms/step is wall time (noisy on a shared machine); CPU ms/step sums all threads (idle workers spin, so it is not a scaling measure)");
+    // Phases of each thread count's fastest run.
+    let fastest: Vec<&Timing> = (0..threads.len())
+        .map(|i| {
+            runs.iter()
+                .map(|r| &r[i])
+                .min_by(|a, b| a.ms_per_step.total_cmp(&b.ms_per_step))
+                .expect("at least one run")
+        })
+        .collect();
     println!(
-        "{:>7}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}   (ms/step by phase, timed on the calling thread)",
-        "threads", "integrate", "insertion", "elements", "fragments", "assemble", "bookkeep"
+        "{:>7}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}   (ms/step by phase, timed on the calling thread{})",
+        "threads", "integrate", "insertion", "elements", "fragments", "assemble", "bookkeep",
+        if repeat > 1 { "; of the fastest run" } else { "" }
     );
-    for r in &rows {
+    for r in &fastest {
         let p = &r.phases;
         let ms = |t: f64| t * 1e3 / p.steps.max(1) as f64;
         println!(
@@ -314,11 +407,24 @@ pub fn bench(
         Some(b) => println!("peak memory   {:.1} MB (VmHWM)", b as f64 / 1e6),
         None => println!("peak memory   unknown (no /proc/self/status)"),
     }
-    if rows.iter().all(|r| r.identical) {
+    if runs.iter().flatten().all(|r| r.identical) {
         Ok(std::process::ExitCode::SUCCESS)
     } else {
         Err(Error::Other(
             "results differ between thread counts: the step is not deterministic".into(),
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// Minimum, median (the middle value, or the mean of the two middle values) and
+    /// maximum, whatever the order of the runs.
+    #[test]
+    fn spread_of_runs() {
+        use super::spread;
+        assert_eq!(spread(vec![0.9, 0.7, 0.8]), (0.7, 0.8, 0.9));
+        assert_eq!(spread(vec![4.0, 1.0, 3.0, 2.0]), (1.0, 2.5, 4.0));
+        assert_eq!(spread(vec![0.5]), (0.5, 0.5, 0.5));
     }
 }

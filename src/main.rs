@@ -84,6 +84,11 @@ enum Command {
         /// Thread counts, comma-separated.
         #[arg(long, default_value = "1,2")]
         threads: String,
+        /// Time every thread count this many times, alternating (1, 2, 1, 2, ...), and
+        /// print the minimum, median and maximum: on a shared machine single runs move by
+        /// tens of percent (not with --series).
+        #[arg(long, default_value_t = 1, conflicts_with_all = ["series", "child"])]
+        repeat: u32,
         /// Time the size series (Gmsh reference, ellipsoid, built-in-mesher spheres with
         /// 1x, 8x and 64x the tets), each mesh in its own process; print the tables and
         /// the growth exponent, write bench_series.csv and bench_growth.csv.
@@ -219,6 +224,7 @@ fn main() -> ExitCode {
             steps,
             warmup,
             threads,
+            repeat,
             series,
             only,
             out,
@@ -242,7 +248,8 @@ fn main() -> ExitCode {
                     callgrind,
                 })
             } else {
-                bench::bench(mesh, steps.unwrap_or(1000), warmup.unwrap_or(500), &threads)
+                let (steps, warmup) = (steps.unwrap_or(1000), warmup.unwrap_or(500));
+                bench::bench(mesh, steps, warmup, &threads, repeat)
             }
         }
         Command::Study {
