@@ -953,9 +953,9 @@ fn build_core(
         }
         if !k.iter().all(|v| v.is_finite() && *v > 0.0) {
             return Err(format!(
-                "plugin {} declares an intact branch for `{name}` with stiffness {k:?} \
-                 (each component must be finite and > 0)",
-                lib.name
+                "plugin {} declares an intact branch for `{name}` with stiffness \
+                 [{:e}, {:e}, {:e}] Pa/m (each component must be finite and > 0)",
+                lib.name, k[0], k[1], k[2]
             ));
         }
         core.intact_stiffness = Some(k);

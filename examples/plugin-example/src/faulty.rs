@@ -4,6 +4,8 @@
 //!   `"update"`); elastic (t = k delta) otherwise.
 //! * `example/fails_mid_run`: elastic until the normal separation exceeds `fail_above`
 //!   [m], then returns an error.
+//! * `example/bad_intact`: elastic, declaring an intact branch whose stiffness is
+//!   `declared` (not positive by default: the host refuses the law).
 
 use fdem_plugin_sdk::{require_positive, CohesiveLaw, CohesiveResponse, Law, ParamDoc, ParamError};
 use serde::{Deserialize, Serialize};
@@ -143,5 +145,61 @@ impl CohesiveLaw for FailsMidRun {
             ));
         }
         Ok(elastic(self.k, d))
+    }
+}
+
+/// Elastic, declaring an intact branch with the stiffness `declared` (by default not
+/// positive, which the host must refuse when it builds the law).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BadIntact {
+    /// Penalty stiffness [Pa/m].
+    pub k: f64,
+    /// The intact-branch stiffness (n, s, t) the law declares [Pa/m].
+    pub declared: [f64; 3],
+}
+
+impl Default for BadIntact {
+    fn default() -> Self {
+        BadIntact {
+            k: 1e13,
+            declared: [0.0, 1e13, 1e13],
+        }
+    }
+}
+
+impl Law for BadIntact {
+    const NAME: &'static str = "bad_intact";
+    const SUMMARY: &'static str = "test fixture: declares an intact branch with a given stiffness";
+    const PARAMS: &'static [ParamDoc] = &[
+        ParamDoc {
+            name: "k",
+            unit: "Pa/m",
+            doc: "penalty stiffness",
+        },
+        ParamDoc {
+            name: "declared",
+            unit: "Pa/m",
+            doc: "intact-branch stiffness (n, s, t) it declares",
+        },
+    ];
+    fn validate(&self) -> Result<(), ParamError> {
+        require_positive("k", self.k)
+    }
+}
+
+impl CohesiveLaw for BadIntact {
+    fn n_state(&self) -> usize {
+        0
+    }
+    fn init_state(&self, _point: usize, _state: &mut [f64]) {}
+    fn max_stiffness(&self) -> [f64; 3] {
+        [self.k; 3]
+    }
+    fn update(&self, d: &[f64; 3], _state: &mut [f64]) -> Result<CohesiveResponse, String> {
+        Ok(elastic(self.k, d))
+    }
+    fn intact_stiffness(&self) -> Option<[f64; 3]> {
+        Some(self.declared)
     }
 }

@@ -11,6 +11,7 @@
 //! | `example/linear_elastic` | solid | the built-in `linear_elastic` re-implemented (same math) |
 //! | `example/panics` | cohesive | test fixture: panics where told to |
 //! | `example/fails_mid_run` | cohesive | test fixture: returns an error past a separation |
+//! | `example/bad_intact` | cohesive | test fixture: declares an intact branch with a given stiffness |
 //!
 //! No `unsafe` anywhere: the SDK's macro writes the C interface.
 
@@ -29,6 +30,7 @@ fdem_plugin_sdk::export_plugin! {
         bilinear::Bilinear,
         faulty::Panics,
         faulty::FailsMidRun,
+        faulty::BadIntact,
     ],
     initiation: [weibull::WeibullStrength],
     solid: [elastic::LinearElastic],

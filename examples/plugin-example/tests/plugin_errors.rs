@@ -129,6 +129,31 @@ fn plugin_rejects_its_parameters() {
     assert!(m.contains("unknown field `beta`"), "{m}");
 }
 
+/// A law that declares an intact branch with a stiffness that is not finite and positive
+/// is refused when it is built, with a message naming the law, the library and the
+/// stiffness; with a positive one it builds and reports it.
+#[test]
+fn bad_intact_stiffness_is_refused() {
+    let lib = common::libs().example.display().to_string();
+    assert_eq!(
+        build_err("{ type = \"example/bad_intact\" }"),
+        format!(
+            "cohesive law `example/bad_intact`: plugin {lib} declares an intact branch for \
+             `example/bad_intact` with stiffness [0e0, 1e13, 1e13] Pa/m (each component \
+             must be finite and > 0)"
+        )
+    );
+    let m = build_err("{ type = \"example/bad_intact\", declared = [1e13, nan, 1e13] }");
+    assert!(m.contains("with stiffness [1e13, NaN, 1e13] Pa/m"), "{m}");
+    let reg = Arc::new(common::registry().0);
+    let ok = common::build::<dyn CohesiveLaw>(
+        &reg,
+        "{ type = \"example/bad_intact\", declared = [2e13, 1e13, 1e13] }",
+    )
+    .expect("a positive stiffness is accepted");
+    assert_eq!(ok.intact_stiffness(), Some([2e13, 1e13, 1e13]));
+}
+
 #[test]
 fn panic_while_building_is_an_error() {
     let lib = common::libs().example.display().to_string();
