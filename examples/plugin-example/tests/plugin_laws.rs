@@ -300,6 +300,7 @@ fn plugin_listing() {
     assert_eq!(
         names,
         [
+            ("example/bad_intact", LawKind::Cohesive),
             ("example/bilinear", LawKind::Cohesive),
             ("example/exp_softening", LawKind::Cohesive),
             ("example/fails_mid_run", LawKind::Cohesive),
