@@ -387,7 +387,7 @@ pub fn bench(
     println!(
         "{:>7}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}   (ms/step by phase, timed on the calling thread{})",
         "threads", "integrate", "insertion", "elements", "fragments", "assemble", "bookkeep",
-        if repeat > 1 { "; of the fastest run" } else { "" }
+        if repeat > 1 { "; of the fastest run; the integration itself is in assemble" } else { "; the integration itself is in assemble" }
     );
     for r in &fastest {
         let p = &r.phases;
