@@ -12,7 +12,7 @@
 //! solver's loops chain steps, the next step's integration (`super::Next`).
 
 use super::tool_contact::ContactSlot;
-use super::A_SIDE;
+use super::{central_difference, A_SIDE};
 use crate::model::{Csr, Model};
 
 /// `n_cie` of a node that takes the general path.
@@ -188,8 +188,8 @@ impl NodeSum<'_> {
     }
 
     /// Forces `f` and accelerations `a` of the nodes `v0..v0 + f.len()`; with `next`,
-    /// also the next step's velocities v + dt a and positions x + dt v (in that order:
-    /// the operations of the integration pass).
+    /// also the next step's positions and velocities ([`central_difference`], as the
+    /// integration pass).
     pub fn range(
         &self,
         v0: usize,
@@ -239,9 +239,7 @@ impl NodeSum<'_> {
                     *f = s;
                     let acc = [s[0] * im, s[1] * im, s[2] * im];
                     *a = acc;
-                    let nv = [v[0] + dt * acc[0], v[1] + dt * acc[1], v[2] + dt * acc[2]];
-                    *vn = nv;
-                    *xn = [x[0] + dt * nv[0], x[1] + dt * nv[1], x[2] + dt * nv[2]];
+                    (*xn, *vn) = central_difference(x, v, &acc, dt);
                 }
             }
         }

@@ -146,9 +146,19 @@ impl Next {
     }
 }
 
-/// Tools whose reactions are summed in one pass over the contact slots (more take one
-/// pass per tool; the sums are the same).
-const MAX_TOOLS_ON_STACK: usize = 8;
+/// The central-difference update of one node: v + dt a, then x + dt v with the new v;
+/// returns (x, v). The integration pass and the force sum's prediction ([`Next`]) both
+/// call it, so they are the same operations.
+#[inline(always)]
+pub(crate) fn central_difference(
+    x: &[f64; 3],
+    v: &[f64; 3],
+    a: &[f64; 3],
+    dt: f64,
+) -> ([f64; 3], [f64; 3]) {
+    let v = [v[0] + dt * a[0], v[1] + dt * a[1], v[2] + dt * a[2]];
+    ([x[0] + dt * v[0], x[1] + dt * v[1], x[2] + dt * v[2]], v)
+}
 
 /// The node force and acceleration slices of a node range.
 type ForceAcc<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]]);
@@ -607,30 +617,19 @@ impl<'s> Simulation<'s> {
             fc.update(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots, failed);
         }
         lap.mark(&mut timing.fragment_contact);
-        // Tool reactions, each summed over the surface nodes in their order, in one pass
-        // over the slots (node-major).
-        let mut reaction = [[0.0; 3]; MAX_TOOLS_ON_STACK];
-        if nt <= MAX_TOOLS_ON_STACK {
-            for node in ws.contact_slots.chunks_exact(nt.max(1)) {
-                for (f, s) in reaction.iter_mut().zip(node) {
+        // Tool reactions, each summed over the surface nodes in their order: one pass over
+        // the slots (node-major) per group of up to 8 tools, summed on the stack.
+        for (group, tools) in m.tools.chunks_mut(8).enumerate() {
+            let mut reaction = [[0.0; 3]; 8];
+            for node in ws.contact_slots.chunks_exact(nt) {
+                for (f, s) in reaction.iter_mut().zip(&node[8 * group..]) {
                     f[0] += s.force[0];
                     f[1] += s.force[1];
                     f[2] += s.force[2];
                 }
             }
-            for (tool, f) in m.tools.iter_mut().zip(reaction) {
+            for (tool, f) in tools.iter_mut().zip(reaction) {
                 tool.force = f;
-            }
-        } else {
-            for t in 0..nt {
-                let mut f = [0.0; 3];
-                for node in ws.contact_slots.chunks_exact(nt) {
-                    let s = &node[t].force;
-                    f[0] += s[0];
-                    f[1] += s[1];
-                    f[2] += s[2];
-                }
-                m.tools[t].force = f;
             }
         }
         let g = scene.solver.gravity;
@@ -741,20 +740,17 @@ impl<'s> Simulation<'s> {
         {
             let m = &mut self.model;
             let x_prev = &mut self.ws.x_prev;
-            // 1.-2. Velocities and positions in one pass (x_prev keeps x_n), over the
-            // flat component arrays: element by element, so the loop is packed SIMD. Node
-            // ranges follow the element blocks (each stays on the thread that uses it).
+            // 1.-2. Velocities and positions in one pass (x_prev keeps x_n), node by node
+            // with the same update as the force sum's prediction. Node ranges follow the
+            // element blocks (each stays on the thread that uses it).
             type Integrate<'a> = (
                 (&'a mut [[f64; 3]], &'a mut [[f64; 3]]),
                 (&'a [[f64; 3]], &'a mut [[f64; 3]]),
             );
             let range = |_: usize, ((x, v), (a, xp)): Integrate<'_>| {
-                let (x, v) = (x.as_flattened_mut(), v.as_flattened_mut());
-                let (a, xp) = (a.as_flattened(), xp.as_flattened_mut());
                 for (((x, v), a), xp) in x.iter_mut().zip(v).zip(a).zip(xp) {
-                    *v += dt * a;
                     *xp = *x;
-                    *x += dt * *v;
+                    (*x, *v) = central_difference(x, v, a, dt);
                 }
             };
             let next = &mut self.ws.next;
