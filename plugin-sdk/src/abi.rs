@@ -1,4 +1,5 @@
-//! The stable plugin interface: `#[repr(C)]` data and `extern "C"` function pointers only.
+//! The stable plugin interface: `#[repr(C)]` data and `extern "C"` function pointers only
+//! (plus [`intact_history_len`], the bound on the history both sides check).
 //!
 //! A plugin library exports one symbol, [`ENTRY_SYMBOL`] (`fdem_plugin_v1`), of type
 //! [`EntryFn`]. It returns a pointer to a [`PluginHeader`] that lives as long as the
@@ -241,6 +242,19 @@ pub type IntactIndexFn = unsafe extern "C" fn(
     out: *mut f64,
     err: *mut Buf,
 ) -> Status;
+
+/// The number of history values an [`IntactIndexFn`] call over `n` points reads: the last
+/// point's history ends at (n - 1) stride + first + n_state (0 when there are no points
+/// or no history; `None` if that overflows). Host and plugin check the same bound.
+pub fn intact_history_len(n: usize, stride: usize, first: usize, n_state: usize) -> Option<usize> {
+    if n == 0 || n_state == 0 {
+        return Some(0);
+    }
+    (n - 1)
+        .checked_mul(stride)
+        .and_then(|v| v.checked_add(first))
+        .and_then(|v| v.checked_add(n_state))
+}
 
 /// One law of a plugin. Functions that do not apply to `kind` are `None`.
 #[repr(C)]

@@ -5,8 +5,9 @@
 //! abort the host) and reports failures through the host's error buffer.
 
 use crate::abi::{
-    Buf, CohesiveOut, Instance, LawEntry, OnsetOut, ParamEntry, PluginHeader, Status, ABI_VERSION,
-    FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, KIND_SOLID, STATUS_ERROR, STATUS_OK, STATUS_PANIC,
+    self, Buf, CohesiveOut, Instance, LawEntry, OnsetOut, ParamEntry, PluginHeader, Status,
+    ABI_VERSION, FINGERPRINT, KIND_COHESIVE, KIND_INITIATION, KIND_SOLID, STATUS_ERROR, STATUS_OK,
+    STATUS_PANIC,
 };
 use crate::{parse_law, CohesiveLaw, InitiationCriterion, Law, SolidLaw};
 use std::ffi::{c_char, c_void, CString};
@@ -298,11 +299,7 @@ unsafe extern "C" fn cohesive_intact_index<L: CohesiveLaw>(
         }
         let law = &*(h as *const L);
         let ns = law.n_state();
-        let end = (n - 1)
-            .checked_mul(stride)
-            .and_then(|v| v.checked_add(first))
-            .and_then(|v| v.checked_add(ns));
-        if ns > 0 && end.is_none_or(|e| e > state_len) {
+        if abi::intact_history_len(n, stride, first, ns).is_none_or(|e| e > state_len) {
             return Err(format!(
                 "intact index: {n} points at stride {stride} from {first} need more than \
                  the {state_len} history values given"

@@ -523,15 +523,7 @@ impl CohesiveLaw for PluginCohesive {
         if n == 0 {
             return;
         }
-        // The last point's history ends at (n - 1) stride + first + n_state.
-        let needed = if c.n_state == 0 {
-            Some(0)
-        } else {
-            (n - 1)
-                .checked_mul(stride)
-                .and_then(|v| v.checked_add(first))
-                .and_then(|v| v.checked_add(c.n_state))
-        };
+        let needed = abi::intact_history_len(n, stride, first, c.n_state);
         if trial.iter().any(|t| t.len() < n) || needed.is_none_or(|k| state.len() < k) {
             c.lib.errors.record(
                 &c.lib.name,
