@@ -93,6 +93,9 @@ impl SolidLaw for LinearElastic {
         let w = 0.5 * sigma.component_mul(&eps).sum();
         (sigma, w)
     }
+    fn stress_batch(&self, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
+        stress_points(self, f, p, w);
+    }
 }
 
 /// St Venant-Kirchhoff hyperelasticity: E = (F^T F - I)/2, S = lambda tr(E) I + 2 mu E,
@@ -147,12 +150,62 @@ impl SolidLaw for StVenantKirchhoff {
         let w = 0.5 * l * tr * tr + m * e.component_mul(&e).sum();
         (f * s, w)
     }
+    fn stress_batch(&self, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
+        stress_points(self, f, p, w);
+    }
+}
+
+/// [`SolidLaw::stress`] point by point over a batch, compiled for the baseline
+/// instruction set and with AVX, picked at run time (`multiversion`): AVX encodes the
+/// same IEEE operations (Rust contracts nothing to FMA), so the batch gives the bits of
+/// the single-point call.
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn stress_points<L: SolidLaw>(law: &L, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
+    for ((fi, pi), wi) in f.iter().zip(p.iter_mut()).zip(w.iter_mut()) {
+        (*pi, *wi) = law.stress(fi);
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use nalgebra::Rotation3;
+
+    /// The batch form (AVX where the CPU has it) gives the single-point bits, for both
+    /// laws, over deformations with stretch, shear and rotation.
+    #[test]
+    fn batch_equals_single_points() {
+        let f: Vec<Matrix3<f64>> = (0..37)
+            .map(|i| {
+                let t = i as f64;
+                let r = Rotation3::from_euler_angles(0.1 * t, -0.03 * t, 0.7 * t.sin());
+                let u = Matrix3::new(
+                    1e-3 * t.cos(),
+                    2e-4 * t,
+                    -3e-4,
+                    1e-4,
+                    -5e-4 * t.sin(),
+                    7e-5 * t,
+                    0.0,
+                    4e-4,
+                    2e-3 * (0.3 * t).cos(),
+                );
+                r.matrix() * (Matrix3::identity() + u)
+            })
+            .collect();
+        let laws: [&dyn SolidLaw; 2] = [&LinearElastic::default(), &StVenantKirchhoff::default()];
+        for law in laws {
+            let mut p = vec![Matrix3::zeros(); f.len()];
+            let mut w = vec![0.0; f.len()];
+            law.stress_batch(&f, &mut p, &mut w);
+            for (i, fi) in f.iter().enumerate() {
+                let (pi, wi) = law.stress(fi);
+                let bits = |m: &Matrix3<f64>| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&pi), bits(&p[i]), "{law:?} point {i}");
+                assert_eq!(wi.to_bits(), w[i].to_bits(), "{law:?} point {i}");
+            }
+        }
+    }
 
     /// Uniaxial stress check: with sigma_xx from a strain state eps_xx = e, eps_yy = eps_zz
     /// = -nu e, the closed form is sigma_xx = E e, sigma_yy = 0.

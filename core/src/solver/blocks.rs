@@ -158,7 +158,7 @@ pub(crate) struct Parts<'a> {
     pub cie_state: &'a mut [f64],
     pub cie_slots: &'a mut [CieSlot],
     pub cie_intact: &'a mut [bool],
-    pub cie_force: &'a mut [[[f64; 3]; 3]],
+    pub cie_force: &'a mut [super::cohesive::CieForce],
     pub contact_state: &'a mut [f64],
     pub contact_slots: &'a mut [ContactSlot],
 }

@@ -157,10 +157,26 @@ thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = const { std::cell::RefCell::new(Scratch::ZERO) };
 }
 
+/// The forces [N] of one CIE on its six nodes, in the order of `Model::cie_nodes`: the
+/// a nodes of pairs 0, 1, 2, then their b nodes. The a node of a pair receives exactly
+/// the opposite of its b node ([`set_pair`]); storing both lets the node sum add every
+/// entry as it is, without a sign per entry.
+pub type CieForce = [[f64; 3]; 6];
+
+/// The forces of a removed (or not yet inserted) CIE.
+pub const REMOVED: CieForce = [[0.0; 3]; 6];
+
+/// Set pair `p` of `f` from the force `fb` on its b node: the a node gets `-fb`
+/// (negation is exact).
+#[inline(always)]
+pub(crate) fn set_pair(f: &mut CieForce, p: usize, fb: [f64; 3]) {
+    f[p] = [-fb[0], -fb[1], -fb[2]];
+    f[p + 3] = fb;
+}
+
 /// Evaluate the CIEs `start..start + slots.len()` (`state` and `out` are that stretch's
 /// too) on the calling thread, one element block of the step (see `solver::blocks`):
-/// into `out` the force [N] on the b node of each of its three node pairs (the a node
-/// receives the opposite), history and per-point work updated in place. CIEs go to the
+/// into `out` the forces [N] on its six nodes ([`CieForce`]), history and per-point work updated in place. CIEs go to the
 /// law in batches of [`CHUNK`] counted from `start` (one `update_batch` call of
 /// `3 CHUNK` points); each CIE is evaluated on its own, so the result depends neither on
 /// the blocks nor on the threads. Returns the number of failed CIEs in the stretch
@@ -185,7 +201,7 @@ pub fn cie_forces(
     state: &mut [f64],
     slots: &mut [CieSlot],
     intact: &mut [bool],
-    out: &mut [[[f64; 3]; 3]],
+    out: &mut [CieForce],
 ) -> usize {
     let ns = law.n_state();
     if slots.is_empty() {
@@ -365,17 +381,18 @@ fn gather(nodes: &[[u32; 6]], x: &[[f64; 3]], s: &mut Scratch) {
 }
 
 /// One batch of CIEs with a law that has an intact branch (see [`cie_forces`]); returns
-/// how many of them have failed.
+/// how many of them have failed. Compiled as [`frames_and_separations`] is (its gathers
+/// and stores take fewer instructions with AVX).
 #[allow(clippy::too_many_arguments)]
-#[inline]
-fn batch_intact(
-    b: &Batch<'_>,
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn batch_intact<'a>(
+    b: &Batch<'a>,
     k: [f64; 3],
     x_prev: &[[f64; 3]],
     st: &mut [f64],
     sl: &mut [CieSlot],
     intact: &mut [bool],
-    fo: &mut [[[f64; 3]; 3]],
+    fo: &mut [CieForce],
     s: &mut Scratch,
 ) -> usize {
     let (n, ns, m) = (sl.len(), b.ns, b.m);
@@ -412,8 +429,8 @@ fn batch_intact(
         if *it {
             // A NaN index is not below 1: it leaves the branch.
             if index[0][i] < 1.0 && index[1][i] < 1.0 && index[2][i] < 1.0 {
-                for (p, fp) in f.iter_mut().enumerate() {
-                    *fp = [force[p][0][i], force[p][1][i], force[p][2][i]];
+                for p in 0..3 {
+                    set_pair(f, p, [force[p][0][i], force[p][1][i], force[p][2][i]]);
                 }
                 continue;
             }
@@ -423,17 +440,17 @@ fn batch_intact(
         }
         if s.failed() {
             // Removed at D = 1 (all three points): no force, no further work.
-            *f = [[0.0; 3]; 3];
+            *f = REMOVED;
             s.recoverable = [0.0; 3];
             failed += 1;
             continue;
         }
         let r = frame_rows(frame, i);
-        for (p, fp) in f.iter_mut().enumerate() {
+        for p in 0..3 {
             let q = 3 * i + p;
             let d = separation(sep, p, i);
             let resp = b.law.update(&d, &mut st[q * ns..(q + 1) * ns]);
-            *fp = record_point(s, p, weight[i], &r, &d, &resp);
+            set_pair(f, p, record_point(s, p, weight[i], &r, &d, &resp));
         }
         failed += s.failed() as usize;
     }
@@ -447,7 +464,7 @@ fn batch(
     b: &Batch<'_>,
     st: &mut [f64],
     sl: &mut [CieSlot],
-    fo: &mut [[[f64; 3]; 3]],
+    fo: &mut [CieForce],
     s: &mut Scratch,
 ) -> usize {
     let (law, ns, m, start) = (b.law, b.ns, b.m, b.start);
@@ -480,7 +497,7 @@ fn batch(
     {
         if s.failed() {
             // Removed at D = 1 (all three points): no force, no further work.
-            *f = [[0.0; 3]; 3];
+            *f = REMOVED;
             s.recoverable = [0.0; 3];
             failed += 1;
             continue;
@@ -488,7 +505,7 @@ fn batch(
         let w = a / 3.0;
         let r = frame_rows(frame, i);
         for k in 0..3 {
-            f[k] = record_point(s, k, w, &r, &dl[k], &rp[k]);
+            set_pair(f, k, record_point(s, k, w, &r, &dl[k], &rp[k]));
         }
         failed += s.failed() as usize;
     }

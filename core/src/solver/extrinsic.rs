@@ -21,7 +21,7 @@
 //! are parallel over flat arrays and their results do not depend on the thread count.
 //! Insertions are applied in CIE order.
 
-use super::cohesive::{frame, record_point, CieSlot};
+use super::cohesive::{frame, record_point, set_pair, CieSlot};
 use super::solid::tet_edge_matrix;
 use super::tied::TiedGroups;
 use crate::laws::{ExtrinsicLaw, SolidLaw};
@@ -275,7 +275,7 @@ impl Extrinsic {
         self.groups.split(m, &self.inactive, c);
     }
 
-    /// Forces of the inserted CIEs into `out` (force on the b node of each pair, as
+    /// Forces of the inserted CIEs into `out` (on their six nodes, as
     /// [`super::cohesive::cie_forces`]); inactive CIEs are skipped (their slots stay
     /// zero). Work per point by the trapezoidal rule; a CIE whose three points reached
     /// D = 1 is removed (no force, no further work).
@@ -285,7 +285,7 @@ impl Extrinsic {
         m: &Model,
         x: &[[f64; 3]],
         slots: &mut [CieSlot],
-        out: &mut [[[f64; 3]; 3]],
+        out: &mut [super::cohesive::CieForce],
     ) {
         if self.active.is_empty() {
             return;
@@ -308,7 +308,7 @@ impl Extrinsic {
                     let s = &mut sl[i];
                     let f = &mut fo[i];
                     if s.failed() {
-                        *f = [[0.0; 3]; 3];
+                        *f = super::cohesive::REMOVED;
                         s.recoverable = [0.0; 3];
                         continue;
                     }
@@ -325,7 +325,7 @@ impl Extrinsic {
                         ];
                         let p = (3 * i + k) * ns;
                         let resp = law.update(&d, &mut st[p..p + nl]);
-                        f[k] = record_point(s, k, w, &r, &d, &resp);
+                        set_pair(f, k, record_point(s, k, w, &r, &d, &resp));
                     }
                 }
             });

@@ -11,8 +11,8 @@
 //! [`NodeSum`] is the sum itself over a node range, with the accelerations and, when the
 //! solver's loops chain steps, the next step's integration (`super::Next`).
 
+use super::central_difference;
 use super::tool_contact::ContactSlot;
-use super::{central_difference, A_SIDE};
 use crate::model::{Csr, Model};
 
 /// `n_cie` of a node that takes the general path.
@@ -25,8 +25,9 @@ pub struct FastNode {
     pub tet: u32,
     /// Number of CIE entries used (0 to 3), or [`GENERAL`].
     pub n_cie: u32,
-    /// CIE entries recoded as in `Workspace::cie_gather` (3 c + pair, with
-    /// [`super::A_SIDE`] for a-side nodes).
+    /// CIE entries as in `Model::node_cies` (6 c + k, k the node's place in
+    /// `Model::cie_nodes`), which index the flat CIE forces
+    /// (`super::cohesive::CieForce`).
     pub cie: [u32; 3],
 }
 
@@ -38,14 +39,12 @@ pub struct NodeGather {
 }
 
 impl NodeGather {
-    /// Records from the model's lists and the recoded CIE entries `cie_gather` (in
-    /// `m.node_cies` order).
-    pub fn new(m: &Model, cie_gather: &[u32]) -> NodeGather {
+    /// Records from the model's lists.
+    pub fn new(m: &Model) -> NodeGather {
         let nodes = (0..m.n_nodes())
             .map(|v| {
                 let tets = m.node_tets.of(v);
-                let range = m.node_cies.ptr[v] as usize..m.node_cies.ptr[v + 1] as usize;
-                let cies = &cie_gather[range];
+                let cies = m.node_cies.of(v);
                 if tets.len() == 1 && cies.len() <= 3 {
                     let mut cie = [0; 3];
                     cie[..cies.len()].copy_from_slice(cies);
@@ -75,14 +74,12 @@ pub(crate) struct NodeSum<'a> {
     pub plan: &'a [FastNode],
     /// Tet forces, flat (4 t + local node).
     pub tet: &'a [[f64; 3]],
-    /// CIE forces on the b nodes, flat (3 c + pair).
+    /// CIE forces on their nodes, flat (6 c + k).
     pub cie: &'a [[f64; 3]],
     /// General path: tet entries per node.
     pub node_tets: &'a Csr,
-    /// General path: offsets of each node's entries in `cie_gather`.
+    /// General path: CIE entries per node.
     pub node_cies: &'a Csr,
-    /// General path: recoded CIE entries (`Workspace::cie_gather`).
-    pub cie_gather: &'a [u32],
     /// Node -> surface index, or `u32::MAX`.
     pub surface_index: &'a [u32],
     /// Tool contact slots per (surface node, tool).
@@ -110,28 +107,24 @@ fn add(s: &mut [f64; 3], f: &[f64; 3]) {
     s[2] += f[2];
 }
 
-/// Add the CIE entry `e` of the flat `cf` (3 c + pair, [`A_SIDE`] for an a-side node,
-/// which takes the opposite of the stored b force) to `s`. The sign is a multiplication
-/// by -1 or 1, both exact.
+/// Add the CIE entry `e` of the flat `cf` (6 c + k) to `s`.
 #[inline(always)]
 fn add_cie(s: &mut [f64; 3], cf: &[[f64; 3]], e: u32) {
-    let fe = &cf[(e & !A_SIDE) as usize];
-    let sign = if e & A_SIDE != 0 { -1.0 } else { 1.0 };
-    s[0] += sign * fe[0];
-    s[1] += sign * fe[1];
-    s[2] += sign * fe[2];
+    add(s, &cf[e as usize]);
 }
 
 impl NodeSum<'_> {
-    /// The force on node `v` with record `p` and surface index `si`: gravity, its
+    /// The force on node `v0 + j` with record `p` and surface index `si`: gravity, its
     /// tet(s), its CIEs, tool contacts, fragment contact, summed in that fixed order.
     /// Compiled for each combination of gravity `G` (masses `mass`, acceleration `g`)
-    /// and fragment contact `FRAG` (forces `frag`), so the loop tests neither per node.
+    /// and fragment contact `FRAG` (forces `frag`), so the loop tests neither per node;
+    /// `mass` and `frag` start at node `v0`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn force_with<const G: bool, const FRAG: bool>(
         &self,
-        v: usize,
+        v0: usize,
+        j: usize,
         p: &FastNode,
         si: u32,
         mass: &[f64],
@@ -140,7 +133,7 @@ impl NodeSum<'_> {
     ) -> [f64; 3] {
         // Without gravity start from zero (the same bits: m 0 + f = f).
         let mut s = if G {
-            [mass[v] * g[0], mass[v] * g[1], mass[v] * g[2]]
+            [mass[j] * g[0], mass[j] * g[1], mass[j] * g[2]]
         } else {
             [0.0; 3]
         };
@@ -166,11 +159,11 @@ impl NodeSum<'_> {
                 n => unreachable!("a gather record with {n} CIE entries"),
             }
         } else {
+            let v = v0 + j;
             for &e in self.node_tets.of(v) {
                 add(&mut s, &self.tet[e as usize]);
             }
-            let ptr = &self.node_cies.ptr;
-            for &e in &self.cie_gather[ptr[v] as usize..ptr[v + 1] as usize] {
+            for &e in self.node_cies.of(v) {
                 add_cie(&mut s, cf, e);
             }
         }
@@ -182,7 +175,7 @@ impl NodeSum<'_> {
         }
         if FRAG {
             // fcontact: fragment contact (own contact and face reactions)
-            add(&mut s, &frag[v]);
+            add(&mut s, &frag[j]);
         }
         s
     }
@@ -199,48 +192,56 @@ impl NodeSum<'_> {
         dt: f64,
     ) {
         match (self.gravity.is_some(), self.fragment.is_some()) {
-            (false, false) => self.range_with::<false, false>(v0, f, a, next, dt),
-            (false, true) => self.range_with::<false, true>(v0, f, a, next, dt),
-            (true, false) => self.range_with::<true, false>(v0, f, a, next, dt),
-            (true, true) => self.range_with::<true, true>(v0, f, a, next, dt),
+            (false, false) => range_with::<false, false>(self, v0, f, a, next, dt),
+            (false, true) => range_with::<false, true>(self, v0, f, a, next, dt),
+            (true, false) => range_with::<true, false>(self, v0, f, a, next, dt),
+            (true, true) => range_with::<true, true>(self, v0, f, a, next, dt),
         }
     }
+}
 
-    /// [`NodeSum::range`] compiled for gravity `G` and fragment contact `FRAG`.
-    fn range_with<const G: bool, const FRAG: bool>(
-        &self,
-        v0: usize,
-        f: &mut [[f64; 3]],
-        a: &mut [[f64; 3]],
-        next: Option<Predict<'_>>,
-        dt: f64,
-    ) {
-        let (mass, g) = self.gravity.unwrap_or((&[], [0.0; 3]));
-        let frag = self.fragment.unwrap_or(&[]);
-        let n = f.len();
-        let (plan, si) = (&self.plan[v0..v0 + n], &self.surface_index[v0..v0 + n]);
-        let nodes = f
-            .iter_mut()
-            .zip(a.iter_mut())
-            .zip(self.inv_mass[v0..v0 + n].iter().zip(plan.iter().zip(si)))
-            .enumerate();
-        match next {
-            None => {
-                for (j, ((f, a), (&im, (p, &si)))) in nodes {
-                    let s = self.force_with::<G, FRAG>(v0 + j, p, si, mass, g, frag);
-                    *f = s;
-                    *a = [s[0] * im, s[1] * im, s[2] * im];
-                }
+/// [`NodeSum::range`] compiled for gravity `G` and fragment contact `FRAG`, and for the
+/// baseline instruction set and AVX, picked at run time (`multiversion`, as the CIE lanes
+/// in `cohesive`): AVX encodes the same IEEE operations (Rust contracts nothing to FMA),
+/// so both give the same bits.
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn range_with<const G: bool, const FRAG: bool>(
+    sum: &NodeSum<'_>,
+    v0: usize,
+    f: &mut [[f64; 3]],
+    a: &mut [[f64; 3]],
+    next: Option<Predict<'_>>,
+    dt: f64,
+) {
+    let n = f.len();
+    // Every per-node slice cut to the range up front, so one index walks them all
+    // without bounds checks.
+    let (mass, g) = match sum.gravity {
+        Some((m, g)) => (&m[v0..v0 + n], g),
+        None => (&[][..], [0.0; 3]),
+    };
+    let frag = sum.fragment.map_or(&[][..], |fr| &fr[v0..v0 + n]);
+    let plan = &sum.plan[v0..v0 + n];
+    let si = &sum.surface_index[v0..v0 + n];
+    let im = &sum.inv_mass[v0..v0 + n];
+    let a = &mut a[..n];
+    match next {
+        None => {
+            for j in 0..n {
+                let s = sum.force_with::<G, FRAG>(v0, j, &plan[j], si[j], mass, g, frag);
+                f[j] = s;
+                a[j] = [s[0] * im[j], s[1] * im[j], s[2] * im[j]];
             }
-            Some(((x, v), (xn, vn))) => {
-                let next = x.iter().zip(v).zip(xn.iter_mut().zip(vn.iter_mut()));
-                for ((j, ((f, a), (&im, (p, &si)))), ((x, v), (xn, vn))) in nodes.zip(next) {
-                    let s = self.force_with::<G, FRAG>(v0 + j, p, si, mass, g, frag);
-                    *f = s;
-                    let acc = [s[0] * im, s[1] * im, s[2] * im];
-                    *a = acc;
-                    (*xn, *vn) = central_difference(x, v, &acc, dt);
-                }
+        }
+        Some(((x, v), (xn, vn))) => {
+            let (x, v) = (&x[..n], &v[..n]);
+            let (xn, vn) = (&mut xn[..n], &mut vn[..n]);
+            for j in 0..n {
+                let s = sum.force_with::<G, FRAG>(v0, j, &plan[j], si[j], mass, g, frag);
+                f[j] = s;
+                let acc = [s[0] * im[j], s[1] * im[j], s[2] * im[j]];
+                a[j] = acc;
+                (xn[j], vn[j]) = central_difference(&x[j], &v[j], &acc, dt);
             }
         }
     }
@@ -262,17 +263,16 @@ mod tests {
         // Node 0: one tet, two CIEs; node 1: two tets; node 2: one tet, four CIEs;
         // node 3: one tet, no CIE.
         m.node_tets = Csr::from_pairs(4, &[(0, 5), (1, 2), (1, 7), (2, 9), (3, 11)]);
-        let cie_pairs: Vec<(u32, u32)> = [(0, 0), (0, 1), (1, 2), (2, 3), (2, 4), (2, 5)]
+        let cie_pairs: Vec<(u32, u32)> = [(0, 10), (0, 3), (1, 2), (2, 3), (2, 4), (2, 5)]
             .into_iter()
             .chain([(2, 6)])
             .collect();
         m.node_cies = Csr::from_pairs(4, &cie_pairs);
-        let gather: Vec<u32> = vec![4 | super::super::A_SIDE, 7, 9, 10, 11, 12, 13];
-        let g = NodeGather::new(&m, &gather);
+        let g = NodeGather::new(&m);
         assert_eq!(g.nodes.len(), 4);
         let n0 = g.nodes[0];
         assert_eq!((n0.tet, n0.n_cie), (5, 2));
-        assert_eq!(n0.cie[..2], [4 | super::super::A_SIDE, 7]);
+        assert_eq!(n0.cie[..2], [10, 3]);
         assert_eq!(g.nodes[1].n_cie, GENERAL);
         assert_eq!(g.nodes[2].n_cie, GENERAL);
         assert_eq!((g.nodes[3].tet, g.nodes[3].n_cie), (11, 0));

@@ -56,9 +56,6 @@ use crate::scene::{Motion, Scene};
 use cohesive::CieSlot;
 use tool_contact::ContactSlot;
 
-/// Flag in [`Workspace::cie_gather`]: the node is on side a and takes the opposite force.
-pub const A_SIDE: u32 = 1 << 31;
-
 /// Buffers the step loop writes into.
 ///
 /// Stored whole in checkpoints ([`checkpoint::SimState`]): a new field only needs its
@@ -71,8 +68,9 @@ pub struct Workspace {
     pub tet_energy: Vec<f64>,
     /// Bulk-viscosity state of each tet.
     pub tet_viscous: Vec<viscous::ViscousSlot>,
-    /// CIE forces on the b node of each node pair (the a node gets the opposite).
-    pub cie_force: Vec<[[f64; 3]; 3]>,
+    /// CIE forces on their six nodes ([`cohesive::CieForce`]; the a node of a pair gets
+    /// the opposite of its b node).
+    pub cie_force: Vec<cohesive::CieForce>,
     /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
     pub cie_state: Vec<f64>,
     /// CIE running data (left as at the start while the CIE is intact, see
@@ -100,9 +98,6 @@ pub struct Workspace {
     pub surface_index: Vec<u32>,
     /// Inverse lumped masses [1/kg].
     pub inv_mass: Vec<f64>,
-    /// The CIE gather lists (`Model::node_cies` order) recoded as indices into the
-    /// flat `cie_force` (3 c + pair), with [`A_SIDE`] set for a-side nodes.
-    pub cie_gather: Vec<u32>,
     /// Reaction of each prescribed node at the current step [N].
     pub reaction: Vec<[f64; 3]>,
     /// ... and at the previous step.
@@ -416,7 +411,7 @@ impl<'s> Simulation<'s> {
             tet_force: vec![[[0.0; 3]; 4]; model.tets.len()],
             tet_energy: vec![0.0; model.tets.len()],
             tet_viscous: vec![viscous::ViscousSlot::default(); model.tets.len()],
-            cie_force: vec![[[0.0; 3]; 3]; nc],
+            cie_force: vec![cohesive::REMOVED; nc],
             cie_state,
             cie_slots,
             cie_intact,
@@ -428,19 +423,6 @@ impl<'s> Simulation<'s> {
             tool_force_prev: vec![[0.0; 3]; nt],
             surface_index,
             inv_mass: model.mass.iter().map(|&m| 1.0 / m).collect(),
-            cie_gather: model
-                .node_cies
-                .idx
-                .iter()
-                .map(|&e| {
-                    let (c, k) = (e / 6, e % 6);
-                    if k < 3 {
-                        (3 * c + k) | A_SIDE
-                    } else {
-                        3 * c + k - 3
-                    }
-                })
-                .collect(),
             reaction: vec![[0.0; 3]; model.constraints.len()],
             reaction_prev: vec![[0.0; 3]; model.constraints.len()],
             fragment_contact: frag_contact,
@@ -457,7 +439,7 @@ impl<'s> Simulation<'s> {
                 (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
             });
         let fragments = crate::fragments::FragmentTracker::new(&model); // fragments (issue 4)
-        let gather = gather::NodeGather::new(&model, &ws.cie_gather); // speed
+        let gather = gather::NodeGather::new(&model); // speed
         let blocks = blocks::ElementBlocks::of(&model); // speed
         let mut sim = Simulation {
             scene,
@@ -633,15 +615,14 @@ impl<'s> Simulation<'s> {
             }
         }
         let g = scene.solver.gravity;
-        // Element forces seen flat: a tet entry 4 t + k and a recoded CIE entry 3 c + pair
-        // index them directly (see `gather`).
+        // Element forces seen flat: a tet entry 4 t + k and a CIE entry 6 c + k (the
+        // entries of `Model::node_cies`) index them directly (see `gather`).
         let sum = gather::NodeSum {
             plan: &self.gather.nodes,
             tet: ws.tet_force.as_flattened(),
             cie: ws.cie_force.as_flattened(),
             node_tets: &m.node_tets,
             node_cies: &m.node_cies,
-            cie_gather: &ws.cie_gather,
             surface_index: &ws.surface_index,
             contact: &ws.contact_slots,
             n_tools: nt,

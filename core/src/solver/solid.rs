@@ -109,8 +109,10 @@ fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
     super::with_scratch(&SCRATCH, || Scratch::ZERO, f)
 }
 
-/// One batch of tets `start..start + fch.len()`.
-#[inline]
+/// One batch of tets `start..start + fch.len()`. Compiled for the baseline instruction
+/// set and with AVX, picked at run time (`multiversion`): AVX encodes the same IEEE
+/// operations (Rust contracts nothing to FMA), so both give the same bits.
+#[multiversion::multiversion(targets("x86_64+avx"))]
 fn batch(
     law: &dyn SolidLaw,
     m: &Model,
