@@ -429,8 +429,8 @@ fn batch_intact<'a>(
         if *it {
             // A NaN index is not below 1: it leaves the branch.
             if index[0][i] < 1.0 && index[1][i] < 1.0 && index[2][i] < 1.0 {
-                for p in 0..3 {
-                    set_pair(f, p, [force[p][0][i], force[p][1][i], force[p][2][i]]);
+                for (p, fp) in force.iter().enumerate() {
+                    set_pair(f, p, [fp[0][i], fp[1][i], fp[2][i]]);
                 }
                 continue;
             }
