@@ -180,5 +180,12 @@ fn chained_steps_equal_single_steps() {
         assert!(!single.model.constraints.is_empty(), "the cap has nodes");
         // The run did take the chained path: its last force sum predicted a next step.
         assert!(run.ws.next.is_valid() && !single.ws.next.is_valid());
+        // The padding entry of the CIE forces is still -0.0: no CIE wrote into it.
+        let pad = single.ws.cie_force.last().expect("the padding entry");
+        assert!(pad
+            .iter()
+            .flatten()
+            .all(|c| c.to_bits() == (-0.0f64).to_bits()));
+        assert_eq!(single.ws.cie_force.len(), single.ws.cie_slots.len() + 1);
     }
 }

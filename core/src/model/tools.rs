@@ -41,28 +41,41 @@ impl RigidTool {
     /// normal of the tool surface pointing away from the tool.
     #[inline]
     pub fn gap(&self, x: &[f64; 3]) -> (f64, [f64; 3]) {
-        let u = self.displacement;
-        match self.geometry {
-            ToolGeometry::Platen { point, normal } => {
-                let g = (x[0] - point[0] - u[0]) * normal[0]
-                    + (x[1] - point[1] - u[1]) * normal[1]
-                    + (x[2] - point[2] - u[2]) * normal[2];
-                (g, normal)
-            }
-            ToolGeometry::Sphere { centre, radius } => {
-                let d = [
-                    x[0] - centre[0] - u[0],
-                    x[1] - centre[1] - u[1],
-                    x[2] - centre[2] - u[2],
-                ];
-                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                if r > 0.0 {
-                    (r - radius, [d[0] / r, d[1] / r, d[2] / r])
-                } else {
-                    (-radius, [0.0, 0.0, 1.0])
-                }
-            }
+        let u = &self.displacement;
+        match &self.geometry {
+            ToolGeometry::Platen { point, normal } => platen_gap(point, normal, u, x),
+            ToolGeometry::Sphere { centre, radius } => sphere_gap(centre, *radius, u, x),
         }
+    }
+}
+
+/// [`RigidTool::gap`] of a platen through `point` with unit `normal`, displaced by `u`.
+#[inline(always)]
+pub fn platen_gap(
+    point: &[f64; 3],
+    normal: &[f64; 3],
+    u: &[f64; 3],
+    x: &[f64; 3],
+) -> (f64, [f64; 3]) {
+    let g = (x[0] - point[0] - u[0]) * normal[0]
+        + (x[1] - point[1] - u[1]) * normal[1]
+        + (x[2] - point[2] - u[2]) * normal[2];
+    (g, *normal)
+}
+
+/// [`RigidTool::gap`] of a sphere with `centre` and `radius`, displaced by `u`.
+#[inline(always)]
+pub fn sphere_gap(centre: &[f64; 3], radius: f64, u: &[f64; 3], x: &[f64; 3]) -> (f64, [f64; 3]) {
+    let d = [
+        x[0] - centre[0] - u[0],
+        x[1] - centre[1] - u[1],
+        x[2] - centre[2] - u[2],
+    ];
+    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    if r > 0.0 {
+        (r - radius, [d[0] / r, d[1] / r, d[2] / r])
+    } else {
+        (-radius, [0.0, 0.0, 1.0])
     }
 }
 

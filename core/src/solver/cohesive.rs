@@ -166,6 +166,11 @@ pub type CieForce = [[f64; 3]; 6];
 /// The forces of a removed (or not yet inserted) CIE.
 pub const REMOVED: CieForce = [[0.0; 3]; 6];
 
+/// The entry after the last CIE's in `Workspace::cie_force`: -0.0 everywhere, the exact
+/// identity of addition (s + -0.0 = s for every s, +0.0 and -0.0 included), which pads
+/// the node sum's gather records to three CIE entries (`gather::FastNode`).
+pub const PAD: CieForce = [[-0.0; 3]; 6];
+
 /// Set pair `p` of `f` from the force `fb` on its b node: the a node gets `-fb`
 /// (negation is exact).
 #[inline(always)]

@@ -23,11 +23,13 @@ pub const GENERAL: u32 = u32::MAX;
 pub struct FastNode {
     /// Flat tet-force entry (4 t + local node).
     pub tet: u32,
-    /// Number of CIE entries used (0 to 3), or [`GENERAL`].
+    /// Number of CIE entries (0 to 3), or [`GENERAL`].
     pub n_cie: u32,
     /// CIE entries as in `Model::node_cies` (6 c + k, k the node's place in
     /// `Model::cie_nodes`), which index the flat CIE forces
-    /// (`super::cohesive::CieForce`).
+    /// (`super::cohesive::CieForce`); after the node's `n_cie` entries, the padding
+    /// entry 6 n_cies (`super::cohesive::PAD`, -0.0), so that the sum adds three
+    /// entries without a branch and with the bits of the node's own entries alone.
     pub cie: [u32; 3],
 }
 
@@ -41,12 +43,13 @@ pub struct NodeGather {
 impl NodeGather {
     /// Records from the model's lists.
     pub fn new(m: &Model) -> NodeGather {
+        let pad = 6 * m.cie_nodes.len() as u32;
         let nodes = (0..m.n_nodes())
             .map(|v| {
                 let tets = m.node_tets.of(v);
                 let cies = m.node_cies.of(v);
                 if tets.len() == 1 && cies.len() <= 3 {
-                    let mut cie = [0; 3];
+                    let mut cie = [pad; 3];
                     cie[..cies.len()].copy_from_slice(cies);
                     FastNode {
                         tet: tets[0],
@@ -139,25 +142,12 @@ impl NodeSum<'_> {
         };
         let cf = self.cie;
         if p.n_cie != GENERAL {
-            // One tet, at most three CIEs (the FDEM body): one fixed record. Most nodes
-            // have three; the match unrolls each count.
+            // One tet, at most three CIEs (the FDEM body): one fixed record, padded to
+            // three CIE entries with -0.0.
             add(&mut s, &self.tet[p.tet as usize]);
-            let c = &p.cie;
-            match p.n_cie {
-                3 => {
-                    add_cie(&mut s, cf, c[0]);
-                    add_cie(&mut s, cf, c[1]);
-                    add_cie(&mut s, cf, c[2]);
-                }
-                2 => {
-                    add_cie(&mut s, cf, c[0]);
-                    add_cie(&mut s, cf, c[1]);
-                }
-                1 => add_cie(&mut s, cf, c[0]),
-                0 => {}
-                // `NodeGather::new` records at most three (more take the general path).
-                n => unreachable!("a gather record with {n} CIE entries"),
-            }
+            add_cie(&mut s, cf, p.cie[0]);
+            add_cie(&mut s, cf, p.cie[1]);
+            add_cie(&mut s, cf, p.cie[2]);
         } else {
             let v = v0 + j;
             for &e in self.node_tets.of(v) {
@@ -268,13 +258,35 @@ mod tests {
             .chain([(2, 6)])
             .collect();
         m.node_cies = Csr::from_pairs(4, &cie_pairs);
+        m.cie_nodes = vec![[0; 6]; 2];
         let g = NodeGather::new(&m);
         assert_eq!(g.nodes.len(), 4);
         let n0 = g.nodes[0];
         assert_eq!((n0.tet, n0.n_cie), (5, 2));
-        assert_eq!(n0.cie[..2], [10, 3]);
+        // Two entries, then the padding entry 6 n_cies.
+        assert_eq!(n0.cie, [10, 3, 12]);
         assert_eq!(g.nodes[1].n_cie, GENERAL);
         assert_eq!(g.nodes[2].n_cie, GENERAL);
         assert_eq!((g.nodes[3].tet, g.nodes[3].n_cie), (11, 0));
+        assert_eq!(g.nodes[3].cie, [12; 3]);
+    }
+
+    /// The padding is exact: adding -0.0 returns every value bit for bit, signed zeros,
+    /// subnormals and infinities included (+0.0 would turn -0.0 into +0.0).
+    #[test]
+    fn negative_zero_pads_exactly() {
+        let pad = super::super::cohesive::PAD[0][0];
+        for x in [
+            0.0,
+            -0.0,
+            1.5e-310,
+            -2.0,
+            f64::MAX,
+            f64::INFINITY,
+            -f64::INFINITY,
+        ] {
+            assert_eq!((x + pad).to_bits(), x.to_bits(), "{x:e}");
+        }
+        assert_ne!((-0.0f64 + 0.0).to_bits(), (-0.0f64).to_bits());
     }
 }

@@ -69,7 +69,7 @@ pub struct Workspace {
     /// Bulk-viscosity state of each tet.
     pub tet_viscous: Vec<viscous::ViscousSlot>,
     /// CIE forces on their six nodes ([`cohesive::CieForce`]; the a node of a pair gets
-    /// the opposite of its b node).
+    /// the opposite of its b node), one entry per CIE and then [`cohesive::PAD`].
     pub cie_force: Vec<cohesive::CieForce>,
     /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
     pub cie_state: Vec<f64>,
@@ -411,7 +411,10 @@ impl<'s> Simulation<'s> {
             tet_force: vec![[[0.0; 3]; 4]; model.tets.len()],
             tet_energy: vec![0.0; model.tets.len()],
             tet_viscous: vec![viscous::ViscousSlot::default(); model.tets.len()],
-            cie_force: vec![cohesive::REMOVED; nc],
+            cie_force: (0..nc)
+                .map(|_| cohesive::REMOVED)
+                .chain([cohesive::PAD])
+                .collect(),
             cie_state,
             cie_slots,
             cie_intact,
@@ -497,6 +500,7 @@ impl<'s> Simulation<'s> {
         let ws = &mut self.ws;
         let timing = &mut self.timing;
         let nt = m.tools.len();
+        let nc = ws.cie_slots.len();
         // extrinsic: insertion check at the new positions, before the forces.
         let ext_law = scene
             .cohesive
@@ -533,7 +537,7 @@ impl<'s> Simulation<'s> {
                 cie_state: &mut ws.cie_state,
                 cie_slots: &mut ws.cie_slots,
                 cie_intact: &mut ws.cie_intact,
-                cie_force: &mut ws.cie_force,
+                cie_force: &mut ws.cie_force[..nc],
                 contact_state: &mut ws.contact_state,
                 contact_slots: &mut ws.contact_slots,
             };
@@ -588,7 +592,7 @@ impl<'s> Simulation<'s> {
             let mut failed = cie_law.map(|_| failed);
             // extrinsic: the inserted CIEs only (inactive ones are tied, no force).
             if let (Some(ex), Some((law, _))) = (ws.extrinsic.as_mut(), ext_law) {
-                ex.forces(law, mr, &mr.x, &mut ws.cie_slots, &mut ws.cie_force);
+                ex.forces(law, mr, &mr.x, &mut ws.cie_slots, &mut ws.cie_force[..nc]);
                 failed = None;
             }
             failed

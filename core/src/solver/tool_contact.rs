@@ -2,6 +2,7 @@
 //! surface, penalty normal force and the contact law's friction, per (node, tool) history.
 
 use crate::laws::{ContactKinematics, ContactLaw};
+use crate::model::tools::{platen_gap, sphere_gap, ToolGeometry};
 use crate::model::Model;
 
 /// Per (surface node, tool) running data.
@@ -23,6 +24,9 @@ pub struct ContactSlot {
 /// displacement increment `dx_tool` over the step, on the calling thread: one element
 /// block of the step (see `solver::blocks`). A (node, tool) pair out of contact costs
 /// one gap test; its slot is written only when it leaves contact.
+///
+/// The pairs go tool by tool, each tool's geometry matched once for its sweep over the
+/// nodes; every pair has its own history and slot, so the order changes no result.
 #[allow(clippy::too_many_arguments)]
 pub fn tool_contact(
     law: &dyn ContactLaw,
@@ -38,50 +42,99 @@ pub fn tool_contact(
     if nt == 0 {
         return;
     }
-    let n_state = law.n_state();
-    let ns = n_state.max(1);
-    for j in 0..slots.len() / nt {
-        let i = start + j;
-        let v = m.surface_nodes[i] as usize;
-        let p = x[v];
-        for (t, tool) in m.tools.iter().enumerate() {
-            let (gap, normal) = tool.gap(&p);
-            let s = &mut slots[j * nt + t];
-            let o = (j * nt + t) * ns;
-            let hist = &mut state[o..o + n_state];
-            if gap >= 0.0 {
-                if s.active {
-                    law.release(hist);
-                    s.active = false;
-                    s.force = [0.0; 3];
-                    s.stored = 0.0;
-                }
-                continue;
+    let n = slots.len() / nt;
+    for (t, tool) in m.tools.iter().enumerate() {
+        let mut pairs = Pairs {
+            law,
+            m,
+            x,
+            x_prev,
+            dx: dx_tool[t],
+            start,
+            nodes: &m.surface_nodes[start..start + n],
+            nt,
+            t,
+            state: &mut *state,
+            slots: &mut *slots,
+        };
+        let u = &tool.displacement;
+        match &tool.geometry {
+            ToolGeometry::Platen { point, normal } => {
+                sweep(&mut pairs, |p| platen_gap(point, normal, u, p))
             }
-            let q = x_prev[v];
-            let rel = [
-                (p[0] - q[0]) - dx_tool[t][0],
-                (p[1] - q[1]) - dx_tool[t][1],
-                (p[2] - q[2]) - dx_tool[t][2],
-            ];
-            let rn = rel[0] * normal[0] + rel[1] * normal[1] + rel[2] * normal[2];
-            let slip = [
-                rel[0] - rn * normal[0],
-                rel[1] - rn * normal[1],
-                rel[2] - rn * normal[2],
-            ];
-            let k = ContactKinematics {
-                gap,
-                normal,
-                slip,
-                area: m.surface_area[i],
-                default_penalty: m.surface_penalty[i],
-            };
-            let r = law.evaluate(&k, hist);
-            s.active = true;
-            s.force = r.force;
-            s.dissipated += r.dissipated;
-            s.stored = r.stored;
+            ToolGeometry::Sphere { centre, radius } => {
+                sweep(&mut pairs, |p| sphere_gap(centre, *radius, u, p))
+            }
         }
+    }
+}
+
+/// One tool's share of a [`tool_contact`] call.
+struct Pairs<'a> {
+    law: &'a dyn ContactLaw,
+    m: &'a Model,
+    x: &'a [[f64; 3]],
+    x_prev: &'a [[f64; 3]],
+    /// The tool's displacement increment over the step.
+    dx: [f64; 3],
+    /// First surface node of the block.
+    start: usize,
+    /// The block's surface nodes.
+    nodes: &'a [u32],
+    nt: usize,
+    /// The tool.
+    t: usize,
+    state: &'a mut [f64],
+    slots: &'a mut [ContactSlot],
+}
+
+/// The pairs of one tool with the block's nodes, `gap` its
+/// [`crate::model::tools::RigidTool::gap`]. Compiled for the baseline instruction set
+/// and with AVX, picked at run time (`multiversion`), the same bits either way.
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn sweep<G: Fn(&[f64; 3]) -> (f64, [f64; 3])>(c: &mut Pairs<'_>, gap: G) {
+    let n_state = c.law.n_state();
+    let ns = n_state.max(1);
+    let (nt, t) = (c.nt, c.t);
+    for (j, &v) in c.nodes.iter().enumerate() {
+        let p = c.x[v as usize];
+        let (gap, normal) = gap(&p);
+        let q = j * nt + t;
+        let s = &mut c.slots[q];
+        if gap >= 0.0 {
+            if s.active {
+                c.law.release(&mut c.state[q * ns..q * ns + n_state]);
+                s.active = false;
+                s.force = [0.0; 3];
+                s.stored = 0.0;
+            }
+            continue;
+        }
+        let pp = c.x_prev[v as usize];
+        let dx = &c.dx;
+        let rel = [
+            (p[0] - pp[0]) - dx[0],
+            (p[1] - pp[1]) - dx[1],
+            (p[2] - pp[2]) - dx[2],
+        ];
+        let rn = rel[0] * normal[0] + rel[1] * normal[1] + rel[2] * normal[2];
+        let slip = [
+            rel[0] - rn * normal[0],
+            rel[1] - rn * normal[1],
+            rel[2] - rn * normal[2],
+        ];
+        let i = c.start + j;
+        let k = ContactKinematics {
+            gap,
+            normal,
+            slip,
+            area: c.m.surface_area[i],
+            default_penalty: c.m.surface_penalty[i],
+        };
+        let r = c.law.evaluate(&k, &mut c.state[q * ns..q * ns + n_state]);
+        s.active = true;
+        s.force = r.force;
+        s.dissipated += r.dissipated;
+        s.stored = r.stored;
     }
 }
