@@ -886,6 +886,36 @@ fn valid_ident(s: &str) -> bool {
             .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
 }
 
+/// The intact branch a cohesive plugin law declared (`declared`, with stiffness `k`
+/// [Pa/m] and whether library `lib` exports both of its functions, `has_fns`), or the
+/// refusal: the branch needs both functions (the SDK always exports them) and a finite,
+/// positive stiffness, and a law that declares it otherwise is refused rather than run
+/// wrongly.
+fn intact_branch(
+    lib: &str,
+    name: &str,
+    declared: bool,
+    k: [f64; 3],
+    has_fns: bool,
+) -> std::result::Result<Option<[f64; 3]>, String> {
+    if !declared {
+        return Ok(None);
+    }
+    if !has_fns {
+        return Err(format!(
+            "plugin {lib} declares an intact branch for `{name}` without its functions"
+        ));
+    }
+    if !k.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return Err(format!(
+            "plugin {lib} declares an intact branch for `{name}` with stiffness \
+             [{:e}, {:e}, {:e}] Pa/m (each component must be finite and > 0)",
+            k[0], k[1], k[2]
+        ));
+    }
+    Ok(Some(k))
+}
+
 /// Build one law: the config table without `type`, as TOML text, to `create`; then read
 /// the resolved parameters back with `describe`.
 fn build_core(
@@ -933,24 +963,14 @@ fn build_core(
         wave_modulus: inst.wave_modulus,
         intact_stiffness: None,
     };
-    if kind == LawKind::Cohesive && inst.intact != 0 {
-        // The branch needs both functions (the SDK always exports them) and a finite,
-        // positive stiffness: otherwise refuse the law rather than run it wrongly.
-        let k = inst.intact_stiffness;
-        if fns.is_intact.is_none() || fns.intact_index.is_none() {
-            return Err(format!(
-                "plugin {} declares an intact branch for `{name}` without its functions",
-                lib.name
-            ));
-        }
-        if !k.iter().all(|v| v.is_finite() && *v > 0.0) {
-            return Err(format!(
-                "plugin {} declares an intact branch for `{name}` with stiffness \
-                 [{:e}, {:e}, {:e}] Pa/m (each component must be finite and > 0)",
-                lib.name, k[0], k[1], k[2]
-            ));
-        }
-        core.intact_stiffness = Some(k);
+    if kind == LawKind::Cohesive {
+        core.intact_stiffness = intact_branch(
+            &lib.name,
+            name,
+            inst.intact != 0,
+            inst.intact_stiffness,
+            fns.is_intact.is_some() && fns.intact_index.is_some(),
+        )?;
     }
     // Resolved parameters, so the run directory records the defaults the plugin filled in.
     let mut cap = 4096;
@@ -1194,4 +1214,46 @@ pub fn load_plugin(path: &Path, reg: &mut Registry) -> Result<PluginInfo> {
         laws: infos,
         errors,
     })
+}
+
+#[cfg(test)]
+mod intact_branch_tests {
+    use super::intact_branch;
+
+    /// A declared branch is taken with its stiffness; a branch without its functions or
+    /// with a stiffness that is not finite and positive is refused with a message naming
+    /// the library, the law and the values; an undeclared branch is no branch whatever
+    /// the other fields hold.
+    #[test]
+    fn declared_branches_are_checked() {
+        let k = [1e15, 5e14, 5e14];
+        assert_eq!(intact_branch("lib.so", "x/law", true, k, true), Ok(Some(k)));
+        assert_eq!(
+            intact_branch("lib.so", "x/law", false, [f64::NAN; 3], false),
+            Ok(None)
+        );
+        let e = intact_branch("lib.so", "x/law", true, k, false).unwrap_err();
+        assert_eq!(
+            e,
+            "plugin lib.so declares an intact branch for `x/law` without its functions"
+        );
+        for bad in [
+            [0.0, 1.0, 1.0],
+            [1.0, -2.0, 1.0],
+            [1.0, 1.0, f64::INFINITY],
+            [f64::NAN; 3],
+        ] {
+            let e = intact_branch("lib.so", "x/law", true, bad, true).unwrap_err();
+            assert!(
+                e.starts_with(
+                    "plugin lib.so declares an intact branch for `x/law` with stiffness ["
+                ),
+                "{e}"
+            );
+            assert!(
+                e.ends_with("Pa/m (each component must be finite and > 0)"),
+                "{e}"
+            );
+        }
+    }
 }
