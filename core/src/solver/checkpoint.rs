@@ -147,6 +147,7 @@ impl<'a> SimState<'a> {
             ("tool displacements", tool_displacement.len(), nt),
             ("tool forces", tool_force.len(), nt),
             ("tet forces", ws.tet_force.len(), sim.ws.tet_force.len()),
+            ("CIE forces", ws.cie_force.len(), sim.ws.cie_force.len()),
             ("CIE law state", ws.cie_state.len(), sim.ws.cie_state.len()),
             ("CIE slots", ws.cie_slots.len(), sim.ws.cie_slots.len()),
             ("CIE flags", ws.cie_intact.len(), sim.ws.cie_intact.len()),
@@ -185,6 +186,10 @@ impl<'a> SimState<'a> {
             t.force = fo;
         }
         sim.ws = ws.into_owned();
+        // The padding entry is not state: whatever the file holds, it is -0.0.
+        if let Some(pad) = sim.ws.cie_force.last_mut() {
+            *pad = super::cohesive::PAD;
+        }
         sim.work = work.into_owned();
         sim.hist = hist.into_owned();
         sim.rows = rows.into_owned();

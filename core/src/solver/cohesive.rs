@@ -163,8 +163,12 @@ thread_local! {
 /// entry as it is, without a sign per entry.
 pub type CieForce = [[f64; 3]; 6];
 
-/// The forces of a removed (or not yet inserted) CIE.
-pub const REMOVED: CieForce = [[0.0; 3]; 6];
+/// The forces of a removed (or not yet inserted) CIE: zero b forces and their negation,
+/// -0.0, on the a nodes ([`set_pair`] of zero), which is what the a node added when it
+/// took the b force times -1.
+pub const REMOVED: CieForce = [
+    [-0.0; 3], [-0.0; 3], [-0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3],
+];
 
 /// The entry after the last CIE's in `Workspace::cie_force`: -0.0 everywhere, the exact
 /// identity of addition (s + -0.0 = s for every s, +0.0 and -0.0 included), which pads
@@ -181,9 +185,9 @@ pub(crate) fn set_pair(f: &mut CieForce, p: usize, fb: [f64; 3]) {
 
 /// Evaluate the CIEs `start..start + slots.len()` (`state` and `out` are that stretch's
 /// too) on the calling thread, one element block of the step (see `solver::blocks`):
-/// into `out` the forces [N] on its six nodes ([`CieForce`]), history and per-point work updated in place. CIEs go to the
-/// law in batches of [`CHUNK`] counted from `start` (one `update_batch` call of
-/// `3 CHUNK` points); each CIE is evaluated on its own, so the result depends neither on
+/// into `out` the forces [N] on its six nodes ([`CieForce`]), history and per-point work
+/// updated in place. CIEs go to the law in batches of [`CHUNK`] counted from `start`
+/// (one `update_batch` call of `3 CHUNK` points); each CIE is evaluated on its own, so the result depends neither on
 /// the blocks nor on the threads. Returns the number of failed CIEs in the stretch
 /// (removed ones included), so that fragment contact need not scan the slots for new
 /// failures.
@@ -559,6 +563,25 @@ fn global_force(w: f64, r: &[[f64; 3]; 3], t: &[f64; 3]) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// [`set_pair`] gives the a node the exact negation of the b force, sign bit
+    /// included, and [`REMOVED`] is what it gives for zero b forces (the a nodes -0.0,
+    /// as the old gather's -1 times 0.0 gave).
+    #[test]
+    fn pairs_negate_exactly() {
+        let bits = |f: &CieForce| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
+        let mut f = PAD;
+        for p in 0..3 {
+            set_pair(&mut f, p, [0.0; 3]);
+        }
+        assert_eq!(bits(&f), bits(&REMOVED));
+        let fb = [1.25e-3, -0.0, f64::MIN_POSITIVE / 4.0];
+        set_pair(&mut f, 1, fb);
+        for c in 0..3 {
+            assert_eq!(f[1][c].to_bits(), (-1.0 * fb[c]).to_bits());
+            assert_eq!(f[4][c].to_bits(), fb[c].to_bits());
+        }
+    }
 
     /// The lane loop gives the frames and separations of the scalar [`frame`] bit for
     /// bit (tolerance zero: the same operations in the same order), for a batch of
