@@ -568,6 +568,8 @@ mod tests {
     /// included, and [`REMOVED`] is what it gives for zero b forces (the a nodes -0.0,
     /// as the old gather's -1 times 0.0 gave).
     #[test]
+    // The multiplication by -1 is the point: the old gather's operation.
+    #[allow(clippy::neg_multiply)]
     fn pairs_negate_exactly() {
         let bits = |f: &CieForce| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
         let mut f = PAD;
