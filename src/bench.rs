@@ -192,8 +192,7 @@ fn time_one(
             .filter(|s| s.damage.iter().any(|&d| d > 0.0))
             .count();
         let loaded = sim
-            .ws
-            .cie_force
+            .cie_forces()
             .iter()
             .filter(|f| f.iter().any(|p| p.iter().any(|&v| v != 0.0)))
             .count();

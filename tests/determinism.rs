@@ -187,5 +187,6 @@ fn chained_steps_equal_single_steps() {
             .flatten()
             .all(|c| c.to_bits() == (-0.0f64).to_bits()));
         assert_eq!(single.ws.cie_force.len(), single.ws.cie_slots.len() + 1);
+        assert_eq!(single.cie_forces().len(), single.ws.cie_slots.len());
     }
 }

@@ -84,13 +84,13 @@ fn intact_path_equals_the_full_bookkeeping() {
         b.advance(1);
         assert_eq!(bits(&a.model.x), bits(&b.model.x), "positions, step {step}");
         let (fa, fb): (Vec<u64>, Vec<u64>) = (
-            a.ws.cie_force
+            a.cie_forces()
                 .iter()
                 .flatten()
                 .flatten()
                 .map(|v| v.to_bits())
                 .collect(),
-            b.ws.cie_force
+            b.cie_forces()
                 .iter()
                 .flatten()
                 .flatten()

@@ -69,7 +69,8 @@ pub struct Workspace {
     /// Bulk-viscosity state of each tet.
     pub tet_viscous: Vec<viscous::ViscousSlot>,
     /// CIE forces on their six nodes ([`cohesive::CieForce`]; the a node of a pair gets
-    /// the opposite of its b node), one entry per CIE and then [`cohesive::PAD`].
+    /// the opposite of its b node), one entry per CIE and then [`cohesive::PAD`]
+    /// ([`Simulation::cie_forces`] gives the CIEs' alone).
     pub cie_force: Vec<cohesive::CieForce>,
     /// CIE law history, `max(n_state, 1)` per point, 3 points per CIE.
     pub cie_state: Vec<f64>,
@@ -678,6 +679,12 @@ impl<'s> Simulation<'s> {
                 self.step_chained(i + 1 < n);
             }
         });
+    }
+
+    /// The forces of every CIE at the last force evaluation (one [`cohesive::CieForce`]
+    /// per CIE: `Workspace::cie_force` without its padding entry).
+    pub fn cie_forces(&self) -> &[cohesive::CieForce] {
+        &self.ws.cie_force[..self.ws.cie_slots.len()]
     }
 
     /// The running data of CIE `c` now: its slot, or for an intact CIE (whose slot is not
