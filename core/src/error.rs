@@ -96,7 +96,7 @@ pub enum Error {
     Solver {
         /// Step at which the run was stopped.
         step: u64,
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         time: f64,
         /// The cause and the limit it crossed.
         message: String,

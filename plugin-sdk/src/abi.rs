@@ -104,9 +104,9 @@ pub struct Instance {
     pub n_state: usize,
     /// Cohesive laws: largest tangent stiffness (n, s, t) [Pa/m]; zeros otherwise.
     pub max_stiffness: [f64; 3],
-    /// Solid laws: Young's modulus [Pa]; zero otherwise.
+    /// Solid laws: Young's modulus \[Pa\]; zero otherwise.
     pub youngs_modulus: f64,
-    /// Solid laws: bound of the P-wave modulus [Pa]; zero otherwise.
+    /// Solid laws: bound of the P-wave modulus \[Pa\]; zero otherwise.
     pub wave_modulus: f64,
     /// Cohesive laws: 1 if the law has an intact branch with stiffness
     /// `intact_stiffness` (see `fdem_core::laws::CohesiveLaw::intact_stiffness`: while a
@@ -122,7 +122,7 @@ pub struct Instance {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct CohesiveOut {
-    /// Traction (n, s, t) [Pa].
+    /// Traction (n, s, t) \[Pa\].
     pub traction: [f64; 3],
     /// Damage in [0, 1].
     pub damage: f64,
@@ -170,7 +170,7 @@ pub type InitStateFn = unsafe extern "C" fn(
     err: *mut Buf,
 ) -> Status;
 
-/// Cohesive update of `n` points: `delta` holds 3 n separations [m], `state` n n_state
+/// Cohesive update of `n` points: `delta` holds 3 n separations \[m\], `state` n n_state
 /// values, `out` n responses.
 pub type CohesiveUpdateFn = unsafe extern "C" fn(
     handle: *mut c_void,
@@ -181,7 +181,7 @@ pub type CohesiveUpdateFn = unsafe extern "C" fn(
     err: *mut Buf,
 ) -> Status;
 
-/// Failure index of `n` points: `t` holds 3 n tractions [Pa], `state` n n_state values,
+/// Failure index of `n` points: `t` holds 3 n tractions \[Pa\], `state` n n_state values,
 /// `out` n indices.
 pub type IndexFn = unsafe extern "C" fn(
     handle: *mut c_void,
@@ -192,7 +192,7 @@ pub type IndexFn = unsafe extern "C" fn(
     err: *mut Buf,
 ) -> Status;
 
-/// Full initiation check of `n` points (tractions [Pa] and separations [m], 3 n each).
+/// Full initiation check of `n` points (tractions \[Pa\] and separations \[m\], 3 n each).
 pub type CheckFn = unsafe extern "C" fn(
     handle: *mut c_void,
     n: usize,
@@ -204,7 +204,7 @@ pub type CheckFn = unsafe extern "C" fn(
 ) -> Status;
 
 /// Solid stress of `n` points: `f` holds 9 n deformation-gradient entries (each 3 x 3
-/// column-major), `p` receives 9 n first Piola-Kirchhoff entries [Pa] (column-major) and
+/// column-major), `p` receives 9 n first Piola-Kirchhoff entries \[Pa\] (column-major) and
 /// `w` n strain energy densities [J/m^3].
 pub type SolidStressFn = unsafe extern "C" fn(
     handle: *mut c_void,
@@ -226,7 +226,7 @@ pub type IsIntactFn = unsafe extern "C" fn(
 ) -> Status;
 
 /// Failure indices of the trial tractions of `n` points given as three lanes (`t_n`,
-/// `t_s`, `t_t`, n values each [Pa]); the history of point i is at
+/// `t_s`, `t_t`, n values each \[Pa\]); the history of point i is at
 /// `state[i * stride + first..][..n_state]` (`state_len` values in all). A point whose
 /// index is 1 or more (or NaN) leaves the intact branch.
 pub type IntactIndexFn = unsafe extern "C" fn(

@@ -136,7 +136,7 @@ pub trait CohesiveLaw: Law {
     fn init_state(&self, point: usize, state: &mut [f64]);
     /// Largest tangent stiffness per unit area (n, s, t) [Pa/m].
     fn max_stiffness(&self) -> [f64; 3];
-    /// Advance one point to separation `delta` = (n, s, t) [m]. An `Err` stops the run
+    /// Advance one point to separation `delta` = (n, s, t) \[m\]. An `Err` stops the run
     /// with that message.
     fn update(&self, delta: &[f64; 3], state: &mut [f64]) -> Result<CohesiveResponse, String>;
     /// Batch form; `state` holds `n_state()` values per point, back to back. The default
@@ -170,7 +170,7 @@ pub trait CohesiveLaw: Law {
         false
     }
     /// Failure indices of trial tractions given as lanes (`trial[c][i]` component c of
-    /// point i [Pa]; history of point i at `state[i * stride + first..][..n_state()]`);
+    /// point i \[Pa\]; history of point i at `state[i * stride + first..][..n_state()]`);
     /// the same index `update` compares with 1. The default answers infinity (never
     /// stay intact).
     fn intact_index(
@@ -195,7 +195,7 @@ pub trait InitiationCriterion: Law {
     /// Initialise per-point properties of point `point` (a stable global index: draw
     /// random properties from it and a seed, never from evaluation order).
     fn init_state(&self, _point: usize, _state: &mut [f64]) {}
-    /// Failure index of traction `t` = (n, s, t) [Pa].
+    /// Failure index of traction `t` = (n, s, t) \[Pa\].
     fn index(&self, t: &[f64; 3], state: &[f64]) -> f64;
     /// Index, onset fraction and mode mix. The default bisects the fraction (60 halvings)
     /// and takes the mode mix from [`shear_ratio`], as fdem's trait default does.
@@ -218,11 +218,11 @@ pub trait InitiationCriterion: Law {
 /// `fdem_core::laws::SolidLaw`). Matrices are 3 x 3 in column-major order (entry (i, j)
 /// at index `i + 3 j`, nalgebra's storage order).
 pub trait SolidLaw: Law {
-    /// Young's modulus [Pa] (small strain), used for default penalties.
+    /// Young's modulus \[Pa\] (small strain), used for default penalties.
     fn youngs_modulus(&self) -> f64;
-    /// Upper bound of the P-wave modulus lambda + 2 mu [Pa] over the strains a run reaches.
+    /// Upper bound of the P-wave modulus lambda + 2 mu \[Pa\] over the strains a run reaches.
     fn wave_modulus(&self) -> f64;
-    /// First Piola-Kirchhoff stress P [Pa] and strain energy density W [J/m^3] for the
+    /// First Piola-Kirchhoff stress P \[Pa\] and strain energy density W [J/m^3] for the
     /// deformation gradient `f`.
     fn stress(&self, f: &[f64; 9]) -> ([f64; 9], f64);
     /// Batch form; the default calls [`SolidLaw::stress`] per point.

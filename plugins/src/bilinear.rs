@@ -30,11 +30,11 @@ pub const QUARTZ_KS: f64 = 4.22e13;
 pub mod slot {
     /// 1 once initiated, else 0.
     pub const INITIATED: usize = 0;
-    /// Effective separation at initiation d_0 [m].
+    /// Effective separation at initiation d_0 \[m\].
     pub const DELTA_0: usize = 1;
-    /// Effective separation at full failure d_sep [m].
+    /// Effective separation at full failure d_sep \[m\].
     pub const DELTA_SEP: usize = 2;
-    /// Largest effective separation so far d_max [m].
+    /// Largest effective separation so far d_max \[m\].
     pub const DELTA_MAX: usize = 3;
     /// Damage D.
     pub const DAMAGE: usize = 4;
@@ -228,7 +228,7 @@ impl CohesiveLaw for Bilinear {
             .index_lanes(trial, state, stride, first + slot::COUNT, out);
     }
 
-    /// The whole slice in sub-batches of [`SUB_BATCH`] points: trial tractions K delta,
+    /// The whole slice in sub-batches of `SUB_BATCH` points: trial tractions K delta,
     /// one [`InitiationCriterion::index_batch`] call for all of them, then a tight loop
     /// that answers the points that stay intact (index below 1) in place and hands the
     /// others to the point update. No dynamic call per point.
@@ -283,7 +283,7 @@ fn elastic_response(d: &[f64; 3], t: &[f64; 3]) -> CohesiveResponse {
 const SUB_BATCH: usize = 64;
 
 impl Bilinear {
-    /// Elastic trial traction K delta [Pa].
+    /// Elastic trial traction K delta \[Pa\].
     #[inline(always)]
     fn trial(&self, d: &[f64; 3]) -> [f64; 3] {
         [self.k_n * d[0], self.k_s * d[1], self.k_t * d[2]]

@@ -31,13 +31,13 @@ fn drop_after_peak(x: &[f64], fraction: f64, min_value: f64) -> (Option<usize>, 
 
 /// Stress criterion: the grain breaks when the loading force falls below
 /// `residual_fraction` of its peak after the peak; the critical value is
-/// sigma_f = F_max / d^2 [Pa].
+/// sigma_f = F_max / d^2 \[Pa\].
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StressCriterion {
     /// Fraction of the peak force below which the load is lost [-].
     pub residual_fraction: f64,
-    /// Peaks below this force are noise, not breakage [N].
+    /// Peaks below this force are noise, not breakage \[N\].
     pub min_force: f64,
 }
 
@@ -89,13 +89,13 @@ impl BreakageCriterion for StressCriterion {
 
 /// Maximum-stored-elastic-energy criterion: the grain breaks when the stored elastic
 /// energy E_S + E_E falls below `residual_fraction` of its maximum; the critical value is
-/// that maximum [J].
+/// that maximum \[J\].
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MaxElasticEnergy {
     /// Fraction of the maximum stored energy below which the grain has broken [-].
     pub residual_fraction: f64,
-    /// Maxima below this energy are ignored [J].
+    /// Maxima below this energy are ignored \[J\].
     pub min_energy: f64,
 }
 

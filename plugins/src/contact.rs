@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 /// dissipated by an increment is mu F_n times its plastic slip, exact for the return
 /// mapping; the stored energy is F_n^2 / (2 k_n A) + |F_t|^2 / (2 k_t A).
 ///
-/// History (3 values): the elastic tangential force [N] in global coordinates.
+/// History (3 values): the elastic tangential force \[N\] in global coordinates.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PenaltyCoulomb {

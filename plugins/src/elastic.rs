@@ -50,7 +50,7 @@ fn check(e: f64, nu: f64) -> Result<(), ParamError> {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LinearElastic {
-    /// Young's modulus [Pa].
+    /// Young's modulus \[Pa\].
     pub youngs_modulus: f64,
     /// Poisson's ratio [-].
     pub poisson_ratio: f64,
@@ -107,7 +107,7 @@ impl SolidLaw for LinearElastic {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StVenantKirchhoff {
-    /// Young's modulus [Pa].
+    /// Young's modulus \[Pa\].
     pub youngs_modulus: f64,
     /// Poisson's ratio [-].
     pub poisson_ratio: f64,

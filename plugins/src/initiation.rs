@@ -9,9 +9,9 @@ use fdem_core::error::{require_positive, ParamError};
 use fdem_core::laws::{shear_ratio, BuiltinLaw, InitiationCriterion, Onset, ParamDoc};
 use serde::{Deserialize, Serialize};
 
-/// Reference quartz tensile strength N_max [Pa].
+/// Reference quartz tensile strength N_max \[Pa\].
 pub const QUARTZ_N_MAX: f64 = 25.3e6;
-/// Reference quartz shear strength S_max = T_max [Pa].
+/// Reference quartz shear strength S_max = T_max \[Pa\].
 pub const QUARTZ_S_MAX: f64 = 12.6e6;
 
 const PARAMS: &[ParamDoc] = &[
@@ -36,11 +36,11 @@ const PARAMS: &[ParamDoc] = &[
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Strengths {
-    /// Tensile strength [Pa].
+    /// Tensile strength \[Pa\].
     pub n_max: f64,
-    /// Shear strength, s direction [Pa].
+    /// Shear strength, s direction \[Pa\].
     pub s_max: f64,
-    /// Shear strength, t direction [Pa].
+    /// Shear strength, t direction \[Pa\].
     pub t_max: f64,
 }
 
@@ -60,7 +60,7 @@ impl Strengths {
         require_positive("s_max", self.s_max)?;
         require_positive("t_max", self.t_max)
     }
-    /// The smallest strength [Pa]: both criteria stay below 1 while |t| is below it
+    /// The smallest strength \[Pa\]: both criteria stay below 1 while |t| is below it
     /// (each ratio is at most |t| / min strength).
     fn floor(&self) -> f64 {
         self.n_max.min(self.s_max).min(self.t_max)

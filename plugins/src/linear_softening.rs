@@ -59,13 +59,13 @@ pub const QUARTZ_KP: f64 = crate::bilinear::QUARTZ_KN;
 pub mod slot {
     /// 1 once inserted, else 0.
     pub const INSERTED: usize = 0;
-    /// Insertion traction t0 (n, s, t) [Pa]: slots 1, 2, 3.
+    /// Insertion traction t0 (n, s, t) \[Pa\]: slots 1, 2, 3.
     pub const T0: usize = 1;
-    /// Effective traction at insertion sigma_0 [Pa].
+    /// Effective traction at insertion sigma_0 \[Pa\].
     pub const SIGMA_0: usize = 4;
-    /// Effective separation at full failure delta_c [m].
+    /// Effective separation at full failure delta_c \[m\].
     pub const DELTA_C: usize = 5;
-    /// Largest effective separation so far delta_max [m].
+    /// Largest effective separation so far delta_max \[m\].
     pub const DELTA_MAX: usize = 6;
     /// Damage D.
     pub const DAMAGE: usize = 7;

@@ -5,8 +5,8 @@
 //! or a platen: 1/R_tool = 0) against the grain's surface near its contact vertex, the
 //! grain taken as an elastic half-space with the local radius R_g:
 //!
-//! * equivalent radius of contact i: 1/R_i = 1/R_tool + 1/R_g,i [m];
-//! * effective modulus against a rigid tool: E* = E / (1 - nu^2) [Pa];
+//! * equivalent radius of contact i: 1/R_i = 1/R_tool + 1/R_g,i \[m\];
+//! * effective modulus against a rigid tool: E* = E / (1 - nu^2) \[Pa\];
 //! * force against the approach D_i of contact i: F = K_i D_i^1.5 with
 //!   K_i = (4/3) E* sqrt(R_i) [N/m^1.5].
 //!
@@ -14,8 +14,8 @@
 //! D = D_1 + D_2 = F^(2/3) C with C = K_1^(-2/3) + K_2^(-2/3) [m/N^(2/3)], hence
 //! F(D) = (D / C)^1.5. The elastic energy stored in contact i is the work
 //! int_0^D_i K_i s^1.5 ds = (2/5) F D_i, so the stored total is U = (2/5) F D =
-//! (2/5) C F^(5/3) [J], and the force at which the stored energy reaches U is
-//! F = (5 U / (2 C))^(3/5) [N], exact (no iteration).
+//! (2/5) C F^(5/3) \[J\], and the force at which the stored energy reaches U is
+//! F = (5 U / (2 C))^(3/5) \[N\], exact (no iteration).
 //!
 //! The grain's local radius R_g is taken from the one-ring curvedness k_C of the contact
 //! vertex (`geometry::curvature`): R_g = 1 / k_C, k_C = sqrt((k_1^2 + k_2^2) / 2), exact
@@ -27,8 +27,8 @@ use super::err;
 use crate::error::Result;
 use serde::{Deserialize, Serialize};
 
-/// Effective modulus of an elastic grain pressed by a rigid tool, E* = E / (1 - nu^2) [Pa],
-/// from Young's modulus `youngs_modulus` [Pa] and Poisson's ratio `poisson_ratio` [-].
+/// Effective modulus of an elastic grain pressed by a rigid tool, E* = E / (1 - nu^2) \[Pa\],
+/// from Young's modulus `youngs_modulus` \[Pa\] and Poisson's ratio `poisson_ratio` [-].
 ///
 /// Errors: E not a finite number > 0, nu outside (-1, 0.5).
 pub fn rigid_contact_modulus(youngs_modulus: f64, poisson_ratio: f64) -> Result<f64> {
@@ -50,7 +50,7 @@ pub fn rigid_contact_modulus(youngs_modulus: f64, poisson_ratio: f64) -> Result<
 
 /// Equivalent radius 1/R = k_grain + k_tool of a contact from the curvature of the grain
 /// `k_grain` [1/m] (the curvedness 1/R_g) and of the tool `k_tool` [1/m] (1/R_tool; 0 for
-/// a platen); returns R [m].
+/// a platen); returns R \[m\].
 ///
 /// Errors: a negative or non-finite curvature, both zero (two flat surfaces: no Hertz contact).
 pub fn equivalent_radius(k_grain: f64, k_tool: f64) -> Result<f64> {
@@ -76,14 +76,14 @@ pub fn equivalent_radius(k_grain: f64, k_tool: f64) -> Result<f64> {
 /// Two Hertz contacts in series (see the module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HertzSeries {
-    /// Effective modulus E* [Pa].
+    /// Effective modulus E* \[Pa\].
     pub e_star: f64,
-    /// Equivalent radii R_1, R_2 of the two contacts [m].
+    /// Equivalent radii R_1, R_2 of the two contacts \[m\].
     pub radii: [f64; 2],
 }
 
 impl HertzSeries {
-    /// Two contacts of modulus `e_star` [Pa] and equivalent radii `radii` [m].
+    /// Two contacts of modulus `e_star` \[Pa\] and equivalent radii `radii` \[m\].
     ///
     /// Errors: a modulus or radius that is not a finite number > 0.
     pub fn new(e_star: f64, radii: [f64; 2]) -> Result<Self> {
@@ -102,9 +102,9 @@ impl HertzSeries {
         Ok(HertzSeries { e_star, radii })
     }
 
-    /// The two contacts of a grain of Young's modulus `youngs_modulus` [Pa] and Poisson's
+    /// The two contacts of a grain of Young's modulus `youngs_modulus` \[Pa\] and Poisson's
     /// ratio `poisson_ratio` [-] with local curvatures `k_grain` [1/m] (curvedness at the two
-    /// contact vertices) between rigid spheres of radius `tool_radius` [m] (`None`: platens).
+    /// contact vertices) between rigid spheres of radius `tool_radius` \[m\] (`None`: platens).
     ///
     /// Errors: as [`rigid_contact_modulus`], [`equivalent_radius`], a tool radius that is
     /// not a finite number > 0.
@@ -144,29 +144,29 @@ impl HertzSeries {
         self.stiffness(0).powf(-2.0 / 3.0) + self.stiffness(1).powf(-2.0 / 3.0)
     }
 
-    /// Approaches (D_1, D_2) of the two contacts under force `force` >= 0 [N], in [m].
+    /// Approaches (D_1, D_2) of the two contacts under force `force` >= 0 \[N\], in \[m\].
     pub fn approaches(&self, force: f64) -> [f64; 2] {
         let f = force.max(0.0);
         [0, 1].map(|i| (f / self.stiffness(i)).powf(2.0 / 3.0))
     }
 
-    /// Total approach D = D_1 + D_2 under `force` >= 0 [N], in [m].
+    /// Total approach D = D_1 + D_2 under `force` >= 0 \[N\], in \[m\].
     pub fn approach(&self, force: f64) -> f64 {
         self.compliance() * force.max(0.0).powf(2.0 / 3.0)
     }
 
-    /// Force F = (D / C)^1.5 at the total approach `approach` >= 0 [m], in [N].
+    /// Force F = (D / C)^1.5 at the total approach `approach` >= 0 \[m\], in \[N\].
     pub fn force(&self, approach: f64) -> f64 {
         (approach.max(0.0) / self.compliance()).powf(1.5)
     }
 
-    /// Stored elastic energy U = (2/5) F D of both contacts under `force` >= 0 [N], in [J].
+    /// Stored elastic energy U = (2/5) F D of both contacts under `force` >= 0 \[N\], in \[J\].
     pub fn energy_at_force(&self, force: f64) -> f64 {
         0.4 * force.max(0.0) * self.approach(force)
     }
 
-    /// Force F = (5 U / (2 C))^(3/5) at which the stored energy reaches `energy` >= 0 [J],
-    /// in [N]; the exact inverse of [`HertzSeries::energy_at_force`].
+    /// Force F = (5 U / (2 C))^(3/5) at which the stored energy reaches `energy` >= 0 \[J\],
+    /// in \[N\]; the exact inverse of [`HertzSeries::energy_at_force`].
     pub fn force_at_energy(&self, energy: f64) -> f64 {
         (2.5 * energy.max(0.0) / self.compliance()).powf(0.6)
     }

@@ -2,7 +2,7 @@
 //! scoring the predictions against the full model (PHYSICS.md section 10.3).
 //!
 //! A criterion calibrated on some cases (its critical value, e.g. the stored elastic
-//! energy E_c [J]) predicts the breakage force of another case from any model of that
+//! energy E_c \[J\]) predicts the breakage force of another case from any model of that
 //! case that gives the criterion's quantity as a function of the force: a sampled
 //! load history ([`force_at_level`]), or a closed form (`analysis::hertz`). The split
 //! into calibration and held-out cases is the one of `analysis::criteria`

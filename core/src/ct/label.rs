@@ -39,9 +39,9 @@ pub struct Component {
 pub struct Labels {
     /// Image dimensions in voxels.
     pub dims: [usize; 3],
-    /// Voxel size of the image [m].
+    /// Voxel size of the image \[m\].
     pub voxel_size: [f64; 3],
-    /// Origin of the image [m].
+    /// Origin of the image \[m\].
     pub origin: Point,
     /// Where the image came from.
     pub source: PathBuf,
@@ -283,7 +283,7 @@ impl Labels {
 
     /// The mask of component `l` cropped to its bounding box grown by `pad` voxels on every
     /// side (the box may reach beyond the image; voxels there are `false`). The returned
-    /// volume's origin [m] places it where it sits in the image. `None` for an unknown label.
+    /// volume's origin \[m\] places it where it sits in the image. `None` for an unknown label.
     pub fn mask(&self, l: u32, pad: usize) -> Option<Volume<bool>> {
         let c = self.component(l)?;
         let lo: [isize; 3] = std::array::from_fn(|k| c.bbox_min[k] as isize - pad as isize);

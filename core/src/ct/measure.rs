@@ -10,14 +10,14 @@ use rayon::prelude::*;
 pub struct Moments {
     /// Volume [m^3].
     pub volume: f64,
-    /// Centroid (the mass centre at uniform density) [m].
+    /// Centroid (the mass centre at uniform density) \[m\].
     pub centroid: Point,
     /// `(1/V) ∫ (x - c)(x - c)^T dV` [m^2].
     pub covariance: [[f64; 3]; 3],
 }
 
 impl Moments {
-    /// Full axis lengths [m] of the solid ellipsoid with the same second moments, longest
+    /// Full axis lengths \[m\] of the solid ellipsoid with the same second moments, longest
     /// first, and the unit axis directions (`axes[i]` goes with `lengths[i]`).
     ///
     /// A solid ellipsoid of semi-axes `a_i` has covariance eigenvalues `a_i^2 / 5`, so the
@@ -71,7 +71,7 @@ fn add(a: [f64; 10], b: [f64; 10]) -> [f64; 10] {
     std::array::from_fn(|i| a[i] + b[i])
 }
 
-/// Moments of the solid enclosed by a closed, outward-oriented surface [m], by the divergence
+/// Moments of the solid enclosed by a closed, outward-oriented surface \[m\], by the divergence
 /// theorem: a signed tet from a reference point to each triangle. The volume is negative if
 /// the triangles face inward.
 pub fn surface_moments(s: &SurfaceMesh) -> Moments {
@@ -112,7 +112,7 @@ pub fn surface_moments(s: &SurfaceMesh) -> Moments {
     from_sums(sums, o)
 }
 
-/// Moments of the `true` voxels of `mask` [m], each voxel a uniform box (its own second
+/// Moments of the `true` voxels of `mask` \[m\], each voxel a uniform box (its own second
 /// moment `h^2 / 12` per axis included).
 pub fn voxel_moments(mask: &Volume<bool>) -> Moments {
     let [nx, ny, _] = mask.dims;

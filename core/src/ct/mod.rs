@@ -4,7 +4,7 @@
 //!
 //! 1. read voxels: [`read_tiff_stack`] (a folder of slices or one multi-page TIFF, 8/16-bit
 //!    greyscale) or [`read_raw`] (raw samples described by a TOML header); the caller gives
-//!    the voxel size [m] (see [`parse_length`]);
+//!    the voxel size \[m\] (see [`parse_length`]);
 //! 2. [`median_filter`] per slice (or in 3D) against impulse noise;
 //! 3. [`binarise`] at a given threshold or [`otsu_threshold`];
 //! 4. [`label_components`] (6-connectivity, linear time) and [`select_grains`]: the largest
@@ -19,8 +19,8 @@
 //! checked with [`crate::io::surface_report`] and written with [`crate::io::write_stl`].
 //!
 //! **Seam for the shape description.** A [`CtGrain`] is the hand-off to shape fitting
-//! (spherical harmonics, meshing): `surface` is a closed outward triangle surface [m] and
-//! `moments.centroid` the mass centre [m] about which a radial function is fitted;
+//! (spherical harmonics, meshing): `surface` is a closed outward triangle surface \[m\] and
+//! `moments.centroid` the mass centre \[m\] about which a radial function is fitted;
 //! `moments` also gives the volume and inertia to check a fit against.
 
 mod blur;
@@ -106,11 +106,11 @@ pub struct CtGrain {
     pub moments: Moments,
     /// Bounding box in voxel indices (inclusive) of the image.
     pub bbox_voxels: ([usize; 3], [usize; 3]),
-    /// Bounding box [m]: outer faces of the extreme voxels.
+    /// Bounding box \[m\]: outer faces of the extreme voxels.
     pub bbox: (Point, Point),
     /// The grain reaches a face of the image: its surface is cut there (closed by a cap).
     pub touches_border: bool,
-    /// Closed, manifold, outward-oriented surface [m].
+    /// Closed, manifold, outward-oriented surface \[m\].
     pub surface: SurfaceMesh,
 }
 
@@ -120,7 +120,7 @@ impl CtGrain {
         self.moments.volume
     }
 
-    /// Mass centre from the voxels [m].
+    /// Mass centre from the voxels \[m\].
     pub fn centroid(&self) -> Point {
         self.moments.centroid
     }
@@ -165,17 +165,17 @@ pub struct GrainReport {
     pub voxel_volume_m3: f64,
     /// Volume enclosed by the surface [m^3].
     pub surface_volume_m3: f64,
-    /// Mass centre [m].
+    /// Mass centre \[m\].
     pub centroid_m: Point,
-    /// Equivalent-ellipsoid axis lengths, longest first [m].
+    /// Equivalent-ellipsoid axis lengths, longest first \[m\].
     pub principal_dimensions_m: [f64; 3],
     /// Bounding box, smallest voxel index.
     pub bbox_min_voxel: [usize; 3],
     /// Bounding box, largest voxel index (inclusive).
     pub bbox_max_voxel: [usize; 3],
-    /// Bounding box lower corner [m].
+    /// Bounding box lower corner \[m\].
     pub bbox_min_m: Point,
-    /// Bounding box upper corner [m].
+    /// Bounding box upper corner \[m\].
     pub bbox_max_m: Point,
     /// The grain is cut by the image border.
     pub touches_border: bool,
@@ -198,7 +198,7 @@ pub struct CtScan {
     pub grains: Vec<CtGrain>,
     /// Warnings for the user (also logged), e.g. grains cut by the image border.
     pub warnings: Vec<String>,
-    /// Wall-clock time of each stage [s].
+    /// Wall-clock time of each stage \[s\].
     pub timings: Vec<(&'static str, f64)>,
 }
 
@@ -262,7 +262,7 @@ pub fn select_grains(labels: &Labels, sel: &GrainSelection) -> Result<Vec<u32>> 
 }
 
 /// Build grain `label`: crop its mask, optionally fill its voids, measure it and extract its
-/// surface [m].
+/// surface \[m\].
 pub fn extract_grain(
     labels: &Labels,
     label: u32,

@@ -95,7 +95,7 @@ pub fn parse_raw_header(text: &str, path: &Path) -> Result<RawHeader> {
     Ok(h)
 }
 
-/// Read a raw volume through its header file; `voxel_size` [m] along x, y, z.
+/// Read a raw volume through its header file; `voxel_size` \[m\] along x, y, z.
 pub fn read_raw(header: &Path, voxel_size: [f64; 3]) -> Result<VoxelData> {
     let text = std::fs::read_to_string(header).map_err(|e| Error::io(header, e))?;
     let h = parse_raw_header(&text, header)?;

@@ -25,7 +25,7 @@ use crate::mesh::{Point, SurfaceMesh};
 /// How to turn a binary mask into a surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfaceOptions {
-    /// Gaussian blur of the indicator before contouring [voxels]; 0 contours the raw mask
+    /// Gaussian blur of the indicator before contouring \[voxels\]; 0 contours the raw mask
     /// (staircase surface). 0.7 to 1.5 gives a smooth surface.
     pub sigma: f64,
     /// Contour every `step`-th sample (1 = full resolution). With `step = s` the triangle
@@ -223,7 +223,7 @@ fn layer_triangles(
     }
 }
 
-/// Position [m] of the crossing on edge `e`; the interpolation parameter is kept in
+/// Position \[m\] of the crossing on edge `e`; the interpolation parameter is kept in
 /// `[1e-3, 1 - 1e-3]` so that no two vertices coincide.
 #[inline]
 fn hit_position(field: &Volume<f32>, iso: f32, e: &EdgeHit) -> Point {
@@ -292,7 +292,7 @@ pub fn contour_volume(field: &Volume<f32>, iso: f32) -> f64 {
         .sum()
 }
 
-/// The surface of a binary mask [m]: pad, blur by `opts.sigma` voxels, sample every
+/// The surface of a binary mask \[m\]: pad, blur by `opts.sigma` voxels, sample every
 /// `opts.step` voxels, contour at 0.5 or at the volume-preserving level (see
 /// [`SurfaceOptions::preserve_volume`] and the module doc).
 pub fn mask_surface(mask: &Volume<bool>, opts: &SurfaceOptions) -> SurfaceMesh {
@@ -368,7 +368,7 @@ fn volume_preserving_level(f: &Volume<f32>, target: f64) -> f32 {
 }
 
 /// Every `step`-th sample of `f` (samples `0, step, 2 step, ...` along each axis), keeping
-/// each sample at the position it had [m].
+/// each sample at the position it had \[m\].
 fn decimate(f: &Volume<f32>, step: usize) -> Volume<f32> {
     let d: [usize; 3] = std::array::from_fn(|k| (f.dims[k] - 1) / step + 1);
     let mut out = Volume::filled(d, f.voxel_size.map(|h| h * step as f64), 0.0f32);

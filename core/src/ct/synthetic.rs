@@ -11,7 +11,7 @@ use crate::mesh::Point;
 use rayon::prelude::*;
 
 /// Grey image of a shape: `grey_out + (grey_in - grey_out) * inside fraction` per voxel.
-/// `dims` voxels of edge `h` [m], origin 0; `g` and `lipschitz` as in the module doc.
+/// `dims` voxels of edge `h` \[m\], origin 0; `g` and `lipschitz` as in the module doc.
 pub fn phantom<G: Fn(Point) -> f64 + Sync>(
     dims: [usize; 3],
     h: f64,
@@ -66,8 +66,8 @@ pub fn phantom<G: Fn(Point) -> f64 + Sync>(
     v
 }
 
-/// Level function and Lipschitz bound of the ellipsoid with centre `c` [m], semi-axes `a`
-/// [m] along the unit directions `axes[0..3]` (orthonormal rows):
+/// Level function and Lipschitz bound of the ellipsoid with centre `c` \[m\], semi-axes `a`
+/// \[m\] along the unit directions `axes[0..3]` (orthonormal rows):
 /// `g(x) = |(axes (x - c)) / a| - 1`, `L = 1 / min(a)`.
 pub fn ellipsoid(
     c: Point,

@@ -107,7 +107,7 @@ fn open_decoder(path: &Path) -> Result<Decoder<std::io::BufReader<std::fs::File>
 }
 
 /// Read a TIFF stack: `path` is a folder of slices or one multi-page TIFF file.
-/// `voxel_size` is the voxel edge along x, y, z [m] (TIFF files do not carry it reliably).
+/// `voxel_size` is the voxel edge along x, y, z \[m\] (TIFF files do not carry it reliably).
 pub fn read_tiff_stack(path: &Path, voxel_size: [f64; 3]) -> Result<VoxelData> {
     if path.is_dir() {
         read_tiff_folder(path, voxel_size)
@@ -206,7 +206,7 @@ pub fn list_slices(dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// Read a folder of single-page TIFF slices (see [`list_slices`] for the order);
-/// `voxel_size` [m] along x, y, z. Slices are decoded in parallel.
+/// `voxel_size` \[m\] along x, y, z. Slices are decoded in parallel.
 pub fn read_tiff_folder(dir: &Path, voxel_size: [f64; 3]) -> Result<VoxelData> {
     check_voxel_size(dir, voxel_size)?;
     let files = list_slices(dir)?;
@@ -266,7 +266,7 @@ pub fn read_tiff_folder(dir: &Path, voxel_size: [f64; 3]) -> Result<VoxelData> {
     })
 }
 
-/// Read every page of one multi-page TIFF as the slices `z = 0, 1, ...`; `voxel_size` [m].
+/// Read every page of one multi-page TIFF as the slices `z = 0, 1, ...`; `voxel_size` \[m\].
 pub fn read_tiff_multipage(path: &Path, voxel_size: [f64; 3]) -> Result<VoxelData> {
     check_voxel_size(path, voxel_size)?;
     let mut dec = open_decoder(path)?;

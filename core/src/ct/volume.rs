@@ -83,9 +83,9 @@ impl Voxel for f32 {
 pub struct Volume<T> {
     /// Number of voxels along `x`, `y`, `z`.
     pub dims: [usize; 3],
-    /// Voxel edge lengths along `x`, `y`, `z` [m].
+    /// Voxel edge lengths along `x`, `y`, `z` \[m\].
     pub voxel_size: [f64; 3],
-    /// Position of the outer corner of voxel `(0, 0, 0)` [m].
+    /// Position of the outer corner of voxel `(0, 0, 0)` \[m\].
     pub origin: Point,
     /// Samples, `x` fastest, then `y`, then `z` (one slice per `z`).
     pub data: Vec<T>,
@@ -94,7 +94,7 @@ pub struct Volume<T> {
 }
 
 impl<T: Copy> Volume<T> {
-    /// A volume of `dims` voxels of edge `voxel_size` [m], every sample `value`, origin 0.
+    /// A volume of `dims` voxels of edge `voxel_size` \[m\], every sample `value`, origin 0.
     pub fn filled(dims: [usize; 3], voxel_size: [f64; 3], value: T) -> Self {
         Volume {
             dims,
@@ -106,7 +106,7 @@ impl<T: Copy> Volume<T> {
     }
 
     /// Wrap `data` (x fastest); fails unless `data.len() == nx * ny * nz` and the voxel size
-    /// [m] is finite and positive.
+    /// \[m\] is finite and positive.
     pub fn from_data(
         dims: [usize; 3],
         voxel_size: [f64; 3],
@@ -179,7 +179,7 @@ impl<T: Copy> Volume<T> {
         self.voxel_size[0] * self.voxel_size[1] * self.voxel_size[2]
     }
 
-    /// Centre of voxel `(x, y, z)` [m].
+    /// Centre of voxel `(x, y, z)` \[m\].
     pub fn voxel_centre(&self, x: usize, y: usize, z: usize) -> Point {
         let h = self.voxel_size;
         [
@@ -261,7 +261,7 @@ impl VoxelData {
         }
     }
 
-    /// Set the voxel size [m] of the contained volume.
+    /// Set the voxel size \[m\] of the contained volume.
     pub fn set_voxel_size(&mut self, h: [f64; 3]) {
         match self {
             VoxelData::U8(v) => v.voxel_size = h,
@@ -271,7 +271,7 @@ impl VoxelData {
     }
 }
 
-/// Check that every voxel edge [m] is finite and positive.
+/// Check that every voxel edge \[m\] is finite and positive.
 pub(crate) fn check_voxel_size(source: &Path, h: [f64; 3]) -> Result<()> {
     if h.iter().all(|v| v.is_finite() && *v > 0.0) {
         Ok(())

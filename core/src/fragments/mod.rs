@@ -3,7 +3,7 @@
 //!
 //! * [`FragmentTracker`] (tracker.rs): the tet -> fragment labelling, kept up to date
 //!   incrementally as CIEs fail;
-//! * [`properties`] (properties.rs): per-fragment volume, mass, mass centre, velocity,
+//! * [`properties`](mod@properties) (properties.rs): per-fragment volume, mass, mass centre, velocity,
 //!   principal moments of inertia, equivalent-volume diameter and the tools it touches,
 //!   computed on demand from the current state;
 //! * [`report`] (report.rs): the fracture pattern and fractal dimension of a fragment

@@ -29,16 +29,16 @@ pub struct FragmentProps {
     pub volume_ref: f64,
     /// Current volume [m^3].
     pub volume: f64,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Mass centre at the current positions [m].
+    /// Mass centre at the current positions \[m\].
     pub centre: [f64; 3],
     /// Velocity of the mass centre [m/s] (from the solver's velocities, which are those
     /// of the last half step).
     pub velocity: [f64; 3],
     /// Principal moments of inertia about the mass centre, ascending [kg m^2].
     pub principal_inertia: [f64; 3],
-    /// Equivalent-volume diameter `(6 V0 / pi)^(1/3)` of the reference volume [m].
+    /// Equivalent-volume diameter `(6 V0 / pi)^(1/3)` of the reference volume \[m\].
     pub diameter: f64,
     /// Indices (into `Model::tools`) of the tools it touches: a fragment touches a tool
     /// when one of its outer-surface nodes is in contact with it.

@@ -25,7 +25,7 @@ pub struct LargestFragment {
     pub volume: f64,
     /// Volume fraction of the grain V / V0 (dimensionless).
     pub volume_fraction: f64,
-    /// Equivalent-volume diameter [m].
+    /// Equivalent-volume diameter \[m\].
     pub diameter: f64,
 }
 
@@ -162,7 +162,7 @@ pub const CSV_HEADER: &str = "id,tets,time [s],volume_ref [m^3],volume [m^3],vol
 mass [kg],x_c [m],y_c [m],z_c [m],v_x [m/s],v_y [m/s],v_z [m/s],\
 I_1 [kg m^2],I_2 [kg m^2],I_3 [kg m^2],d_eq [m],tools";
 
-/// The fragments CSV: one row per fragment (ascending id) at time `time` [s], volume
+/// The fragments CSV: one row per fragment (ascending id) at time `time` \[s\], volume
 /// fractions of `grain_volume` [m^3], tools named by `tool_names` and separated by `;`
 /// (the field quoted when a name holds a comma or a quote).
 pub fn fragments_csv(

@@ -54,7 +54,7 @@ pub fn bonded_faces(model: &Model, slots: &[CieSlot]) -> Vec<bool> {
     bonded
 }
 
-/// The surface of every fragment at positions `x` [m], in ascending fragment id: the
+/// The surface of every fragment at positions `x` \[m\], in ascending fragment id: the
 /// fragment id and its triangles (vertices compacted, outward orientation).
 pub fn fragment_surfaces(
     tracker: &FragmentTracker,

@@ -32,7 +32,7 @@ fn check_level(subdivisions: u32) -> Result<()> {
     }
 }
 
-/// Sphere of diameter `diameter` [m] about the origin, `20*4^subdivisions` triangles.
+/// Sphere of diameter `diameter` \[m\] about the origin, `20*4^subdivisions` triangles.
 pub fn sphere_surface(diameter: f64, subdivisions: u32) -> Result<SurfaceMesh> {
     check_len("diameter", diameter)?;
     check_level(subdivisions)?;
@@ -46,7 +46,7 @@ pub fn sphere_surface(diameter: f64, subdivisions: u32) -> Result<SurfaceMesh> {
     Ok(m)
 }
 
-/// Ellipsoid with principal dimensions (full lengths) `dims` [m] along x, y, z about the
+/// Ellipsoid with principal dimensions (full lengths) `dims` \[m\] along x, y, z about the
 /// origin: the icosphere under the linear map `diag(dims/2)`, so every vertex lies exactly on
 /// the ellipsoid and antipodal vertices stay antipodal.
 pub fn ellipsoid_surface(dims: [f64; 3], subdivisions: u32) -> Result<SurfaceMesh> {

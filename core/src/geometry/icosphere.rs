@@ -101,7 +101,7 @@ pub fn antipodes(mesh: &SurfaceMesh) -> Vec<usize> {
     antipodes_about(mesh, &[0.0; 3])
 }
 
-/// For each vertex `i`, the vertex `j` whose direction from `centre` [m] is closest to
+/// For each vertex `i`, the vertex `j` whose direction from `centre` \[m\] is closest to
 /// `-(x_i - centre)/|x_i - centre|` (largest `-u_i·u_j`). Uses a bucket grid over unit
 /// directions, so it is `O(n)` for well-spread vertices.
 pub fn antipodes_about(mesh: &SurfaceMesh, centre: &Point) -> Vec<usize> {

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 pub struct MassProperties {
     /// Volume [m^3].
     pub volume: f64,
-    /// Centre of mass (centroid) [m].
+    /// Centre of mass (centroid) \[m\].
     pub centre: Point,
     /// Inertia tensor about the centre per unit density [m^5]; multiply by the density
     /// [kg/m^3] for kg m^2.
@@ -126,7 +126,7 @@ pub fn tet_mass_properties(mesh: &TetMesh) -> MassProperties {
 pub struct PrincipalFrame {
     /// Unit principal axes, ordered by decreasing extent (long, intermediate, short).
     pub axes: [Point; 3],
-    /// Principal dimensions L >= I >= S [m]: extents of the vertices along `axes`.
+    /// Principal dimensions L >= I >= S \[m\]: extents of the vertices along `axes`.
     pub dimensions: [f64; 3],
     /// Principal moments of inertia per unit density about `axes` [m^5].
     pub moments: [f64; 3],

@@ -1,6 +1,6 @@
 //! Shape generators and shape measures (PHYSICS.md section 8).
 //!
-//! * [`icosphere`]: unit icospheres with antipodal vertex pairs;
+//! * [`icosphere`](mod@icosphere): unit icospheres with antipodal vertex pairs;
 //! * [`sh`]: spherical-harmonic surfaces (evaluation, least-squares fit, descriptors, files);
 //! * [`radial`]: fast ray casting from a centre and the least-squares SH fit of a closed
 //!   surface (scan surfaces), with fit error and star-shape (fold) detection;

@@ -67,14 +67,14 @@ fn project(f: usize, d: &Point) -> (f64, f64) {
 pub struct RayHits {
     /// Distinct crossings (hits closer than `1e-9` of the farthest one merged).
     pub crossings: usize,
-    /// Nearest crossing [m] (NaN if none).
+    /// Nearest crossing \[m\] (NaN if none).
     pub near: f64,
-    /// Farthest crossing [m] (NaN if none).
+    /// Farthest crossing \[m\] (NaN if none).
     pub far: f64,
 }
 
 impl<'a> RadialIndex<'a> {
-    /// Bin the triangles of `surface` by direction from `centre` [m] (about 4 triangles per
+    /// Bin the triangles of `surface` by direction from `centre` \[m\] (about 4 triangles per
     /// bin).
     pub fn new(surface: &'a SurfaceMesh, centre: Point) -> RadialIndex<'a> {
         let nt = surface.triangles.len();
@@ -172,12 +172,12 @@ impl<'a> RadialIndex<'a> {
         }
     }
 
-    /// The centre rays start from [m].
+    /// The centre rays start from \[m\].
     pub fn centre(&self) -> Point {
         self.centre
     }
 
-    /// Crossings of the ray from the centre along the unit direction `u`, distances [m].
+    /// Crossings of the ray from the centre along the unit direction `u`, distances \[m\].
     /// `scratch` is reused between calls.
     pub fn hits_with(&self, u: &Point, scratch: &mut Vec<f64>) -> RayHits {
         let n = self.n;
@@ -240,7 +240,7 @@ impl<'a> RadialIndex<'a> {
         }
     }
 
-    /// Distance [m] to the farthest crossing along the unit direction `u` (NaN if none).
+    /// Distance \[m\] to the farthest crossing along the unit direction `u` (NaN if none).
     pub fn radius(&self, u: &Point) -> f64 {
         self.hits_with(u, &mut Vec::new()).far
     }
@@ -249,13 +249,13 @@ impl<'a> RadialIndex<'a> {
 /// The result of [`fit_surface_sh`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurfaceShFit {
-    /// The fitted surface (centre = the fit centre) [m].
+    /// The fitted surface (centre = the fit centre) \[m\].
     pub sh: ShSurface,
-    /// Mean radius `a_0^0 / sqrt(4π)` [m] (the degree-0 radius).
+    /// Mean radius `a_0^0 / sqrt(4π)` \[m\] (the degree-0 radius).
     pub mean_radius: f64,
-    /// Solid-angle weighted RMS of `r_fit - r_surface` over the sampling grid [m].
+    /// Solid-angle weighted RMS of `r_fit - r_surface` over the sampling grid \[m\].
     pub rms: f64,
-    /// Largest `|r_fit - r_surface|` over the sampling grid [m].
+    /// Largest `|r_fit - r_surface|` over the sampling grid \[m\].
     pub max_abs: f64,
     /// Direction (unit) of the largest residual.
     pub max_direction: Point,
@@ -263,7 +263,7 @@ pub struct SurfaceShFit {
     pub directions: usize,
     /// Rays crossing the surface more than once (folds, overhangs).
     pub folded_directions: usize,
-    /// Largest `far - near` crossing distance over the folded rays [m] (0 when star-shaped).
+    /// Largest `far - near` crossing distance over the folded rays \[m\] (0 when star-shaped).
     pub fold_depth: f64,
     /// A folded direction with the deepest fold (unit), if any.
     pub fold_direction: Option<Point>,
@@ -351,7 +351,7 @@ pub fn default_quadrature(degree: usize) -> usize {
 /// Largest accepted fit degree.
 pub const MAX_FIT_DEGREE: usize = 60;
 
-/// Least-squares SH fit of the closed surface `surface` [m] about `centre` [m] to `degree`,
+/// Least-squares SH fit of the closed surface `surface` \[m\] about `centre` \[m\] to `degree`,
 /// sampled by `nq x 2 nq` rays (`nq > degree`; see the module docs). Each ray takes the
 /// farthest crossing as the radius. Fails when a ray misses the surface (the centre is
 /// outside it or the surface is open); folds are reported, not rejected (see

@@ -42,7 +42,7 @@ pub struct Diameter {
     pub vertex_a: usize,
     /// Its antipodal partner.
     pub vertex_b: usize,
-    /// Distance between the two vertices [m].
+    /// Distance between the two vertices \[m\].
     pub length: f64,
     /// Combined curvedness `sqrt((kC_a^2 + kC_b^2)/2)` [1/m].
     pub k_com: f64,
@@ -60,7 +60,7 @@ pub struct LoadingDirection {
     pub vertex_a: usize,
     /// Contact vertex on the `-direction` side.
     pub vertex_b: usize,
-    /// Distance between the two contact vertices [m] (the `d` of `sigma_f = F/d^2`).
+    /// Distance between the two contact vertices \[m\] (the `d` of `sigma_f = F/d^2`).
     pub distance: f64,
     /// Combined curvedness of the two contact vertices [1/m].
     pub k_com: f64,
@@ -78,15 +78,15 @@ pub struct ShapeReport {
     pub volume: f64,
     /// Surface area [m^2].
     pub surface_area: f64,
-    /// Diameter of the sphere of equal volume [m].
+    /// Diameter of the sphere of equal volume \[m\].
     pub equivalent_diameter: f64,
-    /// Mass centre [m].
+    /// Mass centre \[m\].
     pub centre: Point,
     /// Inertia tensor about the centre per unit density [m^5].
     pub inertia: [[f64; 3]; 3],
     /// Principal axes (unit, long, intermediate, short).
     pub principal_axes: [Point; 3],
-    /// Principal dimensions L >= I >= S: vertex extents along the axes [m].
+    /// Principal dimensions L >= I >= S: vertex extents along the axes \[m\].
     pub principal_dimensions: [f64; 3],
     /// Elongation I/L.
     pub elongation: f64,

@@ -10,7 +10,7 @@
 //! Legendre function *without* the Condon-Shortley phase, computed by the standard stable
 //! three-term recursion in `n` at fixed `m` (accurate to degree several hundred; fdem tests
 //! the addition theorem to degree 40). The radius is `r(θ, φ) = Σ_{n≤N} Σ_m a_n^m Y_n^m`
-//! [m], θ the polar angle from +z and φ the azimuth from +x.
+//! \[m\], θ the polar angle from +z and φ the azimuth from +x.
 //!
 //! # Coefficient files
 //! Files use the **complex** coefficients of the sand-grain literature: orthonormal
@@ -103,25 +103,25 @@ pub fn real_basis(degree: usize, u: &Point, scratch: &mut Vec<f64>, out: &mut Ve
 /// A star-shaped surface `x = centre + r(u) u`, `r` a real SH series.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShSurface {
-    /// Centre of the radius function [m].
+    /// Centre of the radius function \[m\].
     pub centre: Point,
     /// Largest degree N.
     pub degree: usize,
-    /// Real orthonormal coefficients `a_n^m` [m], `(N+1)^2` of them, ordered by [`index`].
+    /// Real orthonormal coefficients `a_n^m` \[m\], `(N+1)^2` of them, ordered by [`index`].
     pub coeffs: Vec<f64>,
 }
 
 /// Quality of a least-squares SH fit.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FitReport {
-    /// Root-mean-square radial residual over the points [m].
+    /// Root-mean-square radial residual over the points \[m\].
     pub rms: f64,
-    /// Largest absolute radial residual [m].
+    /// Largest absolute radial residual \[m\].
     pub max_abs: f64,
 }
 
 impl ShSurface {
-    /// A sphere of radius `radius` [m] about `centre` [m]: the single coefficient
+    /// A sphere of radius `radius` \[m\] about `centre` \[m\]: the single coefficient
     /// `a_0^0 = sqrt(4π) radius`.
     pub fn sphere(radius: f64, centre: Point) -> ShSurface {
         ShSurface {
@@ -131,7 +131,7 @@ impl ShSurface {
         }
     }
 
-    /// Radius [m] along the unit direction `u`.
+    /// Radius \[m\] along the unit direction `u`.
     pub fn radius(&self, u: &Point) -> f64 {
         let mut s = Vec::new();
         let mut b = Vec::new();
@@ -144,13 +144,13 @@ impl ShSurface {
         basis.iter().zip(&self.coeffs).map(|(b, c)| b * c).sum()
     }
 
-    /// Radius [m] at polar angle `theta` and azimuth `phi` [rad].
+    /// Radius \[m\] at polar angle `theta` and azimuth `phi` \[rad\].
     pub fn radius_at(&self, theta: f64, phi: f64) -> f64 {
         let (st, ct) = theta.sin_cos();
         self.radius(&[st * phi.cos(), st * phi.sin(), ct])
     }
 
-    /// Per-degree descriptors `D_n = sqrt(Σ_m |c_n^m|^2)` [m], `n = 0..=N`; invariant under
+    /// Per-degree descriptors `D_n = sqrt(Σ_m |c_n^m|^2)` \[m\], `n = 0..=N`; invariant under
     /// rotations about the centre.
     pub fn descriptors(&self) -> Vec<f64> {
         (0..=self.degree)
@@ -184,7 +184,7 @@ impl ShSurface {
         acc * 2.0 * PI / nphi as f64 / 3.0
     }
 
-    /// Smallest radius [m] over the directions of an icosphere with `subdivisions` levels
+    /// Smallest radius \[m\] over the directions of an icosphere with `subdivisions` levels
     /// (a check that the surface is star-shaped: it must be > 0).
     pub fn min_radius(&self, subdivisions: u32) -> f64 {
         let ico = icosphere(subdivisions);
@@ -196,7 +196,7 @@ impl ShSurface {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Surface mesh [m]: the icosphere with `subdivisions` levels (`20*4^k` triangles) mapped
+    /// Surface mesh \[m\]: the icosphere with `subdivisions` levels (`20*4^k` triangles) mapped
     /// through the radius function about the centre. Vertex `i` keeps the direction of
     /// icosphere vertex `i`, so antipodal partners are preserved.
     pub fn surface_mesh(&self, subdivisions: u32) -> SurfaceMesh {
@@ -214,7 +214,7 @@ impl ShSurface {
         m
     }
 
-    /// Complex literature coefficients `(n, m, re, im)` for `m = -n..=n` [m] (see the
+    /// Complex literature coefficients `(n, m, re, im)` for `m = -n..=n` \[m\] (see the
     /// module docs for the convention).
     pub fn complex_coefficients(&self) -> Vec<(usize, isize, f64, f64)> {
         let mut out = Vec::with_capacity(self.coeffs.len());
@@ -452,7 +452,7 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     (x, w)
 }
 
-/// Orthogonal projection of a radius function `radius(u)` [m] of the unit direction onto the
+/// Orthogonal projection of a radius function `radius(u)` \[m\] of the unit direction onto the
 /// real SH basis to `degree`: `a_n^m = ∮ r Y_n^m dΩ`, by a Gauss-Legendre (`nq` nodes in
 /// `cos θ`) × uniform (`2 nq` azimuths) product rule, exact for band-limited `r` of degree
 /// below `nq` and spectrally accurate for smooth ones. `nq` must exceed `degree`.
@@ -488,7 +488,7 @@ pub fn project_sh(
     }
 }
 
-/// Least-squares fit of a star-shaped point cloud about `centre` [m] to degree `degree`:
+/// Least-squares fit of a star-shaped point cloud about `centre` \[m\] to degree `degree`:
 /// each point gives its direction and radius `|x - centre|`, and the coefficients minimise
 /// the sum of squared radial residuals (Householder QR of the design matrix, no normal
 /// equations). Needs at least `(degree+1)^2` points none of which sits at the centre; the

@@ -40,7 +40,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SyntheticSpectrum {
-    /// Diameter of the sphere with the volume of the ellipsoidal base [m].
+    /// Diameter of the sphere with the volume of the ellipsoidal base \[m\].
     pub equivalent_diameter: f64,
     /// Elongation I/L of the base, in (0, 1].
     pub elongation: f64,
@@ -106,13 +106,13 @@ impl SyntheticSpectrum {
         Ok(())
     }
 
-    /// Semi-axes `(a, b, c)` [m] of the uncalibrated ellipsoidal base (`b/a = elongation`,
+    /// Semi-axes `(a, b, c)` \[m\] of the uncalibrated ellipsoidal base (`b/a = elongation`,
     /// `c/b = flatness`, volume of the equivalent sphere).
     pub fn semi_axes(&self) -> [f64; 3] {
         axes_for(self.equivalent_diameter, self.elongation, self.flatness)
     }
 
-    /// Target descriptors `D_n` [m] for `n >= 3` given the base's `D_0` and `D_2`
+    /// Target descriptors `D_n` \[m\] for `n >= 3` given the base's `D_0` and `D_2`
     /// (entries 0..=2 are returned as given, entry 1 as zero).
     pub fn target_descriptors(&self, d0: f64, d2: f64) -> Vec<f64> {
         let dref = d2.max(self.min_d2_ratio * d0);
@@ -129,7 +129,7 @@ impl SyntheticSpectrum {
     }
 }
 
-/// SH projection (to `degree`) of the ellipsoid with semi-axes `axes` [m] along x, y, z
+/// SH projection (to `degree`) of the ellipsoid with semi-axes `axes` \[m\] along x, y, z
 /// (quadrature projection, [`project_sh`] with 64 nodes: the series of this smooth function
 /// is resolved far beyond degree 40).
 pub fn ellipsoid_sh(axes: [f64; 3], degree: usize) -> ShSurface {
@@ -219,13 +219,13 @@ fn measured_shape(grain: &ShSurface) -> [f64; 2] {
 /// Accepted error of the measured elongation and flatness.
 const CALIBRATION_TOL: f64 = 2e-3;
 
-/// Semi-axes `(a, b, c)` [m] with `b/a = e`, `c/b = f` and `2 (abc)^(1/3) = d`.
+/// Semi-axes `(a, b, c)` \[m\] with `b/a = e`, `c/b = f` and `2 (abc)^(1/3) = d`.
 fn axes_for(d: f64, e: f64, f: f64) -> [f64; 3] {
     let a = (d / 2.0) / (e * e * f).cbrt();
     [a, a * e, a * e * f]
 }
 
-/// Steps 1-3 of the module docs for the base ellipsoid `axes` [m]. Every degree draws its
+/// Steps 1-3 of the module docs for the base ellipsoid `axes` \[m\]. Every degree draws its
 /// random vector whether it uses it or not, so the draws do not depend on `axes`.
 fn perturbed_ellipsoid(seed: u64, spec: &SyntheticSpectrum, axes: [f64; 3]) -> Result<ShSurface> {
     let base = ellipsoid_sh(axes, spec.degree);

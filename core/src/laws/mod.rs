@@ -3,13 +3,13 @@
 //!
 //! | trait | in | out |
 //! | --- | --- | --- |
-//! | [`SolidLaw`] | deformation gradient F | first Piola-Kirchhoff stress P [Pa], strain energy density [J/m^3] |
-//! | [`CohesiveLaw`] | separation (n, s, t) [m] + history | traction [Pa], damage, recoverable energy [J/m^2], mode mix |
-//! | [`InitiationCriterion`] | traction [Pa] (+ separation) | failure index, onset fraction, mode mix |
+//! | [`SolidLaw`] | deformation gradient F | first Piola-Kirchhoff stress P \[Pa\], strain energy density [J/m^3] |
+//! | [`CohesiveLaw`] | separation (n, s, t) \[m\] + history | traction \[Pa\], damage, recoverable energy [J/m^2], mode mix |
+//! | [`InitiationCriterion`] | traction \[Pa\] (+ separation) | failure index, onset fraction, mode mix |
 //! | [`MixedModeRule`] | mode I/II energies and the mode mix | critical energy G_C [J/m^2] |
-//! | [`ContactLaw`] | gap, slip increment, area + history | force [N], dissipated and stored energy [J] |
+//! | [`ContactLaw`] | gap, slip increment, area + history | force \[N\], dissipated and stored energy \[J\] |
 //! | [`BreakageCriterion`] | a run's history | broken or not, when, and the critical value |
-//! | [`ExtrinsicLaw`] | facet traction [Pa] (insertion), then separation [m] + history | traction [Pa], damage, recoverable energy [J/m^2], mode mix |
+//! | [`ExtrinsicLaw`] | facet traction \[Pa\] (insertion), then separation \[m\] + history | traction \[Pa\], damage, recoverable energy [J/m^2], mode mix |
 //!
 //! Laws are immutable after construction (`&self` everywhere); per-point history lives in
 //! flat `f64` arrays the solver owns, sized by `n_state()`, so that hot loops stay flat and
@@ -35,12 +35,12 @@ use std::fmt::Debug;
 pub trait SolidLaw: Send + Sync + Debug {
     /// Check every parameter; the error names the field and the value.
     fn validate(&self) -> Result<(), ParamError>;
-    /// Young's modulus [Pa] (small-strain), used for default penalties.
+    /// Young's modulus \[Pa\] (small-strain), used for default penalties.
     fn youngs_modulus(&self) -> f64;
-    /// Upper bound of the P-wave modulus lambda + 2 mu [Pa] over the strains a run reaches;
+    /// Upper bound of the P-wave modulus lambda + 2 mu \[Pa\] over the strains a run reaches;
     /// it bounds the stable time step.
     fn wave_modulus(&self) -> f64;
-    /// First Piola-Kirchhoff stress P [Pa] and strain energy density W [J/m^3] for the
+    /// First Piola-Kirchhoff stress P \[Pa\] and strain energy density W [J/m^3] for the
     /// deformation gradient `f`.
     fn stress(&self, f: &Matrix3<f64>) -> (Matrix3<f64>, f64);
     /// Batch form over many points; the default calls [`SolidLaw::stress`] per point.
@@ -56,7 +56,7 @@ pub trait SolidLaw: Send + Sync + Debug {
 /// What a cohesive law returns at one integration point.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct CohesiveResponse {
-    /// Traction (n, s, t) in the interface frame [Pa], acting to close the separation.
+    /// Traction (n, s, t) in the interface frame \[Pa\], acting to close the separation.
     pub traction: [f64; 3],
     /// Damage D in [0, 1]; 1 means the point carries no tension or shear any more.
     pub damage: f64,
@@ -79,7 +79,7 @@ pub trait CohesiveLaw: Send + Sync + Debug {
     fn init_state(&self, point: usize, state: &mut [f64]);
     /// Largest tangent stiffness per unit area along (n, s, t) [Pa/m], for the stable step.
     fn max_stiffness(&self) -> [f64; 3];
-    /// Advance one point to separation `delta` = (n, s, t) [m], updating its history.
+    /// Advance one point to separation `delta` = (n, s, t) \[m\], updating its history.
     fn update(&self, delta: &[f64; 3], state: &mut [f64]) -> CohesiveResponse;
     /// Batch form; `state` holds `n_state()` values per point, back to back.
     fn update_batch(&self, delta: &[[f64; 3]], state: &mut [f64], out: &mut [CohesiveResponse]) {
@@ -107,7 +107,7 @@ pub trait CohesiveLaw: Send + Sync + Debug {
         false
     }
     /// Failure indices of the trial tractions of `out.len()` points given as lanes,
-    /// `trial[c][i]` component c of point i [Pa], the history of point i at
+    /// `trial[c][i]` component c of point i \[Pa\], the history of point i at
     /// `state[i * stride + first..][..n_state()]`: a point whose index is 1 or more (or
     /// NaN) leaves the intact branch and goes to [`CohesiveLaw::update`]. The default
     /// answers infinity (never stay intact).
@@ -146,7 +146,7 @@ pub trait InitiationCriterion: Send + Sync + Debug {
     }
     /// Initialise per-point properties of point `point`.
     fn init_state(&self, _point: usize, _state: &mut [f64]) {}
-    /// Failure index of traction `t` = (n, s, t) [Pa]; compression never initiates.
+    /// Failure index of traction `t` = (n, s, t) \[Pa\]; compression never initiates.
     fn index(&self, t: &[f64; 3], state: &[f64]) -> f64;
     /// Failure indices of many points in one call: `out[i] = index(&t[i], h_i)` with the
     /// history of point i at `h_i = state[i * stride + offset..][..n_state()]` (the layout
@@ -169,7 +169,7 @@ pub trait InitiationCriterion: Send + Sync + Debug {
         }
     }
     /// [`InitiationCriterion::index_batch`] with the tractions as lanes: `t[c][i]` is
-    /// component c of point i's traction [Pa], for the `out.len()` points. A built-in
+    /// component c of point i's traction \[Pa\], for the `out.len()` points. A built-in
     /// criterion without history runs a loop over contiguous lanes here (packed SIMD);
     /// the default copies the lanes into points, 64 at a time, and calls `index_batch`.
     fn index_lanes(
@@ -191,7 +191,7 @@ pub trait InitiationCriterion: Send + Sync + Debug {
             self.index_batch(&points[..o.len()], st, stride, offset, o);
         }
     }
-    /// A traction magnitude [Pa] below which the index is certainly below 1 at every
+    /// A traction magnitude \[Pa\] below which the index is certainly below 1 at every
     /// point, |t| < floor => index(t) < 1 (0: unknown). Extrinsic insertion uses it to
     /// skip facets far from their strength without evaluating their traction.
     fn strength_floor(&self) -> f64 {
@@ -236,12 +236,12 @@ pub trait MixedModeRule: Send + Sync + Debug {
 /// Kinematics of one contact point (a surface node against an obstacle).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactKinematics {
-    /// Signed gap [m]; negative means penetration.
+    /// Signed gap \[m\]; negative means penetration.
     pub gap: f64,
     /// Unit normal of the obstacle at the contact, pointing towards the node.
     pub normal: [f64; 3],
     /// Relative tangential displacement increment of the node against the obstacle this
-    /// step [m] (already projected onto the tangent plane).
+    /// step \[m\] (already projected onto the tangent plane).
     pub slip: [f64; 3],
     /// Tributary area of the node [m^2].
     pub area: f64,
@@ -253,13 +253,13 @@ pub struct ContactKinematics {
 /// What a contact law returns.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ContactResponse {
-    /// Force on the node [N] (the obstacle gets the opposite).
+    /// Force on the node \[N\] (the obstacle gets the opposite).
     pub force: [f64; 3],
-    /// Normal force magnitude [N].
+    /// Normal force magnitude \[N\].
     pub normal_force: f64,
-    /// Energy dissipated by friction during this increment [J].
+    /// Energy dissipated by friction during this increment \[J\].
     pub dissipated: f64,
-    /// Elastic energy stored in the penalty springs now [J].
+    /// Elastic energy stored in the penalty springs now \[J\].
     pub stored: f64,
 }
 
@@ -284,15 +284,15 @@ pub trait ContactLaw: Send + Sync + Debug {
 /// The history a breakage criterion sees: one entry per output row.
 #[derive(Debug, Clone, Copy)]
 pub struct HistoryView<'a> {
-    /// Time [s].
+    /// Time \[s\].
     pub time: &'a [f64],
-    /// Tool approach (closing of the loading distance) [m].
+    /// Tool approach (closing of the loading distance) \[m\].
     pub travel: &'a [f64],
-    /// Loading force [N] (mean of the two tools' reactions).
+    /// Loading force \[N\] (mean of the two tools' reactions).
     pub force: &'a [f64],
-    /// Stored elastic energy E_S + E_E [J].
+    /// Stored elastic energy E_S + E_E \[J\].
     pub stored_elastic: &'a [f64],
-    /// Distance between the two contact points before loading, d [m].
+    /// Distance between the two contact points before loading, d \[m\].
     pub loading_distance: f64,
 }
 
@@ -305,7 +305,7 @@ pub struct Breakage {
     pub row: Option<usize>,
     /// Row at which the criterion declared breakage (after the peak).
     pub detected_row: Option<usize>,
-    /// The critical value (e.g. sigma_f [Pa] or maximum stored energy [J]).
+    /// The critical value (e.g. sigma_f \[Pa\] or maximum stored energy \[J\]).
     pub critical_value: f64,
     /// Name and unit of the critical value, e.g. `"sigma_f [Pa]"`.
     pub quantity: String,
@@ -335,19 +335,19 @@ pub trait ExtrinsicLaw: Send + Sync + Debug {
     fn n_state(&self) -> usize;
     /// Initialise the history of integration point `point` (a stable global index).
     fn init_state(&self, point: usize, state: &mut [f64]);
-    /// Failure index of the facet traction `t` = (n, s, t) [Pa] at a point not yet
+    /// Failure index of the facet traction `t` = (n, s, t) \[Pa\] at a point not yet
     /// inserted (history `state`): at 1 or above the facet is inserted.
     fn index(&self, t: &[f64; 3], state: &[f64]) -> f64;
-    /// Insert the point at facet traction `t` = (n, s, t) [Pa] (its index reached 1 on
+    /// Insert the point at facet traction `t` = (n, s, t) \[Pa\] (its index reached 1 on
     /// this facet): set up its history; returns the response at zero separation (the
     /// traction t0 it starts from).
     fn insert(&self, t: &[f64; 3], state: &mut [f64]) -> CohesiveResponse;
-    /// Advance an inserted point to separation `delta` = (n, s, t) [m].
+    /// Advance an inserted point to separation `delta` = (n, s, t) \[m\].
     fn update(&self, delta: &[f64; 3], state: &mut [f64]) -> CohesiveResponse;
     /// Largest tangent stiffness per unit area [Pa/m] an inserted point can show (its
     /// compression penalty), for the stable step.
     fn max_stiffness(&self) -> f64;
-    /// A facet traction magnitude [Pa] below which no point inserts, |t| < floor =>
+    /// A facet traction magnitude \[Pa\] below which no point inserts, |t| < floor =>
     /// index(t) < 1 (0: unknown, every facet is evaluated); see
     /// [`InitiationCriterion::strength_floor`].
     fn strength_floor(&self) -> f64 {

@@ -180,7 +180,7 @@ impl Refiner<'_> {
     }
 }
 
-/// Refine `mesh` in place until every tet's longest edge is at most `size(centroid)` [m]
+/// Refine `mesh` in place until every tet's longest edge is at most `size(centroid)` \[m\]
 /// (tets where `size` exceeds the longest edge are left alone). New nodes on boundary
 /// edges are moved by `project` (onto the body's true surface; `None` keeps the chord
 /// midpoint) and added to the node set "surface" when it exists. Returns the number of

@@ -115,8 +115,8 @@ fn geo_script(stl: &str, h: f64) -> String {
 
 static COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
-/// Tet mesh [m] of the body enclosed by the closed surface `surface` [m], by Gmsh with
-/// interior element size at most `h` [m]. Gmsh's log is kept in the error on failure.
+/// Tet mesh \[m\] of the body enclosed by the closed surface `surface` \[m\], by Gmsh with
+/// interior element size at most `h` \[m\]. Gmsh's log is kept in the error on failure.
 pub fn mesh_with_gmsh(surface: &SurfaceMesh, h: f64, gmsh: &Gmsh) -> Result<TetMesh> {
     if !(h.is_finite() && h > 0.0) {
         return Err(Error::Model(format!(

@@ -86,11 +86,11 @@ use std::collections::BTreeMap;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RefinementPoint {
-    /// A point [m]; its direction from the centre is what matters.
+    /// A point \[m\]; its direction from the centre is what matters.
     pub point: Point,
-    /// Target element size at the point [m] (at least h/4).
+    /// Target element size at the point \[m\] (at least h/4).
     pub size: f64,
-    /// Radius of the refined region on the surface [m].
+    /// Radius of the refined region on the surface \[m\].
     pub radius: f64,
 }
 
@@ -98,7 +98,7 @@ pub struct RefinementPoint {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MesherOptions {
-    /// Target element size at the surface [m].
+    /// Target element size at the surface \[m\].
     pub h: f64,
     /// Element size at the centre divided by `h` (>= 1; 1 = uniform). The default 1.5 gives
     /// 7,760 tets for a 1 mm sphere at h = 0.075 mm (gmsh: 6,041); 1.0 gives 12,560.
@@ -146,7 +146,7 @@ fn default_stretch() -> f64 {
 }
 
 impl MesherOptions {
-    /// Options with element size `h` [m] and the default grading.
+    /// Options with element size `h` \[m\] and the default grading.
     pub fn new(h: f64) -> Self {
         MesherOptions {
             h,
@@ -168,9 +168,9 @@ pub struct MeshQuality {
     pub tets: usize,
     /// Number of boundary triangles.
     pub surface_triangles: usize,
-    /// Smallest dihedral angle over all tets [deg].
+    /// Smallest dihedral angle over all tets \[deg\].
     pub min_dihedral_deg: f64,
-    /// Largest dihedral angle [deg].
+    /// Largest dihedral angle \[deg\].
     pub max_dihedral_deg: f64,
     /// Smallest radius ratio `3 r_in / r_circ` (1 for a regular tet).
     pub min_radius_ratio: f64,
@@ -287,12 +287,12 @@ impl Hierarchy {
     }
 }
 
-/// Mean icosphere edge angle at level `k` [rad] (level 0: 1.107).
+/// Mean icosphere edge angle at level `k` \[rad\] (level 0: 1.107).
 fn edge_angle(k: usize) -> f64 {
     1.107_148_7 / 2f64.powi(k as i32)
 }
 
-/// Icosphere level of the surface for mean radius `rbar` and size `h` [m] (surface edge
+/// Icosphere level of the surface for mean radius `rbar` and size `h` \[m\] (surface edge
 /// `≈ 1.1 rbar / 2^k ≈ h`).
 fn surface_level(rbar: f64, h: f64) -> usize {
     (1.1 * rbar / h).log2().round().max(0.0) as usize
@@ -459,8 +459,8 @@ pub(crate) fn refine_direction(u: &Point, p: &Point, q: f64, psi1: f64, strength
     ])
 }
 
-/// Mesh the star-shaped body `{centre + s R(u) u, 0 <= s <= 1}` [m]; `radius` maps a unit
-/// direction to `R(u)` [m] and must be positive and finite. The reference volume of the
+/// Mesh the star-shaped body `{centre + s R(u) u, 0 <= s <= 1}` \[m\]; `radius` maps a unit
+/// direction to `R(u)` \[m\] and must be positive and finite. The reference volume of the
 /// quality report is `(1/3) ∮ R^3 dΩ` by a 64 x 128 Gauss-Legendre product rule.
 /// Boundary triangles (outward CCW, tag 1) and the node set `"surface"` are filled in; every
 /// tet has tag 1.
@@ -473,7 +473,7 @@ pub fn mesh_star_shaped(
     mesh_impl(centre, radius, opts, reference)
 }
 
-/// Mesh the body enclosed by a closed surface that is star-shaped about `centre` [m]: the
+/// Mesh the body enclosed by a closed surface that is star-shaped about `centre` \[m\]: the
 /// radius along each mesher direction is found by casting a ray from the centre against the
 /// triangles (the farthest hit). The reference volume is the surface's enclosed volume.
 pub fn mesh_star_surface(
@@ -486,7 +486,7 @@ pub fn mesh_star_surface(
     mesh_impl(centre, &f, opts, reference)
 }
 
-/// Distance [m] from `o` along the unit `u` to the farthest triangle hit (NaN if none).
+/// Distance \[m\] from `o` along the unit `u` to the farthest triangle hit (NaN if none).
 pub fn ray_cast(surface: &SurfaceMesh, o: &Point, u: &Point) -> f64 {
     let mut best = f64::NAN;
     for t in &surface.triangles {

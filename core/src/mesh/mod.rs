@@ -15,13 +15,13 @@ pub mod topology;
 
 use std::collections::BTreeMap;
 
-/// A 3D point [m].
+/// A 3D point \[m\].
 pub type Point = [f64; 3];
 
 /// A tetrahedral mesh with shared nodes.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TetMesh {
-    /// Node coordinates [m].
+    /// Node coordinates \[m\].
     pub points: Vec<Point>,
     /// 4-node tetrahedra, 0-based node ids, positively oriented.
     pub tets: Vec<[usize; 4]>,
@@ -40,7 +40,7 @@ pub struct TetMesh {
 /// A triangulated surface.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SurfaceMesh {
-    /// Vertex coordinates [m].
+    /// Vertex coordinates \[m\].
     pub points: Vec<Point>,
     /// Triangles, counter-clockwise seen from outside for a closed surface.
     pub triangles: Vec<[usize; 3]>,

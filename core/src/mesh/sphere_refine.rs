@@ -29,11 +29,11 @@ const SPHERE_TOLERANCE: f64 = 1e-3;
 /// What [`refine_sphere_mesh`] did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SphereRefinement {
-    /// Centre [m] (the least-squares sphere through the boundary nodes).
+    /// Centre \[m\] (the least-squares sphere through the boundary nodes).
     pub centre: Point,
-    /// Mean radius of the boundary nodes [m].
+    /// Mean radius of the boundary nodes \[m\].
     pub radius: f64,
-    /// Mean boundary edge length of the input mesh [m] (the `h` of `size / h`).
+    /// Mean boundary edge length of the input mesh \[m\] (the `h` of `size / h`).
     pub h: f64,
     /// Quality before and after.
     pub before: MeshQuality,

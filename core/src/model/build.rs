@@ -25,11 +25,11 @@ pub struct BuildReport {
     pub surface_faces: usize,
     /// Volume [m^3].
     pub volume: f64,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Smallest tet height [m].
+    /// Smallest tet height \[m\].
     pub min_height: f64,
-    /// Distance between the contact points of the first two tools [m], if any.
+    /// Distance between the contact points of the first two tools \[m\], if any.
     pub loading_distance: Option<f64>,
     /// Loading axis (from tool 0 into the grain).
     pub loading_axis: Option<[f64; 3]>,

@@ -40,7 +40,7 @@ pub fn ct_options(spec: &CtSource) -> CtOptions {
 }
 
 /// Read the image of a `[grain.ct]` table: a folder of TIFF slices or a multi-page TIFF,
-/// or a raw volume through its `.toml` header; voxel size [m] from the table.
+/// or a raw volume through its `.toml` header; voxel size \[m\] from the table.
 pub fn read_ct_image(spec: &CtSource) -> Result<ct::VoxelData> {
     let ext = spec
         .path
@@ -60,7 +60,7 @@ pub fn process_ct(spec: &CtSource) -> Result<CtScan> {
     ct::process_data(&data, &ct_options(spec))
 }
 
-/// Mass centre [m] of the solid enclosed by a closed surface.
+/// Mass centre \[m\] of the solid enclosed by a closed surface.
 pub fn surface_centre(surface: &SurfaceMesh) -> Point {
     surface_mass_properties(surface).centre
 }
@@ -89,7 +89,7 @@ pub fn fit_about_centre(surface: &SurfaceMesh, fit: &ShFit) -> Result<SurfaceShF
     )
 }
 
-/// Tet mesh [m] of a fitted SH grain: the built-in mesher on the SH radius function, or
+/// Tet mesh \[m\] of a fitted SH grain: the built-in mesher on the SH radius function, or
 /// Gmsh on the SH surface sampled at `subdivisions`.
 pub fn mesh_fitted(
     fit: &SurfaceShFit,
@@ -151,7 +151,7 @@ pub fn mesh_fitted(
     }
 }
 
-/// Tet mesh [m] of the body enclosed by a closed surface without an SH fit: Gmsh, or the
+/// Tet mesh \[m\] of the body enclosed by a closed surface without an SH fit: Gmsh, or the
 /// built-in mesher casting rays from the mass centre (the surface must be star-shaped about
 /// it: folds deeper than 1 % of the mean radius are rejected).
 pub fn mesh_raw_surface(
@@ -349,15 +349,15 @@ pub struct CtGrainReport {
     pub border_warning: Option<String>,
     /// SH fit degree.
     pub sh_degree: usize,
-    /// Degree-0 (mean) radius of the fit [m].
+    /// Degree-0 (mean) radius of the fit \[m\].
     pub sh_mean_radius_m: Option<f64>,
-    /// Per-degree descriptors `D_n` [m].
+    /// Per-degree descriptors `D_n` \[m\].
     pub sh_descriptors_m: Vec<f64>,
-    /// RMS radial fit error [m].
+    /// RMS radial fit error \[m\].
     pub fit_rms_m: Option<f64>,
     /// RMS radial fit error relative to the mean radius.
     pub fit_rms_rel: Option<f64>,
-    /// Largest radial fit error [m].
+    /// Largest radial fit error \[m\].
     pub fit_max_m: Option<f64>,
     /// Largest radial fit error relative to the mean radius.
     pub fit_max_rel: Option<f64>,

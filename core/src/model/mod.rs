@@ -69,17 +69,17 @@ pub struct NodeConstraint {
 #[derive(Debug, Clone, Default)]
 pub struct Model {
     // ---- nodes
-    /// Reference positions [m].
+    /// Reference positions \[m\].
     pub x0: Vec<[f64; 3]>,
-    /// Current positions [m].
+    /// Current positions \[m\].
     pub x: Vec<[f64; 3]>,
     /// Velocities at the last half step [m/s].
     pub v: Vec<[f64; 3]>,
     /// Accelerations at the current step [m/s^2].
     pub a: Vec<[f64; 3]>,
-    /// Total force at the current step [N].
+    /// Total force at the current step \[N\].
     pub f: Vec<[f64; 3]>,
-    /// Lumped masses [kg].
+    /// Lumped masses \[kg\].
     pub mass: Vec<f64>,
     /// Mesh node each node copies.
     pub node_origin: Vec<u32>,
@@ -90,7 +90,7 @@ pub struct Model {
     pub tet_volume: Vec<f64>,
     /// Inverse reference edge matrices.
     pub tet_dm_inv: Vec<Matrix3<f64>>,
-    /// Smallest height 3V / A_max [m].
+    /// Smallest height 3V / A_max \[m\].
     pub tet_height: Vec<f64>,
     /// Region tag from the mesh.
     pub tet_tag: Vec<i64>,
@@ -131,7 +131,7 @@ impl Model {
     pub fn n_nodes(&self) -> usize {
         self.x.len()
     }
-    /// Total mass [kg].
+    /// Total mass \[kg\].
     pub fn total_mass(&self) -> f64 {
         self.mass.iter().sum()
     }
@@ -139,7 +139,7 @@ impl Model {
     pub fn volume(&self) -> f64 {
         self.tet_volume.iter().sum()
     }
-    /// Mass centre of the reference configuration [m].
+    /// Mass centre of the reference configuration \[m\].
     pub fn mass_centre(&self) -> [f64; 3] {
         let mut c = [0.0; 3];
         let mut m = 0.0;

@@ -7,16 +7,16 @@ use crate::scene::Motion;
 pub enum ToolGeometry {
     /// Half-space behind the plane through `point` with unit `normal` towards the grain.
     Platen {
-        /// A point of the plane [m].
+        /// A point of the plane \[m\].
         point: [f64; 3],
         /// Unit normal towards the grain.
         normal: [f64; 3],
     },
     /// Solid sphere.
     Sphere {
-        /// Centre [m].
+        /// Centre \[m\].
         centre: [f64; 3],
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
     },
 }
@@ -30,14 +30,14 @@ pub struct RigidTool {
     pub geometry: ToolGeometry,
     /// Motion program.
     pub motion: Motion,
-    /// Current displacement [m].
+    /// Current displacement \[m\].
     pub displacement: [f64; 3],
-    /// Force the tool exerts on the grain at the current step [N].
+    /// Force the tool exerts on the grain at the current step \[N\].
     pub force: [f64; 3],
 }
 
 impl RigidTool {
-    /// Signed gap of point `x` to the displaced tool [m] (negative inside) and the unit
+    /// Signed gap of point `x` to the displaced tool \[m\] (negative inside) and the unit
     /// normal of the tool surface pointing away from the tool.
     #[inline]
     pub fn gap(&self, x: &[f64; 3]) -> (f64, [f64; 3]) {
@@ -86,7 +86,7 @@ fn smoothstep(tau: f64) -> (f64, f64) {
     (t * t * (3.0 - 2.0 * t), t * t * t - 0.5 * t * t * t * t)
 }
 
-/// Displacement of a motion program at time `t` [m].
+/// Displacement of a motion program at time `t` \[m\].
 pub fn displacement(m: &Motion, t: f64) -> [f64; 3] {
     match m {
         Motion::Fixed => [0.0; 3],

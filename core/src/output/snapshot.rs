@@ -7,8 +7,8 @@ use std::path::Path;
 
 /// Write the current state of `sim` as a binary VTU file.
 ///
-/// Points are the current positions; point data `displacement` [m] and `velocity`
-/// [m/s]; cell data `von_mises` [Pa] (of the Cauchy stress), `strain_energy` [J],
+/// Points are the current positions; point data `displacement` \[m\] and `velocity`
+/// [m/s]; cell data `von_mises` \[Pa\] (of the Cauchy stress), `strain_energy` \[J\],
 /// `damage` (the largest damage D of the CIE points on the tet's faces: 0 for a tet with
 /// no CIE, 1 once one face's CIE has failed), `chi` (the mode mix of that most damaged
 /// point, -1 where none initiated), `fragment_id` (the smallest tet id of the tet's

@@ -15,9 +15,9 @@ pub struct BreakageRecord {
     pub critical_value: f64,
     /// Its name and unit.
     pub quantity: String,
-    /// Time at the critical value [s].
+    /// Time at the critical value \[s\].
     pub time: Option<f64>,
-    /// Travel at the critical value [m].
+    /// Travel at the critical value \[m\].
     pub travel: Option<f64>,
 }
 
@@ -30,21 +30,21 @@ pub struct Summary {
     pub stop_reason: StopReason,
     /// Steps run.
     pub steps: u64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall_seconds: f64,
-    /// Peak loading force F_max [N], sampled at every step.
+    /// Peak loading force F_max \[N\], sampled at every step.
     pub f_max: f64,
-    /// Tool approach at F_max [m].
+    /// Tool approach at F_max \[m\].
     pub travel_at_f_max: f64,
-    /// Time at F_max [s].
+    /// Time at F_max \[s\].
     pub time_at_f_max: f64,
-    /// Loading distance d [m].
+    /// Loading distance d \[m\].
     pub loading_distance: f64,
-    /// Breakage stress sigma_f = F_max / d^2 [Pa].
+    /// Breakage stress sigma_f = F_max / d^2 \[Pa\].
     pub sigma_f: f64,
-    /// Maximum stored elastic energy E_S + E_E [J].
+    /// Maximum stored elastic energy E_S + E_E \[J\].
     pub max_stored_elastic: f64,
     /// Energies at the end.
     pub energies: Energies,
@@ -67,7 +67,7 @@ pub struct Summary {
     pub model: BuildReport,
     /// Fragments at the end: count, pattern, fractal dimension, largest, per tool.
     pub fragments: crate::fragments::FragmentSummary,
-    /// Wall time per phase of the step [s] (this process's steps: a restarted run
+    /// Wall time per phase of the step \[s\] (this process's steps: a restarted run
     /// counts from its restart).
     pub timing: crate::solver::phase_times::PhaseTimes,
 }

@@ -29,7 +29,7 @@ pub struct FragmentSettings {
     /// pieces of one or a few tets are set by the mesh, not by the physics). At least 2.
     #[serde(default = "default_fractal_largest")]
     pub fractal_largest: usize,
-    /// Times [s] at which to write an intermediate fragments CSV (at the first step that
+    /// Times \[s\] at which to write an intermediate fragments CSV (at the first step that
     /// reaches each); each > 0, increasing.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub csv_at_times: Vec<f64>,
@@ -54,7 +54,7 @@ impl Default for FragmentSettings {
 }
 
 impl FragmentSettings {
-    /// Whether the step `step` that advanced the time from `t0` to `t1` [s] is due an
+    /// Whether the step `step` that advanced the time from `t0` to `t1` \[s\] is due an
     /// intermediate fragments CSV: a multiple of `csv_every`, or the first step reaching
     /// one of `csv_at_times` (t0 < t <= t1). Stateless, so a restarted run agrees.
     pub fn csv_due(&self, step: u64, t0: f64, t1: f64) -> bool {

@@ -161,8 +161,8 @@ pub struct Grain {
     pub renumber: bool,
     /// With `mesh` (a spherical grain): move the file's nodes towards these contact points
     /// (r-refinement, the built-in mesher's map; topology and tet count unchanged; see
-    /// `mesh::sphere_refine`). Each point: `point` [m], target `size` [m] between h/4 and
-    /// h (h the mesh's mean boundary edge), `radius` of the refined region [m].
+    /// `mesh::sphere_refine`). Each point: `point` \[m\], target `size` \[m\] between h/4 and
+    /// h (h the mesh's mean boundary edge), `radius` of the refined region \[m\].
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub refinement: Vec<crate::mesh::mesher::RefinementPoint>,
 }
@@ -269,11 +269,11 @@ pub struct CtSource {
     /// A folder of TIFF slices, one multi-page TIFF, or the TOML header of a raw volume
     /// (`.toml`), relative to the config file.
     pub path: PathBuf,
-    /// Voxel edge [m]: a number (metres), a length with its unit (`"3.3 um"`), or three of
+    /// Voxel edge \[m\]: a number (metres), a length with its unit (`"3.3 um"`), or three of
     /// either for x, y, z.
     #[serde(deserialize_with = "voxel_size")]
     pub voxel: [f64; 3],
-    /// Half-width of the median window [voxels]; 0 disables the filter.
+    /// Half-width of the median window \[voxels\]; 0 disables the filter.
     #[serde(default = "one")]
     pub median_radius: usize,
     /// Median over a cube instead of per slice.
@@ -291,7 +291,7 @@ pub struct CtSource {
     /// Fill internal voids (pores not connected to the outside).
     #[serde(default = "yes")]
     pub fill_voids: bool,
-    /// Gaussian blur of the grain indicator before contouring [voxels] (0: staircase).
+    /// Gaussian blur of the grain indicator before contouring \[voxels\] (0: staircase).
     #[serde(default = "default_blur")]
     pub surface_blur: f64,
     /// Contour every `surface_step`-th voxel (1: full resolution).
@@ -320,7 +320,7 @@ fn default_blur() -> f64 {
     1.0
 }
 
-/// A length [m] from a TOML value: a number (metres) or a string with a unit.
+/// A length \[m\] from a TOML value: a number (metres) or a string with a unit.
 fn length_value(v: &toml::Value) -> std::result::Result<f64, String> {
     let x = match v {
         toml::Value::Float(f) => *f,
@@ -429,9 +429,9 @@ fn default_subdivisions() -> u32 {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Generator {
-    /// A sphere of the given diameter [m], centred at the origin.
+    /// A sphere of the given diameter \[m\], centred at the origin.
     Sphere {
-        /// Diameter [m].
+        /// Diameter \[m\].
         diameter: f64,
         /// Surface triangles 20 4^k (3: 1,280; 4: 5,120).
         #[serde(default = "default_subdivisions")]
@@ -439,9 +439,9 @@ pub enum Generator {
         /// Mesher options.
         mesh: crate::mesh::mesher::MesherOptions,
     },
-    /// An ellipsoid with principal dimensions (full lengths) along x, y, z [m].
+    /// An ellipsoid with principal dimensions (full lengths) along x, y, z \[m\].
     Ellipsoid {
-        /// Principal dimensions [m].
+        /// Principal dimensions \[m\].
         dimensions: [f64; 3],
         /// Surface triangles 20 4^k.
         #[serde(default = "default_subdivisions")]
@@ -472,11 +472,11 @@ pub enum Generator {
         /// Mesher options.
         mesh: crate::mesh::mesher::MesherOptions,
     },
-    /// A box of `cells` hexahedra per axis, each split into 6 tets [m].
+    /// A box of `cells` hexahedra per axis, each split into 6 tets \[m\].
     Box {
-        /// Lower corner [m].
+        /// Lower corner \[m\].
         min: [f64; 3],
-        /// Upper corner [m].
+        /// Upper corner \[m\].
         max: [f64; 3],
         /// Cells per axis.
         cells: [usize; 3],
@@ -504,18 +504,18 @@ pub enum Region {
     /// None: a continuum body with shared nodes.
     #[default]
     None,
-    /// Facets whose two tets both have their centroid inside the box [m].
+    /// Facets whose two tets both have their centroid inside the box \[m\].
     Box {
-        /// Lower corner [m].
+        /// Lower corner \[m\].
         min: [f64; 3],
-        /// Upper corner [m].
+        /// Upper corner \[m\].
         max: [f64; 3],
     },
-    /// Facets whose two tets both have their centroid inside the sphere [m].
+    /// Facets whose two tets both have their centroid inside the sphere \[m\].
     Sphere {
-        /// Centre [m].
+        /// Centre \[m\].
         centre: [f64; 3],
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
     },
     /// Facets between two tets of the named element set (or physical tag as a number).
@@ -602,7 +602,7 @@ pub struct Contact {
     /// the model has CIEs or the mesh holds more than one body, off otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fragments: Option<bool>,
-    /// Verlet margin of the fragment-contact broad phase [m] (> 0): candidate pairs are
+    /// Verlet margin of the fragment-contact broad phase \[m\] (> 0): candidate pairs are
     /// rebuilt when a contact node has moved more than half of it. Omitted: a quarter of
     /// the smallest tet height.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -629,7 +629,7 @@ pub enum ToolShape {
     /// A flat rigid platen: the half-space behind the plane through `point` with unit
     /// normal `normal` pointing towards the grain.
     Platen {
-        /// A point of the plane [m]; omitted: touching the grain.
+        /// A point of the plane \[m\]; omitted: touching the grain.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         point: Option<[f64; 3]>,
         /// Normal towards the grain.
@@ -637,9 +637,9 @@ pub enum ToolShape {
     },
     /// A rigid sphere (a spherical cap or indenter).
     Sphere {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
-        /// Centre [m]; omitted: on the line from the grain's mass centre along `axis`,
+        /// Centre \[m\]; omitted: on the line from the grain's mass centre along `axis`,
         /// touching the grain.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         centre: Option<[f64; 3]>,
@@ -660,16 +660,16 @@ pub enum Motion {
     Ramp {
         /// Final velocity [m/s].
         velocity: [f64; 3],
-        /// Ramp duration [s]; 0 starts at full velocity.
+        /// Ramp duration \[s\]; 0 starts at full velocity.
         #[serde(default)]
         ramp_time: f64,
     },
     /// Piecewise-linear prescribed displacement through `(times[i], values[i])`, held
     /// after the last time.
     Displacement {
-        /// Increasing times [s], starting at 0.
+        /// Increasing times \[s\], starting at 0.
         times: Vec<f64>,
-        /// Displacements [m].
+        /// Displacements \[m\].
         values: Vec<[f64; 3]>,
     },
 }
@@ -680,11 +680,11 @@ pub enum Motion {
 pub enum NodeSelector {
     /// A node set of the mesh.
     NodeSet(String),
-    /// Nodes inside a box [m].
+    /// Nodes inside a box \[m\].
     Box {
-        /// Lower corner [m].
+        /// Lower corner \[m\].
         min: [f64; 3],
-        /// Upper corner [m].
+        /// Upper corner \[m\].
         max: [f64; 3],
     },
 }
@@ -714,10 +714,10 @@ fn all_components() -> [bool; 3] {
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EndCondition {
-    /// Tool approach [m].
+    /// Tool approach \[m\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub travel: Option<f64>,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time: Option<f64>,
     /// Number of steps.
@@ -735,7 +735,7 @@ pub struct SolverSettings {
     /// Fraction of the stable step used, in (0, 1].
     #[serde(default = "default_safety", deserialize_with = "safety_factor")]
     pub safety_factor: f64,
-    /// Explicit time step [s], overriding the computed one (a warning if above the limit).
+    /// Explicit time step \[s\], overriding the computed one (a warning if above the limit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step: Option<f64>,
     /// The step as this multiple of the computed critical step, overriding
@@ -751,7 +751,7 @@ pub struct SolverSettings {
     /// work (checked once the work exceeds `energy_check_floor`).
     #[serde(default = "default_energy_tol", deserialize_with = "energy_tolerance")]
     pub energy_tolerance: f64,
-    /// Work [J] below which the balance is not checked (noise at the start).
+    /// Work \[J\] below which the balance is not checked (noise at the start).
     #[serde(default = "default_energy_floor")]
     pub energy_check_floor: f64,
     /// Gravity [m/s^2].
@@ -776,7 +776,7 @@ pub struct SolverSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MassScaling {
-    /// The time step to run at [s].
+    /// The time step to run at \[s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_time_step: Option<f64>,
     /// Or: the target as this multiple (> 1) of the unscaled step.
@@ -842,11 +842,11 @@ pub struct BreakageSettings {
     /// Criteria (array of tables `[[breakage.criteria]]`); the first decides `end.breakage`.
     #[serde(default, deserialize_with = "law_list")]
     pub criteria: Vec<Box<dyn BreakageCriterion>>,
-    /// Distance between the two contact points d [m]; omitted: measured between the
+    /// Distance between the two contact points d \[m\]; omitted: measured between the
     /// first two tools at the start.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loading_distance: Option<f64>,
-    /// After breakage is detected, go on for this much more travel [m] before stopping.
+    /// After breakage is detected, go on for this much more travel \[m\] before stopping.
     #[serde(default)]
     pub post_breakage_travel: f64,
 }

@@ -17,7 +17,7 @@ use crate::study::rotational::{rotate_mesh, rotation_onto_z};
 /// (the scene's `[grain]` is a placeholder box: pass the mesh to `build_model`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct HertzSqueeze {
-    /// Young's modulus [Pa].
+    /// Young's modulus \[Pa\].
     pub youngs_modulus: f64,
     /// Poisson's ratio [-].
     pub poisson_ratio: f64,
@@ -25,13 +25,13 @@ pub struct HertzSqueeze {
     pub density: f64,
     /// Speed of each platen [m/s].
     pub speed: f64,
-    /// Ramp time of the platens [s].
+    /// Ramp time of the platens \[s\].
     pub ramp: f64,
     /// `contact.law.penalty_scale` [-].
     pub penalty_scale: f64,
     /// Linear bulk viscosity b1 [-] (quadratic 0).
     pub viscosity: f64,
-    /// Relative platen travel at which the run ends [m].
+    /// Relative platen travel at which the run ends \[m\].
     pub travel: f64,
     /// `solver.threads` (None: the default, all cores).
     pub threads: Option<usize>,
@@ -83,9 +83,9 @@ end = {{ travel = {travel:e} }}
     }
 }
 
-/// A sphere of `radius` [m] about the origin from the built-in mesher with graded split
-/// refinement at both poles (`fine_size` [m] within `fine_radius` [m] of each pole,
-/// growing by `growth` per unit distance beyond, `h` [m] inside), rotated so that its
+/// A sphere of `radius` \[m\] about the origin from the built-in mesher with graded split
+/// refinement at both poles (`fine_size` \[m\] within `fine_radius` \[m\] of each pole,
+/// growing by `growth` per unit distance beyond, `h` \[m\] inside), rotated so that its
 /// highest node sits on the +z axis (the first contact of the top platen there). Returns
 /// the mesh and the mesher's quality report.
 pub fn graded_sphere(

@@ -9,7 +9,7 @@
 //! data of one stretch of the node array. The blocks are halved recursively with
 //! `rayon::join`, and so are the node loops of the step (the assembly, with the next
 //! step's integration when the solver chains steps, see `super::Next`, or else the
-//! integration on its own: [`for_each_node_range`] over the blocks' node ranges, in the
+//! integration on its own: `for_each_node_range` over the blocks' node ranges, in the
 //! same tree), so with two threads one thread takes the first half of the elements and
 //! of the nodes and the other the second half: the node cache lines stay on the core
 //! that uses them.
@@ -39,7 +39,7 @@ pub struct ElementBlocks {
     pub bounds: Vec<[usize; 3]>,
     /// Entry b is the first node of block b's node range (the nodes first used by its
     /// tets); the last entry is the node count. The node loops of the step split along
-    /// these, halving as [`for_each_block`] does, so each node stays with the thread
+    /// these, halving as `for_each_block` does, so each node stays with the thread
     /// that evaluated its elements.
     pub nodes: Vec<usize>,
 }

@@ -14,17 +14,17 @@
 use crate::model::Csr;
 use rayon::prelude::*;
 
-/// Axis-aligned box [m].
+/// Axis-aligned box \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aabb {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub lo: [f64; 3],
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub hi: [f64; 3],
 }
 
 impl Aabb {
-    /// Box of a triangle's corners, inflated by `reach` [m] on every side.
+    /// Box of a triangle's corners, inflated by `reach` \[m\] on every side.
     #[inline]
     pub fn of_triangle(p: &[[f64; 3]; 3], reach: f64) -> Aabb {
         let mut lo = [f64::INFINITY; 3];

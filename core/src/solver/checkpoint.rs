@@ -59,31 +59,31 @@ const HEADER_LEN: usize = 8 + 4 + 8 + 4;
 pub struct SimState<'a> {
     /// Steps done.
     pub step: u64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
-    /// Time step [s] (checked against the rebuilt one).
+    /// Time step \[s\] (checked against the rebuilt one).
     pub dt: f64,
-    /// Node positions [m].
+    /// Node positions \[m\].
     pub x: Cow<'a, [[f64; 3]]>,
     /// Node velocities at the last half step [m/s].
     pub v: Cow<'a, [[f64; 3]]>,
     /// Node accelerations [m/s^2].
     pub a: Cow<'a, [[f64; 3]]>,
-    /// Node forces [N].
+    /// Node forces \[N\].
     pub f: Cow<'a, [[f64; 3]]>,
-    /// Displacement of each tool [m].
+    /// Displacement of each tool \[m\].
     pub tool_displacement: Vec<[f64; 3]>,
-    /// Force of each tool on the grain [N].
+    /// Force of each tool on the grain \[N\].
     pub tool_force: Vec<[f64; 3]>,
     /// The step loop's buffers, law histories and running sums, whole.
     pub ws: Cow<'a, Workspace>,
-    /// Work terms integrated so far [J].
+    /// Work terms integrated so far \[J\].
     pub work: Cow<'a, WorkTerms>,
     /// History columns kept for the breakage criteria.
     pub hist: Cow<'a, HistoryColumns>,
     /// Every history row so far.
     pub rows: Cow<'a, [Vec<f64>]>,
-    /// Travel at which a breakage criterion first declared the grain broken [m].
+    /// Travel at which a breakage criterion first declared the grain broken \[m\].
     pub broken_at_travel: Option<f64>,
     /// The peak loading force sampled at every step.
     pub peak: super::peak::PeakForce,
@@ -205,7 +205,7 @@ impl<'a> SimState<'a> {
 /// What the run writer needs to carry on its outputs after a restart.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct OutputState {
-    /// The snapshot series so far: simulated time [s] and file name relative to the run
+    /// The snapshot series so far: simulated time \[s\] and file name relative to the run
     /// directory.
     pub snapshots: Vec<(f64, String)>,
     /// Step of the last snapshot written.

@@ -27,15 +27,15 @@ pub const CHUNK: usize = 64;
 /// Per-CIE running data (three integration points).
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct CieSlot {
-    /// Traction at the previous step [Pa].
+    /// Traction at the previous step \[Pa\].
     pub traction: [[f64; 3]; 3],
-    /// Separation at the previous step [m].
+    /// Separation at the previous step \[m\].
     pub delta: [[f64; 3]; 3],
-    /// Work done on each point so far [J].
+    /// Work done on each point so far \[J\].
     pub work: [f64; 3],
     /// Damage of each point.
     pub damage: [f64; 3],
-    /// Recoverable energy of each point [J].
+    /// Recoverable energy of each point \[J\].
     pub recoverable: [f64; 3],
     /// Mode mix chi of each point (-1 before initiation).
     pub chi: [f64; 3],
@@ -118,17 +118,17 @@ const ZERO_LANES: Lanes = [0.0; CHUNK];
 /// `n` CIEs hold values of an earlier batch (or zeros), are computed and never read; the
 /// law sees only the first `3 n` points, all written first.
 struct Scratch {
-    /// Node positions [m] by pair k, side (0 = a, 1 = b), component, lane.
+    /// Node positions \[m\] by pair k, side (0 = a, 1 = b), component, lane.
     pos: [[[Lanes; 3]; 2]; 3],
     /// Frame rows (n, s, t) by row, component, lane.
     frame: [[Lanes; 3]; 3],
-    /// Separations [m] in the frame by pair, component (n, s, t), lane.
+    /// Separations \[m\] in the frame by pair, component (n, s, t), lane.
     sep: [[Lanes; 3]; 3],
     /// Weights A / 3 [m^2] by lane (the intact branch).
     weight: Lanes,
-    /// Trial tractions K delta [Pa] by pair, component, lane (the intact branch).
+    /// Trial tractions K delta \[Pa\] by pair, component, lane (the intact branch).
     trial: [[Lanes; 3]; 3],
-    /// The b-node forces [N] of the trial tractions by pair, global component, lane.
+    /// The b-node forces \[N\] of the trial tractions by pair, global component, lane.
     force: [[Lanes; 3]; 3],
     /// The law's failure indices of `trial` by pair and lane.
     index: [Lanes; 3],
@@ -157,14 +157,14 @@ thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = const { std::cell::RefCell::new(Scratch::ZERO) };
 }
 
-/// The forces [N] of one CIE on its six nodes, in the order of `Model::cie_nodes`: the
+/// The forces \[N\] of one CIE on its six nodes, in the order of `Model::cie_nodes`: the
 /// a nodes of pairs 0, 1, 2, then their b nodes. The a node of a pair receives exactly
-/// the opposite of its b node ([`set_pair`]); storing both lets the node sum add every
+/// the opposite of its b node (`set_pair`); storing both lets the node sum add every
 /// entry as it is, without a sign per entry.
 pub type CieForce = [[f64; 3]; 6];
 
 /// The forces of a removed (or not yet inserted) CIE: zero b forces and their negation,
-/// -0.0, on the a nodes ([`set_pair`] of zero), which is what the a node added when it
+/// -0.0, on the a nodes (`set_pair` of zero), which is what the a node added when it
 /// took the b force times -1.
 pub const REMOVED: CieForce = [
     [-0.0; 3], [-0.0; 3], [-0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3],
@@ -185,7 +185,7 @@ pub(crate) fn set_pair(f: &mut CieForce, p: usize, fb: [f64; 3]) {
 
 /// Evaluate the CIEs `start..start + slots.len()` (`state` and `out` are that stretch's
 /// too) on the calling thread, one element block of the step (see `solver::blocks`):
-/// into `out` the forces [N] on its six nodes ([`CieForce`]), history and per-point work
+/// into `out` the forces \[N\] on its six nodes ([`CieForce`]), history and per-point work
 /// updated in place. CIEs go to the law in batches of [`CHUNK`] counted from `start`
 /// (one `update_batch` call of `3 CHUNK` points); each CIE is evaluated on its own, so the result depends neither on
 /// the blocks nor on the threads. Returns the number of failed CIEs in the stretch
@@ -250,7 +250,7 @@ struct Batch<'a> {
 }
 
 /// The separations (pair by pair, in the frame), the trial tractions K delta and the
-/// elastic energies of an intact CIE `c` at positions `x`, weighted by A / 3 [J]: what
+/// elastic energies of an intact CIE `c` at positions `x`, weighted by A / 3 \[J\]: what
 /// the full bookkeeping holds for it ([`CieSlot::delta`], [`CieSlot::traction`],
 /// [`CieSlot::work`] = [`CieSlot::recoverable`]), in the arithmetic of the batch (the
 /// frame of [`frame`], the energy of the law's intact-branch contract).
@@ -524,7 +524,7 @@ fn batch(
 /// Book point `k` of a CIE after its law answered `p` at separation `d` (local frame
 /// rows `r`, weight `w` = A / 3 [m^2]): the trapezoidal work, the slot's traction,
 /// separation, damage, recoverable energy and mode mix; returns the global force on the
-/// b node [N] (it pulls it back to a; the a node gets the opposite). Shared by the
+/// b node \[N\] (it pulls it back to a; the a node gets the opposite). Shared by the
 /// intrinsic batch and the inserted extrinsic CIEs.
 #[inline(always)]
 pub(crate) fn record_point(
@@ -549,7 +549,7 @@ pub(crate) fn record_point(
     global_force(w, r, &t)
 }
 
-/// The force on the b node [N] of a point with traction `t` [Pa] in the frame rows `r`
+/// The force on the b node \[N\] of a point with traction `t` \[Pa\] in the frame rows `r`
 /// and weight `w` = A / 3 [m^2].
 #[inline(always)]
 fn global_force(w: f64, r: &[[f64; 3]; 3], t: &[f64; 3]) -> [f64; 3] {

@@ -49,10 +49,10 @@ pub struct Extrinsic {
     pub groups: TiedGroups,
     /// Per tet: number of inactive CIEs on its facets.
     inactive_around: Vec<u8>,
-    /// Scratch: symmetric Cauchy stress per tet (xx yy zz yz xz xy) [Pa].
+    /// Scratch: symmetric Cauchy stress per tet (xx yy zz yz xz xy) \[Pa\].
     #[serde(skip)]
     sigma: Vec<[f64; 6]>,
-    /// Scratch: Frobenius norm of each tet's Cauchy stress [Pa] (for the screening).
+    /// Scratch: Frobenius norm of each tet's Cauchy stress \[Pa\] (for the screening).
     #[serde(skip)]
     sigma_norm: Vec<f64>,
     /// Scratch: failure index per CIE.
@@ -117,7 +117,7 @@ impl Extrinsic {
         }
     }
 
-    /// Facet traction (n, s, t) [Pa] of CIE `c` from the stresses in `sigma`, and its frame.
+    /// Facet traction (n, s, t) \[Pa\] of CIE `c` from the stresses in `sigma`, and its frame.
     #[inline]
     fn facet_traction(
         m: &Model,
@@ -332,7 +332,7 @@ impl Extrinsic {
     }
 }
 
-/// Symmetric part of the Cauchy stress sigma = P F^T / J [Pa] (xx yy zz yz xz xy) from
+/// Symmetric part of the Cauchy stress sigma = P F^T / J \[Pa\] (xx yy zz yz xz xy) from
 /// the first Piola-Kirchhoff stress `p` and the deformation gradient `f` (J = det F; P
 /// itself where J = 0).
 #[inline(always)]

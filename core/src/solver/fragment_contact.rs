@@ -122,13 +122,13 @@ pub struct FaceContactSlot {
     pub face: u32,
     /// Barycentric weights of the contact point on that face.
     pub weights: [f64; 3],
-    /// Force on the node [N] (the face's corners take -w_i times it).
+    /// Force on the node \[N\] (the face's corners take -w_i times it).
     pub force: [f64; 3],
-    /// Normal force magnitude [N].
+    /// Normal force magnitude \[N\].
     pub normal_force: f64,
-    /// Friction dissipated so far [J].
+    /// Friction dissipated so far \[J\].
     pub dissipated: f64,
-    /// Penalty energy stored now [J].
+    /// Penalty energy stored now \[J\].
     pub stored: f64,
     /// Contact area of this contact [m^2]: the node's tributary area projected on the
     /// face, fixed when the contact starts (see [`FragmentContact::update`]); 0 when not
@@ -172,7 +172,7 @@ pub struct FragmentContact {
     face_origin: Vec<[u32; 3]>,
     /// Bond cluster of each node (see the module docs): the smallest node id in it.
     pub cluster: Vec<u32>,
-    /// Penetration depth limit of each face [m].
+    /// Penetration depth limit of each face \[m\].
     pub face_depth: Vec<f64>,
     /// Reference area of each face [m^2].
     pub face_area: Vec<f64>,
@@ -195,17 +195,17 @@ pub struct FragmentContact {
     pub crack_penalty: Option<f64>,
     /// Is node i a corner of an outer surface face?
     outer_node: Vec<bool>,
-    /// Recoverable energy the CIEs held when they were removed [J]: compression energy
+    /// Recoverable energy the CIEs held when they were removed \[J\]: compression energy
     /// handed over to the contact of their faces (the ledger takes it out of E_D).
     pub handed_over: f64,
-    /// Compression opening [m] of the CIE points removed at this step, per node (0 for
+    /// Compression opening \[m\] of the CIE points removed at this step, per node (0 for
     /// others): the depth at which their hand-over contact may start.
     handover_depth: Vec<f64>,
     /// Nodes with a non-zero `handover_depth`.
     handover_nodes: Vec<u32>,
-    /// Verlet margin [m].
+    /// Verlet margin \[m\].
     pub margin: f64,
-    /// Node positions at the last build [m].
+    /// Node positions at the last build \[m\].
     x_build: Vec<[f64; 3]>,
     /// Candidate faces per node.
     cand: Csr,
@@ -217,8 +217,8 @@ pub struct FragmentContact {
     pub slots: Vec<FaceContactSlot>,
     /// Law history, `max(n_state, 1)` per node.
     state: Vec<f64>,
-    /// Net contact force on each node (own contact plus reactions) [N]; zero but at
-    /// the nodes of [`FragmentContact::touched`].
+    /// Net contact force on each node (own contact plus reactions) \[N\]; zero but at
+    /// the nodes of `FragmentContact::touched`.
     pub force: Vec<[f64; 3]>,
     /// Nodes in contact at the last update, ascending (scratch).
     #[serde(skip)]
@@ -608,8 +608,8 @@ impl TurnBounds {
 }
 
 impl FragmentContact {
-    /// Set up on the outer surface of `m`. `margin` is the Verlet margin [m] (omitted:
-    /// [`DEFAULT_MARGIN_FRACTION`] of the smallest tet height); `youngs_modulus` [Pa]
+    /// Set up on the outer surface of `m`. `margin` is the Verlet margin \[m\] (omitted:
+    /// [`DEFAULT_MARGIN_FRACTION`] of the smallest tet height); `youngs_modulus` \[Pa\]
     /// gives the default penalty E / h. `cie_compression` is the CIE law's normal
     /// stiffness in compression k_n [Pa/m] (None without CIEs): two crack faces press
     /// on each other with the default penalty k_n / 2 per unit area, so that the node
@@ -720,7 +720,7 @@ impl FragmentContact {
             .collect();
     }
 
-    /// Rebuild the candidate pairs at positions `x` [m].
+    /// Rebuild the candidate pairs at positions `x` \[m\].
     pub fn rebuild(&mut self, m: &Model, x: &[[f64; 3]]) {
         let margin = self.margin;
         let boxes: Vec<Aabb> = self
@@ -795,7 +795,7 @@ impl FragmentContact {
         })
     }
 
-    /// Contact forces at positions `x` [m], given the positions `x_prev` [m] one step
+    /// Contact forces at positions `x` \[m\], given the positions `x_prev` \[m\] one step
     /// before, after the CIEs of this step were evaluated (`cie_slots`). Fills
     /// [`FragmentContact::force`] for every contact node. `failed` is the number of
     /// CIEs failed by now when known (from [`super::cohesive::cie_forces`]): when it
@@ -1109,7 +1109,7 @@ impl FragmentContact {
         !self.touched.is_empty()
     }
 
-    /// (friction dissipated so far, penalty energy stored now) [J], summed in node order.
+    /// (friction dissipated so far, penalty energy stored now) \[J\], summed in node order.
     pub fn energies(&self) -> (f64, f64) {
         let mut f = 0.0;
         let mut e = 0.0;
@@ -1120,7 +1120,7 @@ impl FragmentContact {
         (f, e)
     }
 
-    /// Total normal force of the contacts now [N].
+    /// Total normal force of the contacts now \[N\].
     pub fn total_normal_force(&self) -> f64 {
         self.nodes
             .iter()

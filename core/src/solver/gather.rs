@@ -8,7 +8,7 @@
 //! order as in `Model::node_tets` and `Model::node_cies`, so the sums are bit for bit
 //! those of the general path.
 //!
-//! [`NodeSum`] is the sum itself over a node range, with the accelerations and, when the
+//! `NodeSum` is the sum itself over a node range, with the accelerations and, when the
 //! solver's loops chain steps, the next step's integration (`super::Next`).
 
 use super::central_difference;

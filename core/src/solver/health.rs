@@ -39,9 +39,9 @@ pub struct Penetration {
     pub node: usize,
     /// Tool index.
     pub tool: usize,
-    /// Depth inside the tool (positive) [m].
+    /// Depth inside the tool (positive) \[m\].
     pub depth: f64,
-    /// The node's local element height (smallest height of its tets) [m].
+    /// The node's local element height (smallest height of its tets) \[m\].
     pub height: f64,
 }
 
@@ -53,7 +53,7 @@ impl Penetration {
 }
 
 /// The first tet (lowest index) whose deformation gradient has det F <= 0 or is not
-/// finite, at positions `x` [m].
+/// finite, at positions `x` \[m\].
 pub fn first_inverted(m: &Model, x: &[[f64; 3]]) -> Option<InvertedTet> {
     (0..m.tets.len()).into_par_iter().find_map_first(|e| {
         let t = m.tets[e];
@@ -68,7 +68,7 @@ pub fn first_inverted(m: &Model, x: &[[f64; 3]]) -> Option<InvertedTet> {
 }
 
 /// Local element height of every outer surface node (in `Model::surface_nodes` order):
-/// the smallest height of the tets that hold the node [m].
+/// the smallest height of the tets that hold the node \[m\].
 pub fn surface_heights(m: &Model) -> Vec<f64> {
     m.surface_nodes
         .iter()
@@ -84,7 +84,7 @@ pub fn surface_heights(m: &Model) -> Vec<f64> {
 
 /// The (surface node, tool) pair with the largest depth / height among those deeper
 /// than `fraction` of the local height (ties: the lowest node, then tool, index), at
-/// positions `x` [m]; `heights` from [`surface_heights`].
+/// positions `x` \[m\]; `heights` from [`surface_heights`].
 pub fn worst_penetration(
     m: &Model,
     x: &[[f64; 3]],

@@ -13,24 +13,24 @@ use super::Simulation;
 /// Work terms integrated step by step.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct WorkTerms {
-    /// Work of each tool on the grain [J].
+    /// Work of each tool on the grain \[J\].
     pub tools: Vec<f64>,
-    /// Work of gravity [J].
+    /// Work of gravity \[J\].
     pub gravity: f64,
-    /// Work of prescribed nodal motion [J].
+    /// Work of prescribed nodal motion \[J\].
     pub constraints: f64,
 }
 
 /// History columns a breakage criterion needs.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct HistoryColumns {
-    /// Time [s].
+    /// Time \[s\].
     pub time: Vec<f64>,
-    /// Travel [m].
+    /// Travel \[m\].
     pub travel: Vec<f64>,
-    /// Loading force [N].
+    /// Loading force \[N\].
     pub force: Vec<f64>,
-    /// Stored elastic energy E_S + E_E [J].
+    /// Stored elastic energy E_S + E_E \[J\].
     pub stored: Vec<f64>,
 }
 
@@ -44,7 +44,7 @@ impl HistoryColumns {
     }
 }
 
-/// Every energy at one instant [J].
+/// Every energy at one instant \[J\].
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Energies {
     /// External work E_W (tools + gravity + prescribed nodes).

@@ -36,25 +36,25 @@ use rayon::prelude::*;
 /// What mass scaling did.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MassScalingReport {
-    /// Target step (the step used) [s].
+    /// Target step (the step used) \[s\].
     pub target_time_step: f64,
-    /// Smallest own stable step of a tet before scaling [s].
+    /// Smallest own stable step of a tet before scaling \[s\].
     pub smallest_element_step: f64,
     /// Tets whose mass was raised.
     pub scaled_tets: usize,
-    /// Mass added [kg].
+    /// Mass added \[kg\].
     pub added_mass: f64,
     /// Added mass over the unscaled total mass [-].
     pub added_fraction: f64,
-    /// Critical step of the whole scaled system [s].
+    /// Critical step of the whole scaled system \[s\].
     pub critical_after: f64,
 }
 
 /// 12 x 12 matrix.
 type M12 = SMatrix<f64, 12, 12>;
 
-/// Element forces [N] of one tet with inverse reference edge matrix `dm_inv` and
-/// reference volume `v0` [m^3] at node positions `p` [m].
+/// Element forces \[N\] of one tet with inverse reference edge matrix `dm_inv` and
+/// reference volume `v0` [m^3] at node positions `p` \[m\].
 fn element_forces(
     law: &dyn SolidLaw,
     dm_inv: &Matrix3<f64>,
@@ -74,7 +74,7 @@ fn element_forces(
     f
 }
 
-/// Own stable step of every tet with its lumped mass rho V / 4 per node [s], `density`
+/// Own stable step of every tet with its lumped mass rho V / 4 per node \[s\], `density`
 /// [kg/m^3]. The stiffness is the central difference of the element forces about the
 /// reference configuration (exact for the linear law; a relative step of 1e-7 of the
 /// element height otherwise).
@@ -109,9 +109,9 @@ pub fn element_steps(m: &Model, law: &dyn SolidLaw, density: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Add mass to the nodes of the tets whose own step `element_dt` [s] is below
-/// `element_target` [s] (see the module docs for the factor); returns the mass added to
-/// each node [kg] (the model's `mass` is updated) and the number of scaled tets.
+/// Add mass to the nodes of the tets whose own step `element_dt` \[s\] is below
+/// `element_target` \[s\] (see the module docs for the factor); returns the mass added to
+/// each node \[kg\] (the model's `mass` is updated) and the number of scaled tets.
 pub fn scale_masses(
     m: &mut Model,
     element_dt: &[f64],
@@ -136,8 +136,8 @@ pub fn scale_masses(
     (added, scaled)
 }
 
-/// Kinetic energy of the added masses `added` [kg] at full-step velocities
-/// v_n = v_{n-1/2} + dt/2 a_n [J].
+/// Kinetic energy of the added masses `added` \[kg\] at full-step velocities
+/// v_n = v_{n-1/2} + dt/2 a_n \[J\].
 pub fn added_kinetic(m: &Model, added: &[f64], dt: f64) -> f64 {
     let half = 0.5 * dt;
     added
@@ -156,7 +156,7 @@ pub fn added_kinetic(m: &Model, added: &[f64], dt: f64) -> f64 {
 /// bulk viscosity factor `f_bv`; `extra_springs` are the fragment-contact springs per
 /// node, as in [`super::timestep::stable_time_step_with`]): scale the masses, recompute the stable step of the
 /// scaled model and set `dt.used` to the target. Returns the report and the mass added
-/// per node [kg]. Errors when the target cannot be reached by scaling tets (CIE springs
+/// per node \[kg\]. Errors when the target cannot be reached by scaling tets (CIE springs
 /// or contact penalties hold the step below it).
 #[allow(clippy::too_many_arguments)]
 pub fn apply(

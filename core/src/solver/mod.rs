@@ -64,7 +64,7 @@ use tool_contact::ContactSlot;
 pub struct Workspace {
     /// Tet element forces.
     pub tet_force: Vec<[[f64; 3]; 4]>,
-    /// Tet strain energies [J].
+    /// Tet strain energies \[J\].
     pub tet_energy: Vec<f64>,
     /// Bulk-viscosity state of each tet.
     pub tet_viscous: Vec<viscous::ViscousSlot>,
@@ -99,7 +99,7 @@ pub struct Workspace {
     pub surface_index: Vec<u32>,
     /// Inverse lumped masses [1/kg].
     pub inv_mass: Vec<f64>,
-    /// Reaction of each prescribed node at the current step [N].
+    /// Reaction of each prescribed node at the current step \[N\].
     pub reaction: Vec<[f64; 3]>,
     /// ... and at the previous step.
     pub reaction_prev: Vec<[f64; 3]>,
@@ -125,7 +125,7 @@ pub struct Workspace {
 /// velocities between two calls of [`Simulation::step`] is always seen.
 #[derive(Debug, Clone, Default)]
 pub struct Next {
-    /// Positions of the next step [m].
+    /// Positions of the next step \[m\].
     pub x: Vec<[f64; 3]>,
     /// Velocities of the next step [m/s].
     pub v: Vec<[f64; 3]>,
@@ -224,9 +224,9 @@ pub struct Simulation<'s> {
     pub build: BuildReport,
     /// Time step facts.
     pub dt_report: TimeStepReport,
-    /// Time step [s].
+    /// Time step \[s\].
     pub dt: f64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: f64,
     /// Steps done.
     pub step: u64,
@@ -238,7 +238,7 @@ pub struct Simulation<'s> {
     pub rows: Vec<Vec<f64>>,
     /// Loading axis (tool 0 into the grain).
     pub axis: [f64; 3],
-    /// Loading distance d [m].
+    /// Loading distance d \[m\].
     pub loading_distance: f64,
     /// Run-time plugins whose error slots are polled at every history row.
     pub plugins: Vec<crate::laws::dynamic::PluginInfo>,
@@ -246,14 +246,14 @@ pub struct Simulation<'s> {
     // (empty without it); local element height per surface node for the penetration check.
     /// Peak loading force, updated at every step.
     pub peak: PeakForce,
-    /// Mass added to each node by mass scaling [kg] (empty when off).
+    /// Mass added to each node by mass scaling \[kg\] (empty when off).
     pub added_mass: Vec<f64>,
-    /// Local element height of each surface node [m] (`health::surface_heights`).
+    /// Local element height of each surface node \[m\] (`health::surface_heights`).
     pub surface_heights: Vec<f64>,
     /// fragments (issue 4): the tet -> fragment labelling, brought up to date at every
     /// history row (outputs use [`crate::fragments::FragmentTracker::current`]).
     pub fragments: crate::fragments::FragmentTracker,
-    /// Travel at which the first breakage criterion declared the grain broken [m].
+    /// Travel at which the first breakage criterion declared the grain broken \[m\].
     pub broken_at_travel: Option<f64>,
     /// Wall time per phase of the step, summed over this process's steps.
     pub timing: phase_times::PhaseTimes,
@@ -895,7 +895,7 @@ impl<'s> Simulation<'s> {
         h
     }
 
-    /// Tool approach along the loading axis [m].
+    /// Tool approach along the loading axis \[m\].
     pub fn travel(&self) -> f64 {
         let a = &self.axis;
         let t = &self.model.tools;
@@ -910,7 +910,7 @@ impl<'s> Simulation<'s> {
         }
     }
 
-    /// Loading force: mean of the two tools' axial forces on the grain [N].
+    /// Loading force: mean of the two tools' axial forces on the grain \[N\].
     pub fn loading_force(&self) -> f64 {
         let a = &self.axis;
         let t = &self.model.tools;

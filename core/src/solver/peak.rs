@@ -4,11 +4,11 @@
 /// Running maximum of the loading force.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PeakForce {
-    /// Largest loading force so far [N].
+    /// Largest loading force so far \[N\].
     pub force: f64,
-    /// Tool approach when it was reached [m].
+    /// Tool approach when it was reached \[m\].
     pub travel: f64,
-    /// Time when it was reached [s].
+    /// Time when it was reached \[s\].
     pub time: f64,
     /// Step when it was reached.
     pub step: u64,
@@ -26,7 +26,7 @@ impl Default for PeakForce {
 }
 
 impl PeakForce {
-    /// Take the sample (force [N], travel [m], time [s], step) if it exceeds the peak so
+    /// Take the sample (force \[N\], travel \[m\], time \[s\], step) if it exceeds the peak so
     /// far (the first of equal peaks is kept); non-finite forces are ignored (the health
     /// checks stop such runs).
     #[inline]
@@ -41,7 +41,7 @@ impl PeakForce {
         }
     }
 
-    /// The peak force, 0 before any sample [N].
+    /// The peak force, 0 before any sample \[N\].
     pub fn value(&self) -> f64 {
         if self.force.is_finite() {
             self.force

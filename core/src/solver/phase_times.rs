@@ -13,26 +13,26 @@ use std::time::Instant;
 pub struct PhaseTimes {
     /// Steps timed.
     pub steps: u64,
-    /// Velocity and position update, prescribed motions and tools [s]. In the solver's
+    /// Velocity and position update, prescribed motions and tools \[s\]. In the solver's
     /// own loops (`Simulation::run`, `advance`) the update itself is computed by the
     /// previous step's force sum (`solver::Next`, timed in `assemble`), and this is only
     /// the buffer swap, the prescribed motions and the tools.
     pub integrate: f64,
-    /// Extrinsic insertion check (0 for intrinsic runs) [s].
+    /// Extrinsic insertion check (0 for intrinsic runs) \[s\].
     pub insertion_check: f64,
-    /// Solid, CIE and tool-contact forces (one parallel region) [s].
+    /// Solid, CIE and tool-contact forces (one parallel region) \[s\].
     pub element_forces: f64,
-    /// Fragment contact: new crack faces, broad phase, contact forces [s].
+    /// Fragment contact: new crack faces, broad phase, contact forces \[s\].
     pub fragment_contact: f64,
     /// Tool reactions and the node force sum with accelerations, and in the solver's own
-    /// loops the next step's velocities and positions [s].
+    /// loops the next step's velocities and positions \[s\].
     pub assemble: f64,
-    /// The rest of the step: work of the tools and gravity, peak sampling [s].
+    /// The rest of the step: work of the tools and gravity, peak sampling \[s\].
     pub bookkeeping: f64,
 }
 
 impl PhaseTimes {
-    /// Sum of all phases [s].
+    /// Sum of all phases \[s\].
     pub fn total(&self) -> f64 {
         self.integrate
             + self.insertion_check

@@ -67,7 +67,7 @@ thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = const { std::cell::RefCell::new(Scratch::ZERO) };
 }
 
-/// Element forces [N] into `out` (4 nodes per tet) and strain energies [J] into `energy`.
+/// Element forces \[N\] into `out` (4 nodes per tet) and strain energies \[J\] into `energy`.
 /// Tets go to the law in batches of [`CHUNK`]; the result does not depend on the number
 /// of worker threads.
 pub fn tet_forces(
@@ -155,7 +155,7 @@ fn batch(
     }
 }
 
-/// Von Mises equivalent of the Cauchy stress of tet `e` [Pa] (for output).
+/// Von Mises equivalent of the Cauchy stress of tet `e` \[Pa\] (for output).
 pub fn von_mises(law: &dyn SolidLaw, m: &Model, x: &[[f64; 3]], e: usize) -> f64 {
     let f = deformation_gradient(m, x, e);
     let (p, _) = law.stress(&f);

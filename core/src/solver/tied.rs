@@ -34,7 +34,7 @@ pub struct TiedGroups {
     pub members: Vec<u32>,
     /// Per group: (start in `members`, member count); count < 2: dissolved.
     pub span: Vec<[u32; 2]>,
-    /// Per group: total mass [kg].
+    /// Per group: total mass \[kg\].
     pub mass: Vec<f64>,
     /// Per node: its group, or [`NONE`].
     pub node_group: Vec<u32>,

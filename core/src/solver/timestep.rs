@@ -28,21 +28,21 @@ pub const EIGEN_MARGIN: f64 = 1.02;
 /// What bounds the step.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct TimeStepReport {
-    /// Critical step of the whole system, 2 / omega_max [s].
+    /// Critical step of the whole system, 2 / omega_max \[s\].
     pub critical: f64,
-    /// Step used: safety factor x critical, or the user's explicit step [s].
+    /// Step used: safety factor x critical, or the user's explicit step \[s\].
     pub used: f64,
     /// Safety factor applied.
     pub safety_factor: f64,
-    /// Critical step of the tets alone [s].
+    /// Critical step of the tets alone \[s\].
     pub solids: f64,
-    /// Critical step of the CIE springs alone [s] (infinite without CIEs).
+    /// Critical step of the CIE springs alone \[s\] (infinite without CIEs).
     pub cohesive: f64,
-    /// Critical step of the contact penalties alone [s] (infinite without tools).
+    /// Critical step of the contact penalties alone \[s\] (infinite without tools).
     pub contact: f64,
     /// The term with the smallest critical step.
     pub limited_by: String,
-    /// The textbook estimate h_min sqrt(rho / (lambda + 2 mu)) [s], for comparison.
+    /// The textbook estimate h_min sqrt(rho / (lambda + 2 mu)) \[s\], for comparison.
     pub textbook_estimate: f64,
     /// Lanczos iterations used for the whole system.
     pub iterations: usize,

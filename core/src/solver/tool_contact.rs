@@ -8,11 +8,11 @@ use crate::model::Model;
 /// Per (surface node, tool) running data.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct ContactSlot {
-    /// Force on the node [N].
+    /// Force on the node \[N\].
     pub force: [f64; 3],
-    /// Friction dissipated so far [J].
+    /// Friction dissipated so far \[J\].
     pub dissipated: f64,
-    /// Penalty energy stored now [J].
+    /// Penalty energy stored now \[J\].
     pub stored: f64,
     /// In contact at the last evaluation.
     pub active: bool,

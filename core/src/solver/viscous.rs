@@ -23,15 +23,15 @@ use super::solid::{deformation_gradient, edge_matrix};
 use crate::model::Model;
 use crate::scene::BulkViscosity;
 
-/// Per-tet state of the viscous term: the last viscous stress [Pa], the volumetric strain
-/// rate it came from [1/s], and the energy dissipated so far [J].
+/// Per-tet state of the viscous term: the last viscous stress \[Pa\], the volumetric strain
+/// rate it came from [1/s], and the energy dissipated so far \[J\].
 #[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct ViscousSlot {
-    /// Viscous stress s of the last evaluation [Pa].
+    /// Viscous stress s of the last evaluation \[Pa\].
     pub stress: f64,
     /// Volumetric strain rate of the last evaluation [1/s].
     pub rate: f64,
-    /// Energy dissipated so far [J].
+    /// Energy dissipated so far \[J\].
     pub dissipated: f64,
 }
 

@@ -5,7 +5,7 @@
 //! extrapolation, initial stiffness, Hertz, classification) are public for tests.
 //!
 //! Definitions.
-//! * **Element size** h = (6 sqrt 2 V / n_tets)^(1/3) [m]: the edge of a regular tet of the
+//! * **Element size** h = (6 sqrt 2 V / n_tets)^(1/3) \[m\]: the edge of a regular tet of the
 //!   mean tet volume (from `summary.json["model"]`).
 //! * **Initial stiffness** k_0 [N/m]: least-squares slope of the force against the tool
 //!   approach over the history rows before the peak whose force lies in
@@ -121,7 +121,7 @@ pub fn richardson(pts: [(f64, f64); 3]) -> Option<Richardson> {
     })
 }
 
-/// Initial stiffness [N/m] of a force-approach curve (travel [m], force [N]): the
+/// Initial stiffness [N/m] of a force-approach curve (travel \[m\], force \[N\]): the
 /// least-squares slope over the rows before the peak with force in
 /// [`STIFFNESS_WINDOW`] x F_max. `None` with fewer than 2 such rows.
 pub fn initial_stiffness(curve: &[(f64, f64)]) -> Option<f64> {
@@ -155,7 +155,7 @@ fn peak(curve: &[(f64, f64)]) -> Option<(usize, f64)> {
     (f > 0.0).then_some((ip, f))
 }
 
-/// The approach [m] at which the curve first reaches `force` [N] before its peak (linear
+/// The approach \[m\] at which the curve first reaches `force` \[N\] before its peak (linear
 /// interpolation between rows).
 pub fn approach_at_force(curve: &[(f64, f64)], force: f64) -> Option<f64> {
     let (ip, _) = peak(curve)?;
@@ -168,16 +168,16 @@ pub fn approach_at_force(curve: &[(f64, f64)], force: f64) -> Option<f64> {
     None
 }
 
-/// Hertz force [N] of an elastic sphere (radius `r` [m], Young's modulus `e` [Pa],
-/// Poisson ratio `nu`) between two rigid platens at total approach `d` [m]:
+/// Hertz force \[N\] of an elastic sphere (radius `r` \[m\], Young's modulus `e` \[Pa\],
+/// Poisson ratio `nu`) between two rigid platens at total approach `d` \[m\]:
 /// F = (sqrt 2 / 3) E/(1 - nu^2) sqrt(R) D^1.5.
 pub fn hertz_platens(e: f64, nu: f64, r: f64, d: f64) -> f64 {
     2f64.sqrt() / 3.0 * e / (1.0 - nu * nu) * r.sqrt() * d.max(0.0).powf(1.5)
 }
 
-/// Hertz force [N] of an elastic sphere (radius `r` [m], Young's modulus `e` [Pa],
+/// Hertz force \[N\] of an elastic sphere (radius `r` \[m\], Young's modulus `e` \[Pa\],
 /// Poisson ratio `nu`) between two rigid tools of curvatures `k_tools` [1/m] (0 for a
-/// platen, 1/radius for a sphere) at total approach `d` [m]: the two contacts in series
+/// platen, 1/radius for a sphere) at total approach `d` \[m\]: the two contacts in series
 /// of [`crate::analysis::hertz::HertzSeries`], equivalent radii 1/R_i = 1/r + k_i. Two
 /// platens give [`hertz_platens`]. None for a non-physical input (see `HertzSeries`).
 pub fn hertz_sphere(e: f64, nu: f64, r: f64, k_tools: [f64; 2], d: f64) -> Option<f64> {
@@ -190,7 +190,7 @@ pub fn hertz_sphere(e: f64, nu: f64, r: f64, k_tools: [f64; 2], d: f64) -> Optio
     Some(HertzSeries::new(e_star, radii).ok()?.force(d))
 }
 
-/// Element size [m] from the grain volume [m^3] and the tet count: the edge of the
+/// Element size \[m\] from the grain volume [m^3] and the tet count: the edge of the
 /// regular tet of the mean volume.
 pub fn element_size(volume: f64, tets: f64) -> f64 {
     (6.0 * 2f64.sqrt() * volume / tets).cbrt()
@@ -269,11 +269,11 @@ pub fn classify(
 pub struct CaseData {
     /// The report row (status, message, f_max, sigma_f, curve, pattern, ...).
     pub row: CaseRow,
-    /// Element size h [m] (see the module docs).
+    /// Element size h \[m\] (see the module docs).
     pub h: Option<f64>,
     /// Tets.
     pub tets: Option<f64>,
-    /// Time step used and its computed limit [s].
+    /// Time step used and its computed limit \[s\].
     pub dt: Option<(f64, f64)>,
     /// Largest |balance error| / E_W [-].
     pub balance_ratio: Option<f64>,
@@ -500,11 +500,11 @@ pub struct Accuracy {
     pub series: String,
     /// Model variant.
     pub variant: Variant,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall: f64,
-    /// Element size [m].
+    /// Element size \[m\].
     pub h: Option<f64>,
-    /// F_max [N] of the run (for the continuum: the energy-criterion prediction).
+    /// F_max \[N\] of the run (for the continuum: the energy-criterion prediction).
     pub f_max: Option<f64>,
     /// Relative error of F_max against the reference [-].
     pub f_err: Option<f64>,
@@ -611,13 +611,13 @@ pub fn series_names(cases: &[&CaseData]) -> Vec<String> {
         .collect()
 }
 
-/// Time step used [s] (infinite when unknown, so a known one is always preferred).
+/// Time step used \[s\] (infinite when unknown, so a known one is always preferred).
 fn dt_of(c: &CaseData) -> f64 {
     c.dt.map(|d| d.0).unwrap_or(f64::INFINITY)
 }
 
-/// Peak force [N] of a continuum case by the energy criterion with critical stored
-/// elastic energy `e_c` [J]: the force at which E_S + E_E first reaches it (`None` if
+/// Peak force \[N\] of a continuum case by the energy criterion with critical stored
+/// elastic energy `e_c` \[J\]: the force at which E_S + E_E first reaches it (`None` if
 /// the history never does).
 pub fn energy_criterion_force(row: &CaseRow, e_c: f64) -> Option<f64> {
     let level: Vec<f64> = row.energy_curve.iter().map(|p| p.1.e_s + p.1.e_e).collect();
@@ -1117,7 +1117,7 @@ pub fn varies_jointly(points: &[[f64; 2]]) -> bool {
 /// case) and two charts against the element size, one series per model variant (the
 /// continuum, which cannot break, is left out): `mesh_dependence` (sigma_f) and
 /// `mesh_dependence_fragments` (fragment count). The notes give each variant's sigma_f
-/// convergence over h (Richardson with 3 or more sizes, see [`reference`]) and its
+/// convergence over h (Richardson with 3 or more sizes, see [`reference`](fn@reference)) and its
 /// pattern classes by size.
 pub fn write_mesh_dependence(study_dir: &Path, out: &Path) -> Result<Written> {
     let cases = load_cases(study_dir)?;

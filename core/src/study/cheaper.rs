@@ -8,10 +8,10 @@
 //! (an in-sample figure, for reference). A critical value is the arithmetic mean of the
 //! calibration cases' values.
 //!
-//! **Stress criterion** (sigma_c [Pa]): F = sigma_c d^2, d the case's loading distance.
+//! **Stress criterion** (sigma_c \[Pa\]): F = sigma_c d^2, d the case's loading distance.
 //! Geometry only: no model run is needed, for any model.
 //!
-//! **Energy criterion** (E_c [J], the mean of max(E_S + E_E) of the FDEM calibration cases):
+//! **Energy criterion** (E_c \[J\], the mean of max(E_S + E_E) of the FDEM calibration cases):
 //!
 //! * `FDEM`: the force on the case's own FDEM history where E_S + E_E first reaches E_c
 //!   (the criterion applied with the full model);
@@ -36,12 +36,12 @@ use crate::error::{Error, Result};
 use serde::Serialize;
 use std::fmt::Write as _;
 
-/// Wall time of one model over the cases [s].
+/// Wall time of one model over the cases \[s\].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct WallTime {
-    /// Median per case [s].
+    /// Median per case \[s\].
     pub median: f64,
-    /// Total over the cases [s].
+    /// Total over the cases \[s\].
     pub total: f64,
     /// Cases timed.
     pub n: usize,
@@ -73,7 +73,7 @@ pub struct CriterionTable {
     pub rows: Vec<ModelRow>,
 }
 
-/// The predictions of one FDEM case [N].
+/// The predictions of one FDEM case \[N\].
 #[derive(Debug, Clone, Serialize)]
 pub struct CasePrediction {
     /// FDEM case index.
@@ -84,28 +84,28 @@ pub struct CasePrediction {
     pub label: String,
     /// Held out (odd position) in the split-half calibration.
     pub held_out: bool,
-    /// Loading distance d [m].
+    /// Loading distance d \[m\].
     pub d: f64,
-    /// FDEM peak force [N].
+    /// FDEM peak force \[N\].
     pub f_max: f64,
-    /// FDEM wall time [s].
+    /// FDEM wall time \[s\].
     pub fdem_wall_seconds: Option<f64>,
     /// Id of the elastic-only twin, if it finished ok.
     pub elastic_id: Option<String>,
-    /// Wall time of the twin [s].
+    /// Wall time of the twin \[s\].
     pub elastic_wall_seconds: Option<f64>,
     /// CIEs in the twin's model (0 expected).
     pub elastic_cies: Option<f64>,
-    /// Stored elastic energy E_S + E_E of the FDEM case at its F_max row [J].
+    /// Stored elastic energy E_S + E_E of the FDEM case at its F_max row \[J\].
     pub fdem_stored_at_f_max: Option<f64>,
-    /// Stored elastic energy of the twin where its force first reaches the FDEM F_max [J]
+    /// Stored elastic energy of the twin where its force first reaches the FDEM F_max \[J\]
     /// (`None`: the twin never carried that force).
     pub elastic_stored_at_f_max: Option<f64>,
-    /// Equivalent Hertz radii of the two contacts [m].
+    /// Equivalent Hertz radii of the two contacts \[m\].
     pub hertz_radii: Option<[f64; 2]>,
-    /// Predictions with the split-half critical values: stress, FDEM, elastic-only, Hertz [N].
+    /// Predictions with the split-half critical values: stress, FDEM, elastic-only, Hertz \[N\].
     pub split_half: [Option<f64>; 4],
-    /// Predictions with the all-cases critical values, same order [N].
+    /// Predictions with the all-cases critical values, same order \[N\].
     pub all_cases: [Option<f64>; 4],
 }
 
@@ -118,9 +118,9 @@ pub struct CheaperModels {
     pub n_calibration: usize,
     /// Held-out cases.
     pub n_held_out: usize,
-    /// sigma_c from the calibration half and from all cases [Pa].
+    /// sigma_c from the calibration half and from all cases \[Pa\].
     pub sigma_c: [f64; 2],
-    /// E_c from the calibration half and from all cases [J].
+    /// E_c from the calibration half and from all cases \[J\].
     pub e_c: [f64; 2],
     /// Elastic-only twins found (finished ok) for the predicted cases.
     pub elastic_twins: usize,

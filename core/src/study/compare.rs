@@ -38,7 +38,7 @@ pub struct CompareSpec {
     /// Add the closed-form Hertz estimate to the report (default false).
     #[serde(default, deserialize_with = "hertz_flag")]
     pub hertz: bool,
-    /// Tool approach at which the twins stop [m]; omitted: each case's `solver.end.travel`.
+    /// Tool approach at which the twins stop \[m\]; omitted: each case's `solver.end.travel`.
     #[serde(
         default,
         skip_serializing_if = "Option::is_none",
@@ -120,7 +120,7 @@ impl CompareSpec {
         Ok(())
     }
 
-    /// The travel bound of the twin of a case whose scene is `scene` [m]; an error
+    /// The travel bound of the twin of a case whose scene is `scene` \[m\]; an error
     /// message when neither `elastic_travel` nor the scene's `solver.end.travel` gives one.
     pub fn travel_for(&self, scene: &Table) -> Result<f64, String> {
         if let Some(t) = self.elastic_travel {
@@ -141,7 +141,7 @@ impl CompareSpec {
     }
 }
 
-/// Turn the scene `t` of an FDEM case into its elastic-only twin stopping at `travel` [m]:
+/// Turn the scene `t` of an FDEM case into its elastic-only twin stopping at `travel` \[m\]:
 /// no CIEs (`cohesive = { region = "none" }`), `solver.end = { travel }`, and the
 /// post-breakage travel dropped; everything else unchanged.
 pub fn elastic_only_scene(t: &mut Table, travel: f64) {

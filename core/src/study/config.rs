@@ -623,7 +623,7 @@ fn rotational_scene(t: &mut Table, rc: &RotationalCase) {
     }
 }
 
-/// Half-width of the box that picks a contact vertex's nodes [m] (1 nm).
+/// Half-width of the box that picks a contact vertex's nodes \[m\] (1 nm).
 const HOLD_BOX: f64 = 1e-9;
 
 /// Make the scene's file paths absolute: `grain.mesh`, `grain.generator.path` and path-like

@@ -33,7 +33,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// The energies of one history row [J].
+/// The energies of one history row \[J\].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct EnergySet {
     /// External work E_W.
@@ -124,39 +124,39 @@ pub struct CaseRow {
     pub stop_reason: Option<String>,
     /// Steps run.
     pub steps: Option<f64>,
-    /// Wall time of the run [s].
+    /// Wall time of the run \[s\].
     pub wall_seconds: Option<f64>,
-    /// Loading distance d [m].
+    /// Loading distance d \[m\].
     pub d: Option<f64>,
-    /// Peak force F_max [N].
+    /// Peak force F_max \[N\].
     pub f_max: Option<f64>,
-    /// Breakage stress sigma_f = F_max / d^2 [Pa].
+    /// Breakage stress sigma_f = F_max / d^2 \[Pa\].
     pub sigma_f: Option<f64>,
-    /// Tool approach at F_max [m].
+    /// Tool approach at F_max \[m\].
     pub travel_at_f_max: Option<f64>,
     /// Curvedness of the top and bottom contact points [1/m] (rotational cases).
     pub curvedness: Option<[f64; 2]>,
     /// Combined curvedness k_com [1/m] (rotational cases).
     pub k_com: Option<f64>,
-    /// Radius of the first spherical tool [m] (none for platens).
+    /// Radius of the first spherical tool \[m\] (none for platens).
     pub tool_radius: Option<f64>,
-    /// Relative contact radius R* [m].
+    /// Relative contact radius R* \[m\].
     pub r_star: Option<f64>,
     /// Grain volume [m^3].
     pub volume: Option<f64>,
-    /// Energies at breakage (the F_max row) [J].
+    /// Energies at breakage (the F_max row) \[J\].
     pub at_breakage: Option<EnergySet>,
-    /// Largest value of each energy over the history [J].
+    /// Largest value of each energy over the history \[J\].
     pub maxima: Option<EnergySet>,
-    /// Energies at the end of the run [J].
+    /// Energies at the end of the run \[J\].
     pub at_end: Option<EnergySet>,
-    /// Maximum stored elastic energy max(E_S + E_E) [J] (summary).
+    /// Maximum stored elastic energy max(E_S + E_E) \[J\] (summary).
     pub max_stored_elastic: Option<f64>,
     /// Failed CIEs.
     pub failed_cies: Option<f64>,
     /// CIEs in the model (summary `model.cies`).
     pub cies: Option<f64>,
-    /// Young's modulus of the grain's solid law [Pa] (scene `material.solid`).
+    /// Young's modulus of the grain's solid law \[Pa\] (scene `material.solid`).
     pub youngs_modulus: Option<f64>,
     /// Poisson's ratio of the grain's solid law [-].
     pub poisson_ratio: Option<f64>,
@@ -167,10 +167,10 @@ pub struct CaseRow {
     pub failure_shares: Option<[f64; 3]>,
     /// Fragment results.
     pub fragments: FragmentValues,
-    /// Force-travel curve (travel [m], force [N]) from the history.
+    /// Force-travel curve (travel \[m\], force \[N\]) from the history.
     #[serde(skip)]
     pub curve: Vec<(f64, f64)>,
-    /// Energy histories (travel [m], energies [J]).
+    /// Energy histories (travel \[m\], energies \[J\]).
     #[serde(skip)]
     pub energy_curve: Vec<(f64, EnergySet)>,
 }

@@ -40,7 +40,7 @@ pub struct RotationalSpec {
     /// Also load along the three principal axes (default true).
     #[serde(default = "yes")]
     pub principal_axes: bool,
-    /// Radius of the two spherical caps [m] (default 0.2e-3).
+    /// Radius of the two spherical caps \[m\] (default 0.2e-3).
     #[serde(default = "default_cap")]
     pub cap_radius: f64,
     /// Add one case between flat platens along the short principal axis (PHYSICS.md
@@ -93,17 +93,17 @@ pub struct RotationalCase {
     pub direction: Point,
     /// Rotation applied to the grain (row-major), after moving its mass centre to the origin.
     pub rotation: [[f64; 3]; 3],
-    /// Mass centre of the unrotated grain [m].
+    /// Mass centre of the unrotated grain \[m\].
     pub centre: Point,
-    /// Contact vertex positions after the rotation, top (+z end) then bottom [m].
+    /// Contact vertex positions after the rotation, top (+z end) then bottom \[m\].
     pub contacts: [Point; 2],
-    /// Distance d between the two contact vertices [m].
+    /// Distance d between the two contact vertices \[m\].
     pub distance: f64,
     /// Curvedness of the top and bottom contact vertices [1/m].
     pub curvedness: [f64; 2],
     /// Combined curvedness k_com = sqrt((kC_1^2 + kC_2^2)/2) [1/m].
     pub k_com: f64,
-    /// Cap radius [m]; 0 for the platen case.
+    /// Cap radius \[m\]; 0 for the platen case.
     pub cap_radius: f64,
     /// Tools 0 and 1 are flat platens (normals -z and +z, touching) instead of caps.
     #[serde(default)]
@@ -111,7 +111,7 @@ pub struct RotationalCase {
     /// The contact vertices are held laterally ([`RotationalSpec::hold_contacts`]).
     #[serde(default)]
     pub hold_contacts: bool,
-    /// Centres of the caps (tool 0 on top, tool 1 below) [m].
+    /// Centres of the caps (tool 0 on top, tool 1 below) \[m\].
     pub cap_centres: [Point; 2],
 }
 
@@ -137,7 +137,7 @@ pub fn apply(r: &[[f64; 3]; 3], p: &Point) -> Point {
     [0, 1, 2].map(|i| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2])
 }
 
-/// The mesh with every point mapped to `r (p - centre)` [m]; tags and sets are kept.
+/// The mesh with every point mapped to `r (p - centre)` \[m\]; tags and sets are kept.
 pub fn rotate_mesh(mesh: &TetMesh, r: &[[f64; 3]; 3], centre: &Point) -> TetMesh {
     let mut m = mesh.clone();
     for p in &mut m.points {
@@ -146,7 +146,7 @@ pub fn rotate_mesh(mesh: &TetMesh, r: &[[f64; 3]; 3], centre: &Point) -> TetMesh
     m
 }
 
-/// Centre of a sphere of `radius` [m] on the vertical line through `vertex`, above it
+/// Centre of a sphere of `radius` \[m\] on the vertical line through `vertex`, above it
 /// (`up`) or below it, placed as close as possible without any of `points` inside it:
 /// `vertex ± (radius + e) z` with the smallest `e >= 0` found by raising `e` to the exit
 /// root of the quadratic `|x - c(e)|^2 = radius^2` of any point still inside, until no

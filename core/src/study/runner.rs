@@ -41,7 +41,7 @@ pub struct DoneMarker {
     pub message: Option<String>,
     /// Fingerprint of the study config that ran it.
     pub fingerprint: String,
-    /// Wall time of the case [s].
+    /// Wall time of the case \[s\].
     pub wall_seconds: f64,
 }
 

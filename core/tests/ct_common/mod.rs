@@ -30,7 +30,7 @@ pub fn tempdir() -> tempfile::TempDir {
     tempfile::tempdir().expect("temp dir")
 }
 
-/// Axis directions (rows) rotated by `rz` about z, then `rx` about x [rad].
+/// Axis directions (rows) rotated by `rz` about z, then `rx` about x \[rad\].
 pub fn rotation(rz: f64, rx: f64) -> [[f64; 3]; 3] {
     let (cz, sz) = (rz.cos(), rz.sin());
     let (cx, sx) = (rx.cos(), rx.sin());
