@@ -93,9 +93,6 @@ impl SolidLaw for LinearElastic {
         let w = 0.5 * sigma.component_mul(&eps).sum();
         (sigma, w)
     }
-    fn stress_batch(&self, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
-        stress_points(self, f, p, w);
-    }
 }
 
 /// St Venant-Kirchhoff hyperelasticity: E = (F^T F - I)/2, S = lambda tr(E) I + 2 mu E,
@@ -150,20 +147,6 @@ impl SolidLaw for StVenantKirchhoff {
         let w = 0.5 * l * tr * tr + m * e.component_mul(&e).sum();
         (f * s, w)
     }
-    fn stress_batch(&self, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
-        stress_points(self, f, p, w);
-    }
-}
-
-/// [`SolidLaw::stress`] point by point over a batch, compiled for the baseline
-/// instruction set and with AVX, picked at run time (`multiversion`): AVX encodes the
-/// same IEEE operations (Rust contracts nothing to FMA), so the batch gives the bits of
-/// the single-point call.
-#[multiversion::multiversion(targets("x86_64+avx"))]
-fn stress_points<L: SolidLaw>(law: &L, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
-    for ((fi, pi), wi) in f.iter().zip(p.iter_mut()).zip(w.iter_mut()) {
-        (*pi, *wi) = law.stress(fi);
-    }
 }
 
 #[cfg(test)]
@@ -171,8 +154,9 @@ mod tests {
     use super::*;
     use nalgebra::Rotation3;
 
-    /// The batch form (AVX where the CPU has it) gives the single-point bits, for both
-    /// laws, over deformations with stretch, shear and rotation.
+    /// The batch form (the trait's default, AVX where the CPU has it) gives the
+    /// single-point bits, for both laws, over deformations with stretch, shear and
+    /// rotation.
     #[test]
     fn batch_equals_single_points() {
         let f: Vec<Matrix3<f64>> = (0..37)

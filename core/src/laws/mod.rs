@@ -43,13 +43,27 @@ pub trait SolidLaw: Send + Sync + Debug {
     /// First Piola-Kirchhoff stress P \[Pa\] and strain energy density W [J/m^3] for the
     /// deformation gradient `f`.
     fn stress(&self, f: &Matrix3<f64>) -> (Matrix3<f64>, f64);
-    /// Batch form over many points; the default calls [`SolidLaw::stress`] per point.
+    /// Batch form over many points; the default calls [`SolidLaw::stress`] per point, in
+    /// one loop compiled for the baseline instruction set and with AVX ([`stress_points`]).
     fn stress_batch(&self, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
-        for ((fi, pi), wi) in f.iter().zip(p.iter_mut()).zip(w.iter_mut()) {
-            let (s, e) = self.stress(fi);
-            *pi = s;
-            *wi = e;
-        }
+        stress_points(self, f, p, w);
+    }
+}
+
+/// [`SolidLaw::stress`] of `law` point by point over a batch, compiled for the baseline
+/// instruction set and with AVX, picked at run time (`multiversion`): AVX encodes the
+/// same IEEE operations (Rust contracts nothing to FMA), so the batch gives the bits of
+/// the single-point call. Each law's default [`SolidLaw::stress_batch`] instantiates it
+/// for its own type, so `stress` is inlined into both versions.
+#[multiversion::multiversion(targets("x86_64+avx"))]
+pub fn stress_points<L: SolidLaw + ?Sized>(
+    law: &L,
+    f: &[Matrix3<f64>],
+    p: &mut [Matrix3<f64>],
+    w: &mut [f64],
+) {
+    for ((fi, pi), wi) in f.iter().zip(p.iter_mut()).zip(w.iter_mut()) {
+        (*pi, *wi) = law.stress(fi);
     }
 }
 

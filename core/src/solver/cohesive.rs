@@ -187,8 +187,8 @@ pub(crate) fn set_pair(f: &mut CieForce, p: usize, fb: [f64; 3]) {
 /// too) on the calling thread, one element block of the step (see `solver::blocks`):
 /// into `out` the forces \[N\] on its six nodes ([`CieForce`]), history and per-point work
 /// updated in place. CIEs go to the law in batches of [`CHUNK`] counted from `start`
-/// (one `update_batch` call of `3 CHUNK` points); each CIE is evaluated on its own, so the result depends neither on
-/// the blocks nor on the threads. Returns the number of failed CIEs in the stretch
+/// (one `update_batch` call of `3 CHUNK` points); each CIE is evaluated on its own, so
+/// the result depends neither on the blocks nor on the threads. Returns the number of failed CIEs in the stretch
 /// (removed ones included), so that fragment contact need not scan the slots for new
 /// failures.
 ///
