@@ -197,6 +197,7 @@ fn time_one(
             .filter(|f| f.iter().any(|p| p.iter().any(|&v| v != 0.0)))
             .count();
         println!("mesh          {}", mesh.display());
+        println!("hot loops     {}", fdem_core::isa::active());
         println!(
             "model         {} nodes, {} tets, {} CIEs, {} surface nodes; dt {:.4e} s; setup {:.2} s",
             sim.model.n_nodes(),

@@ -112,6 +112,10 @@ enum Command {
         /// --series runs per mesh; also for profilers such as valgrind).
         #[arg(long, hide = true, conflicts_with = "series")]
         child: Option<String>,
+        /// Run the hot loops in their baseline x86-64 versions, not AVX (the same bits;
+        /// to time what AVX buys). Not with --series.
+        #[arg(long, conflicts_with = "series")]
+        baseline_isa: bool,
     },
     /// Run a study (a base scene plus variations) case by case, in parallel, resumable;
     /// then write its report.
@@ -231,7 +235,9 @@ fn main() -> ExitCode {
             min_steps,
             callgrind,
             child,
+            baseline_isa,
         } => {
+            fdem_core::isa::set_baseline_only(baseline_isa);
             let plan = bench_series::StepPlan {
                 steps: steps.unwrap_or(1000),
                 min_steps,

@@ -190,3 +190,51 @@ fn chained_steps_equal_single_steps() {
         assert_eq!(single.cie_forces().len(), single.ws.cie_slots.len());
     }
 }
+
+/// The hot loops (tets, CIE batches, tool contact, initiation index lanes, the node sum
+/// with the next step's integration) are compiled for the baseline x86-64 instruction set
+/// and with AVX, and the AVX versions are picked where the CPU has them
+/// (`fdem_core::isa`). Both encode the same IEEE operations in the same order, so over
+/// 1,000 steps of the breaking scene with gravity (intact CIEs leaving their branch,
+/// damaged and removed CIEs, platen contact, the mass term of the node sum) the history,
+/// positions, velocities, accelerations and CIE forces must agree bit for bit (tolerance
+/// zero). On a CPU without AVX both runs take the baseline and the test shows nothing; it
+/// says so. The switch is process-wide: tests of this file running meanwhile may take
+/// the baseline for a while, which by this very claim changes none of their bits.
+#[test]
+fn baseline_and_avx_loops_give_the_same_bits() {
+    let mut scene = breaking_scene(1);
+    scene.solver.gravity = [0.0, 0.0, -9.81];
+    scene.solver.end.travel = None;
+    scene.solver.end.steps = Some(1000);
+    scene.output.history_every = Some(10);
+    let run = |baseline: bool| {
+        fdem_core::isa::set_baseline_only(baseline);
+        let isa = fdem_core::isa::active();
+        let mut sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+        sim.run(&mut NoObserver).unwrap_or_else(|e| panic!("{e}"));
+        fdem_core::isa::set_baseline_only(false);
+        let m = &sim.model;
+        let fields =
+            [&m.x, &m.v, &m.a].map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>());
+        let forces: Vec<u64> = sim
+            .cie_forces()
+            .iter()
+            .flatten()
+            .flatten()
+            .map(|c| c.to_bits())
+            .collect();
+        let failed = sim.ws.cie_slots.iter().filter(|s| s.failed()).count();
+        (isa, bits(&sim.rows), fields, forces, failed)
+    };
+    let simd = run(false);
+    let base = run(true);
+    assert_eq!(base.0, "baseline");
+    if simd.0 != "avx" {
+        eprintln!("this CPU has no AVX: both runs took the baseline loops");
+    }
+    assert!(simd.4 >= 10, "{} CIEs failed by step 1000", simd.4);
+    assert_eq!(simd.1, base.1, "history rows, {} vs baseline", simd.0);
+    assert_eq!(simd.2, base.2, "x, v, a, {} vs baseline", simd.0);
+    assert_eq!(simd.3, base.3, "CIE forces, {} vs baseline", simd.0);
+}

@@ -97,15 +97,26 @@ impl Strengths {
     /// The same over tractions given as lanes (`t[c][i]`, component c of point i).
     #[inline]
     fn index_lanes(&self, t: [&[f64]; 3], out: &mut [f64], quadratic: bool) {
-        ratio_lanes(&self.inverses(), t, out, quadratic)
+        let inv = self.inverses();
+        if fdem_core::isa::baseline_only() {
+            ratio_lanes(&inv, t, out, quadratic)
+        } else {
+            ratio_lanes_simd(&inv, t, out, quadratic)
+        }
     }
 }
 
-/// [`max_ratio`] (or, `quadratic`, [`sum_of_squares`]) of the ratios over lanes of
-/// tractions, the inverse strengths `inv` given. Compiled for the baseline instruction
-/// set and with AVX, picked at run time (`multiversion`); both give the same bits (no
-/// FMA contraction).
+/// [`ratio_lanes`] compiled for the baseline instruction set and with AVX, picked at run
+/// time (`multiversion`); both give the same bits (no FMA contraction; see
+/// `fdem_core::isa`).
 #[multiversion::multiversion(targets("x86_64+avx"))]
+fn ratio_lanes_simd(inv: &[f64; 3], t: [&[f64]; 3], out: &mut [f64], quadratic: bool) {
+    ratio_lanes(inv, t, out, quadratic)
+}
+
+/// [`max_ratio`] (or, `quadratic`, [`sum_of_squares`]) of the ratios over lanes of
+/// tractions, the inverse strengths `inv` given.
+#[inline(always)]
 fn ratio_lanes(inv: &[f64; 3], t: [&[f64]; 3], out: &mut [f64], quadratic: bool) {
     let n = out.len();
     let (t0, t1, t2) = (&t[0][..n], &t[1][..n], &t[2][..n]);

@@ -51,12 +51,38 @@ pub trait SolidLaw: Send + Sync + Debug {
 }
 
 /// [`SolidLaw::stress`] of `law` point by point over a batch, compiled for the baseline
-/// instruction set and with AVX, picked at run time (`multiversion`): AVX encodes the
-/// same IEEE operations (Rust contracts nothing to FMA), so the batch gives the bits of
-/// the single-point call. Each law's default [`SolidLaw::stress_batch`] instantiates it
-/// for its own type, so `stress` is inlined into both versions.
-#[multiversion::multiversion(targets("x86_64+avx"))]
+/// instruction set and with AVX, picked at run time (`multiversion`, or the baseline
+/// under [`crate::isa::set_baseline_only`]): AVX encodes the same IEEE operations (Rust
+/// contracts nothing to FMA), so the batch gives the bits of the single-point call. Each
+/// law's default [`SolidLaw::stress_batch`] instantiates it for its own type, so `stress`
+/// is inlined into both versions.
 pub fn stress_points<L: SolidLaw + ?Sized>(
+    law: &L,
+    f: &[Matrix3<f64>],
+    p: &mut [Matrix3<f64>],
+    w: &mut [f64],
+) {
+    if crate::isa::baseline_only() {
+        stress_loop(law, f, p, w)
+    } else {
+        stress_simd(law, f, p, w)
+    }
+}
+
+/// [`stress_loop`] compiled for the baseline instruction set and with AVX.
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn stress_simd<L: SolidLaw + ?Sized>(
+    law: &L,
+    f: &[Matrix3<f64>],
+    p: &mut [Matrix3<f64>],
+    w: &mut [f64],
+) {
+    stress_loop(law, f, p, w)
+}
+
+/// The loop of [`stress_points`].
+#[inline(always)]
+fn stress_loop<L: SolidLaw + ?Sized>(
     law: &L,
     f: &[Matrix3<f64>],
     p: &mut [Matrix3<f64>],

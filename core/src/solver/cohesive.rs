@@ -231,9 +231,11 @@ pub fn cie_forces(
                 x,
                 start: start + ci * CHUNK,
             };
-            with_scratch(|s| match stiffness {
-                Some(k) => batch_intact(&b, k, x_prev, st, sl, it, fo, s),
-                None => batch(&b, st, sl, fo, s),
+            with_scratch(|s| match (stiffness, crate::isa::baseline_only()) {
+                (Some(k), false) => batch_intact_simd(&b, k, x_prev, st, sl, it, fo, s),
+                (Some(k), true) => batch_intact(&b, k, x_prev, st, sl, it, fo, s),
+                (None, false) => batch_simd(&b, st, sl, fo, s),
+                (None, true) => batch(&b, st, sl, fo, s),
             })
         })
         .sum()
@@ -289,12 +291,10 @@ fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
 }
 
 /// Frames and separations of every lane (the arithmetic of [`frame`], operation for
-/// operation, so the results are the same bits).
-///
-/// Compiled twice, for the baseline instruction set and with AVX (four lanes per
-/// instruction instead of two), and picked at run time by `multiversion`: AVX packs the
-/// same IEEE operations (Rust contracts nothing to FMA), so both give the same bits.
-#[multiversion::multiversion(targets("x86_64+avx"))]
+/// operation, so the results are the same bits). Inlined into the batches, so it is
+/// compiled with their instruction set (with AVX four lanes per instruction instead of
+/// two).
+#[inline(always)]
 fn frames_and_separations(s: &mut Scratch) {
     let Scratch {
         pos, frame, sep, ..
@@ -343,9 +343,9 @@ fn separation(sep: &[[Lanes; 3]; 3], k: usize, i: usize) -> [f64; 3] {
 }
 
 /// The intact branch in every lane: trial tractions K delta and their b-node forces
-/// -w R^T t (the arithmetic of [`global_force`], operation for operation; compiled as
+/// -w R^T t (the arithmetic of [`global_force`], operation for operation; inlined as
 /// [`frames_and_separations`] is).
-#[multiversion::multiversion(targets("x86_64+avx"))]
+#[inline(always)]
 fn intact_lanes(s: &mut Scratch, k: &[f64; 3]) {
     let Scratch {
         frame,
@@ -389,13 +389,42 @@ fn gather(nodes: &[[u32; 6]], x: &[[f64; 3]], s: &mut Scratch) {
     }
 }
 
-/// One batch of CIEs with a law that has an intact branch (see [`cie_forces`]); returns
-/// how many of them have failed. Compiled as [`frames_and_separations`] is (its gathers
-/// and stores take fewer instructions with AVX).
+/// [`batch_intact`] compiled for the baseline instruction set and with AVX, picked at
+/// run time (`multiversion`): AVX packs the same IEEE operations (Rust contracts nothing
+/// to FMA), so both give the same bits (see [`crate::isa`]).
 #[allow(clippy::too_many_arguments)]
 #[multiversion::multiversion(targets("x86_64+avx"))]
-fn batch_intact<'a>(
+fn batch_intact_simd<'a>(
     b: &Batch<'a>,
+    k: [f64; 3],
+    x_prev: &[[f64; 3]],
+    st: &mut [f64],
+    sl: &mut [CieSlot],
+    intact: &mut [bool],
+    fo: &mut [CieForce],
+    s: &mut Scratch,
+) -> usize {
+    batch_intact(b, k, x_prev, st, sl, intact, fo, s)
+}
+
+/// [`batch`] compiled as [`batch_intact_simd`] is.
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn batch_simd<'a>(
+    b: &Batch<'a>,
+    st: &mut [f64],
+    sl: &mut [CieSlot],
+    fo: &mut [CieForce],
+    s: &mut Scratch,
+) -> usize {
+    batch(b, st, sl, fo, s)
+}
+
+/// One batch of CIEs with a law that has an intact branch (see [`cie_forces`]); returns
+/// how many of them have failed.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn batch_intact(
+    b: &Batch<'_>,
     k: [f64; 3],
     x_prev: &[[f64; 3]],
     st: &mut [f64],
@@ -468,7 +497,7 @@ fn batch_intact<'a>(
 
 /// One batch of CIEs `b.start..b.start + sl.len()` with a law without an intact branch;
 /// returns how many of them have failed.
-#[inline]
+#[inline(always)]
 fn batch(
     b: &Batch<'_>,
     st: &mut [f64],

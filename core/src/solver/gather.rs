@@ -182,19 +182,48 @@ impl NodeSum<'_> {
         dt: f64,
     ) {
         match (self.gravity.is_some(), self.fragment.is_some()) {
-            (false, false) => range_with::<false, false>(self, v0, f, a, next, dt),
-            (false, true) => range_with::<false, true>(self, v0, f, a, next, dt),
-            (true, false) => range_with::<true, false>(self, v0, f, a, next, dt),
-            (true, true) => range_with::<true, true>(self, v0, f, a, next, dt),
+            (false, false) => range_pick::<false, false>(self, v0, f, a, next, dt),
+            (false, true) => range_pick::<false, true>(self, v0, f, a, next, dt),
+            (true, false) => range_pick::<true, false>(self, v0, f, a, next, dt),
+            (true, true) => range_pick::<true, true>(self, v0, f, a, next, dt),
         }
     }
 }
 
-/// [`NodeSum::range`] compiled for gravity `G` and fragment contact `FRAG`, and for the
-/// baseline instruction set and AVX, picked at run time (`multiversion`, as the CIE lanes
-/// in `cohesive`): AVX encodes the same IEEE operations (Rust contracts nothing to FMA),
-/// so both give the same bits.
+/// [`range_with`] in the instruction set of [`crate::isa`].
+#[inline(always)]
+fn range_pick<const G: bool, const FRAG: bool>(
+    sum: &NodeSum<'_>,
+    v0: usize,
+    f: &mut [[f64; 3]],
+    a: &mut [[f64; 3]],
+    next: Option<Predict<'_>>,
+    dt: f64,
+) {
+    if crate::isa::baseline_only() {
+        range_with::<G, FRAG>(sum, v0, f, a, next, dt)
+    } else {
+        range_simd::<G, FRAG>(sum, v0, f, a, next, dt)
+    }
+}
+
+/// [`range_with`] compiled for the baseline instruction set and with AVX, picked at run
+/// time (`multiversion`, as the CIE batches in `cohesive`): AVX encodes the same IEEE
+/// operations (Rust contracts nothing to FMA), so both give the same bits.
 #[multiversion::multiversion(targets("x86_64+avx"))]
+fn range_simd<const G: bool, const FRAG: bool>(
+    sum: &NodeSum<'_>,
+    v0: usize,
+    f: &mut [[f64; 3]],
+    a: &mut [[f64; 3]],
+    next: Option<Predict<'_>>,
+    dt: f64,
+) {
+    range_with::<G, FRAG>(sum, v0, f, a, next, dt)
+}
+
+/// [`NodeSum::range`] compiled for gravity `G` and fragment contact `FRAG`.
+#[inline(always)]
 fn range_with<const G: bool, const FRAG: bool>(
     sum: &NodeSum<'_>,
     v0: usize,

@@ -99,7 +99,14 @@ pub fn tet_forces_serial(
         .zip(energy.chunks_mut(CHUNK))
         .enumerate()
     {
-        with_scratch(|s| batch(law, m, x, start + ci * CHUNK, fch, wch, s));
+        let start = start + ci * CHUNK;
+        with_scratch(|s| {
+            if crate::isa::baseline_only() {
+                batch(law, m, x, start, fch, wch, s)
+            } else {
+                batch_simd(law, m, x, start, fch, wch, s)
+            }
+        });
     }
 }
 
@@ -109,10 +116,24 @@ fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
     super::with_scratch(&SCRATCH, || Scratch::ZERO, f)
 }
 
-/// One batch of tets `start..start + fch.len()`. Compiled for the baseline instruction
-/// set and with AVX, picked at run time (`multiversion`): AVX encodes the same IEEE
-/// operations (Rust contracts nothing to FMA), so both give the same bits.
+/// [`batch`] compiled for the baseline instruction set and with AVX, picked at run time
+/// (`multiversion`): AVX encodes the same IEEE operations (Rust contracts nothing to
+/// FMA), so both give the same bits (see [`crate::isa`]).
 #[multiversion::multiversion(targets("x86_64+avx"))]
+fn batch_simd(
+    law: &dyn SolidLaw,
+    m: &Model,
+    x: &[[f64; 3]],
+    start: usize,
+    fch: &mut [[[f64; 3]; 4]],
+    wch: &mut [f64],
+    s: &mut Scratch,
+) {
+    batch(law, m, x, start, fch, wch, s)
+}
+
+/// One batch of tets `start..start + fch.len()`.
+#[inline(always)]
 fn batch(
     law: &dyn SolidLaw,
     m: &Model,

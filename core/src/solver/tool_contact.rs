@@ -60,10 +60,10 @@ pub fn tool_contact(
         let u = &tool.displacement;
         match &tool.geometry {
             ToolGeometry::Platen { point, normal } => {
-                sweep(&mut pairs, |p| platen_gap(point, normal, u, p))
+                sweep_pick(&mut pairs, |p| platen_gap(point, normal, u, p))
             }
             ToolGeometry::Sphere { centre, radius } => {
-                sweep(&mut pairs, |p| sphere_gap(centre, *radius, u, p))
+                sweep_pick(&mut pairs, |p| sphere_gap(centre, *radius, u, p))
             }
         }
     }
@@ -88,10 +88,26 @@ struct Pairs<'a> {
     slots: &'a mut [ContactSlot],
 }
 
-/// The pairs of one tool with the block's nodes, `gap` its
-/// [`crate::model::tools::RigidTool::gap`]. Compiled for the baseline instruction set
-/// and with AVX, picked at run time (`multiversion`), the same bits either way.
+/// [`sweep`] in the instruction set of [`crate::isa`].
+#[inline(always)]
+fn sweep_pick<G: Fn(&[f64; 3]) -> (f64, [f64; 3])>(c: &mut Pairs<'_>, gap: G) {
+    if crate::isa::baseline_only() {
+        sweep(c, gap)
+    } else {
+        sweep_simd(c, gap)
+    }
+}
+
+/// [`sweep`] compiled for the baseline instruction set and with AVX, picked at run time
+/// (`multiversion`), the same bits either way.
 #[multiversion::multiversion(targets("x86_64+avx"))]
+fn sweep_simd<G: Fn(&[f64; 3]) -> (f64, [f64; 3])>(c: &mut Pairs<'_>, gap: G) {
+    sweep(c, gap)
+}
+
+/// The pairs of one tool with the block's nodes, `gap` its
+/// [`crate::model::tools::RigidTool::gap`].
+#[inline(always)]
 fn sweep<G: Fn(&[f64; 3]) -> (f64, [f64; 3])>(c: &mut Pairs<'_>, gap: G) {
     let n_state = c.law.n_state();
     let ns = n_state.max(1);

@@ -1,0 +1,35 @@
+//! Which instruction set the hot loops run.
+//!
+//! The element and node loops of the step are compiled twice, for the baseline x86-64
+//! instruction set and with AVX, and the AVX version is picked at run time where the CPU
+//! has it (`multiversion`). Both encode the same IEEE operations in the same order (Rust
+//! contracts nothing to FMA), so they give the same bits. [`set_baseline_only`] makes every
+//! such loop take the baseline version instead, process-wide: the test of that claim
+//! (`tests/determinism.rs`) runs a breaking crush both ways, and `fdem bench
+//! --baseline-isa` times what AVX buys.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static BASELINE_ONLY: AtomicBool = AtomicBool::new(false);
+
+/// Run the baseline versions of the hot loops from now on (`true`), or let each pick AVX
+/// where the CPU has it (`false`, the default). Process-wide; it takes effect at the next
+/// call of a loop.
+pub fn set_baseline_only(on: bool) {
+    BASELINE_ONLY.store(on, Ordering::Relaxed);
+}
+
+/// Whether [`set_baseline_only`] is on.
+#[inline(always)]
+pub fn baseline_only() -> bool {
+    BASELINE_ONLY.load(Ordering::Relaxed)
+}
+
+/// The instruction set the hot loops run now: `"avx"` or `"baseline"`.
+pub fn active() -> &'static str {
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    if !baseline_only() && std::arch::is_x86_feature_detected!("avx") {
+        return "avx";
+    }
+    "baseline"
+}
