@@ -102,6 +102,12 @@ pub fn check(config: &Path) -> Result<ExitCode> {
         "time step     {:.4e} s used = {} x critical {:.4e} s, limited by {} (solids {:.3e} s, CIE springs {:.3e} s, contact {:.3e} s; textbook h sqrt(rho/M) = {:.3e} s)",
         dt.used, dt.safety_factor, dt.critical, dt.limited_by, dt.solids, dt.cohesive, dt.contact, dt.textbook_estimate
     );
+    if let Some(b) = &sim.dt_before_contact {
+        println!(
+            "time step     {:.4e} s (= {} x critical {:.4e} s, limited by {}) until fragment contact can act (a CIE fails or a node comes within the search margin of a face), then the step above",
+            b.used, b.safety_factor, b.critical, b.limited_by
+        );
+    }
     if dt.used > dt.critical {
         println!(
             "warning       the explicit time step {:.4e} s exceeds the computed limit {:.4e} s: the run will be unstable",
@@ -259,7 +265,7 @@ pub fn run(
             sim.build.tets,
             sim.build.cies,
             sim.dt,
-            sim.dt_report.limited_by,
+            sim.dt_now().limited_by,
             est.map(|n| n.to_string()).unwrap_or_else(|| "?".into()),
             dir.display()
         );

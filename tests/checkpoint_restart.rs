@@ -559,3 +559,54 @@ fn the_previous_checkpoint_is_kept_and_used_as_fallback() {
     fdem_core::output::RunWriter::create(dir.path(), &s).unwrap();
     assert!(checkpoint::latest_in(dir.path()).is_err());
 }
+
+/// The run starts on the longer step before fragment contact can act and switches when
+/// it can (`Simulation::dt_before_contact`, `Workspace::dt_switch`). A checkpoint taken
+/// halfway to the switch, and one taken at the very moment the switch is pending (after
+/// the force evaluation that found it, before the integration that makes it), restore
+/// bit for bit: the restored runs switch at the same step and agree with the
+/// uninterrupted one 300 steps later in positions, velocities and the history row
+/// (tolerance zero).
+#[test]
+fn restores_across_the_time_step_switch() {
+    let s = scene(&config_text(2400, 0.5));
+    let mut a = simulation(&s);
+    assert!(a.dt_before_contact.is_some(), "the scene has two steps");
+    let mut n = 0;
+    while !a.ws.dt_switch.pending {
+        a.step();
+        n += 1;
+        assert!(n < 2400, "no switch");
+    }
+    let restored = |from: &Simulation| {
+        let fp = Fingerprint::of(from).unwrap_or_else(|e| panic!("{e}"));
+        let bytes = Checkpoint::capture(from, fp, OutputState::default())
+            .encode()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let ck = Checkpoint::decode(&bytes, Path::new("mem.bin")).unwrap_or_else(|e| panic!("{e}"));
+        let mut b = simulation(&s);
+        ck.state.restore(&mut b).unwrap_or_else(|e| panic!("{e}"));
+        b
+    };
+    let row =
+        |s: &Simulation| -> Vec<u64> { s.history_row().iter().map(|v| v.to_bits()).collect() };
+    // Halfway: restored onto the longer step, it switches where the first run does.
+    let mut half = simulation(&s);
+    half.advance(n / 2);
+    let mut half_b = restored(&half);
+    assert_eq!(half_b.dt.to_bits(), half.dt.to_bits());
+    half.advance(n - n / 2 + 300);
+    half_b.advance(n - n / 2 + 300);
+    // At the pending switch.
+    let mut b = restored(&a);
+    assert!(b.ws.dt_switch.pending);
+    a.advance(300);
+    b.advance(300);
+    for (x, y) in [(&a, &b), (&half, &half_b), (&a, &half)] {
+        assert_eq!(x.ws.dt_switch.at_step, Some(n));
+        assert_eq!(y.ws.dt_switch.at_step, Some(n));
+        assert_eq!(bits(&x.model.x), bits(&y.model.x));
+        assert_eq!(bits(&x.model.v), bits(&y.model.v));
+        assert_eq!(row(x), row(y));
+    }
+}

@@ -238,3 +238,78 @@ fn baseline_and_avx_loops_give_the_same_bits() {
     assert_eq!(simd.2, base.2, "x, v, a, {} vs baseline", simd.0);
     assert_eq!(simd.3, base.3, "CIE forces, {} vs baseline", simd.0);
 }
+
+/// Fragment contact cannot act before a CIE fails or a node comes within the search
+/// margin of a face, so the run starts on the longer stable step without its springs
+/// (`Simulation::dt_before_contact`) and switches to the full one at the next
+/// integration. In the breaking scene: the two steps are 3.07e-9 and 1.71e-9 s, and the
+/// switch must come no later than the first history row with a failed CIE (measured:
+/// the same row, step 490). Up to the switch the force-travel curve must match a run on
+/// the full step throughout to 0.5 % of the peak force (measured 0.07 %: the two steps
+/// differ only in the time discretisation of the same dynamics, an O(dt^2) difference),
+/// and across the switch the run's own energy check (`solver.energy_tolerance`) must
+/// hold to the end.
+#[test]
+fn time_step_switches_when_fragment_contact_can_act() {
+    let mut scene = breaking_scene(1);
+    scene.solver.end.travel = None;
+    scene.solver.end.steps = Some(1000);
+    scene.output.history_every = Some(10);
+    let mut sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let before = sim
+        .dt_before_contact
+        .clone()
+        .expect("a longer step before contact");
+    assert!(
+        before.used > 1.5 * sim.dt_report.used,
+        "{before:?} vs {:?}",
+        sim.dt_report
+    );
+    assert_eq!(sim.dt.to_bits(), before.used.to_bits());
+    sim.run(&mut NoObserver).unwrap_or_else(|e| panic!("{e}"));
+    let at = sim.ws.dt_switch.at_step.expect("the run switched");
+    assert_eq!(sim.dt.to_bits(), sim.dt_report.used.to_bits());
+    // Columns: 0 step, 1 time, 2 travel, 3 force, 15 failed CIEs.
+    let first_failed = sim.rows.iter().find(|r| r[15] > 0.0).expect("a failure")[0];
+    assert!(
+        at > 0 && at as f64 <= first_failed,
+        "switch at {at}, first failure row {first_failed}"
+    );
+    let row_at = |step: u64| {
+        sim.rows
+            .iter()
+            .find(|r| r[0] as u64 == step)
+            .expect("a row")
+    };
+    let t = row_at(at / 10 * 10)[1];
+    assert!(
+        (t - (at / 10 * 10) as f64 * before.used).abs() < 1e-9 * t,
+        "time {t} on the longer step"
+    );
+    // The same scene on the full step throughout, long enough to pass the switch travel.
+    let mut full = breaking_scene(1);
+    full.output.history_every = Some(10);
+    full.solver.end.travel = None;
+    full.solver.time_step = Some(sim.dt_report.used);
+    full.solver.end.steps = Some((at as f64 * before.used / sim.dt_report.used) as u64 + 20);
+    let mut f = bench::simulation(&full).unwrap_or_else(|e| panic!("{e}"));
+    assert!(f.dt_before_contact.is_none());
+    f.run(&mut NoObserver).unwrap_or_else(|e| panic!("{e}"));
+    let f_max = sim.rows.iter().map(|r| r[3]).fold(0.0, f64::max);
+    let mut worst: f64 = 0.0;
+    for r in sim.rows.iter().filter(|r| (r[0] as u64) < at && r[2] > 0.0) {
+        // F of the full-step run at this travel, linearly between its rows.
+        let i = f
+            .rows
+            .iter()
+            .position(|g| g[2] >= r[2])
+            .expect("travel covered");
+        let (g0, g1) = (&f.rows[i - 1], &f.rows[i]);
+        let w = (r[2] - g0[2]) / (g1[2] - g0[2]);
+        worst = worst.max((r[3] - (g0[3] + w * (g1[3] - g0[3]))).abs() / f_max);
+    }
+    assert!(
+        worst < 5e-3,
+        "force before the switch differs by {worst} of F_max"
+    );
+}

@@ -61,8 +61,18 @@ pub struct Summary {
     /// CIEs inserted so far (extrinsic insertion only; intrinsic runs omit it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub inserted_cies: Option<usize>,
-    /// The time step and what limits it.
+    /// The time step and what limits it (with every spring the run can have, fragment
+    /// contact included).
     pub time_step: TimeStepReport,
+    /// The longer step the run used before fragment contact could act
+    /// (`Simulation::dt_before_contact`; omitted when the run had one step).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_step_before_contact: Option<TimeStepReport>,
+    /// The step at which the run switched from `time_step_before_contact` to
+    /// `time_step` (0: fragment contact could act from the start; omitted when it never
+    /// switched or had one step).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_step_switch_step: Option<u64>,
     /// Model facts.
     pub model: BuildReport,
     /// Fragments at the end: count, pattern, fractal dimension, largest, per tool.
@@ -133,6 +143,8 @@ pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Sum
         failures: FailureShares::of(&sim.ws.cie_slots),
         inserted_cies: sim.ws.extrinsic.as_ref().map(|e| e.inserted()),
         time_step: sim.dt_report.clone(),
+        time_step_before_contact: sim.dt_before_contact.clone(),
+        time_step_switch_step: sim.dt_before_contact.as_ref().and(sim.ws.dt_switch.at_step),
         model: sim.build.clone(),
         fragments: sim.fragment_summary(),
         timing: sim.timing,

@@ -35,7 +35,7 @@ pub const MAGIC: &[u8; 8] = b"FDEMCKPT";
 
 /// Version of the file layout and of [`Checkpoint`]'s encoding; bump it whenever a
 /// field is added to, removed from or reordered in any type stored in a checkpoint.
-pub const FORMAT_VERSION: u32 = 7; // 3: extrinsic insertion state; 4: no per-node area in fragment contact; 5: fragment contact keeps the nodes its forces touched; 6: intact CIE flags; 7: CIE forces on all six nodes
+pub const FORMAT_VERSION: u32 = 8; // 3: extrinsic insertion state; 4: no per-node area in fragment contact; 5: fragment contact keeps the nodes its forces touched; 6: intact CIE flags; 7: CIE forces on all six nodes; 8: the time-step switch
 
 /// Name of the latest checkpoint in a run directory.
 pub const FILE_NAME: &str = "checkpoint.bin";
@@ -170,12 +170,17 @@ impl<'a> SimState<'a> {
                 )));
             }
         }
-        if dt.to_bits() != sim.dt.to_bits() {
+        // The step of the checkpoint's phase (`Simulation::dt_before_contact`).
+        let rebuilt = match (ws.dt_switch.at_step, &sim.dt_before_contact) {
+            (None, Some(before)) => before.used,
+            _ => sim.dt_report.used,
+        };
+        if dt.to_bits() != rebuilt.to_bits() {
             return Err(Error::Other(format!(
-                "the checkpoint's time step {dt:e} s differs from the rebuilt one {:e} s: it was written by another build of fdem or for another scene",
-                sim.dt
+                "the checkpoint's time step {dt:e} s differs from the rebuilt one {rebuilt:e} s: it was written by another build of fdem or for another scene"
             )));
         }
+        sim.dt = dt;
         let m = &mut sim.model;
         m.x = x.into_owned();
         m.v = v.into_owned();

@@ -1104,6 +1104,17 @@ impl FragmentContact {
         }
     }
 
+    /// Can fragment contact act from the next step on: has a CIE failed (its faces joined
+    /// the contact surface), or does any node have a candidate face or a contact? While
+    /// it cannot, no fragment-contact spring exists, and the stable step need not count
+    /// them (`Simulation::dt_before_contact`). Valid after [`FragmentContact::update`].
+    pub fn can_act(&self) -> bool {
+        self.n_added > 0
+            || !self.visit.is_empty()
+            || !self.touched.is_empty()
+            || !self.handover_nodes.is_empty()
+    }
+
     /// Is any contact force non-zero (did the last update write any)?
     pub fn has_forces(&self) -> bool {
         !self.touched.is_empty()

@@ -109,10 +109,24 @@ pub struct Workspace {
     // extrinsic: insertion state (None with intrinsic CIEs)
     /// Extrinsic insertion: activation flags, law history, tied groups ([`extrinsic`]).
     pub extrinsic: Option<extrinsic::Extrinsic>,
+    /// The switch from [`Simulation::dt_before_contact`] to the full stable step.
+    pub dt_switch: DtSwitch,
     /// The next step's velocities and positions, computed by the force sum of this one
     /// (see [`Next`]). Not in checkpoints: a restored run starts with an integration pass.
     #[serde(skip)]
     pub next: Next,
+}
+
+/// Where a run stands with its two time steps ([`Simulation::dt_before_contact`]).
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
+pub struct DtSwitch {
+    /// The last force evaluation found that fragment contact can act: the next
+    /// integration switches to the full stable step.
+    pub pending: bool,
+    /// The step whose integration switched (v advanced by the mean of the two steps, x by
+    /// the new one), or 0 when fragment contact could act from the start; None while the
+    /// run is on the longer step (or has only one).
+    pub at_step: Option<u64>,
 }
 
 /// The next step's velocities v + dt a and positions x + dt v, computed node by node
@@ -152,7 +166,22 @@ pub(crate) fn central_difference(
     a: &[f64; 3],
     dt: f64,
 ) -> ([f64; 3], [f64; 3]) {
-    let v = [v[0] + dt * a[0], v[1] + dt * a[1], v[2] + dt * a[2]];
+    central_difference_across(x, v, a, dt, dt)
+}
+
+/// The central-difference update across a change of step: v + dt_v a, with dt_v the mean
+/// of the steps before and after x_n (v lives at half steps), then x + dt v with the new
+/// v and the new step `dt`. With dt_v = dt it is [`central_difference`], operation for
+/// operation.
+#[inline(always)]
+pub(crate) fn central_difference_across(
+    x: &[f64; 3],
+    v: &[f64; 3],
+    a: &[f64; 3],
+    dt_v: f64,
+    dt: f64,
+) -> ([f64; 3], [f64; 3]) {
+    let v = [v[0] + dt_v * a[0], v[1] + dt_v * a[1], v[2] + dt_v * a[2]];
     ([x[0] + dt * v[0], x[1] + dt * v[1], x[2] + dt * v[2]], v)
 }
 
@@ -222,9 +251,20 @@ pub struct Simulation<'s> {
     pub ws: Workspace,
     /// Build facts.
     pub build: BuildReport,
-    /// Time step facts.
+    /// Time step facts: the stable step with every spring the run can ever have,
+    /// fragment contact included.
     pub dt_report: TimeStepReport,
-    /// Time step \[s\].
+    /// The stable step without the fragment-contact springs, when it is the longer one and
+    /// the run starts with it: fragment contact (on by default with CIEs) cannot act
+    /// before a CIE fails or a node comes within the search margin of a face
+    /// ([`fragment_contact::FragmentContact::can_act`]), so until then its springs do not
+    /// exist and the step is bounded by the tets, the CIE springs and the tool contact
+    /// alone. From the step after fragment contact could first act the run uses
+    /// `dt_report.used` ([`Workspace::dt_switch`]). None with an explicit `time_step`,
+    /// mass scaling, extrinsic insertion or without fragment contact: the run then uses
+    /// `dt_report.used` throughout.
+    pub dt_before_contact: Option<TimeStepReport>,
+    /// Time step now \[s\].
     pub dt: f64,
     /// Simulated time \[s\].
     pub time: f64,
@@ -341,17 +381,40 @@ impl<'s> Simulation<'s> {
                 scene.solver.time_step,
             ),
         });
+        // The step before fragment contact can act: the same bound without its springs
+        // (see `dt_before_contact`), where the run has the two phases.
+        let two_steps = !extra_springs.is_empty()
+            && ext_law.is_none()
+            && scene.solver.mass_scaling.is_none()
+            && scene.solver.time_step.is_none();
+        let mut dt_before_contact = two_steps.then(|| {
+            pool.install(|| {
+                timestep::stable_time_step_with(
+                    &model,
+                    scene.material.solid.as_ref(),
+                    scene.material.density,
+                    law,
+                    contact,
+                    &[],
+                    step_factor,
+                    None,
+                )
+            })
+        });
         let mut f_bv = 1.0;
         if let Some(bv) = &scene.solver.bulk_viscosity {
             // Damping of the highest mode by the linear term: dt (sqrt(1 + b1^2) - b1).
             let f = (1.0 + bv.linear * bv.linear).sqrt() - bv.linear;
             f_bv = f;
-            dt_report.critical *= f;
-            dt_report.solids *= f;
-            if scene.solver.time_step.is_none() {
-                dt_report.used = dt_report.safety_factor * dt_report.critical;
+            for r in std::iter::once(&mut dt_report).chain(dt_before_contact.as_mut()) {
+                r.critical *= f;
+                r.solids *= f;
+                if scene.solver.time_step.is_none() {
+                    r.used = r.safety_factor * r.critical;
+                }
             }
         }
+        let dt_before_contact = dt_before_contact.filter(|r| r.used > dt_report.used);
         // phys: mass scaling (off by default) raises the masses before any buffer is made.
         let mut added_mass = Vec::new();
         if let Some(ms) = &scene.solver.mass_scaling {
@@ -431,6 +494,7 @@ impl<'s> Simulation<'s> {
             reaction_prev: vec![[0.0; 3]; model.constraints.len()],
             fragment_contact: frag_contact,
             extrinsic: ext, // extrinsic
+            dt_switch: DtSwitch::default(),
             next: Next::default(),
         };
         let axis = build.loading_axis.unwrap_or([0.0, 0.0, 1.0]);
@@ -450,8 +514,11 @@ impl<'s> Simulation<'s> {
             model,
             ws,
             build,
-            dt: dt_report.used,
+            dt: dt_before_contact
+                .as_ref()
+                .map_or(dt_report.used, |r| r.used),
             dt_report,
+            dt_before_contact,
             time: 0.0,
             step: 0,
             work: ledger::WorkTerms {
@@ -476,6 +543,14 @@ impl<'s> Simulation<'s> {
         sim.surface_heights = health::surface_heights(&sim.model);
         let pool = sim.pool.clone();
         pool.install(|| sim.compute_forces(false));
+        if sim.ws.dt_switch.pending {
+            // Fragment contact can act from the start: the full step throughout.
+            sim.ws.dt_switch = DtSwitch {
+                pending: false,
+                at_step: Some(0),
+            };
+            sim.dt = sim.dt_report.used;
+        }
         sim.fragments.update(&sim.model, &sim.ws.cie_slots); // fragments (issue 4)
                                                              // Start central differences: v_{-1/2} = v_0 - dt/2 a_0 (v_0 = 0).
         let half = 0.5 * sim.dt;
@@ -602,6 +677,10 @@ impl<'s> Simulation<'s> {
         // ---- fcontact: fragment contact, after the CIEs (their failures add faces)
         if let (Some(fc), Some(c)) = (ws.fragment_contact.as_mut(), scene.contact.as_ref()) {
             fc.update(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots, failed);
+            let sw = &mut ws.dt_switch;
+            if self.dt_before_contact.is_some() && sw.at_step.is_none() && fc.can_act() {
+                sw.pending = true;
+            }
         }
         lap.mark(&mut timing.fragment_contact);
         // Tool reactions, each summed over the surface nodes in their order: one pass over
@@ -640,8 +719,9 @@ impl<'s> Simulation<'s> {
             gravity: (g != [0.0; 3]).then_some((&m.mass[..], g)),
             inv_mass: &ws.inv_mass,
         };
-        // With extrinsic insertion the tied groups change a after this pass: no prediction.
-        let predict = predict && ws.extrinsic.is_none();
+        // With extrinsic insertion the tied groups change a after this pass, and at a
+        // switch of the time step the next integration is another: no prediction.
+        let predict = predict && ws.extrinsic.is_none() && !ws.dt_switch.pending;
         let n_nodes = m.x.len();
         if predict && ws.next.x.len() != n_nodes {
             ws.next.x = vec![[0.0; 3]; n_nodes];
@@ -726,7 +806,18 @@ impl<'s> Simulation<'s> {
     /// prediction is used instead of the integration pass.
     fn step_chained(&mut self, predict: bool) {
         let mut lap = phase_times::Lap::start();
+        // The switch to the full stable step (see `dt_before_contact`): v at the half step
+        // advances by the mean of the two steps, x by the new one.
+        let dt_v = self.dt;
+        if self.ws.dt_switch.pending {
+            self.ws.dt_switch = DtSwitch {
+                pending: false,
+                at_step: Some(self.step),
+            };
+            self.dt = self.dt_report.used;
+        }
         let dt = self.dt;
+        let dt_v = if dt_v == dt { dt } else { 0.5 * (dt_v + dt) };
         let t0 = self.time;
         let t1 = t0 + dt;
         {
@@ -742,7 +833,7 @@ impl<'s> Simulation<'s> {
             let range = |_: usize, ((x, v), (a, xp)): Integrate<'_>| {
                 for (((x, v), a), xp) in x.iter_mut().zip(v).zip(a).zip(xp) {
                     *xp = *x;
-                    (*x, *v) = central_difference(x, v, a, dt);
+                    (*x, *v) = central_difference_across(x, v, a, dt_v, dt);
                 }
             };
             let next = &mut self.ws.next;
@@ -998,7 +1089,9 @@ impl<'s> Simulation<'s> {
         (est / 1000).max(1)
     }
 
-    /// Estimated step count from the end condition, when it can be known.
+    /// Estimated step count from the end condition, when it can be known, at the current
+    /// step (before the switch of [`Simulation::dt_before_contact`] the longer one, so
+    /// the fewest steps).
     pub fn estimated_steps(&self) -> Option<u64> {
         let e = &self.scene.solver.end;
         let mut best: Option<f64> = e.steps.map(|s| s as f64);
@@ -1052,6 +1145,15 @@ impl<'s> Simulation<'s> {
         Some(travel / speed + 0.5 * ramp)
     }
 
+    /// The report of the step the run uses now: [`Simulation::dt_before_contact`] until
+    /// the switch, then [`Simulation::dt_report`].
+    pub fn dt_now(&self) -> &TimeStepReport {
+        match (&self.dt_before_contact, self.ws.dt_switch.at_step) {
+            (Some(before), None) => before,
+            _ => &self.dt_report,
+        }
+    }
+
     fn check_state(&self, e: &Energies) -> Result<()> {
         let bad_node = self
             .model
@@ -1061,7 +1163,7 @@ impl<'s> Simulation<'s> {
         if let Some(i) = bad_node {
             return Err(self.stop_error(format!(
                 "node {i} has a non-finite position: the run is unstable (time step {:.3e} s against a computed limit of {:.3e} s; limited by {})",
-                self.dt, self.dt_report.critical, self.dt_report.limited_by
+                self.dt, self.dt_now().critical, self.dt_now().limited_by
             )));
         }
         // phys: inverted elements and penetration into tools (solver::health).
@@ -1076,7 +1178,7 @@ impl<'s> Simulation<'s> {
                 self.scene.solver.energy_tolerance,
                 e.external_work,
                 self.dt,
-                self.dt_report.critical
+                self.dt_now().critical
             )));
         }
         Ok(())
@@ -1092,8 +1194,8 @@ impl<'s> Simulation<'s> {
                 m.tet_input_id.get(inv.tet).copied().unwrap_or(inv.tet as u32),
                 inv.det_f,
                 self.dt,
-                self.dt_report.critical,
-                self.dt_report.limited_by
+                self.dt_now().critical,
+                self.dt_now().limited_by
             )));
         }
         let limit = self.scene.solver.max_penetration;
@@ -1233,4 +1335,55 @@ fn bbox(x: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
         }
     }
     (lo, hi)
+}
+
+#[cfg(test)]
+mod dt_switch_tests {
+    use super::central_difference_across;
+
+    /// x'' = -w^2 x from x = 1, v = 0 to time `t_end`, with step `h1` until `t_switch`
+    /// and `h2` after it, started as the solver starts (v_{-1/2} = -h1/2 a_0); at the
+    /// switch v advances by `mean(h1, h2)` (the solver's rule), or by `h2` alone
+    /// (`naive`). Returns the error against cos(w t_end).
+    fn oscillator(h1: f64, h2: f64, naive: bool) -> f64 {
+        let (w, t_switch, t_end) = (1.0f64, 1.0, 2.0);
+        let acc = |x: f64| [-w * w * x, 0.0, 0.0];
+        let mut x = [1.0, 0.0, 0.0];
+        let mut v = [-0.5 * h1 * acc(x[0])[0], 0.0, 0.0];
+        let (mut t, mut h) = (0.0, h1);
+        let n1 = (t_switch / h1).round() as usize;
+        let n2 = ((t_end - t_switch) / h2).round() as usize;
+        for i in 0..n1 + n2 {
+            let h_new = if i < n1 { h1 } else { h2 };
+            let h_v = match (h_new == h, naive) {
+                (true, _) | (false, true) => h_new,
+                (false, false) => 0.5 * (h + h_new),
+            };
+            h = h_new;
+            (x, v) = central_difference_across(&x, &v, &acc(x[0]), h_v, h);
+            t += h;
+        }
+        assert!(
+            (t - t_end).abs() < 1e-9,
+            "the steps must end at t_end ({t})"
+        );
+        (x[0] - (w * t_end).cos()).abs()
+    }
+
+    /// The step change keeps central differences second order: halving both steps
+    /// divides the error at a fixed time by about 4 (measured 4.005; the bound 3.5 leaves
+    /// room for higher-order terms). Advancing v by the new step alone at the switch
+    /// leaves an O(h) error behind: the same halving then divides by about 2 (measured
+    /// 2.000; below 2.5 asserted), which shows the test can tell the two apart.
+    #[test]
+    fn mean_step_rule_keeps_second_order() {
+        let (h1, h2) = (0.02, 0.0125);
+        let ratio = oscillator(h1, h2, false) / oscillator(h1 / 2.0, h2 / 2.0, false);
+        let naive = oscillator(h1, h2, true) / oscillator(h1 / 2.0, h2 / 2.0, true);
+        assert!(ratio > 3.5, "mean-step rule: error ratio {ratio}");
+        assert!(naive < 2.5, "naive switch: error ratio {naive}");
+        // And the rule is far more accurate than the naive switch at the same steps
+        // (5.0e-7 against 1.7e-3 measured).
+        assert!(oscillator(h1, h2, false) * 10.0 < oscillator(h1, h2, true));
+    }
 }
