@@ -162,6 +162,25 @@ fn chained_steps_equal_single_steps() {
             .filter(|s| s.damage == [1.0; 3])
             .count();
         assert!(failed >= 10, "{failed} CIEs failed by step 1000");
+        // The solver's loops bound the moves since the last candidate build by the step's
+        // largest |v| dt and check node by node only when the bound reaches half the
+        // margin; a caller's loop of step() checks every step. The builds must fall on
+        // the same steps (the same count here, and the same bits below), with far fewer
+        // checks.
+        let stats = |s: &fdem_core::solver::Simulation| {
+            s.ws.fragment_contact
+                .as_ref()
+                .expect("fragment contact")
+                .stats
+        };
+        let (c, s1, r) = (stats(&chained), stats(&single), stats(&run));
+        assert!(s1.builds >= 2, "{s1:?}");
+        assert_eq!((c.builds, r.builds), (s1.builds, s1.builds));
+        assert!(s1.move_checks + s1.builds >= 1000, "{s1:?}");
+        assert!(
+            c.move_checks < s1.move_checks / 10 && r.move_checks < s1.move_checks / 10,
+            "{c:?} {r:?}"
+        );
         let state = |s: &fdem_core::solver::Simulation| {
             let m = &s.model;
             [&m.x, &m.v, &m.a].map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>())
@@ -312,4 +331,44 @@ fn time_step_switches_when_fragment_contact_can_act() {
         worst < 5e-3,
         "force before the switch differs by {worst} of F_max"
     );
+}
+
+/// The drift bound of fragment contact's broad phase (the solver's loops add each step's
+/// largest |v| dt and check node by node only when the sum reaches half the Verlet
+/// margin) must put every candidate build on the step where the node-by-node check of
+/// every step puts it. With a margin of 20 nm in the breaking scene the moves, not the
+/// CIE failures, trigger most builds: over 600 steps a loop of `step()` (which checks
+/// every step) and `advance` must build equally often, more often than the default
+/// margin's failures alone would (at least 50 builds asserted), with fewer node-by-node
+/// checks in `advance`, and end with the same bits (tolerance zero). Measured: 196 builds
+/// either way, 184 node-by-node checks against 588.
+#[test]
+fn drift_bound_keeps_the_builds_of_the_node_by_node_check() {
+    let text = breaking_text(1).replace(
+        "[contact.law]",
+        "[contact]\nsearch_margin = 2e-8\n[contact.law]",
+    );
+    let mut scene = load(&text);
+    scene.solver.end.travel = None;
+    let new = || bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let (mut chained, mut single) = (new(), new());
+    chained.advance(600);
+    for _ in 0..600 {
+        single.step();
+    }
+    let stats = |s: &fdem_core::solver::Simulation| {
+        s.ws.fragment_contact
+            .as_ref()
+            .expect("fragment contact")
+            .stats
+    };
+    let (c, s1) = (stats(&chained), stats(&single));
+    assert!(s1.builds >= 50, "{s1:?}");
+    assert_eq!(c.builds, s1.builds, "{c:?} {s1:?}");
+    assert!(c.move_checks < s1.move_checks, "{c:?} {s1:?}");
+    let state = |s: &fdem_core::solver::Simulation| {
+        let m = &s.model;
+        [&m.x, &m.v].map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>())
+    };
+    assert_eq!(state(&chained), state(&single));
 }

@@ -132,11 +132,13 @@ impl<A: NodeSplit, B: NodeSplit> NodeSplit for (A, B) {
 
 /// Run `f(first node, parts)` on the node range of every block (`nodes`, at least two
 /// entries, from [`ElementBlocks::nodes`]), halving recursively with `rayon::join` in
-/// the same tree as [`for_each_block`].
-pub(crate) fn for_each_node_range<S, F>(nodes: &[usize], parts: S, f: &F)
+/// the same tree as [`for_each_block`]; returns the largest value `f` returned (NaN
+/// ignored; the range loops return the largest squared speed they wrote, for the
+/// fragment-contact drift bound).
+pub(crate) fn for_each_node_range<S, F>(nodes: &[usize], parts: S, f: &F) -> f64
 where
     S: NodeSplit,
-    F: Fn(usize, S) + Sync,
+    F: Fn(usize, S) -> f64 + Sync,
 {
     let nb = nodes.len() - 1;
     if nb <= 1 {
@@ -144,10 +146,11 @@ where
     }
     let mid = nb / 2;
     let (left, right) = parts.cut(nodes[mid] - nodes[0]);
-    rayon::join(
+    let (a, b) = rayon::join(
         || for_each_node_range(&nodes[..=mid], left, f),
         || for_each_node_range(&nodes[mid..], right, f),
     );
+    a.max(b)
 }
 
 /// The per-element buffers of the step, or of one stretch of blocks.
@@ -282,7 +285,8 @@ mod tests {
             .unwrap();
         for nodes in [&b.nodes[..], &[0, m.x.len()][..]] {
             let mut seen = vec![(usize::MAX, 0u32); m.x.len()];
-            pool.install(|| {
+            // Each range returns its end: the largest is the node count.
+            let largest = pool.install(|| {
                 for_each_node_range(
                     nodes,
                     &mut seen[..],
@@ -290,9 +294,11 @@ mod tests {
                         for (j, s) in part.iter_mut().enumerate() {
                             *s = (v0 + j, s.1 + 1);
                         }
+                        (v0 + part.len()) as f64
                     },
-                );
+                )
             });
+            assert_eq!(largest, m.x.len() as f64);
             for (v, s) in seen.iter().enumerate() {
                 assert_eq!(*s, (v, 1), "node {v}");
             }

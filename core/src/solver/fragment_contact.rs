@@ -155,6 +155,9 @@ impl Default for FaceContactSlot {
 pub struct SearchStats {
     /// Candidate-list builds so far.
     pub builds: u64,
+    /// Node-by-node checks of the moves since the last build so far (the drift bound
+    /// skips the others).
+    pub move_checks: u64,
     /// Candidate (node, face) pairs in the current list.
     pub pairs: usize,
     /// Nodes in contact at the last evaluation.
@@ -207,6 +210,15 @@ pub struct FragmentContact {
     pub margin: f64,
     /// Node positions at the last build \[m\].
     x_build: Vec<[f64; 3]>,
+    /// An upper bound \[m\] of how far any node has moved since the last build: the
+    /// solver adds each step's bound ([`FragmentContact::moved_by`]); infinite when
+    /// unknown ([`FragmentContact::forget_drift`]), which makes the next update check
+    /// every node. While it is within half the margin no node can be, and the check is
+    /// skipped.
+    drift: f64,
+    /// Scale of the coordinates \[m\] (the largest at set-up, plus the margin): the
+    /// rounding of a position update is at most a few ulps of it.
+    x_scale: f64,
     /// Candidate faces per node.
     cand: Csr,
     /// Contact faces around each node (for the node normal).
@@ -635,6 +647,7 @@ impl FragmentContact {
             handover_depth: vec![0.0; n],
             margin: margin.unwrap_or(DEFAULT_MARGIN_FRACTION * hmin),
             x_build: m.x.clone(),
+            drift: f64::INFINITY,
             cand: Csr {
                 ptr: vec![0; n + 1],
                 idx: Vec::new(),
@@ -645,6 +658,7 @@ impl FragmentContact {
             force: vec![[0.0; 3]; n],
             ..Default::default()
         };
+        fc.x_scale = m.x.iter().flatten().fold(0.0, |a: f64, c| a.max(c.abs())) + fc.margin;
         for f in &m.surface_faces {
             fc.add_face(m, *f);
         }
@@ -757,6 +771,7 @@ impl FragmentContact {
             !fcl[f].contains(&cl[v]) && !turn.never_facing(v, f)
         });
         self.x_build.copy_from_slice(x);
+        self.drift = 0.0;
         self.dirty = false;
         self.visit_ready = false;
         self.stats.builds += 1;
@@ -786,13 +801,56 @@ impl FragmentContact {
         self.visit_ready = true;
     }
 
-    /// Has any contact node moved more than half the margin since the last build?
-    fn moved_too_far(&self, x: &[[f64; 3]]) -> bool {
+    /// The nodes moved by at most `step` \[m\] each over the last step (the step's
+    /// largest |v| dt; the rounding of the update is added here).
+    pub fn moved_by(&mut self, step: f64) {
+        self.drift += step * (1.0 + 1e-9) + 8.0 * f64::EPSILON * self.x_scale;
+    }
+
+    /// The positions may have changed in a way the solver did not bound (a caller's own
+    /// loop, a restart): the next update checks every node.
+    pub fn forget_drift(&mut self) {
+        self.drift = f64::INFINITY;
+    }
+
+    /// Has any contact node moved more than half the margin since the last build? Decided
+    /// node by node as always (so the builds fall on the same steps), but only when the
+    /// drift bound leaves it open; a check that finds none tightens the bound to the
+    /// largest move it saw.
+    fn moved_too_far(&mut self, x: &[[f64; 3]]) -> bool {
         let lim2 = 0.25 * self.margin * self.margin;
-        self.nodes.par_iter().with_min_len(1024).any(|&v| {
-            let d = sub(&x[v as usize], &self.x_build[v as usize]);
-            dot(&d, &d) > lim2
-        })
+        // Within half the margin (with room for the rounding of the squares below) no
+        // node can pass the test. A NaN bound is not within it.
+        if self.drift <= 0.5 * self.margin * (1.0 - 1e-9) {
+            return false;
+        }
+        self.stats.move_checks += 1;
+        let x_build = &self.x_build;
+        // (largest d^2, any NaN): a NaN move passes no test, as it never did, and leaves
+        // the bound unknown.
+        let (largest, nan) = self
+            .nodes
+            .par_iter()
+            .with_min_len(1024)
+            .map(|&v| {
+                let d = sub(&x[v as usize], &x_build[v as usize]);
+                let d2 = dot(&d, &d);
+                if d2.is_nan() {
+                    (0.0, true)
+                } else {
+                    (d2, false)
+                }
+            })
+            .reduce(|| (0.0, false), |a, b| (a.0.max(b.0), a.1 || b.1));
+        if largest > lim2 {
+            return true;
+        }
+        self.drift = if nan {
+            f64::INFINITY
+        } else {
+            largest.sqrt() * (1.0 + 1e-9)
+        };
+        false
     }
 
     /// Contact forces at positions `x` \[m\], given the positions `x_prev` \[m\] one step

@@ -172,7 +172,8 @@ impl NodeSum<'_> {
 
     /// Forces `f` and accelerations `a` of the nodes `v0..v0 + f.len()`; with `next`,
     /// also the next step's positions and velocities ([`central_difference`], as the
-    /// integration pass).
+    /// integration pass), and then returns the largest squared next velocity (0
+    /// without).
     pub fn range(
         &self,
         v0: usize,
@@ -180,7 +181,7 @@ impl NodeSum<'_> {
         a: &mut [[f64; 3]],
         next: Option<Predict<'_>>,
         dt: f64,
-    ) {
+    ) -> f64 {
         match (self.gravity.is_some(), self.fragment.is_some()) {
             (false, false) => range_pick::<false, false>(self, v0, f, a, next, dt),
             (false, true) => range_pick::<false, true>(self, v0, f, a, next, dt),
@@ -199,7 +200,7 @@ fn range_pick<const G: bool, const FRAG: bool>(
     a: &mut [[f64; 3]],
     next: Option<Predict<'_>>,
     dt: f64,
-) {
+) -> f64 {
     if crate::isa::baseline_only() {
         range_with::<G, FRAG>(sum, v0, f, a, next, dt)
     } else {
@@ -218,7 +219,7 @@ fn range_simd<const G: bool, const FRAG: bool>(
     a: &mut [[f64; 3]],
     next: Option<Predict<'_>>,
     dt: f64,
-) {
+) -> f64 {
     range_with::<G, FRAG>(sum, v0, f, a, next, dt)
 }
 
@@ -231,7 +232,7 @@ fn range_with<const G: bool, const FRAG: bool>(
     a: &mut [[f64; 3]],
     next: Option<Predict<'_>>,
     dt: f64,
-) {
+) -> f64 {
     let n = f.len();
     // Every per-node slice cut to the range up front, so one index walks them all
     // without bounds checks.
@@ -251,17 +252,22 @@ fn range_with<const G: bool, const FRAG: bool>(
                 f[j] = s;
                 a[j] = [s[0] * im[j], s[1] * im[j], s[2] * im[j]];
             }
+            0.0
         }
         Some(((x, v), (xn, vn))) => {
             let (x, v) = (&x[..n], &v[..n]);
             let (xn, vn) = (&mut xn[..n], &mut vn[..n]);
+            let mut speed2: f64 = 0.0;
             for j in 0..n {
                 let s = sum.force_with::<G, FRAG>(v0, j, &plan[j], si[j], mass, g, frag);
                 f[j] = s;
                 let acc = [s[0] * im[j], s[1] * im[j], s[2] * im[j]];
                 a[j] = acc;
-                (xn[j], vn[j]) = central_difference(&x[j], &v[j], &acc, dt);
+                let (xj, vj) = central_difference(&x[j], &v[j], &acc, dt);
+                speed2 = speed2.max(vj[0] * vj[0] + vj[1] * vj[1] + vj[2] * vj[2]);
+                (xn[j], vn[j]) = (xj, vj);
             }
+            speed2
         }
     }
 }

@@ -146,6 +146,8 @@ pub struct Next {
     /// Whether `x` and `v` follow from the current state (set by the force sum, cleared
     /// when used or when a step is started from outside).
     pub(crate) valid: bool,
+    /// The largest squared speed in `v` [m^2/s^2].
+    pub(crate) speed2: f64,
 }
 
 impl Next {
@@ -736,7 +738,7 @@ impl<'s> Simulation<'s> {
             |v0: usize, ((f, a), next): (ForceAcc<'_>, Option<gather::Predict<'_>>)| {
                 sum.range(v0, f, a, next, dt)
             };
-        blocks::for_each_node_range(
+        ws.next.speed2 = blocks::for_each_node_range(
             &self.blocks.nodes,
             ((&mut m.f[..], &mut m.a[..]), next),
             &node_range,
@@ -754,6 +756,7 @@ impl<'s> Simulation<'s> {
     pub fn advance(&mut self, n: u64) {
         let pool = self.pool.clone();
         self.ws.next.valid = false;
+        self.forget_drift();
         pool.install(|| {
             for i in 0..n {
                 self.step_chained(i + 1 < n);
@@ -795,9 +798,19 @@ impl<'s> Simulation<'s> {
         }
     }
 
-    /// Advance one step.
+    /// Positions may have been changed from outside since the last step (the fields are
+    /// public): fragment contact checks every node at the next update.
+    fn forget_drift(&mut self) {
+        if let Some(fc) = self.ws.fragment_contact.as_mut() {
+            fc.forget_drift();
+        }
+    }
+
+    /// Advance one step (a caller's own loop of it keeps every fragment-contact check
+    /// node by node, since the caller may move nodes in between).
     pub fn step(&mut self) {
         self.ws.next.valid = false;
+        self.forget_drift();
         self.step_chained(false);
     }
 
@@ -831,25 +844,30 @@ impl<'s> Simulation<'s> {
                 (&'a [[f64; 3]], &'a mut [[f64; 3]]),
             );
             let range = |_: usize, ((x, v), (a, xp)): Integrate<'_>| {
+                let mut speed2: f64 = 0.0;
                 for (((x, v), a), xp) in x.iter_mut().zip(v).zip(a).zip(xp) {
                     *xp = *x;
                     (*x, *v) = central_difference_across(x, v, a, dt_v, dt);
+                    speed2 = speed2.max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
                 }
+                speed2
             };
             let next = &mut self.ws.next;
-            if next.valid {
+            // The largest squared speed of the step: every node moves by |v| dt.
+            let mut speed2 = if next.valid {
                 // Computed by the last force sum: x_prev takes x_n, x and v the new values.
                 std::mem::swap(x_prev, &mut m.x);
                 std::mem::swap(&mut m.x, &mut next.x);
                 std::mem::swap(&mut m.v, &mut next.v);
                 next.valid = false;
+                next.speed2
             } else {
                 blocks::for_each_node_range(
                     &self.blocks.nodes,
                     ((&mut m.x[..], &mut m.v[..]), (&m.a[..], &mut x_prev[..])),
                     &range,
-                );
-            }
+                )
+            };
             // Prescribed components (exact displacement increments), and their positions
             // redone from x_n: the same operations as if v had been set before x moved.
             for c in &m.constraints {
@@ -863,6 +881,13 @@ impl<'s> Simulation<'s> {
                         m.x[i][k] = x_prev[i][k] + dt * m.v[i][k];
                     }
                 }
+                let v = m.v[i];
+                speed2 = speed2.max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            }
+            // fcontact: no node moved further than that this step (a bound that spares
+            // the broad phase its per-node check, see `FragmentContact::moved_by`).
+            if let Some(fc) = self.ws.fragment_contact.as_mut() {
+                fc.moved_by(dt * speed2.sqrt());
             }
             // Tools.
             for (t, tool) in m.tools.iter_mut().enumerate() {
@@ -1240,6 +1265,7 @@ impl<'s> Simulation<'s> {
     }
 
     fn run_inner(&mut self, obs: &mut dyn Observer) -> Result<StopReason> {
+        self.forget_drift();
         let every = self.output_interval();
         let snap_every = self.scene.output.snapshot_every;
         let end = self.scene.solver.end.clone();
