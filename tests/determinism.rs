@@ -372,3 +372,66 @@ fn drift_bound_keeps_the_builds_of_the_node_by_node_check() {
     };
     assert_eq!(state(&chained), state(&single));
 }
+
+/// The tools' Verlet lists (`ToolCandidates`, skin a quarter of the smallest tet height
+/// by default) change which (node, tool) pairs the contact sweep looks at, never a
+/// result: with a skin of zero the lists are rebuilt every step and hold exactly the
+/// nodes in contact or inside a tool. In the breaking scene with the top platen started
+/// 2 um above the grain (so that its contact begins only once the lists have been
+/// rebuilt with the platen closer), over 1,000 steps the default skin, a skin of 0.2 um
+/// and a skin of zero must end with the same bits (tolerance zero), the top platen in
+/// contact at the end.
+#[test]
+fn tool_candidate_lists_change_no_result() {
+    let probe_scene = breaking_scene(1);
+    let probe = bench::simulation(&probe_scene).unwrap_or_else(|e| panic!("{e}"));
+    let z_top = probe.model.x0.iter().map(|p| p[2]).fold(f64::MIN, f64::max);
+    drop(probe);
+    let text = breaking_text(1).replace(
+        "normal = [0, 0, -1]",
+        &format!("point = [0, 0, {:e}], normal = [0, 0, -1]", z_top + 2e-6),
+    );
+    assert!(text.contains("point = ["));
+    let mut scene = load(&text);
+    scene.solver.end.travel = None;
+    let run = |skin: Option<f64>| {
+        let mut sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+        if let Some(skin) = skin {
+            sim.tool_candidates = fdem_core::solver::tool_contact::ToolCandidates::new(skin);
+        }
+        sim.advance(1000);
+        let m = &sim.model;
+        let contact: Vec<u64> = sim
+            .ws
+            .contact_slots
+            .iter()
+            .flat_map(|c| c.force.map(f64::to_bits))
+            .collect();
+        let xv = [&m.x, &m.v].map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>());
+        (
+            xv,
+            contact,
+            sim.model.tools[0].force[2],
+            sim.tool_candidates.builds,
+        )
+    };
+    let (default, small, zero) = (run(None), run(Some(2e-7)), run(Some(0.0)));
+    assert!(default.2.abs() > 0.0, "the top platen touches by step 1000");
+    assert!(
+        zero.3 >= 1000 && small.3 >= 5 && default.3 < small.3,
+        "builds {} {} {}",
+        default.3,
+        small.3,
+        zero.3
+    );
+    assert_eq!(
+        (&default.0, &default.1),
+        (&zero.0, &zero.1),
+        "default skin against none"
+    );
+    assert_eq!(
+        (&small.0, &small.1),
+        (&zero.0, &zero.1),
+        "0.2 um skin against none"
+    );
+}

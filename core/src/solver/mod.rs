@@ -303,6 +303,9 @@ pub struct Simulation<'s> {
     gather: gather::NodeGather,
     /// speed: the element blocks of the step's element pass (static, from the model).
     blocks: blocks::ElementBlocks,
+    /// speed: the surface nodes each tool's contact sweep looks at (a Verlet list; not
+    /// state: it changes no result, whatever its skin).
+    pub tool_candidates: tool_contact::ToolCandidates,
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
@@ -511,6 +514,14 @@ impl<'s> Simulation<'s> {
         let fragments = crate::fragments::FragmentTracker::new(&model); // fragments (issue 4)
         let gather = gather::NodeGather::new(&model); // speed
         let blocks = blocks::ElementBlocks::of(&model); // speed
+                                                        // speed: the tools' Verlet lists, with the skin of the fragment-contact margin.
+        let h_min = model
+            .tet_height
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let tool_candidates =
+            tool_contact::ToolCandidates::new(fragment_contact::DEFAULT_MARGIN_FRACTION * h_min);
         let mut sim = Simulation {
             scene,
             model,
@@ -540,6 +551,7 @@ impl<'s> Simulation<'s> {
             timing: Default::default(),
             gather,
             blocks,
+            tool_candidates,
             pool,
         };
         sim.surface_heights = health::surface_heights(&sim.model);
@@ -592,6 +604,10 @@ impl<'s> Simulation<'s> {
             }
         }
         lap.mark(&mut timing.insertion_check);
+        if nt > 0 && scene.contact.is_some() {
+            self.tool_candidates.update(m, &m.x, &ws.contact_slots);
+        }
+        let candidates = &self.tool_candidates.lists;
         let failed = {
             // One pass over the element blocks (see `blocks`): each block's tets, their
             // bulk viscosity, its intrinsic CIEs and its tool contacts, on one thread.
@@ -657,6 +673,7 @@ impl<'s> Simulation<'s> {
                         &mr.x,
                         x_prev,
                         dx_tool,
+                        candidates,
                         start[2],
                         p.contact_state,
                         p.contact_slots,
@@ -804,6 +821,7 @@ impl<'s> Simulation<'s> {
         if let Some(fc) = self.ws.fragment_contact.as_mut() {
             fc.forget_drift();
         }
+        self.tool_candidates.forget();
     }
 
     /// Advance one step (a caller's own loop of it keeps every fragment-contact check
@@ -886,9 +904,11 @@ impl<'s> Simulation<'s> {
             }
             // fcontact: no node moved further than that this step (a bound that spares
             // the broad phase its per-node check, see `FragmentContact::moved_by`).
+            let node_move = dt * speed2.sqrt();
             if let Some(fc) = self.ws.fragment_contact.as_mut() {
-                fc.moved_by(dt * speed2.sqrt());
+                fc.moved_by(node_move);
             }
+
             // Tools.
             for (t, tool) in m.tools.iter_mut().enumerate() {
                 let u1 = tools::displacement(&tool.motion, t1);
@@ -897,6 +917,13 @@ impl<'s> Simulation<'s> {
                 self.ws.tool_force_prev[t] = tool.force;
                 tool.displacement = u1;
             }
+            let tool_move = self
+                .ws
+                .dx_tool
+                .iter()
+                .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
+                .fold(0.0, f64::max);
+            self.tool_candidates.moved_by(node_move, tool_move);
         }
         lap.mark(&mut self.timing.integrate);
         // 3.-4. Forces and accelerations at t1 (timed phase by phase inside).

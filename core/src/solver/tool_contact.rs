@@ -18,12 +18,85 @@ pub struct ContactSlot {
     pub active: bool,
 }
 
+/// The surface nodes that may touch each tool before the next build: a Verlet list. A node
+/// left out of a tool's list had a gap of at least the skin at the build and no active
+/// contact; while the nodes and the tools together have moved by less than half the skin
+/// since (`drift`: the gaps of platens and spheres change by at most the node's move plus
+/// the tool's), its gap is still positive, and its sweep would only have skipped it. So
+/// the lists change which pairs are looked at, never a result, and need no place in
+/// checkpoints (they are rebuilt at the first step of a restored run).
+#[derive(Debug, Clone)]
+pub struct ToolCandidates {
+    /// Per tool, the surface indices (ascending) whose gap was below the skin (or not a
+    /// number) or whose contact was active at the last build.
+    pub lists: Vec<Vec<u32>>,
+    /// Skin \[m\].
+    pub skin: f64,
+    /// Upper bound \[m\] of the largest node move plus the largest tool move since the
+    /// last build; infinite when unknown (a build at the next use).
+    drift: f64,
+    /// Builds so far.
+    pub builds: u64,
+}
+
+impl ToolCandidates {
+    /// Lists with skin `skin` \[m\], built at the first use.
+    pub fn new(skin: f64) -> ToolCandidates {
+        ToolCandidates {
+            lists: Vec::new(),
+            skin,
+            drift: f64::INFINITY,
+            builds: 0,
+        }
+    }
+
+    /// Over the last step no node moved by more than `node` and no tool by more than
+    /// `tool` \[m\] (the margin covers the rounding).
+    pub fn moved_by(&mut self, node: f64, tool: f64) {
+        self.drift += (node + tool) * (1.0 + 1e-9);
+    }
+
+    /// The positions may have changed in a way the solver did not bound: build again at
+    /// the next use.
+    pub fn forget(&mut self) {
+        self.drift = f64::INFINITY;
+    }
+
+    /// Build the lists at positions `x` \[m\] unless the drift since the last build is
+    /// within half the skin (a NaN drift is not).
+    pub fn update(&mut self, m: &Model, x: &[[f64; 3]], slots: &[ContactSlot]) {
+        if self.drift <= 0.5 * self.skin {
+            return;
+        }
+        let nt = m.tools.len();
+        let skin = self.skin;
+        self.lists = m
+            .tools
+            .iter()
+            .enumerate()
+            .map(|(t, tool)| {
+                m.surface_nodes
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, &v)| {
+                        slots[i * nt + t].active || !(tool.gap(&x[v as usize]).0 >= skin)
+                    })
+                    .map(|(i, _)| i as u32)
+                    .collect()
+            })
+            .collect();
+        self.drift = 0.0;
+        self.builds += 1;
+    }
+}
+
 /// Evaluate contact of the surface nodes `start..start + slots.len() / nt` against every
 /// tool at positions `x` (their slots and `state` only: `n_state` values per (node,
 /// tool), node-major), given the positions `x_prev` at the previous step and each tool's
 /// displacement increment `dx_tool` over the step, on the calling thread: one element
-/// block of the step (see `solver::blocks`). A (node, tool) pair out of contact costs
-/// one gap test; its slot is written only when it leaves contact.
+/// block of the step (see `solver::blocks`). Only the nodes of each tool's list in
+/// `candidates` ([`ToolCandidates::lists`]) are looked at; a (node, tool) pair out of
+/// contact costs one gap test; its slot is written only when it leaves contact.
 ///
 /// The pairs go tool by tool, each tool's geometry matched once for its sweep over the
 /// nodes; every pair has its own history and slot, so the order changes no result.
@@ -34,6 +107,7 @@ pub fn tool_contact(
     x: &[[f64; 3]],
     x_prev: &[[f64; 3]],
     dx_tool: &[[f64; 3]],
+    candidates: &[Vec<u32>],
     start: usize,
     state: &mut [f64],
     slots: &mut [ContactSlot],
@@ -44,7 +118,11 @@ pub fn tool_contact(
     }
     let n = slots.len() / nt;
     for (t, tool) in m.tools.iter().enumerate() {
+        let list = &candidates[t];
+        let lo = list.partition_point(|&i| (i as usize) < start);
+        let hi = lo + list[lo..].partition_point(|&i| (i as usize) < start + n);
         let mut pairs = Pairs {
+            list: &list[lo..hi],
             law,
             m,
             x,
@@ -81,6 +159,8 @@ struct Pairs<'a> {
     start: usize,
     /// The block's surface nodes.
     nodes: &'a [u32],
+    /// The tool's candidates in the block (surface indices, ascending).
+    list: &'a [u32],
     nt: usize,
     /// The tool.
     t: usize,
@@ -112,7 +192,10 @@ fn sweep<G: Fn(&[f64; 3]) -> (f64, [f64; 3])>(c: &mut Pairs<'_>, gap: G) {
     let n_state = c.law.n_state();
     let ns = n_state.max(1);
     let (nt, t) = (c.nt, c.t);
-    for (j, &v) in c.nodes.iter().enumerate() {
+    for &i in c.list {
+        let i = i as usize;
+        let j = i - c.start;
+        let v = c.nodes[j];
         let p = c.x[v as usize];
         let (gap, normal) = gap(&p);
         let q = j * nt + t;
@@ -139,7 +222,6 @@ fn sweep<G: Fn(&[f64; 3]) -> (f64, [f64; 3])>(c: &mut Pairs<'_>, gap: G) {
             rel[1] - rn * normal[1],
             rel[2] - rn * normal[2],
         ];
-        let i = c.start + j;
         let k = ContactKinematics {
             gap,
             normal,
