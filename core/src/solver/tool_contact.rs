@@ -79,7 +79,9 @@ impl ToolCandidates {
                     .iter()
                     .enumerate()
                     .filter(|&(i, &v)| {
-                        slots[i * nt + t].active || !(tool.gap(&x[v as usize]).0 >= skin)
+                        // A NaN gap is listed: the sweep sees the node as before.
+                        let gap = tool.gap(&x[v as usize]).0;
+                        slots[i * nt + t].active || gap < skin || gap.is_nan()
                     })
                     .map(|(i, _)| i as u32)
                     .collect()
