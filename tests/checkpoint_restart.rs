@@ -566,7 +566,8 @@ fn the_previous_checkpoint_is_kept_and_used_as_fallback() {
 /// the force evaluation that found it, before the integration that makes it), restore
 /// bit for bit: the restored runs switch at the same step and agree with the
 /// uninterrupted one 300 steps later in positions, velocities and the history row
-/// (tolerance zero).
+/// (tolerance zero). A run restored after the switch keeps the history-row spacing of
+/// the run it continues, which is set by the step the run started on.
 #[test]
 fn restores_across_the_time_step_switch() {
     let s = scene(&config_text(2400, 0.5));
@@ -579,13 +580,8 @@ fn restores_across_the_time_step_switch() {
         assert!(n < 2400, "no switch");
     }
     let restored = |from: &Simulation| {
-        let fp = Fingerprint::of(from).unwrap_or_else(|e| panic!("{e}"));
-        let bytes = Checkpoint::capture(from, fp, OutputState::default())
-            .encode()
-            .unwrap_or_else(|e| panic!("{e}"));
-        let ck = Checkpoint::decode(&bytes, Path::new("mem.bin")).unwrap_or_else(|e| panic!("{e}"));
         let mut b = simulation(&s);
-        ck.state.restore(&mut b).unwrap_or_else(|e| panic!("{e}"));
+        ck_restore(from, &mut b);
         b
     };
     let row =
@@ -602,6 +598,20 @@ fn restores_across_the_time_step_switch() {
     assert!(b.ws.dt_switch.pending);
     a.advance(300);
     b.advance(300);
+    // Without `history_every` the rows fall every thousandth of the estimated steps, at
+    // the step the run started on: a run restored after the switch keeps that spacing.
+    let mut no_every = scene(&config_text(2400, 0.5));
+    no_every.output.history_every = None;
+    // An end by travel, so that the estimated steps depend on the step.
+    no_every.solver.end.steps = None;
+    no_every.solver.end.travel = Some(20e-6);
+    let fresh = simulation(&no_every);
+    let mut c = simulation(&no_every);
+    ck_restore(&a, &mut c);
+    assert_eq!(c.ws.dt_switch.at_step, Some(n));
+    assert_eq!(c.dt.to_bits(), c.dt_report.used.to_bits());
+    assert!(fresh.dt > c.dt, "the fresh run starts on the longer step");
+    assert_eq!(c.output_interval(), fresh.output_interval());
     for (x, y) in [(&a, &b), (&half, &half_b), (&a, &half)] {
         assert_eq!(x.ws.dt_switch.at_step, Some(n));
         assert_eq!(y.ws.dt_switch.at_step, Some(n));
@@ -609,4 +619,15 @@ fn restores_across_the_time_step_switch() {
         assert_eq!(bits(&x.model.v), bits(&y.model.v));
         assert_eq!(row(x), row(y));
     }
+}
+
+/// Encode `from`'s state and restore it into `into` (built from a scene with the same
+/// fingerprint).
+fn ck_restore(from: &Simulation, into: &mut Simulation) {
+    let fp = Fingerprint::of(from).unwrap_or_else(|e| panic!("{e}"));
+    let bytes = Checkpoint::capture(from, fp, OutputState::default())
+        .encode()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let ck = Checkpoint::decode(&bytes, Path::new("mem.bin")).unwrap_or_else(|e| panic!("{e}"));
+    ck.state.restore(into).unwrap_or_else(|e| panic!("{e}"));
 }

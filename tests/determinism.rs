@@ -338,10 +338,11 @@ fn time_step_switches_when_fragment_contact_can_act() {
 /// margin) must put every candidate build on the step where the node-by-node check of
 /// every step puts it. With a margin of 20 nm in the breaking scene the moves, not the
 /// CIE failures, trigger most builds: over 600 steps a loop of `step()` (which checks
-/// every step) and `advance` must build equally often, more often than the default
+/// every step) and `advance` (in chunks of 25 steps) must have built equally often
+/// at the end of every chunk, more often than the default
 /// margin's failures alone would (at least 50 builds asserted), with fewer node-by-node
 /// checks in `advance`, and end with the same bits (tolerance zero). Measured: 196 builds
-/// either way, 184 node-by-node checks against 588.
+/// either way, 202 node-by-node checks against 588.
 #[test]
 fn drift_bound_keeps_the_builds_of_the_node_by_node_check() {
     let text = breaking_text(1).replace(
@@ -352,16 +353,21 @@ fn drift_bound_keeps_the_builds_of_the_node_by_node_check() {
     scene.solver.end.travel = None;
     let new = || bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
     let (mut chained, mut single) = (new(), new());
-    chained.advance(600);
-    for _ in 0..600 {
-        single.step();
-    }
     let stats = |s: &fdem_core::solver::Simulation| {
         s.ws.fragment_contact
             .as_ref()
             .expect("fragment contact")
             .stats
     };
+    // In 25-step chunks, so that a build one step late would show in the counts.
+    for chunk in 1..=24 {
+        chained.advance(25);
+        for _ in 0..25 {
+            single.step();
+        }
+        let (c, s1) = (stats(&chained).builds, stats(&single).builds);
+        assert_eq!(c, s1, "builds by step {}", 25 * chunk);
+    }
     let (c, s1) = (stats(&chained), stats(&single));
     assert!(s1.builds >= 50, "{s1:?}");
     assert_eq!(c.builds, s1.builds, "{c:?} {s1:?}");
@@ -434,4 +440,51 @@ fn tool_candidate_lists_change_no_result() {
         (&zero.0, &zero.1),
         "0.2 um skin against none"
     );
+}
+
+/// At the switch of the time step the solver advances v by the mean of the two steps and
+/// x by the new one (what `mean_step_rule_keeps_second_order` shows second order on an
+/// oscillator): every node of the breaking scene (no prescribed nodes) must take exactly
+/// v + (h1 + h2)/2 a and then x + h2 v over that step, bit for bit, and the step before
+/// and after it h1 and h2 alone.
+#[test]
+fn the_switch_step_advances_v_by_the_mean_step() {
+    let scene = breaking_scene(1);
+    let mut sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let h1 = sim.dt_before_contact.as_ref().expect("two steps").used;
+    let h2 = sim.dt_report.used;
+    assert!(sim.model.constraints.is_empty());
+    let bits = |v: &[[f64; 3]]| v.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
+    // One step: v + h a, x + h v, node by node.
+    let check = |sim: &mut fdem_core::solver::Simulation, hv: f64, hx: f64| {
+        let (x, v, a) = (
+            sim.model.x.clone(),
+            sim.model.v.clone(),
+            sim.model.a.clone(),
+        );
+        sim.step();
+        let vn: Vec<[f64; 3]> = v
+            .iter()
+            .zip(&a)
+            .map(|(v, a)| [0, 1, 2].map(|k| v[k] + hv * a[k]))
+            .collect();
+        let xn: Vec<[f64; 3]> = x
+            .iter()
+            .zip(&vn)
+            .map(|(x, v)| [0, 1, 2].map(|k| x[k] + hx * v[k]))
+            .collect();
+        assert_eq!(bits(&sim.model.v), bits(&vn), "v after step {}", sim.step);
+        assert_eq!(bits(&sim.model.x), bits(&xn), "x after step {}", sim.step);
+    };
+    let mut n = 0;
+    while !sim.ws.dt_switch.pending {
+        check(&mut sim, h1, h1);
+        n += 1;
+        assert!(n < 2000, "no switch");
+    }
+    assert_eq!(sim.dt.to_bits(), h1.to_bits());
+    check(&mut sim, 0.5 * (h1 + h2), h2);
+    assert_eq!(sim.ws.dt_switch.at_step, Some(n));
+    assert_eq!(sim.dt.to_bits(), h2.to_bits());
+    check(&mut sim, h2, h2);
 }

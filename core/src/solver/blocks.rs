@@ -132,9 +132,9 @@ impl<A: NodeSplit, B: NodeSplit> NodeSplit for (A, B) {
 
 /// Run `f(first node, parts)` on the node range of every block (`nodes`, at least two
 /// entries, from [`ElementBlocks::nodes`]), halving recursively with `rayon::join` in
-/// the same tree as [`for_each_block`]; returns the largest value `f` returned (NaN
-/// ignored; the range loops return the largest squared speed they wrote, for the
-/// fragment-contact drift bound).
+/// the same tree as [`for_each_block`]; returns the largest value `f` returned (NaN if
+/// any is; the range loops return the largest squared speed they wrote, for the drift
+/// bounds).
 pub(crate) fn for_each_node_range<S, F>(nodes: &[usize], parts: S, f: &F) -> f64
 where
     S: NodeSplit,
@@ -150,7 +150,7 @@ where
         || for_each_node_range(&nodes[..=mid], left, f),
         || for_each_node_range(&nodes[mid..], right, f),
     );
-    a.max(b)
+    super::max_or_nan(a, b)
 }
 
 /// The per-element buffers of the step, or of one stretch of blocks.

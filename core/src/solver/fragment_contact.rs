@@ -216,8 +216,8 @@ pub struct FragmentContact {
     /// every node. While it is within half the margin no node can be, and the check is
     /// skipped.
     drift: f64,
-    /// Scale of the coordinates \[m\] (the largest at set-up, plus the margin): the
-    /// rounding of a position update is at most a few ulps of it.
+    /// Scale of the coordinates \[m\] (the largest at set-up, plus the margin, plus every
+    /// move since): the rounding of a position update is at most a few ulps of it.
     x_scale: f64,
     /// Candidate faces per node.
     cand: Csr,
@@ -804,6 +804,13 @@ impl FragmentContact {
     /// The nodes moved by at most `step` \[m\] each over the last step (the step's
     /// largest |v| dt; the rounding of the update is added here).
     pub fn moved_by(&mut self, step: f64) {
+        if !step.is_finite() {
+            // An unknown move (a NaN speed): check every node at the next update.
+            self.drift = f64::INFINITY;
+            return;
+        }
+        // The coordinates may grow by the move: so may their rounding.
+        self.x_scale += step;
         self.drift += step * (1.0 + 1e-9) + 8.0 * f64::EPSILON * self.x_scale;
     }
 

@@ -187,6 +187,17 @@ pub(crate) fn central_difference_across(
     ([x[0] + dt * v[0], x[1] + dt * v[1], x[2] + dt * v[2]], v)
 }
 
+/// The larger of `a` and `b`, NaN if either is: the drift bounds take a NaN speed as an
+/// unknown move (a check of every node), not as none.
+#[inline(always)]
+pub(crate) fn max_or_nan(a: f64, b: f64) -> f64 {
+    if b > a || b.is_nan() {
+        b
+    } else {
+        a
+    }
+}
+
 /// The node force and acceleration slices of a node range.
 type ForceAcc<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]]);
 /// Why a run ended.
@@ -696,6 +707,11 @@ impl<'s> Simulation<'s> {
         // ---- fcontact: fragment contact, after the CIEs (their failures add faces)
         if let (Some(fc), Some(c)) = (ws.fragment_contact.as_mut(), scene.contact.as_ref()) {
             fc.update(c.law.as_ref(), m, &m.x, &ws.x_prev, &ws.cie_slots, failed);
+            // The switch comes at the next integration. A CIE that failed in this
+            // evaluation may hand its faces over at once, so that one integration can
+            // carry a contact force on the mean step: that hand-over spring continues the
+            // CIE's own compression penalty, which both steps count, while the stiffer
+            // outer-surface springs start only after a node crossed the search margin.
             let sw = &mut ws.dt_switch;
             if self.dt_before_contact.is_some() && sw.at_step.is_none() && fc.can_act() {
                 sw.pending = true;
@@ -866,7 +882,7 @@ impl<'s> Simulation<'s> {
                 for (((x, v), a), xp) in x.iter_mut().zip(v).zip(a).zip(xp) {
                     *xp = *x;
                     (*x, *v) = central_difference_across(x, v, a, dt_v, dt);
-                    speed2 = speed2.max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                    speed2 = max_or_nan(speed2, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
                 }
                 speed2
             };
@@ -900,7 +916,7 @@ impl<'s> Simulation<'s> {
                     }
                 }
                 let v = m.v[i];
-                speed2 = speed2.max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                speed2 = max_or_nan(speed2, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
             }
             // fcontact: no node moved further than that this step (a bound that spares
             // the broad phase its per-node check, see `FragmentContact::moved_by`).
@@ -922,7 +938,7 @@ impl<'s> Simulation<'s> {
                 .dx_tool
                 .iter()
                 .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
-                .fold(0.0, f64::max);
+                .fold(0.0, max_or_nan);
             self.tool_candidates.moved_by(node_move, tool_move);
         }
         lap.mark(&mut self.timing.integrate);
@@ -1133,22 +1149,42 @@ impl<'s> Simulation<'s> {
             .collect()
     }
 
-    fn output_interval(&self) -> u64 {
+    /// Steps between history rows: `output.history_every`, or a thousandth of the steps
+    /// the end condition needs at the step the run started on (so a run restored after
+    /// the switch of [`Simulation::dt_before_contact`] keeps the rows of the run it
+    /// continues).
+    pub fn output_interval(&self) -> u64 {
         if let Some(n) = self.scene.output.history_every {
             return n;
         }
-        let est = self.estimated_steps().unwrap_or(100_000);
+        let est = self
+            .estimated_steps_at(self.dt_at_start())
+            .unwrap_or(100_000);
         (est / 1000).max(1)
+    }
+
+    /// The step the run started on: [`Simulation::dt_before_contact`] unless fragment
+    /// contact could act from the start.
+    fn dt_at_start(&self) -> f64 {
+        match (&self.dt_before_contact, self.ws.dt_switch.at_step) {
+            (Some(before), at) if at != Some(0) => before.used,
+            _ => self.dt_report.used,
+        }
     }
 
     /// Estimated step count from the end condition, when it can be known, at the current
     /// step (before the switch of [`Simulation::dt_before_contact`] the longer one, so
     /// the fewest steps).
     pub fn estimated_steps(&self) -> Option<u64> {
+        self.estimated_steps_at(self.dt)
+    }
+
+    /// [`Simulation::estimated_steps`] at step `dt` \[s\].
+    fn estimated_steps_at(&self, dt: f64) -> Option<u64> {
         let e = &self.scene.solver.end;
         let mut best: Option<f64> = e.steps.map(|s| s as f64);
         let mut consider = |t: f64| {
-            let n = t / self.dt;
+            let n = t / dt;
             best = Some(best.map_or(n, |b| b.min(n)));
         };
         if let Some(t) = e.time {

@@ -65,10 +65,10 @@ impl ToolCandidates {
     /// Build the lists at positions `x` \[m\] unless the drift since the last build is
     /// within half the skin (a NaN drift is not).
     pub fn update(&mut self, m: &Model, x: &[[f64; 3]], slots: &[ContactSlot]) {
-        if self.drift <= 0.5 * self.skin {
+        let nt = m.tools.len();
+        if self.drift <= 0.5 * self.skin && self.lists.len() == nt {
             return;
         }
-        let nt = m.tools.len();
         let skin = self.skin;
         self.lists = m
             .tools
