@@ -63,6 +63,11 @@ fn bits(rows: &[Vec<f64>]) -> Vec<Vec<u64>> {
         .collect()
 }
 
+/// Bit patterns of a node field (positions, velocities, ...).
+fn field_bits(v: &[[f64; 3]]) -> Vec<u64> {
+    v.iter().flatten().map(|c| c.to_bits()).collect()
+}
+
 /// History rows of `scene` run for `steps` steps, one row every 10 steps.
 fn rows_of(mut scene: Scene, steps: u64) -> Vec<Vec<f64>> {
     scene.solver.end.travel = None;
@@ -183,7 +188,7 @@ fn chained_steps_equal_single_steps() {
         );
         let state = |s: &fdem_core::solver::Simulation| {
             let m = &s.model;
-            [&m.x, &m.v, &m.a].map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>())
+            [&m.x, &m.v, &m.a].map(|f| field_bits(f))
         };
         assert_eq!(
             state(&chained),
@@ -234,8 +239,7 @@ fn baseline_and_avx_loops_give_the_same_bits() {
         sim.run(&mut NoObserver).unwrap_or_else(|e| panic!("{e}"));
         fdem_core::isa::set_baseline_only(false);
         let m = &sim.model;
-        let fields =
-            [&m.x, &m.v, &m.a].map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>());
+        let fields = [&m.x, &m.v, &m.a].map(|f| field_bits(f));
         let forces: Vec<u64> = sim
             .cie_forces()
             .iter()
@@ -374,7 +378,7 @@ fn drift_bound_keeps_the_builds_of_the_node_by_node_check() {
     assert!(c.move_checks < s1.move_checks, "{c:?} {s1:?}");
     let state = |s: &fdem_core::solver::Simulation| {
         let m = &s.model;
-        [&m.x, &m.v].map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>())
+        [&m.x, &m.v].map(|f| field_bits(f))
     };
     assert_eq!(state(&chained), state(&single));
 }
@@ -413,7 +417,7 @@ fn tool_candidate_lists_change_no_result() {
             .iter()
             .flat_map(|c| c.force.map(f64::to_bits))
             .collect();
-        let xv = [&m.x, &m.v].map(|f| f.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>());
+        let xv = [&m.x, &m.v].map(|f| field_bits(f));
         (
             xv,
             contact,
@@ -454,7 +458,6 @@ fn the_switch_step_advances_v_by_the_mean_step() {
     let h1 = sim.dt_before_contact.as_ref().expect("two steps").used;
     let h2 = sim.dt_report.used;
     assert!(sim.model.constraints.is_empty());
-    let bits = |v: &[[f64; 3]]| v.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
     // One step: v + h a, x + h v, node by node.
     let check = |sim: &mut fdem_core::solver::Simulation, hv: f64, hx: f64| {
         let (x, v, a) = (
@@ -473,8 +476,18 @@ fn the_switch_step_advances_v_by_the_mean_step() {
             .zip(&vn)
             .map(|(x, v)| [0, 1, 2].map(|k| x[k] + hx * v[k]))
             .collect();
-        assert_eq!(bits(&sim.model.v), bits(&vn), "v after step {}", sim.step);
-        assert_eq!(bits(&sim.model.x), bits(&xn), "x after step {}", sim.step);
+        assert_eq!(
+            field_bits(&sim.model.v),
+            field_bits(&vn),
+            "v after step {}",
+            sim.step
+        );
+        assert_eq!(
+            field_bits(&sim.model.x),
+            field_bits(&xn),
+            "x after step {}",
+            sim.step
+        );
     };
     let mut n = 0;
     while !sim.ws.dt_switch.pending {

@@ -171,10 +171,10 @@ impl<'a> SimState<'a> {
             }
         }
         // The step of the checkpoint's phase (`Simulation::dt_before_contact`).
-        let rebuilt = match (ws.dt_switch.at_step, &sim.dt_before_contact) {
-            (None, Some(before)) => before.used,
-            _ => sim.dt_report.used,
-        };
+        let rebuilt = ws
+            .dt_switch
+            .report(sim.dt_before_contact.as_ref(), &sim.dt_report)
+            .used;
         if dt.to_bits() != rebuilt.to_bits() {
             return Err(Error::Other(format!(
                 "the checkpoint's time step {dt:e} s differs from the rebuilt one {rebuilt:e} s: it was written by another build of fdem or for another scene"

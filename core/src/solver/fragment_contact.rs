@@ -72,6 +72,7 @@
 
 use super::broad_phase::{candidates, Aabb};
 use super::cohesive::CieSlot;
+use super::verlet::{coordinate_scale, listed_in, Drift};
 use crate::laws::{ContactKinematics, ContactLaw};
 use crate::model::{Csr, Model};
 use rayon::prelude::*;
@@ -210,15 +211,11 @@ pub struct FragmentContact {
     pub margin: f64,
     /// Node positions at the last build \[m\].
     x_build: Vec<[f64; 3]>,
-    /// An upper bound \[m\] of how far any node has moved since the last build: the
-    /// solver adds each step's bound ([`FragmentContact::moved_by`]); infinite when
-    /// unknown ([`FragmentContact::forget_drift`]), which makes the next update check
-    /// every node. While it is within half the margin no node can be, and the check is
-    /// skipped.
-    drift: f64,
-    /// Scale of the coordinates \[m\] (the largest at set-up, plus the margin, plus every
-    /// move since): the rounding of a position update is at most a few ulps of it.
-    x_scale: f64,
+    /// How far any node has moved since the last build, at most: the solver adds each
+    /// step's bound ([`FragmentContact::moved_by`]); unknown after
+    /// [`FragmentContact::forget_drift`], which makes the next update check every node.
+    /// While it is within half the margin no node can be, and the check is skipped.
+    drift: Drift,
     /// Candidate faces per node.
     cand: Csr,
     /// Contact faces around each node (for the node normal).
@@ -261,14 +258,6 @@ pub struct FragmentContact {
 
 /// Entries per parallel task when an update walks a sorted subset of the nodes or faces.
 const SUBSET_CHUNK: usize = 512;
-
-/// The entries of the ascending list `list` that fall in `base..base + len`.
-#[inline]
-fn listed_in(list: &[u32], base: usize, len: usize) -> &[u32] {
-    let lo = list.partition_point(|&i| (i as usize) < base);
-    let hi = lo + list[lo..].partition_point(|&i| (i as usize) < base + len);
-    &list[lo..hi]
-}
 
 #[inline]
 fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
@@ -647,7 +636,7 @@ impl FragmentContact {
             handover_depth: vec![0.0; n],
             margin: margin.unwrap_or(DEFAULT_MARGIN_FRACTION * hmin),
             x_build: m.x.clone(),
-            drift: f64::INFINITY,
+            drift: Drift::unknown(),
             cand: Csr {
                 ptr: vec![0; n + 1],
                 idx: Vec::new(),
@@ -658,7 +647,6 @@ impl FragmentContact {
             force: vec![[0.0; 3]; n],
             ..Default::default()
         };
-        fc.x_scale = m.x.iter().flatten().fold(0.0, |a: f64, c| a.max(c.abs())) + fc.margin;
         for f in &m.surface_faces {
             fc.add_face(m, *f);
         }
@@ -771,7 +759,7 @@ impl FragmentContact {
             !fcl[f].contains(&cl[v]) && !turn.never_facing(v, f)
         });
         self.x_build.copy_from_slice(x);
-        self.drift = 0.0;
+        self.drift.built(coordinate_scale(x) + margin);
         self.dirty = false;
         self.visit_ready = false;
         self.stats.builds += 1;
@@ -802,22 +790,15 @@ impl FragmentContact {
     }
 
     /// The nodes moved by at most `step` \[m\] each over the last step (the step's
-    /// largest |v| dt; the rounding of the update is added here).
+    /// largest |v| dt; [`Drift::add`]).
     pub fn moved_by(&mut self, step: f64) {
-        if !step.is_finite() {
-            // An unknown move (a NaN speed): check every node at the next update.
-            self.drift = f64::INFINITY;
-            return;
-        }
-        // The coordinates may grow by the move: so may their rounding.
-        self.x_scale += step;
-        self.drift += step * (1.0 + 1e-9) + 8.0 * f64::EPSILON * self.x_scale;
+        self.drift.add(step);
     }
 
     /// The positions may have changed in a way the solver did not bound (a caller's own
     /// loop, a restart): the next update checks every node.
     pub fn forget_drift(&mut self) {
-        self.drift = f64::INFINITY;
+        self.drift.forget();
     }
 
     /// Has any contact node moved more than half the margin since the last build? Decided
@@ -826,9 +807,8 @@ impl FragmentContact {
     /// largest move it saw.
     fn moved_too_far(&mut self, x: &[[f64; 3]]) -> bool {
         let lim2 = 0.25 * self.margin * self.margin;
-        // Within half the margin (with room for the rounding of the squares below) no
-        // node can pass the test. A NaN bound is not within it.
-        if self.drift <= 0.5 * self.margin * (1.0 - 1e-9) {
+        // Within half the margin no node can pass the test.
+        if self.drift.within(0.5 * self.margin) {
             return false;
         }
         self.stats.move_checks += 1;
@@ -852,11 +832,11 @@ impl FragmentContact {
         if largest > lim2 {
             return true;
         }
-        self.drift = if nan {
-            f64::INFINITY
+        if nan {
+            self.drift.forget();
         } else {
-            largest.sqrt() * (1.0 + 1e-9)
-        };
+            self.drift.tighten(largest.sqrt());
+        }
         false
     }
 

@@ -264,7 +264,7 @@ fn range_with<const G: bool, const FRAG: bool>(
                 let acc = [s[0] * im[j], s[1] * im[j], s[2] * im[j]];
                 a[j] = acc;
                 let (xj, vj) = central_difference(&x[j], &v[j], &acc, dt);
-                speed2 = super::max_or_nan(speed2, vj[0] * vj[0] + vj[1] * vj[1] + vj[2] * vj[2]);
+                speed2 = super::max_or_nan(speed2, super::norm2(&vj));
                 (xn[j], vn[j]) = (xj, vj);
             }
             speed2

@@ -26,6 +26,7 @@ pub mod solid;
 pub mod tied; // extrinsic: tied node groups
 pub mod timestep;
 pub mod tool_contact;
+pub mod verlet; // speed: what the Verlet lists share (drift bound, sorted-list slices)
 pub mod viscous;
 
 /// Run `f` with this thread's scratch in `key` (the element kernels keep one per worker
@@ -129,6 +130,21 @@ pub struct DtSwitch {
     pub at_step: Option<u64>,
 }
 
+impl DtSwitch {
+    /// The report of the step in force here: `before` (the step before contact, when the
+    /// run has one) until the switch, then `full`.
+    pub fn report<'a>(
+        &self,
+        before: Option<&'a TimeStepReport>,
+        full: &'a TimeStepReport,
+    ) -> &'a TimeStepReport {
+        match (before, self.at_step) {
+            (Some(before), None) => before,
+            _ => full,
+        }
+    }
+}
+
 /// The next step's velocities v + dt a and positions x + dt v, computed node by node
 /// right after the force sum gives a: the integration then reads data already in cache
 /// and needs no parallel region of its own, and the next step only swaps buffers. The
@@ -185,6 +201,12 @@ pub(crate) fn central_difference_across(
 ) -> ([f64; 3], [f64; 3]) {
     let v = [v[0] + dt_v * a[0], v[1] + dt_v * a[1], v[2] + dt_v * a[2]];
     ([x[0] + dt * v[0], x[1] + dt * v[1], x[2] + dt * v[2]], v)
+}
+
+/// |v|^2.
+#[inline(always)]
+pub(crate) fn norm2(v: &[f64; 3]) -> f64 {
+    v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
 }
 
 /// The larger of `a` and `b`, NaN if either is: the drift bounds take a NaN speed as an
@@ -525,7 +547,8 @@ impl<'s> Simulation<'s> {
         let fragments = crate::fragments::FragmentTracker::new(&model); // fragments (issue 4)
         let gather = gather::NodeGather::new(&model); // speed
         let blocks = blocks::ElementBlocks::of(&model); // speed
-                                                        // speed: the tools' Verlet lists, with the skin of the fragment-contact margin.
+
+        // speed: the tools' Verlet lists, with the skin of the fragment-contact margin.
         let h_min = model
             .tet_height
             .iter()
@@ -882,7 +905,7 @@ impl<'s> Simulation<'s> {
                 for (((x, v), a), xp) in x.iter_mut().zip(v).zip(a).zip(xp) {
                     *xp = *x;
                     (*x, *v) = central_difference_across(x, v, a, dt_v, dt);
-                    speed2 = max_or_nan(speed2, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                    speed2 = max_or_nan(speed2, norm2(v));
                 }
                 speed2
             };
@@ -915,8 +938,7 @@ impl<'s> Simulation<'s> {
                         m.x[i][k] = x_prev[i][k] + dt * m.v[i][k];
                     }
                 }
-                let v = m.v[i];
-                speed2 = max_or_nan(speed2, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                speed2 = max_or_nan(speed2, norm2(&m.v[i]));
             }
             // fcontact: no node moved further than that this step (a bound that spares
             // the broad phase its per-node check, see `FragmentContact::moved_by`).
@@ -937,7 +959,7 @@ impl<'s> Simulation<'s> {
                 .ws
                 .dx_tool
                 .iter()
-                .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
+                .map(|d| norm2(d).sqrt())
                 .fold(0.0, max_or_nan);
             self.tool_candidates.moved_by(node_move, tool_move);
         }
@@ -1236,10 +1258,9 @@ impl<'s> Simulation<'s> {
     /// The report of the step the run uses now: [`Simulation::dt_before_contact`] until
     /// the switch, then [`Simulation::dt_report`].
     pub fn dt_now(&self) -> &TimeStepReport {
-        match (&self.dt_before_contact, self.ws.dt_switch.at_step) {
-            (Some(before), None) => before,
-            _ => &self.dt_report,
-        }
+        self.ws
+            .dt_switch
+            .report(self.dt_before_contact.as_ref(), &self.dt_report)
     }
 
     fn check_state(&self, e: &Energies) -> Result<()> {

@@ -1,6 +1,7 @@
 //! Contact between the grain's outer surface nodes and the rigid tools: node-to-analytic
 //! surface, penalty normal force and the contact law's friction, per (node, tool) history.
 
+use super::verlet::{coordinate_scale, listed_in, Drift};
 use crate::laws::{ContactKinematics, ContactLaw};
 use crate::model::tools::{platen_gap, sphere_gap, ToolGeometry};
 use crate::model::Model;
@@ -32,9 +33,10 @@ pub struct ToolCandidates {
     pub lists: Vec<Vec<u32>>,
     /// Skin \[m\].
     pub skin: f64,
-    /// Upper bound \[m\] of the largest node move plus the largest tool move since the
-    /// last build; infinite when unknown (a build at the next use).
-    drift: f64,
+    /// How far nodes and tools together have moved since the last build, at most
+    /// (the largest node move plus the largest tool move, step by step); unknown before
+    /// the first build and after [`ToolCandidates::forget`] (a build at the next use).
+    drift: Drift,
     /// Builds so far.
     pub builds: u64,
 }
@@ -45,28 +47,28 @@ impl ToolCandidates {
         ToolCandidates {
             lists: Vec::new(),
             skin,
-            drift: f64::INFINITY,
+            drift: Drift::unknown(),
             builds: 0,
         }
     }
 
     /// Over the last step no node moved by more than `node` and no tool by more than
-    /// `tool` \[m\] (the margin covers the rounding).
+    /// `tool` \[m\] ([`Drift::add`]).
     pub fn moved_by(&mut self, node: f64, tool: f64) {
-        self.drift += (node + tool) * (1.0 + 1e-9);
+        self.drift.add(node + tool);
     }
 
     /// The positions may have changed in a way the solver did not bound: build again at
     /// the next use.
     pub fn forget(&mut self) {
-        self.drift = f64::INFINITY;
+        self.drift.forget();
     }
 
     /// Build the lists at positions `x` \[m\] unless the drift since the last build is
     /// within half the skin (a NaN drift is not).
     pub fn update(&mut self, m: &Model, x: &[[f64; 3]], slots: &[ContactSlot]) {
         let nt = m.tools.len();
-        if self.drift <= 0.5 * self.skin && self.lists.len() == nt {
+        if self.drift.within(0.5 * self.skin) && self.lists.len() == nt {
             return;
         }
         let skin = self.skin;
@@ -87,7 +89,7 @@ impl ToolCandidates {
                     .collect()
             })
             .collect();
-        self.drift = 0.0;
+        self.drift.built(coordinate_scale(x) + skin);
         self.builds += 1;
     }
 }
@@ -120,11 +122,8 @@ pub fn tool_contact(
     }
     let n = slots.len() / nt;
     for (t, tool) in m.tools.iter().enumerate() {
-        let list = &candidates[t];
-        let lo = list.partition_point(|&i| (i as usize) < start);
-        let hi = lo + list[lo..].partition_point(|&i| (i as usize) < start + n);
         let mut pairs = Pairs {
-            list: &list[lo..hi],
+            list: listed_in(&candidates[t], start, n),
             law,
             m,
             x,
