@@ -1,7 +1,7 @@
 //! Isotropic elastic solids: small-strain linear elasticity and St Venant-Kirchhoff.
 
 use fdem_core::error::{require_positive, ParamError};
-use fdem_core::laws::{BuiltinLaw, ParamDoc, SolidLaw};
+use fdem_core::laws::{BuiltinLaw, Lanes, ParamDoc, SolidLaw, LANES};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
@@ -92,6 +92,52 @@ impl SolidLaw for LinearElastic {
         let sigma = eps * (2.0 * m) + Matrix3::identity() * (l * tr);
         let w = 0.5 * sigma.component_mul(&eps).sum();
         (sigma, w)
+    }
+    fn stress_lanes(&self, f: &[Lanes; 9], p: &mut [Lanes; 9], w: &mut Lanes, _n: usize) {
+        let (l, m) = lame(self.youngs_modulus, self.poisson_ratio);
+        if fdem_core::isa::baseline_only() {
+            linear_lanes(l, m, f, p, w)
+        } else {
+            linear_lanes_simd(l, m, f, p, w)
+        }
+    }
+}
+
+/// [`linear_lanes`] compiled for the baseline instruction set and with AVX, picked at run
+/// time (`multiversion`); both give the same bits (no FMA contraction; see
+/// `fdem_core::isa`).
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn linear_lanes_simd(l: f64, m: f64, f: &[Lanes; 9], p: &mut [Lanes; 9], w: &mut Lanes) {
+    linear_lanes(l, m, f, p, w)
+}
+
+/// [`LinearElastic::stress`] in every lane, operation for operation as `nalgebra`
+/// evaluates it (the trace and the energy sum folded from zero, the identity's zeros
+/// multiplied in), so the bits of the matrix form. Entry (r, c) at 3 c + r.
+#[inline(always)]
+fn linear_lanes(l: f64, m: f64, f: &[Lanes; 9], p: &mut [Lanes; 9], w: &mut Lanes) {
+    let id = |r: usize, c: usize| if r == c { 1.0 } else { 0.0 };
+    let two_m = 2.0 * m;
+    for i in 0..LANES {
+        let g = |r: usize, c: usize| f[3 * c + r][i] - id(r, c);
+        let mut eps = [0.0; 9];
+        for c in 0..3 {
+            for r in 0..3 {
+                eps[3 * c + r] = (g(r, c) + g(c, r)) * 0.5;
+            }
+        }
+        let tr = 0.0 + eps[0] + eps[4] + eps[8];
+        let ltr = l * tr;
+        let mut e = 0.0;
+        for c in 0..3 {
+            for r in 0..3 {
+                let k = 3 * c + r;
+                let sigma = eps[k] * two_m + id(r, c) * ltr;
+                p[k][i] = sigma;
+                e += sigma * eps[k];
+            }
+        }
+        w[i] = 0.5 * e;
     }
 }
 
@@ -186,6 +232,50 @@ mod tests {
                 let (pi, wi) = law.stress(fi);
                 let bits = |m: &Matrix3<f64>| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&pi), bits(&p[i]), "{law:?} point {i}");
+                assert_eq!(wi.to_bits(), w[i].to_bits(), "{law:?} point {i}");
+            }
+        }
+    }
+
+    /// The lane form (the linear law's own loop, the default per-point one for St
+    /// Venant-Kirchhoff) gives the single-point bits at every point of a partial batch,
+    /// with stale values in the lanes past it (tolerance zero: the same operations in the
+    /// same order; the solver's digest and the restart tests rely on it).
+    #[test]
+    fn lanes_equal_single_points() {
+        let n = 41;
+        let f: Vec<Matrix3<f64>> = (0..n)
+            .map(|i| {
+                let t = i as f64;
+                let r = Rotation3::from_euler_angles(0.2 * t.cos(), 0.05 * t, -0.4 * t);
+                let u = Matrix3::from_fn(|a, b| 1e-3 * ((3 * a + b) as f64 + t).sin());
+                // One point with exact zeros off the diagonal (signed zeros matter).
+                if i == 7 {
+                    Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0 - 1e-4, -0.0 + 1.0))
+                } else {
+                    r.matrix() * (Matrix3::identity() + u)
+                }
+            })
+            .collect();
+        let laws: [&dyn SolidLaw; 2] = [&LinearElastic::default(), &StVenantKirchhoff::default()];
+        for law in laws {
+            let mut fl = [[0.7; LANES]; 9];
+            for (i, fi) in f.iter().enumerate() {
+                for (e, fe) in fl.iter_mut().enumerate() {
+                    fe[i] = fi[e];
+                }
+            }
+            let (mut p, mut w) = ([[0.0; LANES]; 9], [0.0; LANES]);
+            law.stress_lanes(&fl, &mut p, &mut w, n);
+            for (i, fi) in f.iter().enumerate() {
+                let (pi, wi) = law.stress(fi);
+                for (e, pe) in p.iter().enumerate() {
+                    assert_eq!(
+                        pi[e].to_bits(),
+                        pe[i].to_bits(),
+                        "{law:?} point {i} entry {e}"
+                    );
+                }
                 assert_eq!(wi.to_bits(), w[i].to_bits(), "{law:?} point {i}");
             }
         }

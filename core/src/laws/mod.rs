@@ -48,6 +48,69 @@ pub trait SolidLaw: Send + Sync + Debug {
     fn stress_batch(&self, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
         stress_points(self, f, p, w);
     }
+    /// Lane form over the first `n` points of a batch of [`LANES`] (the tets' force loop
+    /// calls it once per batch): `f[3 c + r][i]` is F_rc of point i (column-major, the
+    /// storage order of `Matrix3`), and the law writes P_rc into `p[3 c + r][i]` and W
+    /// into `w[i]`. Lanes from `n` on hold stale but finite values of an earlier batch; a
+    /// law may compute them (a loop over every lane vectorizes without a remainder), and
+    /// the caller never reads them. It must give the bits of [`SolidLaw::stress`] at every
+    /// point below `n`; the default does so by calling it per point ([`stress_lane_points`]).
+    fn stress_lanes(&self, f: &[Lanes; 9], p: &mut [Lanes; 9], w: &mut Lanes, n: usize) {
+        stress_lane_points(self, f, p, w, n);
+    }
+}
+
+/// Points per batch of [`SolidLaw::stress_lanes`].
+pub const LANES: usize = 64;
+
+/// One value over the points of a lane batch.
+pub type Lanes = [f64; LANES];
+
+/// [`SolidLaw::stress_lanes`] by [`SolidLaw::stress`] point by point, compiled as
+/// [`stress_points`] is.
+pub fn stress_lane_points<L: SolidLaw + ?Sized>(
+    law: &L,
+    f: &[Lanes; 9],
+    p: &mut [Lanes; 9],
+    w: &mut Lanes,
+    n: usize,
+) {
+    if crate::isa::baseline_only() {
+        stress_lane_loop(law, f, p, w, n)
+    } else {
+        stress_lane_simd(law, f, p, w, n)
+    }
+}
+
+/// [`stress_lane_loop`] compiled for the baseline instruction set and with AVX.
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn stress_lane_simd<L: SolidLaw + ?Sized>(
+    law: &L,
+    f: &[Lanes; 9],
+    p: &mut [Lanes; 9],
+    w: &mut Lanes,
+    n: usize,
+) {
+    stress_lane_loop(law, f, p, w, n)
+}
+
+/// The loop of [`stress_lane_points`].
+#[inline(always)]
+fn stress_lane_loop<L: SolidLaw + ?Sized>(
+    law: &L,
+    f: &[Lanes; 9],
+    p: &mut [Lanes; 9],
+    w: &mut Lanes,
+    n: usize,
+) {
+    for i in 0..n.min(LANES) {
+        let fi = Matrix3::from_fn(|r, c| f[3 * c + r][i]);
+        let (pi, wi) = law.stress(&fi);
+        for (e, pe) in p.iter_mut().enumerate() {
+            pe[i] = pi[e];
+        }
+        w[i] = wi;
+    }
 }
 
 /// [`SolidLaw::stress`] of `law` point by point over a batch, compiled for the baseline

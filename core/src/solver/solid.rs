@@ -2,13 +2,13 @@
 //! receives f_a = -V0 P grad N_a (the columns of -V0 P Dm^-T, node 0 the negative sum).
 //! One constant-strain point per tet (exact for linear tets).
 
-use crate::laws::SolidLaw;
+use crate::laws::{Lanes, SolidLaw, LANES};
 use crate::model::Model;
 use nalgebra::Matrix3;
 use rayon::prelude::*;
 
-/// Tets per law batch.
-pub const CHUNK: usize = 128;
+/// Tets per law batch: one lane batch of the solid law ([`crate::laws::LANES`]).
+pub const CHUNK: usize = LANES;
 
 /// Deformation gradient of tet `e` at positions `x`.
 #[inline]
@@ -46,18 +46,33 @@ pub fn tet_edge_matrix(t: &[u32; 4], p: &[[f64; 3]]) -> Matrix3<f64> {
     )
 }
 
-const ZERO: Matrix3<f64> = Matrix3::from_array_storage(nalgebra::ArrayStorage([[0.0; 3]; 3]));
-
-/// Scratch of one law batch: the law sees only the first `n` entries, all written first.
+/// Scratch of one batch, a structure of arrays over its tets (the lane loops run over
+/// every lane, which the compiler turns into packed SIMD; lanes past the batch's `n`
+/// tets hold values of an earlier batch, or zeros, and are computed but never read).
+/// Matrices are nine lanes in column-major order (entry (r, c) at 3 c + r).
 struct Scratch {
-    f: [Matrix3<f64>; CHUNK],
-    p: [Matrix3<f64>; CHUNK],
+    /// Node positions \[m\] by local node, component, lane.
+    pos: [[Lanes; 3]; 4],
+    /// Dm^-1 of each tet.
+    dm: [Lanes; 9],
+    /// F, then (after the law) the force matrix -V0 P Dm^-T \[N\].
+    f: [Lanes; 9],
+    /// P \[Pa\].
+    p: [Lanes; 9],
+    /// Strain energy density [J/m^3].
+    w: Lanes,
+    /// Reference volume [m^3] of each tet.
+    vol: Lanes,
 }
 
 impl Scratch {
     const ZERO: Scratch = Scratch {
-        f: [ZERO; CHUNK],
-        p: [ZERO; CHUNK],
+        pos: [[[0.0; LANES]; 3]; 4],
+        dm: [[0.0; LANES]; 9],
+        f: [[0.0; LANES]; 9],
+        p: [[0.0; LANES]; 9],
+        w: [0.0; LANES],
+        vol: [0.0; LANES],
     };
 }
 
@@ -132,7 +147,10 @@ fn batch_simd(
     batch(law, m, x, start, fch, wch, s)
 }
 
-/// One batch of tets `start..start + fch.len()`.
+/// One batch of tets `start..start + fch.len()`, in lanes: the arithmetic of
+/// `edge_matrix * Dm^-1`, of the law and of `-(P Dm^-T) V0` as `nalgebra` evaluates it
+/// (each matrix entry summed left to right over k, from the first product), so the bits
+/// of the per-tet matrix form.
 #[inline(always)]
 fn batch(
     law: &dyn SolidLaw,
@@ -144,24 +162,27 @@ fn batch(
     s: &mut Scratch,
 ) {
     let n = fch.len();
-    let (fs, ps) = (&mut s.f[..n], &mut s.p[..n]);
     let tets = &m.tets[start..start + n];
     let dm = &m.tet_dm_inv[start..start + n];
-    for ((f, t), d) in fs.iter_mut().zip(tets).zip(dm) {
-        *f = tet_edge_matrix(t, x) * d;
-    }
-    law.stress_batch(fs, ps, wch);
     let vol = &m.tet_volume[start..start + n];
-    for (((fe, w), (p, d)), &v0) in fch
-        .iter_mut()
-        .zip(wch.iter_mut())
-        .zip(ps.iter().zip(dm))
-        .zip(vol)
-    {
-        let h = -(p * d.transpose()) * v0;
-        let c1 = [h[(0, 0)], h[(1, 0)], h[(2, 0)]];
-        let c2 = [h[(0, 1)], h[(1, 1)], h[(2, 1)]];
-        let c3 = [h[(0, 2)], h[(1, 2)], h[(2, 2)]];
+    for (i, ((t, d), &v0)) in tets.iter().zip(dm).zip(vol).enumerate() {
+        for (k, &v) in t.iter().enumerate() {
+            for (lane, &c) in s.pos[k].iter_mut().zip(&x[v as usize]) {
+                lane[i] = c;
+            }
+        }
+        for e in 0..9 {
+            s.dm[e][i] = d[e];
+        }
+        s.vol[i] = v0;
+    }
+    deformation_lanes(s);
+    law.stress_lanes(&s.f, &mut s.p, &mut s.w, n);
+    force_lanes(s);
+    let Scratch { f: h, w, .. } = &*s;
+    for (i, ((fe, we), &v0)) in fch.iter_mut().zip(wch.iter_mut()).zip(vol).enumerate() {
+        let col = |c: usize| [h[3 * c][i], h[3 * c + 1][i], h[3 * c + 2][i]];
+        let (c1, c2, c3) = (col(0), col(1), col(2));
         *fe = [
             [
                 -(c1[0] + c2[0] + c3[0]),
@@ -172,7 +193,41 @@ fn batch(
             c2,
             c3,
         ];
-        *w *= v0;
+        *we = w[i] * v0;
+    }
+}
+
+/// F = Ds Dm^-1 in every lane, Ds_rk = p_(k+1),r - p_0,r.
+#[inline(always)]
+fn deformation_lanes(s: &mut Scratch) {
+    let Scratch { pos, dm, f, .. } = s;
+    for i in 0..LANES {
+        let ds = |r: usize, k: usize| pos[k + 1][r][i] - pos[0][r][i];
+        for r in 0..3 {
+            let d = [ds(r, 0), ds(r, 1), ds(r, 2)];
+            for c in 0..3 {
+                f[3 * c + r][i] =
+                    d[0] * dm[3 * c][i] + d[1] * dm[3 * c + 1][i] + d[2] * dm[3 * c + 2][i];
+            }
+        }
+    }
+}
+
+/// The force matrix H = -(P Dm^-T) V0 in every lane, into `s.f` (F is not needed after
+/// the law): H_rc = -(sum_k P_rk Dm_ck) V0, its columns the forces on nodes 1 to 3.
+#[inline(always)]
+fn force_lanes(s: &mut Scratch) {
+    let Scratch {
+        dm, f: h, p, vol, ..
+    } = s;
+    for i in 0..LANES {
+        for r in 0..3 {
+            let pr = [p[r][i], p[3 + r][i], p[6 + r][i]];
+            for c in 0..3 {
+                h[3 * c + r][i] =
+                    -(pr[0] * dm[c][i] + pr[1] * dm[3 + c][i] + pr[2] * dm[6 + c][i]) * vol[i];
+            }
+        }
     }
 }
 
