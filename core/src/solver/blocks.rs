@@ -25,6 +25,7 @@
 //! on the number of threads.
 
 use super::cohesive::CieSlot;
+use super::solid::{BATCH_LEN, CHUNK};
 use super::tool_contact::ContactSlot;
 use super::viscous::ViscousSlot;
 use crate::model::Model;
@@ -73,7 +74,10 @@ impl ElementBlocks {
                 if b == nb {
                     return [nt, nc, ns];
                 }
-                let t0 = b * nt / nb;
+                // Rounded down to a batch of the tet pass (`solid::CHUNK`), whose
+                // forces are stored in lanes batch by batch; blocks stay at least
+                // TETS_PER_BLOCK / 2 - CHUNK tets long.
+                let t0 = b * nt / nb / CHUNK * CHUNK;
                 let c0 = if sorted && m.cie_tets.len() == nc {
                     m.cie_tets.partition_point(|ct| (ct[0] as usize) < t0)
                 } else {
@@ -155,7 +159,8 @@ where
 
 /// The per-element buffers of the step, or of one stretch of blocks.
 pub(crate) struct Parts<'a> {
-    pub tet_force: &'a mut [[[f64; 3]; 4]],
+    /// The tets' stretch of the tet-force buffer (whole batches, see `solid`).
+    pub tet_force: &'a mut [f64],
     pub tet_energy: &'a mut [f64],
     pub tet_viscous: &'a mut [ViscousSlot],
     pub cie_state: &'a mut [f64],
@@ -183,7 +188,9 @@ impl<'a> Parts<'a> {
         surface_slots: usize,
         surface_state: usize,
     ) -> (Parts<'a>, Parts<'a>) {
-        let (f0, f1) = cut(self.tet_force, at[0], 1);
+        // Tet blocks start at a batch (`ElementBlocks::of`): the force lanes cut there.
+        debug_assert_eq!(at[0] % CHUNK, 0);
+        let (f0, f1) = cut(self.tet_force, at[0] / CHUNK, BATCH_LEN);
         let (e0, e1) = cut(self.tet_energy, at[0], 1);
         let (v0, v1) = cut(self.tet_viscous, at[0], 1);
         let (s0, s1) = cut(self.cie_state, at[1], cie_per);

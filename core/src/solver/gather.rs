@@ -12,6 +12,7 @@
 //! solver's loops chain steps, the next step's integration (`super::Next`).
 
 use super::central_difference;
+use super::solid::{lane_force_offset, GROUP};
 use super::tool_contact::ContactSlot;
 use crate::model::{Csr, Model};
 
@@ -21,7 +22,8 @@ pub const GENERAL: u32 = u32::MAX;
 /// One node's force sources.
 #[derive(Debug, Clone, Copy)]
 pub struct FastNode {
-    /// Flat tet-force entry (4 t + local node).
+    /// Where the force of its tet on it starts in the tet-force lanes
+    /// (`super::solid::lane_force_offset` of the entry 4 t + k of `Model::node_tets`).
     pub tet: u32,
     /// Number of CIE entries (0 to 3), or [`GENERAL`].
     pub n_cie: u32,
@@ -52,7 +54,7 @@ impl NodeGather {
                     let mut cie = [pad; 3];
                     cie[..cies.len()].copy_from_slice(cies);
                     FastNode {
-                        tet: tets[0],
+                        tet: tet_offset(tets[0]) as u32,
                         n_cie: cies.len() as u32,
                         cie,
                     }
@@ -69,14 +71,30 @@ impl NodeGather {
     }
 }
 
+/// The tet-force lane offset of a `Model::node_tets` entry 4 t + k.
+#[inline(always)]
+fn tet_offset(e: u32) -> usize {
+    lane_force_offset(e as usize / 4, e as usize % 4)
+}
+
+/// Add the tet-force entry at lane offset `o` of `tf` (its components `GROUP` apart).
+#[inline(always)]
+fn add_tet(s: &mut [f64; 3], tf: &[f64], o: usize) {
+    // One bounds check for the three loads.
+    let t = &tf[o..o + 2 * GROUP + 1];
+    s[0] += t[0];
+    s[1] += t[GROUP];
+    s[2] += t[2 * GROUP];
+}
+
 /// The sources of the node force sum of one step, and the sum itself. A struct of
 /// slices rather than a closure: its loops are compiled once, with every slice held in
 /// registers across the nodes.
 pub(crate) struct NodeSum<'a> {
     /// Gather records ([`NodeGather::nodes`]).
     pub plan: &'a [FastNode],
-    /// Tet forces, flat (4 t + local node).
-    pub tet: &'a [[f64; 3]],
+    /// Tet forces in lanes (`Workspace::tet_force`).
+    pub tet: &'a [f64],
     /// CIE forces on their nodes, flat (6 c + k).
     pub cie: &'a [[f64; 3]],
     /// General path: tet entries per node.
@@ -144,14 +162,14 @@ impl NodeSum<'_> {
         if p.n_cie != GENERAL {
             // One tet, at most three CIEs (the FDEM body): one fixed record, padded to
             // three CIE entries with -0.0.
-            add(&mut s, &self.tet[p.tet as usize]);
+            add_tet(&mut s, self.tet, p.tet as usize);
             add_cie(&mut s, cf, p.cie[0]);
             add_cie(&mut s, cf, p.cie[1]);
             add_cie(&mut s, cf, p.cie[2]);
         } else {
             let v = v0 + j;
             for &e in self.node_tets.of(v) {
-                add(&mut s, &self.tet[e as usize]);
+                add_tet(&mut s, self.tet, tet_offset(e));
             }
             for &e in self.node_cies.of(v) {
                 add_cie(&mut s, cf, e);
@@ -297,12 +315,17 @@ mod tests {
         let g = NodeGather::new(&m);
         assert_eq!(g.nodes.len(), 4);
         let n0 = g.nodes[0];
-        assert_eq!((n0.tet, n0.n_cie), (5, 2));
+        // Entry 5 = tet 1, local node 1: group 0, row 3, lane 1.
+        assert_eq!((n0.tet, n0.n_cie), (3 * GROUP as u32 + 1, 2));
         // Two entries, then the padding entry 6 n_cies.
         assert_eq!(n0.cie, [10, 3, 12]);
         assert_eq!(g.nodes[1].n_cie, GENERAL);
         assert_eq!(g.nodes[2].n_cie, GENERAL);
-        assert_eq!((g.nodes[3].tet, g.nodes[3].n_cie), (11, 0));
+        // Entry 11 = tet 2, local node 3: row 9, lane 2.
+        assert_eq!(
+            (g.nodes[3].tet, g.nodes[3].n_cie),
+            (9 * GROUP as u32 + 2, 0)
+        );
         assert_eq!(g.nodes[3].cie, [12; 3]);
     }
 

@@ -63,8 +63,10 @@ use tool_contact::ContactSlot;
 /// type to derive `Serialize` and `Deserialize`.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Workspace {
-    /// Tet element forces.
-    pub tet_force: Vec<[[f64; 3]; 4]>,
+    /// Tet element forces \[N\], in lanes: groups of `solid::GROUP` tets, the force
+    /// component c on local node k of tet t at `solid::lane_force_offset(t, k) + c
+    /// solid::GROUP` (`solid::lane_force` reads one tet's).
+    pub tet_force: Vec<f64>,
     /// Tet strain energies \[J\].
     pub tet_energy: Vec<f64>,
     /// Bulk-viscosity state of each tet.
@@ -334,6 +336,8 @@ pub struct Simulation<'s> {
     pub timing: phase_times::PhaseTimes,
     /// speed: per-node gather records of the force sum (static, rebuilt from the model).
     gather: gather::NodeGather,
+    /// speed: Dm^-1 and V0 of the tets in the lanes of the step's batches (static).
+    tet_lanes: solid::TetLanes,
     /// speed: the element blocks of the step's element pass (static, from the model).
     blocks: blocks::ElementBlocks,
     /// speed: the surface nodes each tool's contact sweep looks at (a Verlet list; not
@@ -510,7 +514,7 @@ impl<'s> Simulation<'s> {
             surface_index[v as usize] = i as u32;
         }
         let ws = Workspace {
-            tet_force: vec![[[0.0; 3]; 4]; model.tets.len()],
+            tet_force: vec![0.0; solid::lane_force_len(model.tets.len())],
             tet_energy: vec![0.0; model.tets.len()],
             tet_viscous: vec![viscous::ViscousSlot::default(); model.tets.len()],
             cie_force: (0..nc)
@@ -547,6 +551,7 @@ impl<'s> Simulation<'s> {
         let fragments = crate::fragments::FragmentTracker::new(&model); // fragments (issue 4)
         let gather = gather::NodeGather::new(&model); // speed
         let blocks = blocks::ElementBlocks::of(&model); // speed
+        let tet_lanes = solid::TetLanes::new(&model); // speed
 
         // speed: the tools' Verlet lists, with the skin of the fragment-contact margin.
         let h_min = model
@@ -584,6 +589,7 @@ impl<'s> Simulation<'s> {
             broken_at_travel: None,
             timing: Default::default(),
             gather,
+            tet_lanes,
             blocks,
             tool_candidates,
             pool,
@@ -646,6 +652,7 @@ impl<'s> Simulation<'s> {
             // One pass over the element blocks (see `blocks`): each block's tets, their
             // bulk viscosity, its intrinsic CIEs and its tool contacts, on one thread.
             let mr: &Model = m;
+            let tet_lanes = &self.tet_lanes;
             let dt = self.dt;
             let (x_prev, dx_tool) = (&ws.x_prev, &ws.dx_tool);
             let solid_law = scene.material.solid.as_ref();
@@ -670,7 +677,15 @@ impl<'s> Simulation<'s> {
                 contact_slots: &mut ws.contact_slots,
             };
             let block = |start: [usize; 3], p: blocks::Parts<'_>| {
-                solid::tet_forces_serial(solid_law, mr, &mr.x, start[0], p.tet_force, p.tet_energy);
+                solid::tet_forces_serial(
+                    solid_law,
+                    tet_lanes,
+                    mr,
+                    &mr.x,
+                    start[0],
+                    p.tet_force,
+                    p.tet_energy,
+                );
                 if let Some(bv) = &scene.solver.bulk_viscosity {
                     viscous::add_bulk_viscosity(
                         bv,
@@ -761,7 +776,7 @@ impl<'s> Simulation<'s> {
         // entries of `Model::node_cies`) index them directly (see `gather`).
         let sum = gather::NodeSum {
             plan: &self.gather.nodes,
-            tet: ws.tet_force.as_flattened(),
+            tet: &ws.tet_force,
             cie: ws.cie_force.as_flattened(),
             node_tets: &m.node_tets,
             node_cies: &m.node_cies,

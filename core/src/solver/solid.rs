@@ -10,6 +10,68 @@ use rayon::prelude::*;
 /// Tets per law batch: one lane batch of the solid law ([`crate::laws::LANES`]).
 pub const CHUNK: usize = LANES;
 
+/// Rows of one group in the step's tet-force buffer: the force component c on local
+/// node k of each tet of the group in row 3 k + c, one lane per tet.
+pub const FORCE_ROWS: usize = 12;
+
+/// Tets per group of the step's tet-force buffer: groups of [`FORCE_ROWS`] rows of
+/// `GROUP` lanes (one cache line per row), so that the node sum, which reads the tets'
+/// nodes in order, walks the buffer front to back (with rows of all [`LANES`] lanes its
+/// three loads per node fell on three lines 512 bytes apart: 5 % slower).
+pub const GROUP: usize = 8;
+
+/// Values per batch of [`CHUNK`] tets in the step's tet-force buffer.
+pub const BATCH_LEN: usize = FORCE_ROWS * CHUNK;
+
+/// Length of the step's tet-force buffer of `nt` tets (whole batches: lanes past the
+/// last tet are written but never read).
+pub fn lane_force_len(nt: usize) -> usize {
+    nt.div_ceil(CHUNK) * BATCH_LEN
+}
+
+/// Where component 0 of the force on local node `k` of tet `t` sits in the step's
+/// tet-force buffer (groups of [`GROUP`] tets counted from tet 0, so a batch of
+/// [`CHUNK`] is [`BATCH_LEN`] values); component c is `c * GROUP` further on.
+#[inline(always)]
+pub fn lane_force_offset(t: usize, k: usize) -> usize {
+    (t / GROUP) * (FORCE_ROWS * GROUP) + 3 * k * GROUP + t % GROUP
+}
+
+/// The forces \[N\] on the four nodes of tet `t` from the step's tet-force buffer.
+pub fn lane_force(buf: &[f64], t: usize) -> [[f64; 3]; 4] {
+    std::array::from_fn(|k| {
+        let o = lane_force_offset(t, k);
+        [buf[o], buf[o + GROUP], buf[o + 2 * GROUP]]
+    })
+}
+
+/// Dm^-1 and V0 of every tet in lanes, batch by batch from tet 0 (static, from the
+/// model): what the step's batches read in place of a copy per tet.
+#[derive(Debug, Clone, Default)]
+pub struct TetLanes {
+    /// Dm^-1 (column-major, entry (r, c) in row 3 c + r) per batch.
+    dm: Vec<[Lanes; 9]>,
+    /// V0 \[m^3\] per batch.
+    vol: Vec<Lanes>,
+}
+
+impl TetLanes {
+    /// The lanes of model `m` (lanes past the last tet hold zeros).
+    pub fn new(m: &Model) -> TetLanes {
+        let nb = m.tets.len().div_ceil(CHUNK);
+        let mut dm = vec![[[0.0; LANES]; 9]; nb];
+        let mut vol = vec![[0.0; LANES]; nb];
+        for (t, (d, &v)) in m.tet_dm_inv.iter().zip(&m.tet_volume).enumerate() {
+            let (b, i) = (t / CHUNK, t % CHUNK);
+            for (e, &x) in d.as_slice().iter().enumerate() {
+                dm[b][e][i] = x;
+            }
+            vol[b][i] = v;
+        }
+        TetLanes { dm, vol }
+    }
+}
+
 /// Deformation gradient of tet `e` at positions `x`.
 #[inline]
 pub fn deformation_gradient(m: &Model, x: &[[f64; 3]], e: usize) -> Matrix3<f64> {
@@ -84,7 +146,8 @@ thread_local! {
 
 /// Element forces \[N\] into `out` (4 nodes per tet) and strain energies \[J\] into `energy`.
 /// Tets go to the law in batches of [`CHUNK`]; the result does not depend on the number
-/// of worker threads.
+/// of worker threads. (The step itself writes its forces in lanes, [`tet_forces_serial`];
+/// both give the same bits.)
 pub fn tet_forces(
     law: &dyn SolidLaw,
     m: &Model,
@@ -95,31 +158,66 @@ pub fn tet_forces(
     out.par_chunks_mut(CHUNK)
         .zip(energy.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(ci, (fch, wch))| tet_forces_serial(law, m, x, ci * CHUNK, fch, wch));
+        .for_each(|(ci, (fch, wch))| {
+            let start = ci * CHUNK;
+            with_scratch(|s| {
+                let n = fch.len();
+                if crate::isa::baseline_only() {
+                    batch(law, m, x, start, n, None, s)
+                } else {
+                    batch_simd(law, m, x, start, n, None, s)
+                }
+                let Scratch { f: h, w, vol, .. } = &*s;
+                for (i, (fe, we)) in fch.iter_mut().zip(wch.iter_mut()).enumerate() {
+                    let col = |c: usize| [h[3 * c][i], h[3 * c + 1][i], h[3 * c + 2][i]];
+                    let (c1, c2, c3) = (col(0), col(1), col(2));
+                    *fe = [
+                        [
+                            -(c1[0] + c2[0] + c3[0]),
+                            -(c1[1] + c2[1] + c3[1]),
+                            -(c1[2] + c2[2] + c3[2]),
+                        ],
+                        c1,
+                        c2,
+                        c3,
+                    ];
+                    *we = w[i] * vol[i];
+                }
+            });
+        });
 }
 
-/// [`tet_forces`] of the tets `start..start + out.len()` on the calling thread (one
-/// element block of the step, see `solver::blocks`): the same batches of [`CHUNK`] tets
-/// counted from `start`, so the same results.
+/// The step's tet forces of the tets `start..start + energy.len()` on the calling thread
+/// (one element block of the step, see `solver::blocks`), in lanes: `out` is that
+/// stretch of the step's tet-force buffer ([`lane_force_offset`], from tet `start`, a
+/// multiple of [`CHUNK`]), `energy` the strain energies \[J\]. Dm^-1 and V0 come from
+/// `lanes` ([`TetLanes`] of `m`). The same batches and bits as [`tet_forces`].
 pub fn tet_forces_serial(
     law: &dyn SolidLaw,
+    lanes: &TetLanes,
     m: &Model,
     x: &[[f64; 3]],
     start: usize,
-    out: &mut [[[f64; 3]; 4]],
+    out: &mut [f64],
     energy: &mut [f64],
 ) {
+    assert_eq!(start % CHUNK, 0, "tet blocks start at a batch");
     for (ci, (fch, wch)) in out
-        .chunks_mut(CHUNK)
+        .chunks_mut(BATCH_LEN)
         .zip(energy.chunks_mut(CHUNK))
         .enumerate()
     {
         let start = start + ci * CHUNK;
+        let b = start / CHUNK;
+        let own = Some((&lanes.dm[b], &lanes.vol[b]));
         with_scratch(|s| {
+            let n = wch.len();
             if crate::isa::baseline_only() {
-                batch(law, m, x, start, fch, wch, s)
+                batch(law, m, x, start, n, own, s);
+                write_lanes(s, own, fch, wch);
             } else {
-                batch_simd(law, m, x, start, fch, wch, s)
+                batch_simd(law, m, x, start, n, own, s);
+                write_lanes_simd(s, own, fch, wch);
             }
         });
     }
@@ -131,76 +229,108 @@ fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
     super::with_scratch(&SCRATCH, || Scratch::ZERO, f)
 }
 
+/// Dm^-1 and V0 of a batch in lanes, when stored ([`TetLanes`]); else [`batch`] copies
+/// them into its scratch.
+type OwnLanes<'a> = Option<(&'a [Lanes; 9], &'a Lanes)>;
+
 /// [`batch`] compiled for the baseline instruction set and with AVX, picked at run time
 /// (`multiversion`): AVX encodes the same IEEE operations (Rust contracts nothing to
 /// FMA), so both give the same bits (see [`crate::isa`]).
 #[multiversion::multiversion(targets("x86_64+avx"))]
-fn batch_simd(
+fn batch_simd<'a>(
     law: &dyn SolidLaw,
     m: &Model,
     x: &[[f64; 3]],
     start: usize,
-    fch: &mut [[[f64; 3]; 4]],
-    wch: &mut [f64],
+    n: usize,
+    own: OwnLanes<'a>,
     s: &mut Scratch,
 ) {
-    batch(law, m, x, start, fch, wch, s)
+    batch(law, m, x, start, n, own, s)
 }
 
-/// One batch of tets `start..start + fch.len()`, in lanes: the arithmetic of
-/// `edge_matrix * Dm^-1`, of the law and of `-(P Dm^-T) V0` as `nalgebra` evaluates it
-/// (each matrix entry summed left to right over k, from the first product), so the bits
-/// of the per-tet matrix form.
+/// One batch of tets `start..start + n`, in lanes, into `s.f` (the force matrix) and
+/// `s.w` (energy densities): the arithmetic of `edge_matrix * Dm^-1`, of the law and of
+/// `-(P Dm^-T) V0` as `nalgebra` evaluates it (each matrix entry summed left to right
+/// over k, from the first product), so the bits of the per-tet matrix form. Without
+/// `own`, Dm^-1 and V0 are copied into `s.dm` and `s.vol`.
 #[inline(always)]
 fn batch(
     law: &dyn SolidLaw,
     m: &Model,
     x: &[[f64; 3]],
     start: usize,
-    fch: &mut [[[f64; 3]; 4]],
-    wch: &mut [f64],
+    n: usize,
+    own: OwnLanes<'_>,
     s: &mut Scratch,
 ) {
-    let n = fch.len();
     let tets = &m.tets[start..start + n];
-    let dm = &m.tet_dm_inv[start..start + n];
-    let vol = &m.tet_volume[start..start + n];
-    for (i, ((t, d), &v0)) in tets.iter().zip(dm).zip(vol).enumerate() {
+    for (i, t) in tets.iter().enumerate() {
         for (k, &v) in t.iter().enumerate() {
             for (lane, &c) in s.pos[k].iter_mut().zip(&x[v as usize]) {
                 lane[i] = c;
             }
         }
-        for e in 0..9 {
-            s.dm[e][i] = d[e];
-        }
-        s.vol[i] = v0;
     }
-    deformation_lanes(s);
-    law.stress_lanes(&s.f, &mut s.p, &mut s.w, n);
-    force_lanes(s);
-    let Scratch { f: h, w, .. } = &*s;
-    for (i, ((fe, we), &v0)) in fch.iter_mut().zip(wch.iter_mut()).zip(vol).enumerate() {
-        let col = |c: usize| [h[3 * c][i], h[3 * c + 1][i], h[3 * c + 2][i]];
-        let (c1, c2, c3) = (col(0), col(1), col(2));
-        *fe = [
-            [
-                -(c1[0] + c2[0] + c3[0]),
-                -(c1[1] + c2[1] + c3[1]),
-                -(c1[2] + c2[2] + c3[2]),
-            ],
-            c1,
-            c2,
-            c3,
-        ];
-        *we = w[i] * v0;
+    if own.is_none() {
+        let dm = &m.tet_dm_inv[start..start + n];
+        let vol = &m.tet_volume[start..start + n];
+        for (i, (d, &v0)) in dm.iter().zip(vol).enumerate() {
+            for e in 0..9 {
+                s.dm[e][i] = d[e];
+            }
+            s.vol[i] = v0;
+        }
+    }
+    let Scratch {
+        pos,
+        dm: dm_copy,
+        f,
+        p,
+        w,
+        vol: vol_copy,
+    } = s;
+    let (dm, vol) = own.unwrap_or((dm_copy, vol_copy));
+    deformation_lanes(pos, dm, f);
+    law.stress_lanes(f, p, w, n);
+    force_lanes(dm, p, vol, f);
+}
+
+/// [`write_lanes`] compiled as [`batch_simd`] is.
+#[multiversion::multiversion(targets("x86_64+avx"))]
+fn write_lanes_simd<'a>(s: &Scratch, own: OwnLanes<'a>, out: &mut [f64], energy: &mut [f64]) {
+    write_lanes(s, own, out, energy)
+}
+
+/// The forces of a batch from its force matrix `s.f` into its rows of the step's
+/// tet-force buffer (node 0 the negated column sum, nodes 1 to 3 the columns), and the
+/// energies w V0.
+#[inline(always)]
+fn write_lanes(s: &Scratch, own: OwnLanes<'_>, out: &mut [f64], energy: &mut [f64]) {
+    let h = &s.f;
+    let groups = out[..BATCH_LEN].chunks_exact_mut(FORCE_ROWS * GROUP);
+    for (g, group) in groups.enumerate() {
+        let l0 = g * GROUP;
+        let (node0, rest) = group.split_at_mut(3 * GROUP);
+        for (r, row) in node0.chunks_exact_mut(GROUP).enumerate() {
+            for (j, o) in row.iter_mut().enumerate() {
+                let i = l0 + j;
+                *o = -(h[r][i] + h[3 + r][i] + h[6 + r][i]);
+            }
+        }
+        for (row, he) in rest.chunks_exact_mut(GROUP).zip(h) {
+            row.copy_from_slice(&he[l0..l0 + GROUP]);
+        }
+    }
+    let vol = own.map_or(&s.vol, |(_, v)| v);
+    for ((we, &wi), &v0) in energy.iter_mut().zip(&s.w).zip(vol) {
+        *we = wi * v0;
     }
 }
 
 /// F = Ds Dm^-1 in every lane, Ds_rk = p_(k+1),r - p_0,r.
 #[inline(always)]
-fn deformation_lanes(s: &mut Scratch) {
-    let Scratch { pos, dm, f, .. } = s;
+fn deformation_lanes(pos: &[[Lanes; 3]; 4], dm: &[Lanes; 9], f: &mut [Lanes; 9]) {
     for i in 0..LANES {
         let ds = |r: usize, k: usize| pos[k + 1][r][i] - pos[0][r][i];
         for r in 0..3 {
@@ -213,13 +343,10 @@ fn deformation_lanes(s: &mut Scratch) {
     }
 }
 
-/// The force matrix H = -(P Dm^-T) V0 in every lane, into `s.f` (F is not needed after
+/// The force matrix H = -(P Dm^-T) V0 in every lane, into `h` (F is not needed after
 /// the law): H_rc = -(sum_k P_rk Dm_ck) V0, its columns the forces on nodes 1 to 3.
 #[inline(always)]
-fn force_lanes(s: &mut Scratch) {
-    let Scratch {
-        dm, f: h, p, vol, ..
-    } = s;
+fn force_lanes(dm: &[Lanes; 9], p: &[Lanes; 9], vol: &Lanes, h: &mut [Lanes; 9]) {
     for i in 0..LANES {
         for r in 0..3 {
             let pr = [p[r][i], p[3 + r][i], p[6 + r][i]];

@@ -19,7 +19,7 @@
 //! same central-difference accounting as the reactions of prescribed nodes; booking
 //! s e_vol dt at once instead errs by the sign flips of the highest modes.
 
-use super::solid::{deformation_gradient, edge_matrix};
+use super::solid::{deformation_gradient, edge_matrix, lane_force_offset, GROUP};
 use crate::model::Model;
 use crate::scene::BulkViscosity;
 
@@ -36,7 +36,8 @@ pub struct ViscousSlot {
 }
 
 /// Add the bulk-viscous forces at velocities `v` to the forces of the tets
-/// `start..start + out.len()`, booking the work of the previous evaluation's forces over
+/// `start..start + slots.len()` (`out`: their stretch of the tet-force lanes, from
+/// `start`, a batch start, see `super::solid::lane_force_offset`), booking the work of the previous evaluation's forces over
 /// the step `dt`, on the calling thread (one element block of the step, see
 /// `solver::blocks`).
 #[allow(clippy::too_many_arguments)]
@@ -49,10 +50,10 @@ pub fn add_bulk_viscosity(
     v: &[[f64; 3]],
     dt: f64,
     start: usize,
-    out: &mut [[[f64; 3]; 4]],
+    out: &mut [f64],
     slots: &mut [ViscousSlot],
 ) {
-    for (i, (fe, de)) in out.iter_mut().zip(slots.iter_mut()).enumerate() {
+    for (i, de) in slots.iter_mut().enumerate() {
         let e = start + i;
         let vs = edge_matrix(m, v, e);
         let f = deformation_gradient(m, x, e);
@@ -76,13 +77,15 @@ pub fn add_bulk_viscosity(
         let h = -(finv.transpose() * m.tet_dm_inv[e].transpose()) * (vol * j * s);
         let mut sum = [0.0; 3];
         for k in 0..3 {
+            let o = lane_force_offset(i, k + 1);
             for jj in 0..3 {
-                fe[k + 1][jj] += h[(jj, k)];
+                out[o + jj * GROUP] += h[(jj, k)];
                 sum[jj] += h[(jj, k)];
             }
         }
+        let o = lane_force_offset(i, 0);
         for jj in 0..3 {
-            fe[0][jj] -= sum[jj];
+            out[o + jj * GROUP] -= sum[jj];
         }
     }
 }
