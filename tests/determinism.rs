@@ -446,6 +446,43 @@ fn tool_candidate_lists_change_no_result() {
     );
 }
 
+/// The tool reactions are summed over each tool's Verlet-listed nodes only (a slot out
+/// of contact holds +0.0). That must give the sum over every surface node's slot in node
+/// order, bit for bit (tolerance zero: the claim is exact), at every step of a crush
+/// whose platens come into contact and whose lists are rebuilt on the way.
+#[test]
+fn tool_reactions_over_the_lists_equal_the_sum_over_all_nodes() {
+    let mut scene = breaking_scene(1);
+    scene.solver.end.travel = None;
+    let mut sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let nt = sim.model.tools.len();
+    assert!(nt >= 2, "two platens");
+    let mut touched = 0;
+    for step in 1..=600 {
+        sim.advance(1);
+        for t in 0..nt {
+            let mut f = [0.0f64; 3];
+            for node in sim.ws.contact_slots.chunks_exact(nt) {
+                for (a, b) in f.iter_mut().zip(node[t].force) {
+                    *a += b;
+                }
+            }
+            let got = sim.model.tools[t].force;
+            assert_eq!(
+                got.map(f64::to_bits),
+                f.map(f64::to_bits),
+                "tool {t}, step {step}: {got:?} against {f:?}"
+            );
+            touched += (f != [0.0; 3]) as usize;
+        }
+    }
+    assert!(
+        touched > 0,
+        "no contact force in 600 steps: the test saw nothing"
+    );
+    assert!(sim.tool_candidates.builds >= 1);
+}
+
 /// At the switch of the time step the solver advances v by the mean of the two steps and
 /// x by the new one (what `mean_step_rule_keeps_second_order` shows second order on an
 /// oscillator): every node of the breaking scene (no prescribed nodes) must take exactly
