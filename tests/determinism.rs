@@ -216,15 +216,16 @@ fn chained_steps_equal_single_steps() {
 }
 
 /// The hot loops (tets, CIE batches, tool contact, initiation index lanes, the node sum
-/// with the next step's integration) are compiled for the baseline x86-64 instruction set
-/// and with AVX, and the AVX versions are picked where the CPU has them
-/// (`fdem_core::isa`). Both encode the same IEEE operations in the same order, so over
-/// 1,000 steps of the breaking scene with gravity (intact CIEs leaving their branch,
-/// damaged and removed CIEs, platen contact, the mass term of the node sum) the history,
-/// positions, velocities, accelerations and CIE forces must agree bit for bit (tolerance
-/// zero). On a CPU without AVX both runs take the baseline and the test shows nothing; it
-/// says so. The switch is process-wide: tests of this file running meanwhile may take
-/// the baseline for a while, which by this very claim changes none of their bits.
+/// with the next step's integration) are compiled for the baseline x86-64 instruction set,
+/// with AVX and with AVX-512, and the widest the CPU has is picked (`fdem_core::isa`): this
+/// test compares that one (AVX-512 on a CPU that has it, else AVX) with the baseline. All
+/// encode the same IEEE operations in the same order, so over 1,000 steps of the breaking
+/// scene with gravity (intact CIEs leaving their branch, damaged and removed CIEs, platen
+/// contact, the mass term of the node sum) the history, positions, velocities,
+/// accelerations and CIE forces must agree bit for bit (tolerance zero). On a CPU without
+/// AVX both runs take the baseline and the test shows nothing; it says so. The switch is
+/// process-wide: tests of this file running meanwhile may take the baseline for a while,
+/// which by this very claim changes none of their bits.
 #[test]
 fn baseline_and_avx_loops_give_the_same_bits() {
     let mut scene = breaking_scene(1);
@@ -253,7 +254,7 @@ fn baseline_and_avx_loops_give_the_same_bits() {
     let simd = run(false);
     let base = run(true);
     assert_eq!(base.0, "baseline");
-    if simd.0 != "avx" {
+    if simd.0 == "baseline" {
         eprintln!("this CPU has no AVX: both runs took the baseline loops");
     }
     assert!(simd.4 >= 10, "{} CIEs failed by step 1000", simd.4);

@@ -103,10 +103,10 @@ impl SolidLaw for LinearElastic {
     }
 }
 
-/// [`linear_lanes`] compiled for the baseline instruction set and with AVX, picked at run
-/// time (`multiversion`); both give the same bits (no FMA contraction; see
+/// [`linear_lanes`] compiled for the baseline instruction set, with AVX and with AVX-512,
+/// picked at run time (`multiversion`); both give the same bits (no FMA contraction; see
 /// `fdem_core::isa`).
-#[multiversion::multiversion(targets("x86_64+avx"))]
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn linear_lanes_simd(l: f64, m: f64, f: &[Lanes; 9], p: &mut [Lanes; 9], w: &mut Lanes) {
     linear_lanes(l, m, f, p, w)
 }

@@ -44,7 +44,8 @@ pub trait SolidLaw: Send + Sync + Debug {
     /// deformation gradient `f`.
     fn stress(&self, f: &Matrix3<f64>) -> (Matrix3<f64>, f64);
     /// Batch form over many points; the default calls [`SolidLaw::stress`] per point, in
-    /// one loop compiled for the baseline instruction set and with AVX ([`stress_points`]).
+    /// one loop compiled for the baseline instruction set, with AVX and with AVX-512
+    /// ([`stress_points`]).
     fn stress_batch(&self, f: &[Matrix3<f64>], p: &mut [Matrix3<f64>], w: &mut [f64]) {
         stress_points(self, f, p, w);
     }
@@ -54,7 +55,8 @@ pub trait SolidLaw: Send + Sync + Debug {
     /// into `w[i]`. Lanes from `n` on hold stale but finite values of an earlier batch; a
     /// law may compute them (a loop over every lane vectorizes without a remainder), and
     /// the caller never reads them. It must give the bits of [`SolidLaw::stress`] at every
-    /// point below `n`; the default does so by calling it per point ([`stress_lane_points`]).
+    /// point below `n`; the default does so by calling it per point
+    /// ([`stress_lane_points`]).
     fn stress_lanes(&self, f: &[Lanes; 9], p: &mut [Lanes; 9], w: &mut Lanes, n: usize) {
         stress_lane_points(self, f, p, w, n);
     }
@@ -82,8 +84,9 @@ pub fn stress_lane_points<L: SolidLaw + ?Sized>(
     }
 }
 
-/// [`stress_lane_loop`] compiled for the baseline instruction set and with AVX.
-#[multiversion::multiversion(targets("x86_64+avx"))]
+/// [`stress_lane_loop`] compiled for the baseline instruction set, with AVX and with
+/// AVX-512.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn stress_lane_simd<L: SolidLaw + ?Sized>(
     law: &L,
     f: &[Lanes; 9],
@@ -114,9 +117,10 @@ fn stress_lane_loop<L: SolidLaw + ?Sized>(
 }
 
 /// [`SolidLaw::stress`] of `law` point by point over a batch, compiled for the baseline
-/// instruction set and with AVX, picked at run time (`multiversion`, or the baseline
-/// under [`crate::isa::set_baseline_only`]): AVX encodes the same IEEE operations (Rust
-/// contracts nothing to FMA), so the batch gives the bits of the single-point call. Each
+/// instruction set, with AVX and with AVX-512, picked at run time (`multiversion`, or the
+/// baseline under [`crate::isa::set_baseline_only`]): they encode the same IEEE
+/// operations (Rust contracts nothing to FMA), so the batch gives the bits of the
+/// single-point call. Each
 /// law's default [`SolidLaw::stress_batch`] instantiates it for its own type, so `stress`
 /// is inlined into both versions.
 pub fn stress_points<L: SolidLaw + ?Sized>(
@@ -132,8 +136,8 @@ pub fn stress_points<L: SolidLaw + ?Sized>(
     }
 }
 
-/// [`stress_loop`] compiled for the baseline instruction set and with AVX.
-#[multiversion::multiversion(targets("x86_64+avx"))]
+/// [`stress_loop`] compiled for the baseline instruction set, with AVX and with AVX-512.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn stress_simd<L: SolidLaw + ?Sized>(
     law: &L,
     f: &[Matrix3<f64>],

@@ -188,8 +188,9 @@ pub(crate) fn set_pair(f: &mut CieForce, p: usize, fb: [f64; 3]) {
 /// into `out` the forces \[N\] on its six nodes ([`CieForce`]), history and per-point work
 /// updated in place. CIEs go to the law in batches of [`CHUNK`] counted from `start`
 /// (one `update_batch` call of `3 CHUNK` points); each CIE is evaluated on its own, so
-/// the result depends neither on the blocks nor on the threads. Returns the number of failed CIEs in the stretch
-/// (removed ones included), so that fragment contact need not scan the slots for new
+/// the result depends neither on the blocks nor on the threads. Returns the number of
+/// failed CIEs in the stretch (removed ones included), so that fragment contact need not
+/// scan the slots for new
 /// failures.
 ///
 /// With a law that has an intact branch ([`CohesiveLaw::intact_stiffness`]) a CIE whose
@@ -389,11 +390,11 @@ fn gather(nodes: &[[u32; 6]], x: &[[f64; 3]], s: &mut Scratch) {
     }
 }
 
-/// [`batch_intact`] compiled for the baseline instruction set and with AVX, picked at
-/// run time (`multiversion`): AVX packs the same IEEE operations (Rust contracts nothing
-/// to FMA), so both give the same bits (see [`crate::isa`]).
+/// [`batch_intact`] compiled for the baseline instruction set, with AVX and with AVX-512,
+/// picked at run time (`multiversion`): AVX and AVX-512 pack the same IEEE operations (Rust
+/// contracts nothing to FMA), so all give the same bits (see [`crate::isa`]).
 #[allow(clippy::too_many_arguments)]
-#[multiversion::multiversion(targets("x86_64+avx"))]
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn batch_intact_simd<'a>(
     b: &Batch<'a>,
     k: [f64; 3],
@@ -408,7 +409,7 @@ fn batch_intact_simd<'a>(
 }
 
 /// [`batch`] compiled as [`batch_intact_simd`] is.
-#[multiversion::multiversion(targets("x86_64+avx"))]
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn batch_simd<'a>(
     b: &Batch<'a>,
     st: &mut [f64],

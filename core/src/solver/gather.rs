@@ -226,10 +226,11 @@ fn range_pick<const G: bool, const FRAG: bool>(
     }
 }
 
-/// [`range_with`] compiled for the baseline instruction set and with AVX, picked at run
-/// time (`multiversion`, as the CIE batches in `cohesive`): AVX encodes the same IEEE
-/// operations (Rust contracts nothing to FMA), so both give the same bits.
-#[multiversion::multiversion(targets("x86_64+avx"))]
+/// [`range_with`] compiled for the baseline instruction set, with AVX and with AVX-512,
+/// picked at run time (`multiversion`, as the CIE batches in `cohesive`): AVX and AVX-512
+/// encode the same IEEE operations (Rust contracts nothing to FMA), so all give the same
+/// bits.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn range_simd<const G: bool, const FRAG: bool>(
     sum: &NodeSum<'_>,
     v0: usize,

@@ -233,10 +233,10 @@ fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
 /// them into its scratch.
 type OwnLanes<'a> = Option<(&'a [Lanes; 9], &'a Lanes)>;
 
-/// [`batch`] compiled for the baseline instruction set and with AVX, picked at run time
-/// (`multiversion`): AVX encodes the same IEEE operations (Rust contracts nothing to
-/// FMA), so both give the same bits (see [`crate::isa`]).
-#[multiversion::multiversion(targets("x86_64+avx"))]
+/// [`batch`] compiled for the baseline instruction set, with AVX and with AVX-512, picked
+/// at run time (`multiversion`): AVX and AVX-512 encode the same IEEE operations (Rust
+/// contracts nothing to FMA), so all give the same bits (see [`crate::isa`]).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn batch_simd<'a>(
     law: &dyn SolidLaw,
     m: &Model,
@@ -297,7 +297,7 @@ fn batch(
 }
 
 /// [`write_lanes`] compiled as [`batch_simd`] is.
-#[multiversion::multiversion(targets("x86_64+avx"))]
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn write_lanes_simd<'a>(s: &Scratch, own: OwnLanes<'a>, out: &mut [f64], energy: &mut [f64]) {
     write_lanes(s, own, out, energy)
 }

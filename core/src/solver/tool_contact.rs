@@ -179,9 +179,9 @@ fn sweep_pick<G: Fn(&[f64; 3]) -> (f64, [f64; 3])>(c: &mut Pairs<'_>, gap: G) {
     }
 }
 
-/// [`sweep`] compiled for the baseline instruction set and with AVX, picked at run time
-/// (`multiversion`), the same bits either way.
-#[multiversion::multiversion(targets("x86_64+avx"))]
+/// [`sweep`] compiled for the baseline instruction set, with AVX and with AVX-512, picked
+/// at run time (`multiversion`), the same bits either way.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn sweep_simd<G: Fn(&[f64; 3]) -> (f64, [f64; 3])>(c: &mut Pairs<'_>, gap: G) {
     sweep(c, gap)
 }
