@@ -55,10 +55,10 @@ pub trait SolidLaw: Send + Sync + Debug {
     /// into `w[i]`. Lanes from `n` on hold stale but finite values of an earlier batch; a
     /// law may compute them (a loop over every lane vectorizes without a remainder), and
     /// the caller never reads them. It must give the bits of [`SolidLaw::stress`] at every
-    /// point below `n`; the default does so by calling it per point
-    /// ([`stress_lane_points`]).
+    /// point below `n`; the default does so through the law's
+    /// [`SolidLaw::stress_batch`] ([`stress_lanes_by_batch`]).
     fn stress_lanes(&self, f: &[Lanes; 9], p: &mut [Lanes; 9], w: &mut Lanes, n: usize) {
-        stress_lane_points(self, f, p, w, n);
+        stress_lanes_by_batch(self, f, p, w, n);
     }
 }
 
@@ -68,47 +68,25 @@ pub const LANES: usize = 64;
 /// One value over the points of a lane batch.
 pub type Lanes = [f64; LANES];
 
-/// [`SolidLaw::stress_lanes`] by [`SolidLaw::stress`] point by point, compiled as
-/// [`stress_points`] is.
-pub fn stress_lane_points<L: SolidLaw + ?Sized>(
+/// [`SolidLaw::stress_lanes`] by one [`SolidLaw::stress_batch`] call over the batch's `n`
+/// points (each law's own batch form: one plugin call for a run-time plugin, the
+/// multiversioned per-point loop [`stress_points`] by default).
+pub fn stress_lanes_by_batch<L: SolidLaw + ?Sized>(
     law: &L,
     f: &[Lanes; 9],
     p: &mut [Lanes; 9],
     w: &mut Lanes,
     n: usize,
 ) {
-    if crate::isa::baseline_only() {
-        stress_lane_loop(law, f, p, w, n)
-    } else {
-        stress_lane_simd(law, f, p, w, n)
+    let n = n.min(LANES);
+    let mut fm = [Matrix3::zeros(); LANES];
+    for (i, fi) in fm[..n].iter_mut().enumerate() {
+        *fi = Matrix3::from_fn(|r, c| f[3 * c + r][i]);
     }
-}
-
-/// [`stress_lane_loop`] compiled for the baseline instruction set, with AVX and with
-/// AVX-512.
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
-fn stress_lane_simd<L: SolidLaw + ?Sized>(
-    law: &L,
-    f: &[Lanes; 9],
-    p: &mut [Lanes; 9],
-    w: &mut Lanes,
-    n: usize,
-) {
-    stress_lane_loop(law, f, p, w, n)
-}
-
-/// The loop of [`stress_lane_points`].
-#[inline(always)]
-fn stress_lane_loop<L: SolidLaw + ?Sized>(
-    law: &L,
-    f: &[Lanes; 9],
-    p: &mut [Lanes; 9],
-    w: &mut Lanes,
-    n: usize,
-) {
-    for i in 0..n.min(LANES) {
-        let fi = Matrix3::from_fn(|r, c| f[3 * c + r][i]);
-        let (pi, wi) = law.stress(&fi);
+    let mut pm = [Matrix3::zeros(); LANES];
+    let mut wm = [0.0; LANES];
+    law.stress_batch(&fm[..n], &mut pm[..n], &mut wm[..n]);
+    for (i, (pi, &wi)) in pm[..n].iter().zip(&wm[..n]).enumerate() {
         for (e, pe) in p.iter_mut().enumerate() {
             pe[i] = pi[e];
         }

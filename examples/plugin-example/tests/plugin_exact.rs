@@ -256,4 +256,33 @@ fn linear_elastic_is_bit_identical() {
             "point {k}"
         );
     }
+    // The lane form the tet pass calls: the built-in's packed kernel against the
+    // plugin's batch call behind the trait's default (one plugin call per batch).
+    use fdem_core::laws::LANES;
+    assert!(n <= LANES);
+    let mut fl = [[0.5; LANES]; 9];
+    for (i, f) in fs.iter().enumerate() {
+        for (e, fe) in fl.iter_mut().enumerate() {
+            fe[i] = f[e];
+        }
+    }
+    let (mut lb, mut lwb) = ([[0.0; LANES]; 9], [0.0; LANES]);
+    let (mut lp, mut lwp) = ([[0.0; LANES]; 9], [0.0; LANES]);
+    b.stress_lanes(&fl, &mut lb, &mut lwb, n);
+    p.stress_lanes(&fl, &mut lp, &mut lwp, n);
+    for k in 0..n {
+        for e in 0..9 {
+            assert_eq!(
+                lb[e][k].to_bits(),
+                lp[e][k].to_bits(),
+                "lane {k}, entry {e}"
+            );
+            assert_eq!(
+                lb[e][k].to_bits(),
+                pb[k][e].to_bits(),
+                "lane {k}, entry {e}"
+            );
+        }
+        assert_eq!(lwb[k].to_bits(), lwp[k].to_bits(), "lane {k}");
+    }
 }
