@@ -112,8 +112,8 @@ enum Command {
         /// --series runs per mesh; also for profilers such as valgrind).
         #[arg(long, hide = true, conflicts_with = "series")]
         child: Option<String>,
-        /// Run the hot loops in their baseline x86-64 versions, not AVX (the same bits;
-        /// to time what AVX buys). Not with --series.
+        /// Run the hot loops in their baseline x86-64 versions, not AVX-512 or AVX (the
+        /// same bits; to time what the SIMD versions buy). Not with --series.
         #[arg(long, conflicts_with = "series")]
         baseline_isa: bool,
     },

@@ -449,8 +449,10 @@ fn tool_candidate_lists_change_no_result() {
 
 /// The tool reactions are summed over each tool's Verlet-listed nodes only (a slot out
 /// of contact holds +0.0). That must give the sum over every surface node's slot in node
-/// order, bit for bit (tolerance zero: the claim is exact), at every step of a crush
-/// whose platens come into contact and whose lists are rebuilt on the way.
+/// order, bit for bit (tolerance zero: the claim is exact), through a crush whose platens
+/// come into contact. Checked after every stride of 10 steps: `advance` rebuilds the
+/// lists when it starts, so the last step of a stride mostly sums lists built steps
+/// before (the build count shows it).
 #[test]
 fn tool_reactions_over_the_lists_equal_the_sum_over_all_nodes() {
     let mut scene = breaking_scene(1);
@@ -459,8 +461,10 @@ fn tool_reactions_over_the_lists_equal_the_sum_over_all_nodes() {
     let nt = sim.model.tools.len();
     assert!(nt >= 2, "two platens");
     let mut touched = 0;
-    for step in 1..=600 {
-        sim.advance(1);
+    let strides = 60;
+    for stride in 1..=strides {
+        let step = 10 * stride;
+        sim.advance(10);
         for t in 0..nt {
             let mut f = [0.0f64; 3];
             for node in sim.ws.contact_slots.chunks_exact(nt) {
@@ -481,7 +485,11 @@ fn tool_reactions_over_the_lists_equal_the_sum_over_all_nodes() {
         touched > 0,
         "no contact force in 600 steps: the test saw nothing"
     );
-    assert!(sim.tool_candidates.builds >= 1);
+    let builds = sim.tool_candidates.builds;
+    assert!(
+        builds < 2 * strides,
+        "{builds} builds over {strides} strides: the lists were rebuilt nearly every step"
+    );
 }
 
 /// At the switch of the time step the solver advances v by the mean of the two steps and
@@ -538,4 +546,54 @@ fn the_switch_step_advances_v_by_the_mean_step() {
     assert_eq!(sim.ws.dt_switch.at_step, Some(n));
     assert_eq!(sim.dt.to_bits(), h2.to_bits());
     check(&mut sim, h2, h2);
+}
+
+/// The step writes its tet forces in lanes (`solid::tet_forces_serial`: Dm^-1 and V0 from
+/// `solid::TetLanes`, groups of 8 tets, blocks starting at a batch of 64), the per-tet
+/// form (`solid::tet_forces`) one array entry per tet. On the coarse sphere (898 tets, so
+/// a partial last batch) under a smooth deformation, both must give the same forces and
+/// energies bit for bit (tolerance zero: the same operations in the same order), read
+/// back through `solid::lane_force`, with the stretch split at tet 128 as a block split
+/// would, and the lanes past the last tet must hold zeros (a checkpoint stores them).
+#[test]
+fn tet_lanes_equal_the_per_tet_forces() {
+    use fdem_core::solver::solid;
+    let scene = breaking_scene(1);
+    let sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let m = &sim.model;
+    let law = scene.material.solid.as_ref();
+    let x: Vec<[f64; 3]> =
+        m.x0.iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let s = 1e-3 * (0.37 * i as f64).sin();
+                [p[0] * (1.0 + s), p[1] * (1.0 - 0.5 * s), p[2] + 1e-6 * s]
+            })
+            .collect();
+    let nt = m.tets.len();
+    assert!(nt % solid::CHUNK != 0 && nt > 2 * solid::CHUNK, "{nt} tets");
+    let (mut fa, mut wa) = (vec![[[0.0; 3]; 4]; nt], vec![0.0; nt]);
+    solid::tet_forces(law, m, &x, &mut fa, &mut wa);
+    let lanes = solid::TetLanes::new(m);
+    let mut buf = vec![f64::NAN; solid::lane_force_len(nt)];
+    let mut we = vec![f64::NAN; nt];
+    let cut = 2 * solid::CHUNK;
+    let (b0, b1) = buf.split_at_mut(solid::lane_force_offset(cut, 0));
+    let (w0, w1) = we.split_at_mut(cut);
+    solid::tet_forces_serial(law, &lanes, m, &x, 0, b0, w0);
+    solid::tet_forces_serial(law, &lanes, m, &x, cut, b1, w1);
+    let bits = |f: [[f64; 3]; 4]| f.map(|n| n.map(f64::to_bits));
+    for t in 0..nt {
+        assert_eq!(bits(solid::lane_force(&buf, t)), bits(fa[t]), "tet {t}");
+        assert_eq!(we[t].to_bits(), wa[t].to_bits(), "energy of tet {t}");
+    }
+    assert!(fa.iter().flatten().flatten().any(|&c| c != 0.0), "no force");
+    for t in nt..nt.div_ceil(solid::CHUNK) * solid::CHUNK {
+        // +0.0 bits: the lanes computed from zero Dm^-1 give -0.0 without the zeroing.
+        assert_eq!(
+            bits(solid::lane_force(&buf, t)),
+            bits([[0.0; 3]; 4]),
+            "padding {t}"
+        );
+    }
 }

@@ -3,17 +3,18 @@
 //! The element and node loops of the step are compiled three times, for the baseline
 //! x86-64 instruction set, with AVX and with AVX-512 (F and VL), and the widest version the
 //! CPU has is picked at run time (`multiversion`). All encode the same IEEE operations in
-//! the same order (Rust contracts nothing to FMA), so they give the same bits. [`set_baseline_only`] makes every
-//! such loop take the baseline version instead, process-wide: the test of that claim
-//! (`tests/determinism.rs`) runs a breaking crush both ways, and `fdem bench
-//! --baseline-isa` times what AVX buys.
+//! the same order (Rust contracts nothing to FMA), so they give the same bits.
+//! [`set_baseline_only`] makes every such loop take the baseline version instead,
+//! process-wide: the test of that claim (`tests/determinism.rs`) runs a breaking crush both
+//! ways (the widest version the CPU has against the baseline), and `fdem bench
+//! --baseline-isa` times what the SIMD versions buy.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 static BASELINE_ONLY: AtomicBool = AtomicBool::new(false);
 
-/// Run the baseline versions of the hot loops from now on (`true`), or let each pick AVX
-/// where the CPU has it (`false`, the default). Process-wide; it takes effect at the next
+/// Run the baseline versions of the hot loops from now on (`true`), or let each pick the
+/// widest version the CPU has, AVX-512 or AVX (`false`, the default). Process-wide; it takes effect at the next
 /// call of a loop.
 pub fn set_baseline_only(on: bool) {
     BASELINE_ONLY.store(on, Ordering::Relaxed);

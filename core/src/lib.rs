@@ -12,7 +12,8 @@
 //! * [`solver`]: stable time step, force terms, central-difference integrator, energy ledger;
 //! * [`fragments`]: the connected pieces once CIEs fail, their properties and the pattern;
 //! * [`io`]: mesh formats (meshio-compatible) and VTU/PVD output;
-//! * [`isa`]: the instruction set of the hot loops (AVX where the CPU has it, or the baseline);
+//! * [`isa`]: the instruction set of the hot loops (AVX-512 or AVX where the CPU has it, or
+//!   the baseline);
 //! * [`geometry`]: shape generators and shape measures;
 //! * [`analysis`]: pure functions over results (fragments, statistics, breakage measures);
 //! * [`output`]: the run directory (resolved config, history CSV, summary JSON, snapshots);

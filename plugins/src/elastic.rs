@@ -104,7 +104,7 @@ impl SolidLaw for LinearElastic {
 }
 
 /// [`linear_lanes`] compiled for the baseline instruction set, with AVX and with AVX-512,
-/// picked at run time (`multiversion`); both give the same bits (no FMA contraction; see
+/// picked at run time (`multiversion`); all give the same bits (no FMA contraction; see
 /// `fdem_core::isa`).
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn linear_lanes_simd(l: f64, m: f64, f: &[Lanes; 9], p: &mut [Lanes; 9], w: &mut Lanes) {
@@ -200,7 +200,7 @@ mod tests {
     use super::*;
     use nalgebra::Rotation3;
 
-    /// The batch form (the trait's default, AVX where the CPU has it) gives the
+    /// The batch form (the trait's default, SIMD where the CPU has it) gives the
     /// single-point bits, for both laws, over deformations with stretch, shear and
     /// rotation.
     #[test]

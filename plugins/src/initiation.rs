@@ -107,7 +107,7 @@ impl Strengths {
 }
 
 /// [`ratio_lanes`] compiled for the baseline instruction set, with AVX and with AVX-512,
-/// picked at run time (`multiversion`); both give the same bits (no FMA contraction; see
+/// picked at run time (`multiversion`); all give the same bits (no FMA contraction; see
 /// `fdem_core::isa`).
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
 fn ratio_lanes_simd(inv: &[f64; 3], t: [&[f64]; 3], out: &mut [f64], quadratic: bool) {

@@ -52,9 +52,10 @@ pub trait SolidLaw: Send + Sync + Debug {
     /// Lane form over the first `n` points of a batch of [`LANES`] (the tets' force loop
     /// calls it once per batch): `f[3 c + r][i]` is F_rc of point i (column-major, the
     /// storage order of `Matrix3`), and the law writes P_rc into `p[3 c + r][i]` and W
-    /// into `w[i]`. Lanes from `n` on hold stale but finite values of an earlier batch; a
-    /// law may compute them (a loop over every lane vectorizes without a remainder), and
-    /// the caller never reads them. It must give the bits of [`SolidLaw::stress`] at every
+    /// into `w[i]`. Lanes from `n` on hold arbitrary values (zeros, an earlier batch's,
+    /// possibly not finite); a law may compute them (a loop over every lane vectorizes
+    /// without a remainder) but must not fail, panic or record anything on them, and the
+    /// caller never reads them. It must give the bits of [`SolidLaw::stress`] at every
     /// point below `n`; the default does so through the law's
     /// [`SolidLaw::stress_batch`] ([`stress_lanes_by_batch`]).
     fn stress_lanes(&self, f: &[Lanes; 9], p: &mut [Lanes; 9], w: &mut Lanes, n: usize) {

@@ -341,6 +341,8 @@ mod tests {
             assert_eq!(n, [4 * w[0][0], 4 * w[1][0]]);
         }
         for &[t0, c0, s0] in &b.bounds[1..nb] {
+            // Tet blocks start at a batch of the tet pass (its forces are in lanes).
+            assert_eq!(t0 % CHUNK, 0, "block at tet {t0}");
             // The CIEs of block b start with the first one whose first tet is t0.
             assert_eq!(m.cie_tets[c0][0] as usize, t0);
             assert!(m.cie_tets[c0 - 1][0] as usize == t0 - 1);

@@ -190,8 +190,7 @@ pub(crate) fn set_pair(f: &mut CieForce, p: usize, fb: [f64; 3]) {
 /// (one `update_batch` call of `3 CHUNK` points); each CIE is evaluated on its own, so
 /// the result depends neither on the blocks nor on the threads. Returns the number of
 /// failed CIEs in the stretch (removed ones included), so that fragment contact need not
-/// scan the slots for new
-/// failures.
+/// scan the slots for new failures.
 ///
 /// With a law that has an intact branch ([`CohesiveLaw::intact_stiffness`]) a CIE whose
 /// three points are intact (`intact`) is evaluated without its history: t = K delta, the
@@ -293,8 +292,8 @@ fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
 
 /// Frames and separations of every lane (the arithmetic of [`frame`], operation for
 /// operation, so the results are the same bits). Inlined into the batches, so it is
-/// compiled with their instruction set (with AVX four lanes per instruction instead of
-/// two).
+/// compiled with their instruction set (with AVX four lanes per instruction, with AVX-512
+/// eight, instead of two).
 #[inline(always)]
 fn frames_and_separations(s: &mut Scratch) {
     let Scratch {
@@ -672,7 +671,7 @@ mod tests {
             }
         }
         assert!(s.frame[0][0][5] == 0.0 && s.frame[1][0][5] == 0.0);
-        // The intact branch in lanes (the AVX version where the CPU has it) against the
+        // The intact branch in lanes (the widest SIMD version the CPU has) against the
         // scalar point formulas compiled for the baseline: trial tractions K delta and
         // the b-node force of record_point, bit for bit.
         let k = [9.44e13, 4.22e13, 4.1e13];

@@ -54,7 +54,8 @@ impl NodeGather {
                     let mut cie = [pad; 3];
                     cie[..cies.len()].copy_from_slice(cies);
                     FastNode {
-                        tet: tet_offset(tets[0]) as u32,
+                        tet: u32::try_from(tet_offset(tets[0]))
+                            .expect("a model of at most 358M tets (32-bit lane offsets)"),
                         n_cie: cies.len() as u32,
                         cie,
                     }

@@ -799,8 +799,9 @@ impl<'s> Simulation<'s> {
             sum_reactions(&mut m.tools, &ws.contact_slots);
         }
         let g = scene.solver.gravity;
-        // Element forces seen flat: a tet entry 4 t + k and a CIE entry 6 c + k (the
-        // entries of `Model::node_cies`) index them directly (see `gather`).
+        // Element forces: the tets' in lanes (a record holds the lane offset of its tet
+        // entry), the CIEs' flat, a CIE entry 6 c + k (`Model::node_cies`) indexing them
+        // directly (see `gather`).
         let sum = gather::NodeSum {
             plan: &self.gather.nodes,
             tet: &ws.tet_force,

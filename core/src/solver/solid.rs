@@ -45,8 +45,10 @@ pub fn lane_force(buf: &[f64], t: usize) -> [[f64; 3]; 4] {
     })
 }
 
-/// Dm^-1 and V0 of every tet in lanes, batch by batch from tet 0 (static, from the
-/// model): what the step's batches read in place of a copy per tet.
+/// Dm^-1 and V0 of every tet in lanes, batch by batch from tet 0: what the step's batches
+/// read in place of a copy per tet. A snapshot of the reference geometry taken when the
+/// simulation is built (`Model::tet_dm_inv` and `Model::tet_volume` do not change after
+/// that; the gather records rest on the same assumption).
 #[derive(Debug, Clone, Default)]
 pub struct TetLanes {
     /// Dm^-1 (column-major, entry (r, c) in row 3 c + r) per batch.
@@ -58,7 +60,14 @@ pub struct TetLanes {
 impl TetLanes {
     /// The lanes of model `m` (lanes past the last tet hold zeros).
     pub fn new(m: &Model) -> TetLanes {
-        let nb = m.tets.len().div_ceil(CHUNK);
+        let nt = m.tets.len();
+        assert!(
+            m.tet_dm_inv.len() == nt && m.tet_volume.len() == nt,
+            "{nt} tets but {} Dm^-1 and {} volumes",
+            m.tet_dm_inv.len(),
+            m.tet_volume.len()
+        );
+        let nb = nt.div_ceil(CHUNK);
         let mut dm = vec![[[0.0; LANES]; 9]; nb];
         let mut vol = vec![[0.0; LANES]; nb];
         for (t, (d, &v)) in m.tet_dm_inv.iter().zip(&m.tet_volume).enumerate() {
@@ -320,6 +329,22 @@ fn write_lanes(s: &Scratch, own: OwnLanes<'_>, out: &mut [f64], energy: &mut [f6
         }
         for (row, he) in rest.chunks_exact_mut(GROUP).zip(h) {
             row.copy_from_slice(&he[l0..l0 + GROUP]);
+        }
+    }
+    // Lanes past the last tet (the model's last batch) computed what the scratch held:
+    // zeros in their place, so the buffer (and a checkpoint of it) does not depend on
+    // which thread ran the batch before.
+    let n = energy.len();
+    if n < CHUNK {
+        for (g, group) in out[..BATCH_LEN]
+            .chunks_exact_mut(FORCE_ROWS * GROUP)
+            .enumerate()
+            .skip(n / GROUP)
+        {
+            let first = n.saturating_sub(g * GROUP);
+            for row in group.chunks_exact_mut(GROUP) {
+                row[first..].fill(0.0);
+            }
         }
     }
     let vol = own.map_or(&s.vol, |(_, v)| v);

@@ -37,9 +37,9 @@ pub struct ViscousSlot {
 
 /// Add the bulk-viscous forces at velocities `v` to the forces of the tets
 /// `start..start + slots.len()` (`out`: their stretch of the tet-force lanes, from
-/// `start`, a batch start, see `super::solid::lane_force_offset`), booking the work of the previous evaluation's forces over
-/// the step `dt`, on the calling thread (one element block of the step, see
-/// `solver::blocks`).
+/// `start`, a batch start, see `super::solid::lane_force_offset`), booking the work of
+/// the previous evaluation's forces over the step `dt`, on the calling thread (one element
+/// block of the step, see `solver::blocks`).
 #[allow(clippy::too_many_arguments)]
 pub fn add_bulk_viscosity(
     bv: &BulkViscosity,
@@ -53,6 +53,11 @@ pub fn add_bulk_viscosity(
     out: &mut [f64],
     slots: &mut [ViscousSlot],
 ) {
+    debug_assert_eq!(
+        start % super::solid::GROUP,
+        0,
+        "the lanes of a block start at a group"
+    );
     for (i, de) in slots.iter_mut().enumerate() {
         let e = start + i;
         let vs = edge_matrix(m, v, e);
