@@ -551,10 +551,12 @@ fn the_switch_step_advances_v_by_the_mean_step() {
 /// The step writes its tet forces in lanes (`solid::tet_forces_serial`: Dm^-1 and V0 from
 /// `solid::TetLanes`, groups of 8 tets, blocks starting at a batch of 64), the per-tet
 /// form (`solid::tet_forces`) one array entry per tet. On the coarse sphere (898 tets, so
-/// a partial last batch) under a smooth deformation, both must give the same forces and
-/// energies bit for bit (tolerance zero: the same operations in the same order), read
-/// back through `solid::lane_force`, with the stretch split at tet 128 as a block split
-/// would, and the lanes past the last tet must hold zeros (a checkpoint stores them).
+/// a partial last batch) under a smooth deformation, both must give the forces and
+/// energies of the matrix form tet by tet (F = Ds Dm^-1, the law's `stress`, the columns
+/// of -(P Dm^-T) V0 and node 0 their negated sum, W V0) bit for bit (tolerance zero: the
+/// same operations in the same order), the lanes read back through `solid::lane_force`
+/// with the stretch split at tet 128 as a block split would, and the lanes past the last
+/// tet must hold zeros (a checkpoint stores them).
 #[test]
 fn tet_lanes_equal_the_per_tet_forces() {
     use fdem_core::solver::solid;
@@ -572,9 +574,24 @@ fn tet_lanes_equal_the_per_tet_forces() {
             .collect();
     let nt = m.tets.len();
     assert!(nt % solid::CHUNK != 0 && nt > 2 * solid::CHUNK, "{nt} tets");
-    let (mut fa, mut wa) = (vec![[[0.0; 3]; 4]; nt], vec![0.0; nt]);
-    solid::tet_forces(law, m, &x, &mut fa, &mut wa);
     let lanes = solid::TetLanes::new(m);
+    let (mut fa, mut wa) = (vec![[[0.0; 3]; 4]; nt], vec![0.0; nt]);
+    solid::tet_forces(law, &lanes, m, &x, &mut fa, &mut wa);
+    let bits = |f: [[f64; 3]; 4]| f.map(|n| n.map(f64::to_bits));
+    for t in 0..nt {
+        let (p, w) = law.stress(&solid::deformation_gradient(m, &x, t));
+        let h = -(p * m.tet_dm_inv[t].transpose()) * m.tet_volume[t];
+        let c = |k: usize| [h[(0, k)], h[(1, k)], h[(2, k)]];
+        let (c1, c2, c3) = (c(0), c(1), c(2));
+        let node0 = [0, 1, 2].map(|r| -(c1[r] + c2[r] + c3[r]));
+        assert_eq!(
+            bits(fa[t]),
+            bits([node0, c1, c2, c3]),
+            "per-tet form, tet {t}"
+        );
+        let we = w * m.tet_volume[t];
+        assert_eq!(wa[t].to_bits(), we.to_bits(), "per-tet energy, tet {t}");
+    }
     let mut buf = vec![f64::NAN; solid::lane_force_len(nt)];
     let mut we = vec![f64::NAN; nt];
     let cut = 2 * solid::CHUNK;
@@ -582,7 +599,6 @@ fn tet_lanes_equal_the_per_tet_forces() {
     let (w0, w1) = we.split_at_mut(cut);
     solid::tet_forces_serial(law, &lanes, m, &x, 0, b0, w0);
     solid::tet_forces_serial(law, &lanes, m, &x, cut, b1, w1);
-    let bits = |f: [[f64; 3]; 4]| f.map(|n| n.map(f64::to_bits));
     for t in 0..nt {
         assert_eq!(bits(solid::lane_force(&buf, t)), bits(fa[t]), "tet {t}");
         assert_eq!(we[t].to_bits(), wa[t].to_bits(), "energy of tet {t}");

@@ -176,7 +176,9 @@ end = {{ steps = 1 }}
         let m = &sim.model;
         let mut f = vec![[[0.0; 3]; 4]; m.tets.len()];
         let mut w = vec![0.0; m.tets.len()];
-        fdem_core::solver::solid::tet_forces(sc.material.solid.as_ref(), m, &m.x, &mut f, &mut w);
+        let lanes = fdem_core::solver::solid::TetLanes::new(m);
+        let solid = sc.material.solid.as_ref();
+        fdem_core::solver::solid::tet_forces(solid, &lanes, m, &m.x, &mut f, &mut w);
         let fmax = f
             .iter()
             .flatten()

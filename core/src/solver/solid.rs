@@ -124,26 +124,20 @@ pub fn tet_edge_matrix(t: &[u32; 4], p: &[[f64; 3]]) -> Matrix3<f64> {
 struct Scratch {
     /// Node positions \[m\] by local node, component, lane.
     pos: [[Lanes; 3]; 4],
-    /// Dm^-1 of each tet.
-    dm: [Lanes; 9],
     /// F, then (after the law) the force matrix -V0 P Dm^-T \[N\].
     f: [Lanes; 9],
     /// P \[Pa\].
     p: [Lanes; 9],
     /// Strain energy density [J/m^3].
     w: Lanes,
-    /// Reference volume [m^3] of each tet.
-    vol: Lanes,
 }
 
 impl Scratch {
     const ZERO: Scratch = Scratch {
         pos: [[[0.0; LANES]; 3]; 4],
-        dm: [[0.0; LANES]; 9],
         f: [[0.0; LANES]; 9],
         p: [[0.0; LANES]; 9],
         w: [0.0; LANES],
-        vol: [0.0; LANES],
     };
 }
 
@@ -155,10 +149,11 @@ thread_local! {
 
 /// Element forces \[N\] into `out` (4 nodes per tet) and strain energies \[J\] into `energy`.
 /// Tets go to the law in batches of [`CHUNK`]; the result does not depend on the number
-/// of worker threads. (The step itself writes its forces in lanes, [`tet_forces_serial`];
-/// both give the same bits.)
+/// of worker threads. Dm^-1 and V0 come from `lanes` ([`TetLanes`] of `m`). (The step
+/// itself writes its forces in lanes, [`tet_forces_serial`]; both give the same bits.)
 pub fn tet_forces(
     law: &dyn SolidLaw,
+    lanes: &TetLanes,
     m: &Model,
     x: &[[f64; 3]],
     out: &mut [[[f64; 3]; 4]],
@@ -172,11 +167,12 @@ pub fn tet_forces(
             with_scratch(|s| {
                 let n = fch.len();
                 if crate::isa::baseline_only() {
-                    batch(law, m, x, start, n, None, s)
+                    batch(law, lanes, m, x, start, n, s)
                 } else {
-                    batch_simd(law, m, x, start, n, None, s)
+                    batch_simd(law, lanes, m, x, start, n, s)
                 }
-                let Scratch { f: h, w, vol, .. } = &*s;
+                let vol = &lanes.vol[start / CHUNK];
+                let Scratch { f: h, w, .. } = &*s;
                 for (i, (fe, we)) in fch.iter_mut().zip(wch.iter_mut()).enumerate() {
                     let col = |c: usize| [h[3 * c][i], h[3 * c + 1][i], h[3 * c + 2][i]];
                     let (c1, c2, c3) = (col(0), col(1), col(2));
@@ -217,16 +213,15 @@ pub fn tet_forces_serial(
         .enumerate()
     {
         let start = start + ci * CHUNK;
-        let b = start / CHUNK;
-        let own = Some((&lanes.dm[b], &lanes.vol[b]));
+        let vol = &lanes.vol[start / CHUNK];
         with_scratch(|s| {
             let n = wch.len();
             if crate::isa::baseline_only() {
-                batch(law, m, x, start, n, own, s);
-                write_lanes(s, own, fch, wch);
+                batch(law, lanes, m, x, start, n, s);
+                write_lanes(s, vol, fch, wch);
             } else {
-                batch_simd(law, m, x, start, n, own, s);
-                write_lanes_simd(s, own, fch, wch);
+                batch_simd(law, lanes, m, x, start, n, s);
+                write_lanes_simd(s, vol, fch, wch);
             }
         });
     }
@@ -238,39 +233,35 @@ fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
     super::with_scratch(&SCRATCH, || Scratch::ZERO, f)
 }
 
-/// Dm^-1 and V0 of a batch in lanes, when stored ([`TetLanes`]); else [`batch`] copies
-/// them into its scratch.
-type OwnLanes<'a> = Option<(&'a [Lanes; 9], &'a Lanes)>;
-
 /// [`batch`] compiled for the baseline instruction set, with AVX and with AVX-512, picked
 /// at run time (`multiversion`): AVX and AVX-512 encode the same IEEE operations (Rust
 /// contracts nothing to FMA), so all give the same bits (see [`crate::isa`]).
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
-fn batch_simd<'a>(
+fn batch_simd(
     law: &dyn SolidLaw,
+    lanes: &TetLanes,
     m: &Model,
     x: &[[f64; 3]],
     start: usize,
     n: usize,
-    own: OwnLanes<'a>,
     s: &mut Scratch,
 ) {
-    batch(law, m, x, start, n, own, s)
+    batch(law, lanes, m, x, start, n, s)
 }
 
-/// One batch of tets `start..start + n`, in lanes, into `s.f` (the force matrix) and
-/// `s.w` (energy densities): the arithmetic of `edge_matrix * Dm^-1`, of the law and of
-/// `-(P Dm^-T) V0` as `nalgebra` evaluates it (each matrix entry summed left to right
-/// over k, from the first product), so the bits of the per-tet matrix form. Without
-/// `own`, Dm^-1 and V0 are copied into `s.dm` and `s.vol`.
+/// One batch of tets `start..start + n` (`start` a multiple of [`CHUNK`]), in lanes, into
+/// `s.f` (the force matrix) and `s.w` (energy densities): the arithmetic of
+/// `edge_matrix * Dm^-1`, of the law and of `-(P Dm^-T) V0` as `nalgebra` evaluates it
+/// (each matrix entry summed left to right over k, from the first product), so the bits
+/// of the per-tet matrix form.
 #[inline(always)]
 fn batch(
     law: &dyn SolidLaw,
+    lanes: &TetLanes,
     m: &Model,
     x: &[[f64; 3]],
     start: usize,
     n: usize,
-    own: OwnLanes<'_>,
     s: &mut Scratch,
 ) {
     let tets = &m.tets[start..start + n];
@@ -281,25 +272,9 @@ fn batch(
             }
         }
     }
-    if own.is_none() {
-        let dm = &m.tet_dm_inv[start..start + n];
-        let vol = &m.tet_volume[start..start + n];
-        for (i, (d, &v0)) in dm.iter().zip(vol).enumerate() {
-            for e in 0..9 {
-                s.dm[e][i] = d[e];
-            }
-            s.vol[i] = v0;
-        }
-    }
-    let Scratch {
-        pos,
-        dm: dm_copy,
-        f,
-        p,
-        w,
-        vol: vol_copy,
-    } = s;
-    let (dm, vol) = own.unwrap_or((dm_copy, vol_copy));
+    let b = start / CHUNK;
+    let (dm, vol) = (&lanes.dm[b], &lanes.vol[b]);
+    let Scratch { pos, f, p, w } = s;
     deformation_lanes(pos, dm, f);
     law.stress_lanes(f, p, w, n);
     force_lanes(dm, p, vol, f);
@@ -307,15 +282,15 @@ fn batch(
 
 /// [`write_lanes`] compiled as [`batch_simd`] is.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx"))]
-fn write_lanes_simd<'a>(s: &Scratch, own: OwnLanes<'a>, out: &mut [f64], energy: &mut [f64]) {
-    write_lanes(s, own, out, energy)
+fn write_lanes_simd(s: &Scratch, vol: &Lanes, out: &mut [f64], energy: &mut [f64]) {
+    write_lanes(s, vol, out, energy)
 }
 
 /// The forces of a batch from its force matrix `s.f` into its rows of the step's
 /// tet-force buffer (node 0 the negated column sum, nodes 1 to 3 the columns), and the
-/// energies w V0.
+/// energies w V0 (`vol` the batch's V0).
 #[inline(always)]
-fn write_lanes(s: &Scratch, own: OwnLanes<'_>, out: &mut [f64], energy: &mut [f64]) {
+fn write_lanes(s: &Scratch, vol: &Lanes, out: &mut [f64], energy: &mut [f64]) {
     let h = &s.f;
     let groups = out[..BATCH_LEN].chunks_exact_mut(FORCE_ROWS * GROUP);
     for (g, group) in groups.enumerate() {
@@ -347,7 +322,6 @@ fn write_lanes(s: &Scratch, own: OwnLanes<'_>, out: &mut [f64], energy: &mut [f6
             }
         }
     }
-    let vol = own.map_or(&s.vol, |(_, v)| v);
     for ((we, &wi), &v0) in energy.iter_mut().zip(&s.w).zip(vol) {
         *we = wi * v0;
     }

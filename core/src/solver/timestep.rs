@@ -18,7 +18,7 @@
 //! critical step unchanged to 1e-4); a 2 % margin is added before the safety factor. Each term is also iterated alone to report
 //! which one limits the step.
 
-use super::solid::tet_forces;
+use super::solid::{tet_forces, TetLanes};
 use crate::laws::{CohesiveLaw, ContactLaw, SolidLaw};
 use crate::model::Model;
 
@@ -53,7 +53,8 @@ pub struct TimeStepReport {
 
 struct Operator<'a> {
     m: &'a Model,
-    solid: Option<&'a dyn SolidLaw>,
+    /// The solid law and the tets' Dm^-1 and V0 in lanes.
+    solid: Option<(&'a dyn SolidLaw, &'a TetLanes)>,
     cie_k: f64,
     /// Springs to ground (node, stiffness N/m).
     contact_k: Vec<(u32, f64)>,
@@ -71,7 +72,7 @@ impl Operator<'_> {
     ) {
         let m = self.m;
         y.iter_mut().for_each(|v| *v = [0.0; 3]);
-        if let Some(law) = self.solid {
+        if let Some((law, lanes)) = self.solid {
             let umax = u
                 .iter()
                 .map(|v| v[0].abs().max(v[1].abs()).max(v[2].abs()))
@@ -83,7 +84,7 @@ impl Operator<'_> {
                     x[k] = m.x0[i][k] + eps * u[i][k];
                 }
             }
-            tet_forces(law, m, xs, fe, we);
+            tet_forces(law, lanes, m, xs, fe, we);
             for (e, tet) in m.tets.iter().enumerate() {
                 for (k, &v) in tet.iter().enumerate() {
                     for d in 0..3 {
@@ -347,16 +348,17 @@ pub fn stable_time_step_springs(
         _ => Vec::new(),
     };
     contact_k.extend_from_slice(extra);
+    let lanes = TetLanes::new(m);
     let full = Operator {
         m,
-        solid: Some(solid),
+        solid: Some((solid, &lanes)),
         cie_k,
         contact_k: contact_k.clone(),
     };
     let (lam, iterations) = full.lambda_max();
     let solids = Operator {
         m,
-        solid: Some(solid),
+        solid: Some((solid, &lanes)),
         cie_k: 0.0,
         contact_k: Vec::new(),
     }
