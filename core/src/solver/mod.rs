@@ -346,29 +346,6 @@ pub struct Simulation<'s> {
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
-/// Every tool's reaction summed over all the surface nodes in their order (the contact
-/// slots node-major, `tools.len()` per node): one pass over the slots per group of up to
-/// 8 tools, summed on the stack.
-fn sum_reactions(tools: &mut [tools::RigidTool], slots: &[ContactSlot]) {
-    let nt = tools.len();
-    if nt == 0 {
-        return;
-    }
-    for (group, tools) in tools.chunks_mut(8).enumerate() {
-        let mut reaction = [[0.0; 3]; 8];
-        for node in slots.chunks_exact(nt) {
-            for (f, s) in reaction.iter_mut().zip(&node[8 * group..]) {
-                f[0] += s.force[0];
-                f[1] += s.force[1];
-                f[2] += s.force[2];
-            }
-        }
-        for (tool, f) in tools.iter_mut().zip(reaction) {
-            tool.force = f;
-        }
-    }
-}
-
 impl<'s> Simulation<'s> {
     /// Prepare a simulation: buffers, time step, initial forces.
     pub fn new(scene: &'s Scene, mut model: Model, build: BuildReport) -> Result<Self> {
@@ -783,8 +760,11 @@ impl<'s> Simulation<'s> {
         // only the nodes of the tool's Verlet list can carry a force: a slot out of
         // contact holds +0.0 (`tool_contact`), and adding +-0.0 to a sum that starts at
         // +0.0 changes no bit (it never becomes -0.0), so the listed nodes give the sum
-        // over all nodes bit for bit (tests/determinism.rs checks it step by step).
-        if scene.contact.is_some() && candidates.len() == nt {
+        // over all nodes bit for bit (tests/determinism.rs checks it step by step). The
+        // lists are current: `ToolCandidates::update` ran above. Without a contact law no
+        // slot is ever written, and the sum is +0.0.
+        if scene.contact.is_some() {
+            debug_assert_eq!(candidates.len(), nt, "the tools' Verlet lists");
             for (t, (tool, list)) in m.tools.iter_mut().zip(candidates).enumerate() {
                 let mut f = [0.0; 3];
                 for &i in list {
@@ -796,7 +776,9 @@ impl<'s> Simulation<'s> {
                 tool.force = f;
             }
         } else {
-            sum_reactions(&mut m.tools, &ws.contact_slots);
+            for tool in m.tools.iter_mut() {
+                tool.force = [0.0; 3];
+            }
         }
         let g = scene.solver.gravity;
         // Element forces: the tets' in lanes (a record holds the lane offset of its tet
