@@ -14,8 +14,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 static BASELINE_ONLY: AtomicBool = AtomicBool::new(false);
 
 /// Run the baseline versions of the hot loops from now on (`true`), or let each pick the
-/// widest version the CPU has, AVX-512 or AVX (`false`, the default). Process-wide; it takes effect at the next
-/// call of a loop.
+/// widest version the CPU has, AVX-512 or AVX (`false`, the default). Process-wide; it
+/// takes effect at the next call of a loop.
 pub fn set_baseline_only(on: bool) {
     BASELINE_ONLY.store(on, Ordering::Relaxed);
 }

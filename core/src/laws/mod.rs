@@ -99,9 +99,8 @@ pub fn stress_lanes_by_batch<L: SolidLaw + ?Sized>(
 /// instruction set, with AVX and with AVX-512, picked at run time (`multiversion`, or the
 /// baseline under [`crate::isa::set_baseline_only`]): they encode the same IEEE
 /// operations (Rust contracts nothing to FMA), so the batch gives the bits of the
-/// single-point call. Each
-/// law's default [`SolidLaw::stress_batch`] instantiates it for its own type, so `stress`
-/// is inlined into both versions.
+/// single-point call. Each law's default [`SolidLaw::stress_batch`] instantiates it for
+/// its own type, so `stress` is inlined into every version.
 pub fn stress_points<L: SolidLaw + ?Sized>(
     law: &L,
     f: &[Matrix3<f64>],
