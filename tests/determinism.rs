@@ -156,10 +156,24 @@ fn chained_steps_equal_single_steps() {
         let new = || bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
         let (mut chained, mut single, mut run) = (new(), new(), new());
         chained.advance(1000);
+        // The kinetic energy at every step, from the accelerations each step() writes.
+        let mut kinetic = vec![single.energies().kinetic.to_bits()];
         for _ in 0..1000 {
             single.step();
+            kinetic.push(single.energies().kinetic.to_bits());
         }
         run.run(&mut NoObserver).unwrap_or_else(|e| panic!("{e}"));
+        // The run's rows take E_K (v + dt/2 a) from accelerations its chained force sums
+        // leave to be filled in from the forces at each row: the same bits as the
+        // accelerations step() writes at once (a row with stale ones would differ).
+        let header = run.history_header();
+        let col = |name: &str| header.iter().position(|h| h == name).expect(name);
+        let (c_step, c_ek) = (col("step"), col("E_K [J]"));
+        assert!(run.rows.len() >= 10, "{} rows", run.rows.len());
+        for r in &run.rows {
+            let i = r[c_step] as usize;
+            assert_eq!(r[c_ek].to_bits(), kinetic[i], "E_K of the row at step {i}");
+        }
         let failed = single
             .ws
             .cie_slots

@@ -75,7 +75,9 @@ pub struct Model {
     pub x: Vec<[f64; 3]>,
     /// Velocities at the last half step [m/s].
     pub v: Vec<[f64; 3]>,
-    /// Accelerations at the current step [m/s^2].
+    /// Accelerations at the current step [m/s^2]. Current whenever the simulation is
+    /// handed out (to an observer, or back to the caller); inside the solver's chained
+    /// step loop they are filled in from `f` only when read (`solver::Next`).
     pub a: Vec<[f64; 3]>,
     /// Total force at the current step \[N\].
     pub f: Vec<[f64; 3]>,

@@ -94,6 +94,8 @@ pub struct SimState<'a> {
 impl<'a> SimState<'a> {
     /// The dynamic state of `sim`, borrowed.
     pub fn capture(sim: &'a Simulation) -> SimState<'a> {
+        // The run loop settles the accelerations before it hands the simulation out.
+        debug_assert!(!sim.ws.next.a_pending, "accelerations not settled");
         let m = &sim.model;
         SimState {
             step: sim.step,

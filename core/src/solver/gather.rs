@@ -11,6 +11,7 @@
 //! `NodeSum` is the sum itself over a node range, with the accelerations and, when the
 //! solver's loops chain steps, the next step's integration (`super::Next`).
 
+use super::blocks::NodeSplit;
 use super::central_difference;
 use super::solid::{lane_force_offset, GROUP};
 use super::tool_contact::ContactSlot;
@@ -122,6 +123,32 @@ pub(crate) type Predict<'a> = (
     (&'a mut [[f64; 3]], &'a mut [[f64; 3]]),
 );
 
+/// What the force sum of a node range writes besides the forces.
+pub(crate) enum Then<'a> {
+    /// The accelerations f / m.
+    Accelerations(&'a mut [[f64; 3]]),
+    /// The next step's positions and velocities ([`super::Next`]) instead: a chained
+    /// step needs no accelerations, and not writing them spares the sum a store of 24
+    /// bytes per node (`Model::a` is filled in from the forces when it is read, see
+    /// `Next::a_pending`).
+    Predict(Predict<'a>),
+}
+
+impl NodeSplit for Then<'_> {
+    fn cut(self, n: usize) -> (Self, Self) {
+        match self {
+            Then::Accelerations(a) => {
+                let (a0, a1) = a.cut(n);
+                (Then::Accelerations(a0), Then::Accelerations(a1))
+            }
+            Then::Predict(p) => {
+                let (p0, p1) = p.cut(n);
+                (Then::Predict(p0), Then::Predict(p1))
+            }
+        }
+    }
+}
+
 #[inline(always)]
 fn add(s: &mut [f64; 3], f: &[f64; 3]) {
     s[0] += f[0];
@@ -189,23 +216,16 @@ impl NodeSum<'_> {
         s
     }
 
-    /// Forces `f` and accelerations `a` of the nodes `v0..v0 + f.len()`; with `next`,
-    /// also the next step's positions and velocities ([`central_difference`], as the
-    /// integration pass), and then returns the largest squared next velocity (0
-    /// without).
-    pub fn range(
-        &self,
-        v0: usize,
-        f: &mut [[f64; 3]],
-        a: &mut [[f64; 3]],
-        next: Option<Predict<'_>>,
-        dt: f64,
-    ) -> f64 {
+    /// Forces `f` of the nodes `v0..v0 + f.len()`, and `then` their accelerations or
+    /// the next step's positions and velocities ([`central_difference`], as the
+    /// integration pass); returns the largest squared next velocity (0 with the
+    /// accelerations).
+    pub fn range(&self, v0: usize, f: &mut [[f64; 3]], then: Then<'_>, dt: f64) -> f64 {
         match (self.gravity.is_some(), self.fragment.is_some()) {
-            (false, false) => range_pick::<false, false>(self, v0, f, a, next, dt),
-            (false, true) => range_pick::<false, true>(self, v0, f, a, next, dt),
-            (true, false) => range_pick::<true, false>(self, v0, f, a, next, dt),
-            (true, true) => range_pick::<true, true>(self, v0, f, a, next, dt),
+            (false, false) => range_pick::<false, false>(self, v0, f, then, dt),
+            (false, true) => range_pick::<false, true>(self, v0, f, then, dt),
+            (true, false) => range_pick::<true, false>(self, v0, f, then, dt),
+            (true, true) => range_pick::<true, true>(self, v0, f, then, dt),
         }
     }
 }
@@ -216,14 +236,13 @@ fn range_pick<const G: bool, const FRAG: bool>(
     sum: &NodeSum<'_>,
     v0: usize,
     f: &mut [[f64; 3]],
-    a: &mut [[f64; 3]],
-    next: Option<Predict<'_>>,
+    then: Then<'_>,
     dt: f64,
 ) -> f64 {
     if crate::isa::baseline_only() {
-        range_with::<G, FRAG>(sum, v0, f, a, next, dt)
+        range_with::<G, FRAG>(sum, v0, f, then, dt)
     } else {
-        range_simd::<G, FRAG>(sum, v0, f, a, next, dt)
+        range_simd::<G, FRAG>(sum, v0, f, then, dt)
     }
 }
 
@@ -236,11 +255,10 @@ fn range_simd<const G: bool, const FRAG: bool>(
     sum: &NodeSum<'_>,
     v0: usize,
     f: &mut [[f64; 3]],
-    a: &mut [[f64; 3]],
-    next: Option<Predict<'_>>,
+    then: Then<'_>,
     dt: f64,
 ) -> f64 {
-    range_with::<G, FRAG>(sum, v0, f, a, next, dt)
+    range_with::<G, FRAG>(sum, v0, f, then, dt)
 }
 
 /// [`NodeSum::range`] compiled for gravity `G` and fragment contact `FRAG`.
@@ -249,8 +267,7 @@ fn range_with<const G: bool, const FRAG: bool>(
     sum: &NodeSum<'_>,
     v0: usize,
     f: &mut [[f64; 3]],
-    a: &mut [[f64; 3]],
-    next: Option<Predict<'_>>,
+    then: Then<'_>,
     dt: f64,
 ) -> f64 {
     let n = f.len();
@@ -264,9 +281,9 @@ fn range_with<const G: bool, const FRAG: bool>(
     let plan = &sum.plan[v0..v0 + n];
     let si = &sum.surface_index[v0..v0 + n];
     let im = &sum.inv_mass[v0..v0 + n];
-    let a = &mut a[..n];
-    match next {
-        None => {
+    match then {
+        Then::Accelerations(a) => {
+            let a = &mut a[..n];
             for j in 0..n {
                 let s = sum.force_with::<G, FRAG>(v0, j, &plan[j], si[j], mass, g, frag);
                 f[j] = s;
@@ -274,7 +291,7 @@ fn range_with<const G: bool, const FRAG: bool>(
             }
             0.0
         }
-        Some(((x, v), (xn, vn))) => {
+        Then::Predict(((x, v), (xn, vn))) => {
             let (x, v) = (&x[..n], &v[..n]);
             let (xn, vn) = (&mut xn[..n], &mut vn[..n]);
             let mut speed2: f64 = 0.0;
@@ -282,7 +299,6 @@ fn range_with<const G: bool, const FRAG: bool>(
                 let s = sum.force_with::<G, FRAG>(v0, j, &plan[j], si[j], mass, g, frag);
                 f[j] = s;
                 let acc = [s[0] * im[j], s[1] * im[j], s[2] * im[j]];
-                a[j] = acc;
                 let (xj, vj) = central_difference(&x[j], &v[j], &acc, dt);
                 speed2 = super::max_or_nan(speed2, super::norm2(&vj));
                 (xn[j], vn[j]) = (xj, vj);

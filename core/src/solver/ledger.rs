@@ -132,6 +132,7 @@ pub fn cie_counts(slots: &[CieSlot]) -> (usize, usize) {
 }
 
 pub(super) fn energies(sim: &Simulation) -> Energies {
+    debug_assert!(!sim.ws.next.a_pending, "accelerations not settled");
     let m = &sim.model;
     let ws = &sim.ws;
     let half = 0.5 * sim.dt;

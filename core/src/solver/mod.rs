@@ -166,6 +166,13 @@ pub struct Next {
     pub(crate) valid: bool,
     /// The largest squared speed in `v` [m^2/s^2].
     pub(crate) speed2: f64,
+    /// Whether `Model::a` is still to be filled in for the current forces: the force sum
+    /// that predicts the next step writes `Model::f` but not the accelerations (the
+    /// chained step does not read them). They are `f * inv_mass` node by node, the same
+    /// operation as the sum's, and `Simulation::settle_accelerations` writes them before
+    /// anything reads them: an observer, a row, a checkpoint, the integration pass, or
+    /// the caller once a loop returns.
+    pub(crate) a_pending: bool,
 }
 
 impl Next {
@@ -222,8 +229,6 @@ pub(crate) fn max_or_nan(a: f64, b: f64) -> f64 {
     }
 }
 
-/// The node force and acceleration slices of a node range.
-type ForceAcc<'a> = (&'a mut [[f64; 3]], &'a mut [[f64; 3]]);
 /// Why a run ended.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -811,22 +816,23 @@ impl<'s> Simulation<'s> {
             ws.next.v = vec![[0.0; 3]; n_nodes];
         }
         let dt = self.dt;
-        let next = predict.then_some((
-            (&m.x[..], &m.v[..]),
-            (&mut ws.next.x[..], &mut ws.next.v[..]),
-        ));
+        let then = if predict {
+            gather::Then::Predict((
+                (&m.x[..], &m.v[..]),
+                (&mut ws.next.x[..], &mut ws.next.v[..]),
+            ))
+        } else {
+            gather::Then::Accelerations(&mut m.a[..])
+        };
         let node_range =
-            |v0: usize, ((f, a), next): (ForceAcc<'_>, Option<gather::Predict<'_>>)| {
-                sum.range(v0, f, a, next, dt)
-            };
-        ws.next.speed2 = blocks::for_each_node_range(
-            &self.blocks.nodes,
-            ((&mut m.f[..], &mut m.a[..]), next),
-            &node_range,
-        );
+            |v0: usize, (f, then): (&mut [[f64; 3]], gather::Then<'_>)| sum.range(v0, f, then, dt);
+        ws.next.speed2 =
+            blocks::for_each_node_range(&self.blocks.nodes, (&mut m.f[..], then), &node_range);
         ws.next.valid = predict;
+        ws.next.a_pending = predict;
         // extrinsic: tied copies move as one node, a = sum f / sum m per group.
         if let Some(ex) = ws.extrinsic.as_mut() {
+            debug_assert!(!ws.next.a_pending, "extrinsic insertion does not predict");
             ex.groups.reduce(&m.f, &mut m.a);
         }
         lap.mark(&mut timing.assemble);
@@ -836,7 +842,7 @@ impl<'s> Simulation<'s> {
     /// rule: for benchmarks and tests).
     pub fn advance(&mut self, n: u64) {
         let pool = self.pool.clone();
-        self.ws.next.valid = false;
+        self.drop_prediction();
         self.forget_drift();
         pool.install(|| {
             for i in 0..n {
@@ -888,10 +894,31 @@ impl<'s> Simulation<'s> {
         self.tool_candidates.forget();
     }
 
+    /// Fill in `Model::a` from the forces if the last force sum left it to do
+    /// ([`Next::a_pending`]): `f * inv_mass` node by node, the sum's own operation, so
+    /// the same bits as if the sum had written it.
+    fn settle_accelerations(&mut self) {
+        if !self.ws.next.a_pending {
+            return;
+        }
+        let m = &mut self.model;
+        for ((a, f), &im) in m.a.iter_mut().zip(&m.f).zip(&self.ws.inv_mass) {
+            *a = [f[0] * im, f[1] * im, f[2] * im];
+        }
+        self.ws.next.a_pending = false;
+    }
+
+    /// Forget the predicted next step (a step is started from outside the chained loop,
+    /// whose integration pass reads the accelerations: settled first).
+    fn drop_prediction(&mut self) {
+        self.settle_accelerations();
+        self.ws.next.valid = false;
+    }
+
     /// Advance one step (a caller's own loop of it keeps every fragment-contact check
     /// node by node, since the caller may move nodes in between).
     pub fn step(&mut self) {
-        self.ws.next.valid = false;
+        self.drop_prediction();
         self.forget_drift();
         self.step_chained(false);
     }
@@ -1393,13 +1420,15 @@ impl<'s> Simulation<'s> {
             .checkpoint_minutes
             .map(|m| std::time::Duration::from_secs_f64(60.0 * m));
         let mut last_ckpt = std::time::Instant::now();
-        // The loop runs the steps back to back (observers see the simulation read-only).
-        self.ws.next.valid = false;
+        // The loop runs the steps back to back (observers see the simulation read-only,
+        // with its accelerations settled).
+        self.drop_prediction();
         loop {
             let t_before = self.time;
             self.step_chained(true);
             // fragments (issue 4): intermediate fragments CSV.
             if self.scene.fragments.csv_due(self.step, t_before, self.time) {
+                self.settle_accelerations();
                 self.fragments.update(&self.model, &self.ws.cie_slots);
                 obs.fragments(self)?;
             }
@@ -1416,6 +1445,7 @@ impl<'s> Simulation<'s> {
                 reason = Some(StopReason::Steps);
             }
             if at_row || reason.is_some() {
+                self.settle_accelerations();
                 self.record(obs)?;
                 if let Some(est) = est {
                     obs.progress(self.step as f64 / est.max(1) as f64);
@@ -1438,10 +1468,13 @@ impl<'s> Simulation<'s> {
             }
             if let Some(n) = snap_every {
                 if self.scene.output.snapshots && self.step % n == 0 {
+                    self.settle_accelerations();
                     obs.snapshot(self)?;
                 }
             }
             if let Some(r) = reason {
+                // Settled at the row above.
+                debug_assert!(!self.ws.next.a_pending);
                 if self.scene.output.snapshots {
                     obs.snapshot(self)?;
                 }
@@ -1453,6 +1486,7 @@ impl<'s> Simulation<'s> {
             let due_steps = ckpt_every.is_some_and(|n| self.step % n == 0);
             let due_wall = ckpt_wall.is_some_and(|w| last_ckpt.elapsed() >= w);
             if due_steps || due_wall {
+                self.settle_accelerations();
                 obs.checkpoint(self)?;
                 last_ckpt = std::time::Instant::now();
             }
