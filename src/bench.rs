@@ -259,6 +259,120 @@ fn print_single(rows: &[Timing]) {
     println!("              ms/step is wall time (noisy on a shared machine); CPU ms/step sums all threads (idle workers spin, so it is not a scaling measure)");
 }
 
+/// `fdem bench --paired ROUNDS`: one simulation per thread count, advanced in lockstep.
+/// After `warmup` untimed steps each, every round times `steps` steps of each simulation
+/// in turn (the order reversed every other round), so the members of a round time the
+/// same stretch of the loading within a fraction of a second of each other. A round's
+/// speed-up is the ratio of its times: load on a shared host that drifts over seconds
+/// slows both members of a pair alike and largely cancels in it, where the ratio of two
+/// separate runs (`--repeat`) carries the drift between them. Prints ms per step and the
+/// speed-up against one thread (else the first count) as minimum / quartiles / maximum
+/// over the rounds; the final states must agree bit for bit.
+pub fn paired(
+    mesh: Option<PathBuf>,
+    steps: u64,
+    warmup: u64,
+    threads: &str,
+    rounds: u32,
+) -> Result<std::process::ExitCode> {
+    let threads = parse_threads(threads)?;
+    if steps == 0 {
+        return Err(Error::Other("--steps must be at least 1".into()));
+    }
+    if rounds < 2 {
+        return Err(Error::Other(format!(
+            "--paired {rounds}: at least 2 rounds are needed for a spread"
+        )));
+    }
+    let mesh = mesh_path(mesh);
+    let scenes = threads
+        .iter()
+        .map(|&n| reference_scene(&mesh, n))
+        .collect::<Result<Vec<_>>>()?;
+    let mut sims = scenes.iter().map(simulation).collect::<Result<Vec<_>>>()?;
+    for sim in &mut sims {
+        sim.advance(warmup);
+    }
+    // ms[r][i]: round r, thread count threads[i].
+    let mut ms = vec![vec![0.0; threads.len()]; rounds as usize];
+    for (r, row) in ms.iter_mut().enumerate() {
+        let mut order: Vec<usize> = (0..threads.len()).collect();
+        if r % 2 == 1 {
+            order.reverse();
+        }
+        for i in order {
+            let t0 = Instant::now();
+            sims[i].advance(steps);
+            row[i] = t0.elapsed().as_secs_f64() * 1e3 / steps as f64;
+        }
+    }
+    let mut reference_x = None;
+    let identical: Vec<bool> = sims
+        .iter()
+        .map(|s| same_as_first(&mut reference_x, &s.model.x))
+        .collect();
+    let sim = &sims[0];
+    println!("mesh          {}", mesh.display());
+    println!("hot loops     {}", fdem_core::isa::active());
+    println!(
+        "model         {} nodes, {} tets, {} CIEs; dt {:.4e} s",
+        sim.model.n_nodes(),
+        sim.model.tets.len(),
+        sim.model.cie_nodes.len(),
+        sim.dt
+    );
+    println!(
+        "paired        {rounds} rounds of {steps} steps per thread count after {warmup} warm-up steps; {} steps in all per simulation",
+        warmup + rounds as u64 * steps
+    );
+    let base = threads.iter().position(|&n| n == 1).unwrap_or(0);
+    println!(
+        "{:>7}  {:>10}  {:>40}  {:>9}  {:>16}",
+        "threads",
+        "ms/step med",
+        "speed-up min / q1 / median / q3 / max",
+        "identical",
+        "state digest"
+    );
+    for (i, &n) in threads.iter().enumerate() {
+        let t = quartiles(ms.iter().map(|r| r[i]).collect());
+        let up = quartiles(ms.iter().map(|r| r[base] / r[i]).collect());
+        println!(
+            "{:>7}  {:>11.4}  {:>9.2} / {:>4.2} / {:>6.2} / {:>4.2} / {:>5.2}  {:>9}  {:>16x}",
+            n,
+            t[2],
+            up[0],
+            up[1],
+            up[2],
+            up[3],
+            up[4],
+            if identical[i] { "yes" } else { "NO" },
+            state_digest(&sims[i])
+        );
+    }
+    println!("              a round's speed-up is the ratio of its members' wall times, taken within a fraction of a second");
+    if identical.iter().all(|&b| b) {
+        Ok(std::process::ExitCode::SUCCESS)
+    } else {
+        Err(Error::Other(
+            "results differ between thread counts: the step is not deterministic".into(),
+        ))
+    }
+}
+
+/// (minimum, lower quartile, median, upper quartile, maximum) of `v` (not empty), the
+/// quartiles by linear interpolation between the sorted values (the median of an even
+/// count is the mean of the middle two).
+pub fn quartiles(mut v: Vec<f64>) -> [f64; 5] {
+    v.sort_by(f64::total_cmp);
+    let at = |p: f64| {
+        let x = p * (v.len() - 1) as f64;
+        let (lo, hi) = (x.floor() as usize, x.ceil() as usize);
+        v[lo] + (x - lo as f64) * (v[hi] - v[lo])
+    };
+    [at(0.0), at(0.25), at(0.5), at(0.75), at(1.0)]
+}
+
 /// (minimum, median, maximum) of `v` (not empty).
 pub fn spread(mut v: Vec<f64>) -> (f64, f64, f64) {
     v.sort_by(f64::total_cmp);
@@ -426,5 +540,22 @@ mod tests {
         assert_eq!(spread(vec![0.9, 0.7, 0.8]), (0.7, 0.8, 0.9));
         assert_eq!(spread(vec![4.0, 1.0, 3.0, 2.0]), (1.0, 2.5, 4.0));
         assert_eq!(spread(vec![0.5]), (0.5, 0.5, 0.5));
+    }
+
+    /// Quartiles by interpolation between order statistics: 1..=5 in any order gives
+    /// exactly 1, 2, 3, 4, 5; four values put q1 a quarter of the way from the first to
+    /// the second gap (1 + 0.75 (2 - 1) = 1.75), the median at the mean of the middle two.
+    #[test]
+    fn quartiles_of_rounds() {
+        use super::quartiles;
+        assert_eq!(
+            quartiles(vec![5.0, 3.0, 1.0, 4.0, 2.0]),
+            [1.0, 2.0, 3.0, 4.0, 5.0]
+        );
+        assert_eq!(
+            quartiles(vec![4.0, 1.0, 3.0, 2.0]),
+            [1.0, 1.75, 2.5, 3.25, 4.0]
+        );
+        assert_eq!(quartiles(vec![0.5]), [0.5; 5]);
     }
 }

@@ -89,6 +89,12 @@ enum Command {
         /// tens of percent (not with --series).
         #[arg(long, default_value_t = 1, conflicts_with_all = ["series", "child"])]
         repeat: u32,
+        /// Time the thread counts in lockstep: one simulation each, ROUNDS rounds of
+        /// --steps steps (default 250) per thread count, and the speed-up of each round
+        /// from its own pair of times, a fraction of a second apart (the scaling
+        /// estimate that drifting load on a shared machine disturbs least).
+        #[arg(long, value_name = "ROUNDS", conflicts_with_all = ["series", "child", "repeat"])]
+        paired: Option<u32>,
         /// Time the size series (Gmsh reference, ellipsoid, built-in-mesher spheres with
         /// 1x, 8x and 64x the tets), each mesh in its own process; print the tables and
         /// the growth exponent, write bench_series.csv and bench_growth.csv.
@@ -229,6 +235,7 @@ fn main() -> ExitCode {
             warmup,
             threads,
             repeat,
+            paired,
             series,
             only,
             out,
@@ -253,6 +260,9 @@ fn main() -> ExitCode {
                     out,
                     callgrind,
                 })
+            } else if let Some(rounds) = paired {
+                let (steps, warmup) = (steps.unwrap_or(250), warmup.unwrap_or(500));
+                bench::paired(mesh, steps, warmup, &threads, rounds)
             } else {
                 let (steps, warmup) = (steps.unwrap_or(1000), warmup.unwrap_or(500));
                 bench::bench(mesh, steps, warmup, &threads, repeat)

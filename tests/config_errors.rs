@@ -786,3 +786,54 @@ fn plugins_lists_every_builtin_law_with_its_parameters() {
         }
     }
 }
+
+/// `fdem bench --paired`: fewer than two rounds is refused with the option and the value
+/// named; a short paired run on the coarse sphere advances both thread counts in
+/// lockstep to the same bits (`identical yes` on both rows, one state digest) and exits
+/// successfully.
+#[test]
+fn bench_paired_checks_its_rounds_and_agrees_across_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = fdem(
+        &["bench".as_ref(), "--paired".as_ref(), "1".as_ref()],
+        dir.path(),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("--paired 1") && stderr.contains("at least 2 rounds"),
+        "{stderr}"
+    );
+    let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/meshes/sphere_h150um.msh");
+    let out = fdem(
+        &[
+            "bench".as_ref(),
+            "--mesh".as_ref(),
+            mesh.as_os_str(),
+            "--paired".as_ref(),
+            "3".as_ref(),
+            "--steps".as_ref(),
+            "5".as_ref(),
+            "--warmup".as_ref(),
+            "5".as_ref(),
+        ],
+        dir.path(),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: Vec<Vec<&str>> = stdout
+        .lines()
+        .map(|l| l.split_whitespace().collect::<Vec<_>>())
+        .filter(|w| matches!(w.first(), Some(&"1") | Some(&"2")))
+        .collect();
+    assert_eq!(rows.len(), 2, "{stdout}");
+    for r in &rows {
+        assert_eq!(r[r.len() - 2], "yes", "{stdout}");
+    }
+    assert_eq!(rows[0].last(), rows[1].last(), "one digest: {stdout}");
+    assert!(stdout.contains("3 rounds of 5 steps"), "{stdout}");
+}
