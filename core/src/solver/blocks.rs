@@ -33,6 +33,16 @@ use crate::model::Model;
 /// Tets per block: the reference sphere (6,041 tets) gets 12 blocks.
 pub const TETS_PER_BLOCK: usize = 512;
 
+/// The cost of evaluating one intrinsic CIE, in tets, for cutting the blocks at equal
+/// cost: on the reference sphere a CIE takes about 270 instructions per step (its batch
+/// and the initiation index lanes), a tet about 140 (its batch and the elastic lanes).
+/// Cut by tets alone, the first half of the blocks held the CIEs shared across the cut
+/// (a CIE goes with its first tet) and took 51.0-51.4 % of the element time on one
+/// thread (three runs, block by block); cut at equal cost it takes 49.9-50.0 %. The node
+/// ranges follow the tets, so the first half's nodes take 48.0 % of the node sum instead
+/// of 49.3 %: on two threads the longer half of both phases together is about 1 % shorter.
+pub const CIE_COST_IN_TETS: usize = 2;
+
 /// Block boundaries: entry b is the first (tet, CIE, surface node) of block b; the last
 /// entry is one past the end of each.
 #[derive(Debug, Clone, Default)]
@@ -46,7 +56,8 @@ pub struct ElementBlocks {
 }
 
 impl ElementBlocks {
-    /// Blocks of about [`TETS_PER_BLOCK`] tets over model `m`.
+    /// Blocks over model `m`, as many as it has [`TETS_PER_BLOCK`]s of tets, of equal
+    /// cost: tets plus [`CIE_COST_IN_TETS`] per CIE (which goes with its first tet).
     pub fn of(m: &Model) -> ElementBlocks {
         let nt = m.tets.len();
         let nc = m.cie_nodes.len();
@@ -69,17 +80,39 @@ impl ElementBlocks {
             m.surface_nodes.windows(2).all(|w| w[0] < w[1]),
             "surface nodes must be ascending"
         );
+        let by_first_tet = sorted && m.cie_tets.len() == nc;
+        // The CIEs of the tets below t (those whose first tet is), and the cost of those
+        // tets with their CIEs, in tets.
+        let cies_below = |t: usize| {
+            if by_first_tet {
+                m.cie_tets.partition_point(|ct| (ct[0] as usize) < t)
+            } else {
+                t * nc / nt.max(1)
+            }
+        };
+        let cost = |t: usize| t + CIE_COST_IN_TETS * cies_below(t);
+        let total = cost(nt);
         let bounds = (0..=nb)
             .map(|b| {
                 if b == nb {
                     return [nt, nc, ns];
                 }
-                // Rounded down to a batch of the tet pass (`solid::CHUNK`), whose
-                // forces are stored in lanes batch by batch; blocks stay at least
-                // TETS_PER_BLOCK / 2 - CHUNK tets long.
-                let t0 = b * nt / nb / CHUNK * CHUNK;
-                let c0 = if sorted && m.cie_tets.len() == nc {
-                    m.cie_tets.partition_point(|ct| (ct[0] as usize) < t0)
+                // Equal cost per block: the first tet whose cost below reaches b / nb of
+                // the total, rounded down to a batch of the tet pass (`solid::CHUNK`),
+                // whose forces are stored in lanes batch by batch.
+                let share = b * total / nb;
+                let (mut t0, mut hi) = (0, nt);
+                while t0 < hi {
+                    let mid = (t0 + hi) / 2;
+                    if cost(mid) < share {
+                        t0 = mid + 1;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                let t0 = t0 / CHUNK * CHUNK;
+                let c0 = if by_first_tet {
+                    cies_below(t0)
                 } else {
                     b * nc / nb
                 };
@@ -310,6 +343,45 @@ mod tests {
                 assert_eq!(*s, (v, 1), "node {v}");
             }
         }
+    }
+
+    /// The blocks hold equal costs (tets + `CIE_COST_IN_TETS` CIEs), not equal tet
+    /// counts: with three CIEs on each tet of the first half of the model and none on the
+    /// second, every block's cost is within one batch of its share (a block starts at a
+    /// batch: CHUNK tets with their three CIEs each, 7 CHUNK), and the first half of the
+    /// blocks (the first thread's, of two) carries half the cost within that, where equal
+    /// tet counts would have given it 7/8 of the cost.
+    #[test]
+    fn blocks_hold_equal_costs() {
+        let nt = 4096;
+        let mut m = private_node_tets(nt);
+        for t in 0..(nt as u32 / 2) {
+            for _ in 0..3 {
+                m.cie_nodes.push([0; 6]);
+                m.cie_tets.push([t, t + nt as u32 / 2]);
+            }
+        }
+        let b = ElementBlocks::of(&m);
+        let nb = b.bounds.len() - 1;
+        assert_eq!(nb, nt / TETS_PER_BLOCK);
+        let cost = |t0: usize, t1: usize, c0: usize, c1: usize| {
+            (t1 - t0 + CIE_COST_IN_TETS * (c1 - c0)) as f64
+        };
+        let total = cost(0, nt, 0, m.cie_tets.len());
+        let slack = ((1 + CIE_COST_IN_TETS * 3) * CHUNK) as f64;
+        for w in b.bounds.windows(2) {
+            let c = cost(w[0][0], w[1][0], w[0][1], w[1][1]);
+            assert!(
+                (c - total / nb as f64).abs() <= slack,
+                "block {w:?}: cost {c}"
+            );
+        }
+        let mid = b.bounds[nb / 2];
+        let first_half = cost(0, mid[0], 0, mid[1]);
+        assert!(
+            (first_half - total / 2.0).abs() <= slack,
+            "{first_half} of {total}"
+        );
     }
 
     /// Bounds are monotone, start at zero, end at the totals, follow the CIEs' first tets
