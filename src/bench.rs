@@ -351,7 +351,13 @@ pub fn paired(
         );
     }
     println!("              a round's speed-up is the ratio of its members' wall times, taken within a fraction of a second");
-    if identical.iter().all(|&b| b) {
+    success_if_identical(identical.iter().all(|&b| b))
+}
+
+/// Success when every thread count ended in the same state, else the error that says
+/// the step is not deterministic.
+fn success_if_identical(identical: bool) -> Result<std::process::ExitCode> {
+    if identical {
         Ok(std::process::ExitCode::SUCCESS)
     } else {
         Err(Error::Other(
@@ -521,13 +527,7 @@ pub fn bench(
         Some(b) => println!("peak memory   {:.1} MB (VmHWM)", b as f64 / 1e6),
         None => println!("peak memory   unknown (no /proc/self/status)"),
     }
-    if runs.iter().flatten().all(|r| r.identical) {
-        Ok(std::process::ExitCode::SUCCESS)
-    } else {
-        Err(Error::Other(
-            "results differ between thread counts: the step is not deterministic".into(),
-        ))
-    }
+    success_if_identical(runs.iter().flatten().all(|r| r.identical))
 }
 
 #[cfg(test)]
