@@ -149,8 +149,9 @@ thread_local! {
 
 /// Element forces \[N\] into `out` (4 nodes per tet) and strain energies \[J\] into `energy`.
 /// Tets go to the law in batches of [`CHUNK`]; the result does not depend on the number
-/// of worker threads. Dm^-1 and V0 come from `lanes` ([`TetLanes`] of `m`). (The step
-/// itself writes its forces in lanes, [`tet_forces_serial`]; both give the same bits.)
+/// of worker threads. Dm^-1 and V0 come from `lanes` ([`TetLanes`] of `m`). Each batch
+/// goes through the step's own [`tet_forces_serial`] into lanes and is read back per
+/// tet ([`lane_force`]), so both forms give the same bits.
 pub fn tet_forces(
     law: &dyn SolidLaw,
     lanes: &TetLanes,
@@ -163,32 +164,13 @@ pub fn tet_forces(
         .zip(energy.par_chunks_mut(CHUNK))
         .enumerate()
         .for_each(|(ci, (fch, wch))| {
-            let start = ci * CHUNK;
-            with_scratch(|s| {
-                let n = fch.len();
-                if crate::isa::baseline_only() {
-                    batch(law, lanes, m, x, start, n, s)
-                } else {
-                    batch_simd(law, lanes, m, x, start, n, s)
-                }
-                let vol = &lanes.vol[start / CHUNK];
-                let Scratch { f: h, w, .. } = &*s;
-                for (i, (fe, we)) in fch.iter_mut().zip(wch.iter_mut()).enumerate() {
-                    let col = |c: usize| [h[3 * c][i], h[3 * c + 1][i], h[3 * c + 2][i]];
-                    let (c1, c2, c3) = (col(0), col(1), col(2));
-                    *fe = [
-                        [
-                            -(c1[0] + c2[0] + c3[0]),
-                            -(c1[1] + c2[1] + c3[1]),
-                            -(c1[2] + c2[2] + c3[2]),
-                        ],
-                        c1,
-                        c2,
-                        c3,
-                    ];
-                    *we = w[i] * vol[i];
-                }
-            });
+            // One batch in the step's lanes, read back tet by tet: the step's own
+            // assembly of the nodes' forces, so the same bits.
+            let mut buf = [0.0; BATCH_LEN];
+            tet_forces_serial(law, lanes, m, x, ci * CHUNK, &mut buf, wch);
+            for (i, fe) in fch.iter_mut().enumerate() {
+                *fe = lane_force(&buf, i);
+            }
         });
 }
 
