@@ -196,17 +196,7 @@ fn time_one(
             .iter()
             .filter(|f| f.iter().any(|p| p.iter().any(|&v| v != 0.0)))
             .count();
-        println!("mesh          {}", mesh.display());
-        println!("hot loops     {}", fdem_core::isa::active());
-        println!(
-            "model         {} nodes, {} tets, {} CIEs, {} surface nodes; dt {:.4e} s; setup {:.2} s",
-            sim.model.n_nodes(),
-            sim.model.tets.len(),
-            sim.model.cie_nodes.len(),
-            sim.model.surface_nodes.len(),
-            sim.dt,
-            setup
-        );
+        print_model(mesh, &sim, Some(setup));
         println!(
             "state         after {} steps: {} tool contacts active, {} CIEs carrying force, {} damaged",
             warmup + steps,
@@ -225,6 +215,22 @@ fn time_one(
         identical,
         phases: sim.timing,
     })
+}
+
+/// The mesh, the instruction set of the hot loops and the model of a bench, with the
+/// setup time when it was measured.
+fn print_model(mesh: &Path, sim: &Simulation, setup: Option<f64>) {
+    println!("mesh          {}", mesh.display());
+    println!("hot loops     {}", fdem_core::isa::active());
+    let setup = setup.map_or(String::new(), |s| format!("; setup {s:.2} s"));
+    println!(
+        "model         {} nodes, {} tets, {} CIEs, {} surface nodes; dt {:.4e} s{setup}",
+        sim.model.n_nodes(),
+        sim.model.tets.len(),
+        sim.model.cie_nodes.len(),
+        sim.model.surface_nodes.len(),
+        sim.dt,
+    );
 }
 
 /// The table of one run per thread count.
@@ -275,10 +281,7 @@ pub fn paired(
     threads: &str,
     rounds: u32,
 ) -> Result<std::process::ExitCode> {
-    let threads = parse_threads(threads)?;
-    if steps == 0 {
-        return Err(Error::Other("--steps must be at least 1".into()));
-    }
+    let threads = parse_plan(threads, steps)?;
     if rounds < 2 {
         return Err(Error::Other(format!(
             "--paired {rounds}: at least 2 rounds are needed for a spread"
@@ -311,16 +314,7 @@ pub fn paired(
         .iter()
         .map(|s| same_as_first(&mut reference_x, &s.model.x))
         .collect();
-    let sim = &sims[0];
-    println!("mesh          {}", mesh.display());
-    println!("hot loops     {}", fdem_core::isa::active());
-    println!(
-        "model         {} nodes, {} tets, {} CIEs; dt {:.4e} s",
-        sim.model.n_nodes(),
-        sim.model.tets.len(),
-        sim.model.cie_nodes.len(),
-        sim.dt
-    );
+    print_model(&mesh, &sims[0], None);
     println!(
         "paired        {rounds} rounds of {steps} steps per thread count after {warmup} warm-up steps; {} steps in all per simulation",
         warmup + rounds as u64 * steps
@@ -380,15 +374,9 @@ pub fn quartiles(mut v: Vec<f64>) -> [f64; 5] {
 }
 
 /// (minimum, median, maximum) of `v` (not empty).
-pub fn spread(mut v: Vec<f64>) -> (f64, f64, f64) {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    let median = if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    };
-    (v[0], median, v[n - 1])
+pub fn spread(v: Vec<f64>) -> (f64, f64, f64) {
+    let q = quartiles(v);
+    (q[0], q[2], q[4])
 }
 
 /// The table of repeated runs: ms per step and the speed-up against one thread of the
@@ -426,6 +414,15 @@ fn print_repeated(runs: &[Vec<Timing>], threads: &[usize]) {
         );
     }
     println!("              ms/step is wall time; the minimum is the least disturbed run on a shared machine");
+}
+
+/// The thread counts of `--threads`, with `--steps` checked (at least one step timed).
+fn parse_plan(threads: &str, steps: u64) -> Result<Vec<usize>> {
+    let threads = parse_threads(threads)?;
+    if steps == 0 {
+        return Err(Error::Other("--steps must be at least 1".into()));
+    }
+    Ok(threads)
 }
 
 /// Parse a thread list such as `1,2`.
@@ -471,10 +468,7 @@ pub fn bench(
     threads: &str,
     repeat: u32,
 ) -> Result<std::process::ExitCode> {
-    let threads = parse_threads(threads)?;
-    if steps == 0 {
-        return Err(Error::Other("--steps must be at least 1".into()));
-    }
+    let threads = parse_plan(threads, steps)?;
     if repeat == 0 {
         return Err(Error::Other("--repeat must be at least 1".into()));
     }
