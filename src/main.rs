@@ -7,6 +7,8 @@
 //! * 4: an I/O error while writing results;
 //! * 130: interrupted (SIGINT) after writing what was computed and a checkpoint
 //!   (`fdem run CONFIG --restart` continues it; a second SIGINT quits at once).
+//! * killed by SIGPIPE (141 in a shell) when the reader of stdout goes away
+//!   (`fdem plugins | head`), as other Unix tools are.
 
 mod bench;
 mod bench_series;
@@ -207,7 +209,25 @@ enum Command {
     },
 }
 
+/// End quietly when the reader of stdout goes away (`fdem plugins | head`), as Unix tools
+/// do. Rust's runtime ignores SIGPIPE, so a write to a closed pipe returns EPIPE and
+/// `println!` panics with a backtrace; with the default disposition the process ends on
+/// the signal instead. Results are written atomically (`fdem_core::io::atomic_write`), so a
+/// run ended this way leaves no torn file behind.
+#[cfg(unix)]
+fn default_sigpipe() {
+    // SAFETY: `signal` with SIG_DFL installs no handler; it runs first in `main`, before
+    // any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn default_sigpipe() {}
+
 fn main() -> ExitCode {
+    default_sigpipe();
     let cli = Cli::parse();
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(if cli.quiet {
         "error"

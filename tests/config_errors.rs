@@ -787,6 +787,35 @@ fn plugins_lists_every_builtin_law_with_its_parameters() {
     }
 }
 
+/// A reader that goes away (`fdem plugins | head -1`) ends `fdem` quietly, as it ends
+/// other Unix tools: on SIGPIPE, with nothing on stderr, instead of a panic on the
+/// failed `println!` (exit 101 and a backtrace). The read end of the pipe is closed
+/// before `fdem` starts, so its first write fails whatever the timing.
+#[cfg(unix)]
+#[test]
+fn closed_stdout_ends_quietly_on_sigpipe() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .arg("plugins")
+        .current_dir(dir.path())
+        .env("RUST_BACKTRACE", "0")
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("the fdem binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.signal(),
+        Some(13),
+        "status {:?}, stderr:\n{stderr}",
+        out.status
+    );
+    assert!(stderr.is_empty(), "stderr:\n{stderr}");
+}
+
 /// `fdem bench --paired`: fewer than two rounds is refused with the option and the value
 /// named; a short paired run on the coarse sphere advances both thread counts in
 /// lockstep to the same bits (`identical yes` on both rows, one state digest) and exits
