@@ -627,3 +627,83 @@ fn tet_lanes_equal_the_per_tet_forces() {
         );
     }
 }
+
+/// The AVX versions of the hot loops against the widest the CPU has. On a CPU with
+/// AVX-512 the suite otherwise never runs the AVX versions (`fdem_core::isa` can force
+/// the baseline only), so this test runs `fdem run` on the breaking scene (1,000 steps:
+/// intact CIEs leaving their branch, damaged and removed CIEs, fragment contact, platen
+/// contact) twice: natively, and under valgrind's `--tool=none`, which executes the
+/// program unchanged but reports no AVX-512 to it, so it picks the AVX versions
+/// (`summary.json`'s `hot_loops` names them). The two `history.csv` and `fragments.csv` must be
+/// the same bytes (tolerance zero: the versions encode the same IEEE operations in the
+/// same order, and the history prints every value to round-trip precision). When both
+/// runs pick the same versions (no AVX-512 here, or a valgrind that passes it through)
+/// the test says so. Without valgrind it is skipped with a note, except under CI
+/// (`CI` set), where valgrind is part of the machine and its absence is a failure.
+#[test]
+fn avx_and_widest_loops_give_the_same_bytes_under_valgrind() {
+    use std::process::Command;
+    let have = Command::new("valgrind")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "valgrind is not on PATH under CI"
+        );
+        eprintln!("valgrind is not on PATH: the AVX versions were not compared");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("breaking.toml");
+    let text = breaking_text(1)
+        .replace("end = { travel = 60e-6 }", "end = { steps = 1000 }")
+        .replace("[output]", "[output]\nhistory_every = 10");
+    std::fs::write(&config, &text).unwrap();
+    let run = |under_valgrind: bool, out: &str| {
+        let mut cmd = if under_valgrind {
+            let mut c = Command::new("valgrind");
+            c.args(["--tool=none", "-q"])
+                .arg(env!("CARGO_BIN_EXE_fdem"));
+            c
+        } else {
+            Command::new(env!("CARGO_BIN_EXE_fdem"))
+        };
+        let out_dir = dir.path().join(out);
+        let o = cmd
+            .arg("run")
+            .arg(&config)
+            .arg("--out")
+            .arg(&out_dir)
+            .arg("--quiet")
+            .output()
+            .expect("fdem runs");
+        let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(o.status.success(), "{out}: {:?}\n{stderr}", o.status);
+        let read =
+            |f: &str| std::fs::read(out_dir.join(f)).unwrap_or_else(|e| panic!("{out}/{f}: {e}"));
+        let summary: serde_json::Value = serde_json::from_slice(&read("summary.json")).unwrap();
+        let isa = summary["hot_loops"].as_str().unwrap_or("?").to_string();
+        let failed = summary["failures"]["failed"].as_u64().unwrap_or(0);
+        assert!(failed >= 10, "{out}: {failed} CIEs failed by step 1000");
+        (read("history.csv"), read("fragments.csv"), isa)
+    };
+    let native = run(false, "native");
+    let avx = run(true, "valgrind");
+    let rows = native.0.iter().filter(|&&b| b == b'\n').count();
+    assert!(rows > 100, "{rows} history lines");
+    assert!(
+        native.0 == avx.0,
+        "history.csv differs between the native run and the run under valgrind"
+    );
+    assert!(
+        native.1 == avx.1,
+        "fragments.csv differs between the native run and the run under valgrind"
+    );
+    if native.2 == avx.2 {
+        eprintln!("both runs took the {} loops: nothing was compared", avx.2);
+    } else {
+        eprintln!("{} (native) and {} (valgrind) loops agree", native.2, avx.2);
+    }
+}

@@ -80,6 +80,10 @@ pub struct Summary {
     /// Wall time per phase of the step \[s\] (this process's steps: a restarted run
     /// counts from its restart).
     pub timing: crate::solver::phase_times::PhaseTimes,
+    /// The instruction set the hot loops ran in at the end (`crate::isa::active`:
+    /// `"avx512"`, `"avx"` or `"baseline"`); all give the same bits, so this is for
+    /// reading `timing`, not the results.
+    pub hot_loops: &'static str,
 }
 
 /// Summarize a finished (or stopped) simulation from its kept history.
@@ -148,5 +152,6 @@ pub fn summarize(sim: &Simulation, reason: StopReason, wall_seconds: f64) -> Sum
         model: sim.build.clone(),
         fragments: sim.fragment_summary(),
         timing: sim.timing,
+        hot_loops: crate::isa::active(),
     }
 }
