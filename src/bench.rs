@@ -321,18 +321,21 @@ pub fn paired(
     );
     let base = threads.iter().position(|&n| n == 1).unwrap_or(0);
     println!(
-        "{:>7}  {:>10}  {:>40}  {:>9}  {:>16}",
+        "{:>7}  {:>10}  {:>40}  {:>11}  {:>16}  {:>9}  {:>16}",
         "threads",
         "ms/step med",
         "speed-up min / q1 / median / q3 / max",
+        "ms/step min",
+        "fastest speed-up",
         "identical",
         "state digest"
     );
+    let fastest = |i: usize| quartiles(ms.iter().map(|r| r[i]).collect())[0];
     for (i, &n) in threads.iter().enumerate() {
         let t = quartiles(ms.iter().map(|r| r[i]).collect());
         let up = quartiles(ms.iter().map(|r| r[base] / r[i]).collect());
         println!(
-            "{:>7}  {:>11.4}  {:>9.2} / {:>4.2} / {:>6.2} / {:>4.2} / {:>5.2}  {:>9}  {:>16x}",
+            "{:>7}  {:>11.4}  {:>9.2} / {:>4.2} / {:>6.2} / {:>4.2} / {:>5.2}  {:>11.4}  {:>16.2}  {:>9}  {:>16x}",
             n,
             t[2],
             up[0],
@@ -340,11 +343,15 @@ pub fn paired(
             up[2],
             up[3],
             up[4],
+            t[0],
+            fastest(base) / t[0],
             if identical[i] { "yes" } else { "NO" },
             state_digest(&sims[i])
         );
     }
-    println!("              a round's speed-up is the ratio of its members' wall times, taken within a fraction of a second");
+    println!("              a round's speed-up is the ratio of its members' wall times, taken within a fraction of a second;");
+    println!("              the fastest speed-up is the ratio of each thread count's fastest round (a shared host only adds time,");
+    println!("              so the fastest round is the closest to the code's own cost; the median says what this host gave)");
     success_if_identical(identical.iter().all(|&b| b))
 }
 

@@ -864,5 +864,7 @@ fn bench_paired_checks_its_rounds_and_agrees_across_threads() {
         assert_eq!(r[r.len() - 2], "yes", "{stdout}");
     }
     assert_eq!(rows[0].last(), rows[1].last(), "one digest: {stdout}");
+    // One thread against its own fastest round.
+    assert_eq!(rows[0][rows[0].len() - 3], "1.00", "{stdout}");
     assert!(stdout.contains("3 rounds of 5 steps"), "{stdout}");
 }
