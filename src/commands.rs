@@ -155,6 +155,14 @@ fn estimate_step_seconds(sim: &Simulation) -> f64 {
     t0.elapsed().as_secs_f64() / n as f64
 }
 
+/// Print one line on stdout, dropping it if stdout is gone (a closed pipe): the summary
+/// lines of `fdem run` and `fdem study`, which come after their results are written and
+/// must not turn a finished run into a panic (see `main`'s SIGPIPE note).
+pub fn say(line: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{line}");
+}
+
 /// The flag set by SIGINT (ctrl-c), cleared for this run. The handler is installed once
 /// per process; a second SIGINT while the first is being handled quits at once with 130.
 fn interrupt_flag() -> Arc<AtomicBool> {
@@ -287,7 +295,7 @@ pub fn run(
         return Err(e);
     }
     if !quiet {
-        println!(
+        say(format_args!(
             "stopped by {:?} after {} steps ({:.2} s wall, {:.3} ms/step): F_max = {:.4e} N at travel {:.4e} m, sigma_f = {:.4e} Pa, max stored elastic energy {:.4e} J, |balance| <= {:.2} % of E_W",
             reason,
             sim.step,
@@ -298,11 +306,11 @@ pub fn run(
             summary.sigma_f,
             summary.max_stored_elastic,
             100.0 * summary.max_balance_ratio
-        );
+        ));
         let t = &sim.timing;
         let total = t.total().max(f64::MIN_POSITIVE);
         let pc = |x: f64| 100.0 * x / total;
-        println!(
+        say(format_args!(
             "step time     {:.1} % integrate, {:.1} % insertion check, {:.1} % element forces, {:.1} % fragment contact, {:.1} % assemble, {:.1} % bookkeeping (of {:.2} s in steps; summary.json \"timing\")",
             pc(t.integrate),
             pc(t.insertion_check),
@@ -311,14 +319,14 @@ pub fn run(
             pc(t.assemble),
             pc(t.bookkeeping),
             t.total()
-        );
-        println!("results in {}", dir.display());
+        ));
+        say(format_args!("results in {}", dir.display()));
         if reason == StopReason::Interrupted {
-            println!(
+            say(format_args!(
                 "interrupted: checkpoint {} written; continue with `fdem run {} --restart`",
                 dir.join(checkpoint::FILE_NAME).display(),
                 config.display()
-            );
+            ));
         }
     }
     Ok(if reason == StopReason::Interrupted {

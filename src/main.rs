@@ -8,7 +8,8 @@
 //! * 130: interrupted (SIGINT) after writing what was computed and a checkpoint
 //!   (`fdem run CONFIG --restart` continues it; a second SIGINT quits at once).
 //! * killed by SIGPIPE (141 in a shell) when the reader of stdout goes away
-//!   (`fdem plugins | head`), as other Unix tools are.
+//!   (`fdem plugins | head`), as other Unix tools are; `fdem run` and `fdem study`
+//!   instead finish and write their results, and drop what they cannot print.
 
 mod bench;
 mod bench_series;
@@ -209,26 +210,39 @@ enum Command {
     },
 }
 
-/// End quietly when the reader of stdout goes away (`fdem plugins | head`), as Unix tools
-/// do. Rust's runtime ignores SIGPIPE, so a write to a closed pipe returns EPIPE and
+/// What a write to a pipe whose reader went away does.
+///
+/// Commands that print as they go (`fdem plugins | head`) end quietly on it, as Unix
+/// tools do: Rust's runtime ignores SIGPIPE, so such a write returns EPIPE and
 /// `println!` panics with a backtrace; with the default disposition the process ends on
-/// the signal instead. Results are written atomically (`fdem_core::io::atomic_write`), so a
-/// run ended this way leaves no torn file behind.
+/// the signal instead. `fdem run` and `fdem study` keep it ignored: they print their
+/// summary lines only after writing their results, with writes whose failure is ignored
+/// (`commands::say`), so a closed pipe can neither end them before their results are
+/// written nor make them panic.
 #[cfg(unix)]
-fn default_sigpipe() {
-    // SAFETY: `signal` with SIG_DFL installs no handler; it runs first in `main`, before
-    // any other thread exists.
+fn sigpipe(default: bool) {
+    let disposition = if default {
+        libc::SIG_DFL
+    } else {
+        libc::SIG_IGN
+    };
+    // SAFETY: `signal` with SIG_DFL or SIG_IGN installs no handler; it runs in `main`
+    // before any other thread exists.
     unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        libc::signal(libc::SIGPIPE, disposition);
     }
 }
 
 #[cfg(not(unix))]
-fn default_sigpipe() {}
+fn sigpipe(_default: bool) {}
 
 fn main() -> ExitCode {
-    default_sigpipe();
+    // The default first, for clap's help and errors too.
+    sigpipe(true);
     let cli = Cli::parse();
+    if matches!(cli.command, Command::Run { .. } | Command::Study { .. }) {
+        sigpipe(false);
+    }
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(if cli.quiet {
         "error"
     } else {

@@ -1,5 +1,6 @@
 //! `fdem study` and `fdem report`: run a study's cases in parallel, build its report.
 
+use crate::commands::say;
 use fdem_core::error::{Error, Result};
 use fdem_core::study::runner::{CaseStatus, Event};
 use fdem_core::study::{parse_shard, run_study, Outcome, RunOptions, Study};
@@ -40,26 +41,30 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
         fdem_core::study::shard_indices(study.cases.len(), i, n)?;
     }
     if a.check {
-        println!("study         {} ({})", study.name, a.config.display());
+        say(format_args!(
+            "study         {} ({})",
+            study.name,
+            a.config.display()
+        ));
         if !study.title.is_empty() {
-            println!("title         {}", study.title);
+            say(format_args!("title         {}", study.title));
         }
-        println!("directory     {}", study.dir.display());
-        println!("cases         {}", study.cases.len());
+        say(format_args!("directory     {}", study.dir.display()));
+        say(format_args!("cases         {}", study.cases.len()));
         for c in &study.cases {
-            println!("  {}  {}", c.id, c.label);
+            say(format_args!("  {}  {}", c.id, c.label));
         }
         for d in &study.duplicates {
-            println!("  (direction {d})");
+            say(format_args!("  (direction {d})"));
         }
         if let Some(c) = &study.compare {
-            println!(
+            say(format_args!(
                 "compare       elastic-only twins: {}, Hertz estimate: {}",
                 if c.elastic_only { "yes" } else { "no" },
                 if c.hertz { "yes" } else { "no" }
-            );
+            ));
         }
-        println!("ok");
+        say(format_args!("ok"));
         return Ok(ExitCode::SUCCESS);
     }
     let threads = a.threads_per_case.max(1);
@@ -150,7 +155,7 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
     let summary = run_study(&study, &opts, &run_case, &on_event, &stop)?;
     bar.finish_and_clear();
     if !quiet {
-        println!(
+        say(format_args!(
             "{} case(s): {} run ok, {} failed, {} already finished, {} unfinished ({:.1} s wall)",
             summary.selected,
             summary.ok,
@@ -158,16 +163,16 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
             summary.skipped,
             summary.unfinished,
             t0.elapsed().as_secs_f64()
-        );
+        ));
     }
     if !a.no_report {
         let rep = fdem_core::study::write_report(&study.dir)?;
         if !quiet {
-            println!(
+            say(format_args!(
                 "report of {} finished case(s): {}",
                 rep.cases.len() + rep.elastic_cases.len(),
                 study.dir.join("report.md").display()
-            );
+            ));
         }
     }
     Ok(if summary.unfinished > 0 {

@@ -816,6 +816,39 @@ fn closed_stdout_ends_quietly_on_sigpipe() {
     assert!(stderr.is_empty(), "stderr:\n{stderr}");
 }
 
+/// `fdem run` with its stdout gone keeps SIGPIPE ignored: it runs to the end, writes
+/// its results, drops the summary lines it cannot print and exits 0, without a panic.
+#[cfg(unix)]
+#[test]
+fn run_with_closed_stdout_writes_its_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("base.toml");
+    std::fs::write(&config, BASE).unwrap();
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .arg("run")
+        .arg(&config)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .current_dir(dir.path())
+        .env("RUST_BACKTRACE", "0")
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("the fdem binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "status {:?}, stderr:\n{stderr}",
+        out.status
+    );
+    assert!(!stderr.contains("panicked"), "stderr:\n{stderr}");
+    for f in ["summary.json", "history.csv", "fragments.csv"] {
+        assert!(dir.path().join("out").join(f).is_file(), "{f} missing");
+    }
+}
+
 /// `fdem bench --paired`: fewer than two rounds is refused with the option and the value
 /// named; a short paired run on the coarse sphere advances both thread counts in
 /// lockstep to the same bits (`identical yes` on both rows, one state digest) and exits
