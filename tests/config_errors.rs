@@ -787,25 +787,31 @@ fn plugins_lists_every_builtin_law_with_its_parameters() {
     }
 }
 
+/// `fdem args` in `cwd` with its stdout a pipe whose read end is closed before it
+/// starts, so its first write to stdout fails whatever the timing.
+#[cfg(unix)]
+fn fdem_without_reader(args: &[&std::ffi::OsStr], cwd: &Path) -> Output {
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .args(args)
+        .current_dir(cwd)
+        .env("RUST_BACKTRACE", "0")
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("the fdem binary runs")
+}
+
 /// A reader that goes away (`fdem plugins | head -1`) ends `fdem` quietly, as it ends
 /// other Unix tools: on SIGPIPE, with nothing on stderr, instead of a panic on the
-/// failed `println!` (exit 101 and a backtrace). The read end of the pipe is closed
-/// before `fdem` starts, so its first write fails whatever the timing.
+/// failed `println!` (exit 101 and a backtrace).
 #[cfg(unix)]
 #[test]
 fn closed_stdout_ends_quietly_on_sigpipe() {
     use std::os::unix::process::ExitStatusExt;
     let dir = tempfile::tempdir().unwrap();
-    let (reader, writer) = std::io::pipe().expect("a pipe");
-    drop(reader);
-    let out = Command::new(env!("CARGO_BIN_EXE_fdem"))
-        .arg("plugins")
-        .current_dir(dir.path())
-        .env("RUST_BACKTRACE", "0")
-        .stdout(writer)
-        .stderr(std::process::Stdio::piped())
-        .output()
-        .expect("the fdem binary runs");
+    let out = fdem_without_reader(&["plugins".as_ref()], dir.path());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(
         out.status.signal(),
@@ -824,19 +830,16 @@ fn run_with_closed_stdout_writes_its_results() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("base.toml");
     std::fs::write(&config, BASE).unwrap();
-    let (reader, writer) = std::io::pipe().expect("a pipe");
-    drop(reader);
-    let out = Command::new(env!("CARGO_BIN_EXE_fdem"))
-        .arg("run")
-        .arg(&config)
-        .arg("--out")
-        .arg(dir.path().join("out"))
-        .current_dir(dir.path())
-        .env("RUST_BACKTRACE", "0")
-        .stdout(writer)
-        .stderr(std::process::Stdio::piped())
-        .output()
-        .expect("the fdem binary runs");
+    let out_dir = dir.path().join("out");
+    let out = fdem_without_reader(
+        &[
+            "run".as_ref(),
+            config.as_os_str(),
+            "--out".as_ref(),
+            out_dir.as_os_str(),
+        ],
+        dir.path(),
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         out.status.success(),
