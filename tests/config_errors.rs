@@ -791,7 +791,12 @@ fn plugins_lists_every_builtin_law_with_its_parameters() {
 /// starts, so its first write to stdout fails whatever the timing.
 #[cfg(unix)]
 fn fdem_without_reader(args: &[&std::ffi::OsStr], cwd: &Path) -> Output {
-    let (reader, writer) = std::io::pipe().expect("a pipe");
+    use std::os::fd::{FromRawFd, OwnedFd};
+    // (`std::io::pipe` needs Rust 1.87, above the workspace's rust-version.)
+    let mut fds = [0; 2];
+    // SAFETY: `pipe` fills both descriptors on success, and each is owned once below.
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0, "a pipe");
+    let (reader, writer) = unsafe { (OwnedFd::from_raw_fd(fds[0]), OwnedFd::from_raw_fd(fds[1])) };
     drop(reader);
     Command::new(env!("CARGO_BIN_EXE_fdem"))
         .args(args)
