@@ -803,3 +803,78 @@ fn two_shards_merged_give_the_report_of_one_run() {
     };
     assert_eq!(n(&a), Some(3));
 }
+
+/// A study named by a relative path (`fdem study study/s.toml`, run from the folder
+/// above) whose base scene is another file that names its mesh relative to itself
+/// (`../meshes/sphere.msh`): every path must reach the cases' configs absolute, since the
+/// cases run from their own folders. Before the study's folder was made absolute, each
+/// case failed with "cannot read .../cases/<id>/study/../configs/../meshes/sphere.msh"
+/// and the study still exited 0.
+#[test]
+fn a_study_given_by_a_relative_path_finds_the_base_scenes_mesh() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    for d in ["study", "configs", "meshes"] {
+        std::fs::create_dir(tmp.path().join(d)).unwrap();
+    }
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("data/meshes/sphere_h150um.msh"),
+        tmp.path().join("meshes/sphere.msh"),
+    )
+    .unwrap();
+    // The inline base of BASE as a scene file of its own, on the mesh instead of the box.
+    let scene: String = BASE
+        .lines()
+        .filter(|l| l.trim() != "[base]")
+        .map(|l| {
+            if l.starts_with("generator") {
+                "mesh = \"../meshes/sphere.msh\"\nunits = \"m\"".to_string()
+            } else {
+                l.replace("[base.", "[").replace("[[base.", "[[")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert!(
+        scene.contains("[grain]\nmesh = ") && !scene.contains("base"),
+        "{scene}"
+    );
+    std::fs::write(tmp.path().join("configs/base.toml"), scene).unwrap();
+    std::fs::write(
+        tmp.path().join("study/s.toml"),
+        "base = \"../configs/base.toml\"\n[study]\nname = \"rel\"\n[[vary]]\npath = \"contact.law.friction\"\nvalues = [0.3, 0.5]\n",
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .args([
+            "--quiet",
+            "study",
+            "study/s.toml",
+            "--out",
+            "out",
+            "--no-report",
+        ])
+        .current_dir(tmp.path())
+        .output()
+        .expect("fdem study");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let cases: Vec<_> = std::fs::read_dir(tmp.path().join("out/cases"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(cases.len(), 2);
+    for c in &cases {
+        let done = read_done(c).unwrap_or_else(|| panic!("{}: no done marker", c.display()));
+        assert_eq!(
+            done.status,
+            CaseStatus::Ok,
+            "{}: {:?}\n{stderr}",
+            c.display(),
+            done.message
+        );
+        let case = std::fs::read_to_string(c.join("case.toml")).unwrap();
+        let mesh = scene_value(&case, "grain.mesh");
+        let mesh = Path::new(mesh.as_str().unwrap());
+        assert!(mesh.is_absolute() && mesh.is_file(), "{}", mesh.display());
+    }
+}

@@ -274,7 +274,16 @@ impl Study {
                 format!("study config: {}", e.message().trim()),
             )
         })?;
-        let here = file.parent().unwrap_or(Path::new("")).to_path_buf();
+        // The study's folder made absolute: the cases run from their own folders, so a
+        // path fixed against a relative folder (`fdem study sub/s.toml`) would point
+        // from there.
+        let parent = file.parent().unwrap_or(Path::new(""));
+        let here = std::path::absolute(if parent.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            parent
+        })
+        .map_err(|e| config_err(file, None, format!("cannot resolve its folder: {e}")))?;
         let name = spec.study.name.clone().unwrap_or_else(|| {
             file.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -626,8 +635,9 @@ fn rotational_scene(t: &mut Table, rc: &RotationalCase) {
 /// Half-width of the box that picks a contact vertex's nodes \[m\] (1 nm).
 const HOLD_BOX: f64 = 1e-9;
 
-/// Make the scene's file paths absolute: `grain.mesh`, `grain.generator.path` and path-like
-/// `plugins` entries, against `varied_dir` when the path was varied, else against `dir`.
+/// Make the scene's file paths absolute: `grain.mesh`, `grain.generator.path`,
+/// `grain.surface.path`, `grain.ct.path` and path-like `plugins` entries, against `dir`
+/// (the study's folder for varied paths, the base scene's for the others; absolute).
 /// Already-absolute paths are left alone, so applying this twice is harmless.
 fn absolutize(t: &mut Table, dir: &Path, varied: &[&str]) {
     let fix = |v: &mut Value, d: &Path| {
@@ -644,7 +654,12 @@ fn absolutize(t: &mut Table, dir: &Path, varied: &[&str]) {
                 .iter()
                 .any(|v| k == *v || k.starts_with(&format!("{v}.")))
     };
-    for k in ["grain.mesh", "grain.generator.path"] {
+    for k in [
+        "grain.mesh",
+        "grain.generator.path",
+        "grain.surface.path",
+        "grain.ct.path",
+    ] {
         // Base paths were fixed against the base's folder already; varied ones are fixed here.
         if touched(k) {
             if let Some(v) = get_mut(t, k) {
