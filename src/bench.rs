@@ -437,7 +437,10 @@ pub fn parse_threads(list: &str) -> Result<Vec<usize>> {
     let mut out = Vec::new();
     for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         match item.parse::<usize>() {
-            Ok(n) if n > 0 => out.push(n),
+            Ok(n) if n > 0 => {
+                fdem_core::solver::check_threads(n, "--threads")?;
+                out.push(n)
+            }
             _ => {
                 return Err(Error::Other(format!(
                 "--threads: `{item}` is not a positive thread count (expected a list such as 1,2)"

@@ -204,6 +204,7 @@ pub fn run(
         mut scene, plugins, ..
     } = load(config)?;
     if let Some(t) = threads {
+        fdem_core::solver::check_threads(t, "--threads")?;
         scene.solver.threads = t;
     }
     let dir = out.or_else(|| scene.output.dir.clone()).unwrap_or_else(|| {

@@ -67,6 +67,7 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
         say(format_args!("ok"));
         return Ok(ExitCode::SUCCESS);
     }
+    fdem_core::solver::check_threads(a.threads_per_case, "--threads-per-case")?;
     let threads = a.threads_per_case.max(1);
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
@@ -186,9 +187,11 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
 pub fn report(dir: &Path, quiet: bool) -> Result<ExitCode> {
     let rep = fdem_core::study::write_report(dir)?;
     if !quiet {
+        // Elastic-only twins are cases too: their failures count.
         let failed = rep
             .cases
             .iter()
+            .chain(&rep.elastic_cases)
             .filter(|c| c.status == CaseStatus::Failed)
             .count();
         println!(

@@ -152,6 +152,14 @@ fn base_case(name: &'static str, from: &str, to: &str, at: Option<&str>, expect:
 
 fn cases() -> Vec<Case> {
     let mut v = vec![
+        // --- Worker threads: a mistyped count is refused, not spawned -------------------
+        base_case(
+            "too_many_threads",
+            "safety_factor = 0.9",
+            "safety_factor = 0.9\nthreads = 99999999999",
+            Some("threads ="),
+            &["solver.threads = 99999999999", "at most 1024 worker threads"],
+        ),
         // --- Law names -----------------------------------------------------------------
         base_case(
             "unknown_solid_law",

@@ -255,6 +255,9 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
         }
     }
     let solver_line = line_of_header(text, "[solver]", 0);
+    if let Err(e) = crate::solver::check_threads(s.solver.threads, "solver.threads") {
+        return Err(ctx.err(ctx.key("threads", solver_line), e.to_string()));
+    }
     let e = &s.solver.end;
     if e.travel.is_none() && e.time.is_none() && e.steps.is_none() && !e.breakage {
         return Err(ctx.err(

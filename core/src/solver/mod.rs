@@ -351,9 +351,27 @@ pub struct Simulation<'s> {
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
+/// The most worker threads a simulation takes (`solver.threads`, `--threads`): far above
+/// any machine's cores, and low enough that a mistyped count is refused instead of
+/// spawning threads until the machine stalls.
+pub const MAX_THREADS: usize = 1024;
+
+/// `Ok` for a worker-thread count `n` of at most [`MAX_THREADS`] (0: all cores); else
+/// the error that names `what` (the field or the flag) and the value.
+pub fn check_threads(n: usize, what: &str) -> Result<()> {
+    if n > MAX_THREADS {
+        return Err(Error::Other(format!(
+            "{what} = {n}: at most {MAX_THREADS} worker threads (0 takes one per core; this machine has {})",
+            std::thread::available_parallelism().map_or(1, |c| c.get())
+        )));
+    }
+    Ok(())
+}
+
 impl<'s> Simulation<'s> {
     /// Prepare a simulation: buffers, time step, initial forces.
     pub fn new(scene: &'s Scene, mut model: Model, build: BuildReport) -> Result<Self> {
+        check_threads(scene.solver.threads, "solver.threads")?;
         let pool = std::sync::Arc::new(
             rayon::ThreadPoolBuilder::new()
                 .num_threads(scene.solver.threads)
