@@ -365,6 +365,7 @@ pub fn plugins(config: Option<&Path>) -> Result<ExitCode> {
 
 /// `fdem shape`.
 pub fn shape(input: &Path, directions: usize, out: Option<&Path>, units: &str) -> Result<ExitCode> {
+    fdem_core::geometry::report::check_directions(directions, "--directions")?;
     let scale = match units {
         "m" => 1.0,
         "mm" => 1e-3,

@@ -1,7 +1,9 @@
 //! `fdem ct`: run the CT path of a scan and write every intermediate result for inspection.
 
 use fdem_core::mesh::mesher::MesherOptions;
-use fdem_core::model::grain_source::{fit_ct_grains, process_ct, write_ct_outputs};
+use fdem_core::model::grain_source::{
+    check_ct_options, fit_ct_grains, process_ct, write_ct_outputs, MAX_MEDIAN_RADIUS,
+};
 use fdem_core::scene::{CtSource, MesherKind, Pick, ShFit, ThresholdSpec};
 use fdem_core::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -82,10 +84,16 @@ fn from_args(input: &Path, a: &CtArgs) -> Result<CtSource> {
             Pick::AtVoxel(v)
         }
     };
+    let median = a.median.unwrap_or(1);
+    if median > MAX_MEDIAN_RADIUS {
+        return Err(usage(format!(
+            "--median {median}: at most {MAX_MEDIAN_RADIUS} voxels"
+        )));
+    }
     Ok(CtSource {
         path: input.to_path_buf(),
         voxel: [h; 3],
-        median_radius: a.median.unwrap_or(1),
+        median_radius: median,
         median_3d: false,
         threshold,
         pick,
@@ -122,6 +130,12 @@ pub fn ct(input: &Path, out: &Path, args: &CtArgs) -> Result<ExitCode> {
         }
         let scene =
             fdem_core::scene::load_with_plugins(input, fdem_plugins::builtin_registry())?.scene;
+        if let Some(Err((key, m))) = scene.grain.ct.as_ref().map(check_ct_options) {
+            let at = scene
+                .line("[grain.ct]", 0, Some(key))
+                .or_else(|| scene.line("[grain]", 0, Some("ct")));
+            return Err(scene.error_at(at, format!("grain.ct: {m}")));
+        }
         scene.grain.ct.clone().ok_or_else(|| {
             scene.error_at(
                 scene.line("[grain]", 0, None),

@@ -160,6 +160,21 @@ fn cases() -> Vec<Case> {
             Some("threads ="),
             &["solver.threads = 99999999999", "at most 1024 worker threads"],
         ),
+        // --- Sizes: a mistyped count is refused, not allocated --------------------------
+        base_case(
+            "box_cells_overflow",
+            "cells = [2, 2, 2]",
+            "cells = [4611686018427387904, 4, 1]",
+            Some("generator ="),
+            &["cells = [4611686018427387904, 4, 1]", "over 2^64 cells", "10000000"],
+        ),
+        base_case(
+            "box_cells_too_many",
+            "cells = [2, 2, 2]",
+            "cells = [1000, 1000, 1000]",
+            Some("generator ="),
+            &["1000000000 cells", "more than the 10000000 allowed"],
+        ),
         // --- Law names -----------------------------------------------------------------
         base_case(
             "unknown_solid_law",
@@ -862,6 +877,38 @@ fn run_with_closed_stdout_writes_its_results() {
     assert!(!stderr.contains("panicked"), "stderr:\n{stderr}");
     for f in ["summary.json", "history.csv", "fragments.csv"] {
         assert!(dir.path().join("out").join(f).is_file(), "{f} missing");
+    }
+}
+
+/// Counts on the command line that would exhaust memory are refused with the flag and
+/// the value named, exit 2 (they panicked on a capacity overflow or aborted).
+#[test]
+fn huge_counts_on_the_command_line_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/meshes/sphere_h150um.msh");
+    for (args, expect) in [
+        (
+            vec![
+                "shape".as_ref(),
+                "--directions".as_ref(),
+                "18446744073709551615".as_ref(),
+                mesh.as_os_str(),
+            ],
+            "--directions = 18446744073709551615: at most 1000000 directions",
+        ),
+        (
+            vec![
+                "bench".as_ref(),
+                "--threads".as_ref(),
+                "1,99999999999".as_ref(),
+            ],
+            "--threads = 99999999999: at most 1024 worker threads",
+        ),
+    ] {
+        let out = fdem(&args, dir.path());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expect), "{args:?}: {stderr}");
     }
 }
 

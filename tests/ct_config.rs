@@ -325,6 +325,32 @@ fn bad_ct_input_is_reported_clearly() {
         ct_config("").replace("degree = 8", "degree = 99"),
         &["degree.toml", "sh_fit.degree = 99"],
     );
+    // Filter and surface settings out of range are refused before they are allocated
+    // (a median radius of 10^6 or a blur of 1e308 voxels panicked or exhausted memory).
+    check(
+        "median.toml",
+        ct_config("median_radius = 1000000\n"),
+        &[
+            "median.toml:5",
+            "grain.ct: median_radius = 1000000",
+            "at most 10",
+        ],
+    );
+    check(
+        "blur.toml",
+        ct_config("surface_blur = 1e308\n"),
+        &["blur.toml:5", "surface_blur", "from 0 (no blur) to 20"],
+    );
+    check(
+        "blur_nan.toml",
+        ct_config("surface_blur = nan\n"),
+        &["surface_blur = NaN"],
+    );
+    check(
+        "step.toml",
+        ct_config("surface_step = 0\n"),
+        &["surface_step = 0", "from 1 (every voxel) to 16"],
+    );
     check(
         "two.toml",
         ct_config("").replace("[grain.ct]", "[grain]\nmesh = \"x.msh\"\n[grain.ct]"),

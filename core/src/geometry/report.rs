@@ -108,6 +108,22 @@ pub struct ShapeReport {
     pub directions: Vec<LoadingDirection>,
 }
 
+/// The most loading directions a shape report or a rotational study takes: a spiral of
+/// a million directions is already 0.2 degrees apart, and the cap keeps a mistyped count
+/// from exhausting memory (see [`check_directions`]).
+pub const MAX_DIRECTIONS: usize = 1_000_000;
+
+/// `Ok` for a direction count of at most [`MAX_DIRECTIONS`]; else the error naming
+/// `what` (the field or the flag) and the value.
+pub fn check_directions(n: usize, what: &str) -> crate::error::Result<()> {
+    if n > MAX_DIRECTIONS {
+        return Err(crate::error::Error::Other(format!(
+            "{what} = {n}: at most {MAX_DIRECTIONS} directions"
+        )));
+    }
+    Ok(())
+}
+
 /// `n` directions on the hemisphere `z' > 0` of the frame `axes` (z' along `axes[2]`) from
 /// the golden (Fibonacci) spiral: equal-area bands in `z'`, azimuth stepped by the golden
 /// angle. A diameter and its opposite are the same, so a hemisphere covers all of them.

@@ -33,7 +33,7 @@ pub fn ct_options(spec: &CtSource) -> CtOptions {
         fill_voids: spec.fill_voids,
         surface: SurfaceOptions {
             sigma: spec.surface_blur,
-            step: spec.surface_step.max(1),
+            step: spec.surface_step,
             preserve_volume: true,
         },
     }
@@ -54,8 +54,50 @@ pub fn read_ct_image(spec: &CtSource) -> Result<ct::VoxelData> {
     }
 }
 
+/// Largest median radius \[voxels\]: a median of radius r reads (2 r + 1)^3 voxels per
+/// voxel in 3D, 9,261 at 10, which already takes minutes on a 400^3 scan.
+pub const MAX_MEDIAN_RADIUS: usize = 10;
+/// Largest surface blur \[voxels\]: the kernel spans 6 sigma + 1 voxels per axis.
+pub const MAX_SURFACE_BLUR: f64 = 20.0;
+/// Largest surface step \[voxels\]: coarser contours keep little of a grain.
+pub const MAX_SURFACE_STEP: usize = 16;
+
+/// The filter and surface settings of a `[grain.ct]` table within their ranges; else the
+/// key that is out of range and the message (its value and the range).
+pub fn check_ct_options(spec: &CtSource) -> std::result::Result<(), (&'static str, String)> {
+    if spec.median_radius > MAX_MEDIAN_RADIUS {
+        return Err((
+            "median_radius",
+            format!(
+                "median_radius = {}: at most {MAX_MEDIAN_RADIUS} voxels",
+                spec.median_radius
+            ),
+        ));
+    }
+    if !(spec.surface_blur.is_finite() && (0.0..=MAX_SURFACE_BLUR).contains(&spec.surface_blur)) {
+        return Err((
+            "surface_blur",
+            format!(
+                "surface_blur = {}: must be a number of voxels from 0 (no blur) to {MAX_SURFACE_BLUR}",
+                spec.surface_blur
+            ),
+        ));
+    }
+    if !(1..=MAX_SURFACE_STEP).contains(&spec.surface_step) {
+        return Err((
+            "surface_step",
+            format!(
+                "surface_step = {}: must be from 1 (every voxel) to {MAX_SURFACE_STEP}",
+                spec.surface_step
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Read, filter, segment and extract the grains of a `[grain.ct]` table.
 pub fn process_ct(spec: &CtSource) -> Result<CtScan> {
+    check_ct_options(spec).map_err(|(_, m)| Error::Model(m))?;
     let data = read_ct_image(spec)?;
     ct::process_data(&data, &ct_options(spec))
 }
@@ -285,6 +327,9 @@ fn in_config(scene: &Scene, table: &str, key: &str, e: Error) -> Error {
 /// The mesh of a `[grain.ct]` grain (every picked component, tagged by label) with notes and
 /// warnings (border cuts, fit errors, mesh quality).
 pub fn ct_grain_mesh(scene: &Scene, spec: &CtSource) -> Result<(TetMesh, Vec<String>)> {
+    if let Err((key, m)) = check_ct_options(spec) {
+        return Err(in_config(scene, "ct", key, Error::Model(m)));
+    }
     let scan = process_ct(spec).map_err(|e| in_config(scene, "ct", "pick", e))?;
     let mut notes = scan.warnings.clone();
     let mut parts = Vec::new();

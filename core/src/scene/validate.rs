@@ -134,6 +134,19 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
                 format!("grain.generator box: cells = {cells:?} must all be >= 1"),
             ));
         }
+        // Six tets per cell: ten million cells are 60 million tets, beyond any machine
+        // this code runs on; a mistyped count is refused before it is allocated.
+        const MAX_BOX_CELLS: usize = 10_000_000;
+        let total = cells.iter().try_fold(1usize, |n, &c| n.checked_mul(c));
+        if total.is_none_or(|n| n > MAX_BOX_CELLS) {
+            return Err(ctx.err(
+                ctx.key("generator", grain_line),
+                format!(
+                    "grain.generator box: cells = {cells:?} make {} cells, more than the {MAX_BOX_CELLS} allowed",
+                    total.map_or("over 2^64".to_string(), |n| n.to_string())
+                ),
+            ));
+        }
     }
     check_insertion(&ctx, s)?; // extrinsic: insertion mode and its settings
     if s.cohesive.insertion == super::Insertion::Intrinsic
