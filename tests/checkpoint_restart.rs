@@ -415,6 +415,78 @@ fn encoded_state_restores_bit_for_bit() {
     assert_eq!(e(&a), e(&b));
 }
 
+/// A state whose arrays do not fit the model (as a hand-edited or foreign file with a
+/// valid CRC would hold) is refused by `restore` with what does not fit, leaving the
+/// simulation as it was, instead of an index out of bounds later: one inverse mass short,
+/// a forged surface index, a predicted step of the wrong size, fragment labels of another
+/// model. (A helper's forged checkpoints panicked in the node sum and in the fragment
+/// properties.)
+#[test]
+fn states_that_do_not_fit_the_model_are_refused() {
+    let s = scene(&config_text(2400, 0.5));
+    let mut a = simulation(&s);
+    a.advance(50);
+    let fp = Fingerprint::of(&a).unwrap_or_else(|e| panic!("{e}"));
+    let bytes = Checkpoint::capture(&a, fp, OutputState::default())
+        .encode()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let fresh = || {
+        Checkpoint::decode(&bytes, Path::new("mem.bin"))
+            .unwrap_or_else(|e| panic!("{e}"))
+            .state
+    };
+    // Another model: a small box instead of the sphere.
+    let other_text: String = config_text(2400, 0.5)
+        .lines()
+        .map(|l| {
+            if l.starts_with("mesh = ") {
+                "generator = { type = \"box\", min = [-1e-4, -1e-4, -1e-4], max = [1e-4, 1e-4, 1e-4], cells = [2, 2, 2] }"
+            } else {
+                l
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let other = scene(&other_text);
+    let other_sim = simulation(&other);
+    assert_ne!(other_sim.model.tets.len(), a.model.tets.len());
+    type Edit = Box<dyn Fn(&mut checkpoint::SimState<'static>)>;
+    let edits: Vec<(Edit, &str)> = vec![
+        (
+            Box::new(|st| {
+                st.ws.to_mut().inv_mass.pop();
+            }),
+            "inverse masses",
+        ),
+        (
+            Box::new(|st| {
+                st.ws.to_mut().surface_index[0] = 1_000_000;
+            }),
+            "surface nodes or masses are not the model's",
+        ),
+        (
+            Box::new(|st| {
+                st.ws.to_mut().next.x = vec![[0.0; 3]; 3];
+            }),
+            "predicted step",
+        ),
+        (
+            Box::new(move |st| {
+                *st.fragments.to_mut() = other_sim.fragments.clone();
+            }),
+            "fragment labels cover",
+        ),
+    ];
+    for (edit, expect) in edits {
+        let mut st = fresh();
+        edit(&mut st);
+        let mut b = simulation(&s);
+        let err = st.restore(&mut b).expect_err(expect).to_string();
+        assert!(err.contains(expect), "`{expect}` not in: {err}");
+        assert_eq!(b.step, 0, "{expect}: the simulation was changed");
+    }
+}
+
 /// The fingerprint ignores the thread count and the checkpoint settings, names a changed
 /// law parameter with both values, and catches a moved mesh node behind an unchanged
 /// config.

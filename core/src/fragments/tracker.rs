@@ -59,6 +59,35 @@ impl PartialEq for FragmentTracker {
 }
 
 impl FragmentTracker {
+    /// Why this tracker (read from a checkpoint) cannot belong to the model `fresh` was
+    /// built for, if it cannot: its per-tet and per-CIE arrays must have the model's
+    /// sizes, its static tet -> CIE lists must be the model's, and every label must name
+    /// a tet, so that no later index runs out of bounds.
+    pub fn mismatch(&self, fresh: &FragmentTracker) -> Option<String> {
+        let nt = fresh.label.len();
+        if self.label.len() != nt || self.failed.len() != fresh.failed.len() {
+            return Some(format!(
+                "its fragment labels cover {} tets and {} CIEs but the model has {nt} and {}",
+                self.label.len(),
+                self.failed.len(),
+                fresh.failed.len()
+            ));
+        }
+        if self.tet_cie_ptr != fresh.tet_cie_ptr || self.tet_cie_idx != fresh.tet_cie_idx {
+            return Some("its tet -> CIE lists are not the model's".into());
+        }
+        if let Some(t) = self.label.iter().position(|&l| l as usize >= nt) {
+            return Some(format!(
+                "tet {t} has the fragment label {}, not a tet of the {nt}",
+                self.label[t]
+            ));
+        }
+        if self.n_failed != self.failed.iter().filter(|&&f| f).count() {
+            return Some("its failed-CIE count does not match its flags".into());
+        }
+        None
+    }
+
     /// The labelling of `model` with every CIE intact.
     pub fn new(model: &Model) -> FragmentTracker {
         Self::with_failed(model, &vec![false; model.cie_nodes.len()])

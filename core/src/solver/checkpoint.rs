@@ -165,12 +165,54 @@ impl<'a> SimState<'a> {
             ),
             ("tool work terms", work.tools.len(), nt),
         ];
-        for (what, got, want) in sizes {
+        for (what, got, want) in sizes.into_iter().chain(ws.lengths_against(&sim.ws)) {
             if got != want {
                 return Err(Error::Other(format!(
                     "the checkpoint holds {got} {what} but the model has {want}: it belongs to another model"
                 )));
             }
+        }
+        for (what, got, want) in [
+            (
+                "fragment contact",
+                ws.fragment_contact.is_some(),
+                sim.ws.fragment_contact.is_some(),
+            ),
+            (
+                "extrinsic insertion",
+                ws.extrinsic.is_some(),
+                sim.ws.extrinsic.is_some(),
+            ),
+        ] {
+            if got != want {
+                return Err(Error::Other(format!(
+                    "the checkpoint {} {what} but the scene {}: it belongs to another scene",
+                    if got { "holds" } else { "has no" },
+                    if want { "has it" } else { "has none" }
+                )));
+            }
+        }
+        // Static arrays, rebuilt from the model: the checkpoint's must be the same.
+        let same_masses = ws
+            .inv_mass
+            .iter()
+            .zip(&sim.ws.inv_mass)
+            .all(|(a, b)| a.to_bits() == b.to_bits());
+        if ws.surface_index != sim.ws.surface_index || !same_masses {
+            return Err(Error::Other(
+                "the checkpoint's surface nodes or masses are not the model's: it belongs to another model".into(),
+            ));
+        }
+        let next_len = [ws.next.x.len(), ws.next.v.len()];
+        if next_len != [0, 0] && next_len != [n, n] {
+            return Err(Error::Other(format!(
+                "the checkpoint's predicted step holds {next_len:?} positions and velocities but the model has {n} nodes"
+            )));
+        }
+        if let Some(m) = fragments.mismatch(&sim.fragments) {
+            return Err(Error::Other(format!(
+                "the checkpoint does not fit the model: {m}"
+            )));
         }
         // The step of the checkpoint's phase (`Simulation::dt_before_contact`).
         let rebuilt = ws

@@ -351,6 +351,33 @@ pub struct Simulation<'s> {
     pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
+impl Workspace {
+    /// (name, length here, length in `fresh`) of every array whose length the model and
+    /// scene fix, for a checkpoint's workspace (`self`) against the one `fresh` built for
+    /// the model it is restored into (`checkpoint::SimState::restore`).
+    pub(crate) fn lengths_against(&self, fresh: &Workspace) -> Vec<(&'static str, usize, usize)> {
+        let pairs = |w: &Workspace| {
+            [
+                ("tet energies", w.tet_energy.len()),
+                ("tet viscous slots", w.tet_viscous.len()),
+                ("contact node forces", w.contact_node_force.len()),
+                ("previous positions", w.x_prev.len()),
+                ("tool increments", w.dx_tool.len()),
+                ("previous tool forces", w.tool_force_prev.len()),
+                ("surface indices", w.surface_index.len()),
+                ("inverse masses", w.inv_mass.len()),
+                ("constraint reactions", w.reaction.len()),
+                ("previous constraint reactions", w.reaction_prev.len()),
+            ]
+        };
+        pairs(self)
+            .into_iter()
+            .zip(pairs(fresh))
+            .map(|((what, got), (_, want))| (what, got, want))
+            .collect()
+    }
+}
+
 /// The most worker threads a simulation takes (`solver.threads`, `--threads`): far above
 /// any machine's cores, and low enough that a mistyped count is refused instead of
 /// spawning threads until the machine stalls.
