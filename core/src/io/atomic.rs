@@ -10,10 +10,33 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Write to `path` atomically through a buffered writer filled by `fill`.
+///
+/// The rename replaces whatever `path` names, so it is refused for anything but a regular
+/// file: a device (`--out /dev/full` would become a regular file, even for root), a
+/// folder, a pipe. A symbolic link is followed: the file it points to is replaced, the
+/// link stays.
 pub fn atomic_write_with(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<()> {
+    let resolved;
+    let path = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => {
+            resolved = std::fs::canonicalize(path).map_err(|e| Error::io(path, e))?;
+            resolved.as_path()
+        }
+        _ => path,
+    };
+    if let Ok(m) = std::fs::metadata(path) {
+        if !m.is_file() {
+            return Err(Error::io(
+                path,
+                std::io::Error::other(
+                    "exists and is not a regular file; an output replaces its target, so give a file name",
+                ),
+            ));
+        }
+    }
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -42,6 +65,38 @@ pub fn atomic_write_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A target that is not a regular file is refused and left as it was; a symbolic
+    /// link is followed, so its file gets the bytes and the link stays a link.
+    #[test]
+    fn refuses_non_files_and_follows_links() {
+        let dir = std::env::temp_dir().join(format!("fdem-atomic-nf-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("sub")).unwrap();
+        let e = atomic_write(&dir.join("sub"), b"x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sub") && e.contains("not a regular file"), "{e}");
+        assert!(dir.join("sub").is_dir());
+        #[cfg(unix)]
+        {
+            let e = atomic_write(Path::new("/dev/null"), b"x")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("/dev/null") && e.contains("not a regular file"),
+                "{e}"
+            );
+            std::fs::write(dir.join("real.txt"), b"old").unwrap();
+            std::os::unix::fs::symlink(dir.join("real.txt"), dir.join("link.txt")).unwrap();
+            atomic_write(&dir.join("link.txt"), b"new").unwrap();
+            assert!(std::fs::symlink_metadata(dir.join("link.txt"))
+                .unwrap()
+                .file_type()
+                .is_symlink());
+            assert_eq!(std::fs::read(dir.join("real.txt")).unwrap(), b"new");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn writes_and_replaces() {
