@@ -160,6 +160,20 @@ fn cases() -> Vec<Case> {
             Some("threads ="),
             &["solver.threads = 99999999999", "at most 1024 worker threads"],
         ),
+        base_case(
+            "energy_check_floor_nan",
+            "safety_factor = 0.9",
+            "safety_factor = 0.9\nenergy_check_floor = nan",
+            Some("energy_check_floor"),
+            &["solver.energy_check_floor = NaN", "finite number >= 0"],
+        ),
+        base_case(
+            "post_breakage_travel_negative",
+            "[output]",
+            "[breakage]\npost_breakage_travel = -1e-6\n[output]",
+            Some("post_breakage_travel"),
+            &["breakage.post_breakage_travel = -0.000001", "finite length >= 0"],
+        ),
         // --- Sizes: a mistyped count is refused, not allocated --------------------------
         base_case(
             "box_cells_overflow",

@@ -752,7 +752,10 @@ pub struct SolverSettings {
     #[serde(default = "default_energy_tol", deserialize_with = "energy_tolerance")]
     pub energy_tolerance: f64,
     /// Work \[J\] below which the balance is not checked (noise at the start).
-    #[serde(default = "default_energy_floor")]
+    #[serde(
+        default = "default_energy_floor",
+        deserialize_with = "energy_check_floor"
+    )]
     pub energy_check_floor: f64,
     /// Gravity [m/s^2].
     #[serde(default)]
@@ -847,7 +850,7 @@ pub struct BreakageSettings {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loading_distance: Option<f64>,
     /// After breakage is detected, go on for this much more travel \[m\] before stopping.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "post_breakage_travel")]
     pub post_breakage_travel: f64,
 }
 
@@ -926,6 +929,18 @@ checked_f64!(
     "solver.energy_tolerance",
     |v| v.is_finite() && v > 0.0,
     "must be a finite number > 0"
+);
+checked_f64!(
+    energy_check_floor,
+    "solver.energy_check_floor",
+    |v| v.is_finite() && v >= 0.0,
+    "must be a finite number >= 0 [J] (NaN would turn the energy check off)"
+);
+checked_f64!(
+    post_breakage_travel,
+    "breakage.post_breakage_travel",
+    |v| v.is_finite() && v >= 0.0,
+    "must be a finite length >= 0 [m]"
 );
 checked_f64!(
     safety_factor,
