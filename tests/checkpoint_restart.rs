@@ -379,6 +379,14 @@ fn bits(v: &[[f64; 3]]) -> Vec<u64> {
     v.iter().flatten().map(|c| c.to_bits()).collect()
 }
 
+/// The checkpoint bytes of `sim` now.
+fn encoded(sim: &Simulation) -> Vec<u8> {
+    let fp = Fingerprint::of(sim).unwrap_or_else(|e| panic!("{e}"));
+    Checkpoint::capture(sim, fp, OutputState::default())
+        .encode()
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// Encode after 700 steps (CIEs damaged and failing), decode into a freshly built
 /// simulation, advance both 300 steps: positions, velocities, CIE damage and every
 /// energy agree bit for bit (tolerance zero: the restored state is the same bits and the
@@ -388,10 +396,7 @@ fn encoded_state_restores_bit_for_bit() {
     let s = scene(&config_text(2400, 0.5));
     let mut a = simulation(&s);
     a.advance(700);
-    let fp = Fingerprint::of(&a).unwrap_or_else(|e| panic!("{e}"));
-    let bytes = Checkpoint::capture(&a, fp, OutputState::default())
-        .encode()
-        .unwrap_or_else(|e| panic!("{e}"));
+    let bytes = encoded(&a);
     let ck = Checkpoint::decode(&bytes, Path::new("mem.bin")).unwrap_or_else(|e| panic!("{e}"));
     let mut b = simulation(&s);
     ck.ensure_matches(&Fingerprint::of(&b).unwrap(), Path::new("mem.bin"))
@@ -426,10 +431,7 @@ fn states_that_do_not_fit_the_model_are_refused() {
     let s = scene(&config_text(2400, 0.5));
     let mut a = simulation(&s);
     a.advance(50);
-    let fp = Fingerprint::of(&a).unwrap_or_else(|e| panic!("{e}"));
-    let bytes = Checkpoint::capture(&a, fp, OutputState::default())
-        .encode()
-        .unwrap_or_else(|e| panic!("{e}"));
+    let bytes = encoded(&a);
     let fresh = || {
         Checkpoint::decode(&bytes, Path::new("mem.bin"))
             .unwrap_or_else(|e| panic!("{e}"))

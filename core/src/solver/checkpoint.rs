@@ -148,21 +148,6 @@ impl<'a> SimState<'a> {
             ("f", f.len(), n),
             ("tool displacements", tool_displacement.len(), nt),
             ("tool forces", tool_force.len(), nt),
-            ("tet forces", ws.tet_force.len(), sim.ws.tet_force.len()),
-            ("CIE forces", ws.cie_force.len(), sim.ws.cie_force.len()),
-            ("CIE law state", ws.cie_state.len(), sim.ws.cie_state.len()),
-            ("CIE slots", ws.cie_slots.len(), sim.ws.cie_slots.len()),
-            ("CIE flags", ws.cie_intact.len(), sim.ws.cie_intact.len()),
-            (
-                "contact state",
-                ws.contact_state.len(),
-                sim.ws.contact_state.len(),
-            ),
-            (
-                "contact slots",
-                ws.contact_slots.len(),
-                sim.ws.contact_slots.len(),
-            ),
             ("tool work terms", work.tools.len(), nt),
         ];
         for (what, got, want) in sizes.into_iter().chain(ws.lengths_against(&sim.ws)) {

@@ -358,6 +358,13 @@ impl Workspace {
     pub(crate) fn lengths_against(&self, fresh: &Workspace) -> Vec<(&'static str, usize, usize)> {
         let pairs = |w: &Workspace| {
             [
+                ("tet forces", w.tet_force.len()),
+                ("CIE forces", w.cie_force.len()),
+                ("CIE law state", w.cie_state.len()),
+                ("CIE slots", w.cie_slots.len()),
+                ("CIE flags", w.cie_intact.len()),
+                ("contact state", w.contact_state.len()),
+                ("contact slots", w.contact_slots.len()),
                 ("tet energies", w.tet_energy.len()),
                 ("tet viscous slots", w.tet_viscous.len()),
                 ("contact node forces", w.contact_node_force.len()),
