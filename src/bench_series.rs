@@ -932,7 +932,7 @@ pub fn run_series(args: &SeriesArgs) -> Result<std::process::ExitCode> {
             names()
         )));
     }
-    println!(
+    say(format_args!(
         "bench series: {} mesh(es), threads {}, {} warm-up steps, timed steps {} x {} / tets (at least {}); load at start {:.2}",
         meshes.len(),
         args.threads,
@@ -941,34 +941,34 @@ pub fn run_series(args: &SeriesArgs) -> Result<std::process::ExitCode> {
         REFERENCE_TETS,
         args.plan.min_steps.min(args.plan.steps),
         load_average()
-    );
+    ));
     let mut runs = Vec::new();
     let mut failed = Vec::new();
     for m in &meshes {
         match spawn_child(m.name, &args.threads, &args.plan, profiles.as_deref()) {
             Ok(r) => {
-                print!("{}", mesh_table(&r));
+                say(format_args!("{}", mesh_table(&r).trim_end_matches('\n')));
                 runs.push(r);
             }
             Err(e) => {
-                println!("== {}: FAILED: {e}", m.name);
+                say(format_args!("== {}: FAILED: {e}", m.name));
                 failed.push(m.name);
             }
         }
     }
     let g = growth(&runs);
     if !g.is_empty() {
-        print!("{}", growth_table(&g));
+        say(format_args!("{}", growth_table(&g).trim_end_matches('\n')));
     }
     let series_path = args.out.join("bench_series.csv");
     let growth_path = args.out.join("bench_growth.csv");
     fdem_core::io::atomic_write(&series_path, series_csv(&runs).as_bytes())?;
     fdem_core::io::atomic_write(&growth_path, growth_csv(&g).as_bytes())?;
-    println!(
+    say(format_args!(
         "wrote {} and {}",
         series_path.display(),
         growth_path.display()
-    );
+    ));
     if !failed.is_empty() {
         return Err(Error::Other(format!(
             "bench: {} failed: {}",
@@ -986,6 +986,15 @@ pub fn run_series(args: &SeriesArgs) -> Result<std::process::ExitCode> {
         ));
     }
     Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// Print one line on stdout, dropping it if stdout is gone: `fdem bench --series` keeps
+/// SIGPIPE ignored (see `main`), so a closed pipe neither ends it before its CSVs are
+/// written nor makes it panic. (This file is also compiled into the benches, without
+/// `commands`, hence its own copy of `commands::say`.)
+fn say(line: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{line}");
 }
 
 #[cfg(test)]

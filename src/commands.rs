@@ -163,6 +163,12 @@ pub fn say(line: std::fmt::Arguments<'_>) {
     let _ = writeln!(std::io::stdout().lock(), "{line}");
 }
 
+/// [`say`] on stderr: the progress lines of `fdem run`, which must not end a run either.
+pub fn say_err(line: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
+}
+
 /// The flag set by SIGINT (ctrl-c), cleared for this run. The handler is installed once
 /// per process; a second SIGINT while the first is being handled quits at once with 130.
 fn interrupt_flag() -> Arc<AtomicBool> {
@@ -230,12 +236,12 @@ pub fn run(
             .restore(&mut sim)
             .map_err(|e| Error::Other(format!("{}: {e}", path.display())))?;
         if !quiet {
-            eprintln!(
+            say_err(format_args!(
                 "fdem: restarting from {} at step {} (t = {:.6e} s)",
                 path.display(),
                 sim.step,
                 sim.time
-            );
+            ));
         }
         RunWriter::resume(&dir, &scene, &sim, output)?
     } else {
@@ -269,7 +275,7 @@ pub fn run(
         }));
     }
     if !quiet {
-        eprintln!(
+        say_err(format_args!(
             "fdem: {} tets, {} CIEs, dt = {:.3e} s ({}), {} steps expected -> {}",
             sim.build.tets,
             sim.build.cies,
@@ -277,7 +283,7 @@ pub fn run(
             sim.dt_now().limited_by,
             est.map(|n| n.to_string()).unwrap_or_else(|| "?".into()),
             dir.display()
-        );
+        ));
     }
     let t0 = Instant::now();
     let result = sim.run(&mut writer);
@@ -365,7 +371,8 @@ pub fn plugins(config: Option<&Path>) -> Result<ExitCode> {
 
 /// `fdem shape`.
 pub fn shape(input: &Path, directions: usize, out: Option<&Path>, units: &str) -> Result<ExitCode> {
-    fdem_core::geometry::report::check_directions(directions, "--directions")?;
+    use fdem_core::geometry::report::{check_directions, MAX_DIRECTIONS};
+    check_directions(directions, MAX_DIRECTIONS, "--directions")?;
     let scale = match units {
         "m" => 1.0,
         "mm" => 1e-3,
@@ -391,6 +398,12 @@ pub fn shape(input: &Path, directions: usize, out: Option<&Path>, units: &str) -
         }
     };
     let r = fdem_core::geometry::shape_report(&surface, directions);
+    // The file first: a reader of stdout that goes away ends the printing (SIGPIPE).
+    if let Some(p) = out {
+        let json = serde_json::to_string_pretty(&r)
+            .map_err(|e| Error::Other(format!("cannot serialize the shape report: {e}")))?;
+        fdem_core::io::atomic_write(p, json.as_bytes())?;
+    }
     println!("input                {}", input.display());
     println!(
         "surface              {} vertices, {} triangles",
@@ -441,9 +454,6 @@ pub fn shape(input: &Path, directions: usize, out: Option<&Path>, units: &str) -
         );
     }
     if let Some(p) = out {
-        let json = serde_json::to_string_pretty(&r)
-            .map_err(|e| Error::Other(format!("cannot serialize the shape report: {e}")))?;
-        fdem_core::io::atomic_write(p, json.as_bytes())?;
         println!("report written to {}", p.display());
     }
     Ok(ExitCode::SUCCESS)

@@ -87,7 +87,7 @@ fn from_args(input: &Path, a: &CtArgs) -> Result<CtSource> {
     let median = a.median.unwrap_or(1);
     if median > MAX_MEDIAN_RADIUS {
         return Err(usage(format!(
-            "--median {median}: at most {MAX_MEDIAN_RADIUS} voxels"
+            "--median {median}: at most {MAX_MEDIAN_RADIUS} voxels (the per-slice median)"
         )));
     }
     Ok(CtSource {

@@ -8,8 +8,9 @@
 //! * 130: interrupted (SIGINT) after writing what was computed and a checkpoint
 //!   (`fdem run CONFIG --restart` continues it; a second SIGINT quits at once).
 //! * killed by SIGPIPE (141 in a shell) when the reader of stdout goes away
-//!   (`fdem plugins | head`), as other Unix tools are; `fdem run` and `fdem study`
-//!   instead finish and write their results, and drop what they cannot print.
+//!   (`fdem plugins | head`), as other Unix tools are; `fdem run`, `fdem study` and
+//!   `fdem bench --series` instead finish and write their results, and drop what they
+//!   cannot print.
 
 mod bench;
 mod bench_series;
@@ -215,10 +216,11 @@ enum Command {
 /// Commands that print as they go (`fdem plugins | head`) end quietly on it, as Unix
 /// tools do: Rust's runtime ignores SIGPIPE, so such a write returns EPIPE and
 /// `println!` panics with a backtrace; with the default disposition the process ends on
-/// the signal instead. `fdem run` and `fdem study` keep it ignored: they print their
-/// summary lines only after writing their results, with writes whose failure is ignored
-/// (`commands::say`), so a closed pipe can neither end them before their results are
-/// written nor make them panic.
+/// the signal instead (`fdem shape` writes its `--out` file before it prints).
+/// `fdem run`, `fdem study` and `fdem bench --series` keep it ignored: they print with
+/// writes whose failure is dropped (`commands::say`, `commands::say_err`), so a closed
+/// stdout or stderr can neither end them before their results are written nor make
+/// them panic.
 #[cfg(unix)]
 fn sigpipe(default: bool) {
     let disposition = if default {
@@ -240,7 +242,10 @@ fn main() -> ExitCode {
     // The default first, for clap's help and errors too.
     sigpipe(true);
     let cli = Cli::parse();
-    if matches!(cli.command, Command::Run { .. } | Command::Study { .. }) {
+    if matches!(
+        cli.command,
+        Command::Run { .. } | Command::Study { .. } | Command::Bench { series: true, .. }
+    ) {
         sigpipe(false);
     }
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(if cli.quiet {

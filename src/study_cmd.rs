@@ -72,6 +72,9 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
+    if let Some(j) = a.jobs {
+        fdem_core::solver::check_threads(j, "--jobs")?;
+    }
     let jobs = a.jobs.unwrap_or((cores / threads).max(1));
     let stop = Arc::new(AtomicBool::new(false));
     {

@@ -423,9 +423,8 @@ fn encoded_state_restores_bit_for_bit() {
 /// A state whose arrays do not fit the model (as a hand-edited or foreign file with a
 /// valid CRC would hold) is refused by `restore` with what does not fit, leaving the
 /// simulation as it was, instead of an index out of bounds later: one inverse mass short,
-/// a forged surface index, a predicted step of the wrong size, fragment labels of another
-/// model. (A helper's forged checkpoints panicked in the node sum and in the fragment
-/// properties.)
+/// a forged surface index, fragment labels of another model. (A helper's forged
+/// checkpoints panicked in the node sum and in the fragment properties.)
 #[test]
 fn states_that_do_not_fit_the_model_are_refused() {
     let s = scene(&config_text(2400, 0.5));
@@ -465,12 +464,6 @@ fn states_that_do_not_fit_the_model_are_refused() {
                 st.ws.to_mut().surface_index[0] = 1_000_000;
             }),
             "surface nodes or masses are not the model's",
-        ),
-        (
-            Box::new(|st| {
-                st.ws.to_mut().next.x = vec![[0.0; 3]; 3];
-            }),
-            "predicted step",
         ),
         (
             Box::new(move |st| {

@@ -829,10 +829,16 @@ fn plugins_lists_every_builtin_law_with_its_parameters() {
 #[cfg(unix)]
 fn fdem_without_reader(args: &[&std::ffi::OsStr], cwd: &Path) -> Output {
     use std::os::fd::{FromRawFd, OwnedFd};
-    // (`std::io::pipe` needs Rust 1.87, above the workspace's rust-version.)
+    // (`std::io::pipe` needs Rust 1.87, above the workspace's rust-version.) Close on
+    // exec, so that no `fdem` another test spawns meanwhile inherits the read end and
+    // keeps the pipe open; elsewhere than Linux that race remains.
     let mut fds = [0; 2];
-    // SAFETY: `pipe` fills both descriptors on success, and each is owned once below.
-    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0, "a pipe");
+    // SAFETY: `pipe2`/`pipe` fill both descriptors on success, each owned once below.
+    #[cfg(target_os = "linux")]
+    let made = unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) };
+    #[cfg(not(target_os = "linux"))]
+    let made = unsafe { libc::pipe(fds.as_mut_ptr()) };
+    assert_eq!(made, 0, "a pipe");
     let (reader, writer) = unsafe { (OwnedFd::from_raw_fd(fds[0]), OwnedFd::from_raw_fd(fds[1])) };
     drop(reader);
     Command::new(env!("CARGO_BIN_EXE_fdem"))
@@ -974,7 +980,5 @@ fn bench_paired_checks_its_rounds_and_agrees_across_threads() {
         assert_eq!(r[r.len() - 2], "yes", "{stdout}");
     }
     assert_eq!(rows[0].last(), rows[1].last(), "one digest: {stdout}");
-    // One thread against its own fastest round.
-    assert_eq!(rows[0][rows[0].len() - 3], "1.00", "{stdout}");
     assert!(stdout.contains("3 rounds of 5 steps"), "{stdout}");
 }

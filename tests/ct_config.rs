@@ -333,8 +333,13 @@ fn bad_ct_input_is_reported_clearly() {
         &[
             "median.toml:5",
             "grain.ct: median_radius = 1000000",
-            "at most 10",
+            "at most 50 voxels for the per-slice median",
         ],
+    );
+    check(
+        "median3d.toml",
+        ct_config("median_radius = 11\nmedian_3d = true\n"),
+        &["median_radius = 11", "at most 10 voxels for the 3D median"],
     );
     check(
         "blur.toml",

@@ -108,17 +108,21 @@ pub struct ShapeReport {
     pub directions: Vec<LoadingDirection>,
 }
 
-/// The most loading directions a shape report or a rotational study takes: a spiral of
-/// a million directions is already 0.2 degrees apart, and the cap keeps a mistyped count
-/// from exhausting memory (see [`check_directions`]).
+/// The most loading directions a shape report takes: a spiral of a million directions is
+/// already 0.2 degrees apart, and the cap keeps a mistyped count from exhausting memory
+/// (see [`check_directions`]).
 pub const MAX_DIRECTIONS: usize = 1_000_000;
 
-/// `Ok` for a direction count of at most [`MAX_DIRECTIONS`]; else the error naming
-/// `what` (the field or the flag) and the value.
-pub fn check_directions(n: usize, what: &str) -> crate::error::Result<()> {
-    if n > MAX_DIRECTIONS {
+/// The most directions of a rotational study, where each is a whole case (a folder and a
+/// run): ten thousand are 1.2 degrees apart.
+pub const MAX_STUDY_DIRECTIONS: usize = 10_000;
+
+/// `Ok` for a direction count of at most `max`; else the error naming `what` (the field
+/// or the flag) and the value.
+pub fn check_directions(n: usize, max: usize, what: &str) -> crate::error::Result<()> {
+    if n > max {
         return Err(crate::error::Error::Other(format!(
-            "{what} = {n}: at most {MAX_DIRECTIONS} directions"
+            "{what} = {n}: at most {max} directions"
         )));
     }
     Ok(())

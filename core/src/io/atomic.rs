@@ -22,19 +22,26 @@ pub fn atomic_write_with(
     let resolved;
     let path = match std::fs::symlink_metadata(path) {
         Ok(m) if m.file_type().is_symlink() => {
-            resolved = std::fs::canonicalize(path).map_err(|e| Error::io(path, e))?;
+            resolved = match std::fs::canonicalize(path) {
+                Ok(p) => p,
+                // A link to a file not made yet: write that file, where the link points
+                // (a relative target is relative to the link's folder).
+                Err(_) => {
+                    let target = std::fs::read_link(path).map_err(|e| Error::io(path, e))?;
+                    path.parent().unwrap_or(Path::new("")).join(target)
+                }
+            };
             resolved.as_path()
         }
         _ => path,
     };
     if let Ok(m) = std::fs::metadata(path) {
         if !m.is_file() {
-            return Err(Error::io(
-                path,
-                std::io::Error::other(
-                    "exists and is not a regular file; an output replaces its target, so give a file name",
-                ),
-            ));
+            // Bad input (exit code 2), not a failed write.
+            return Err(Error::Other(format!(
+                "{}: exists and is not a regular file; an output replaces its target, so give a file name",
+                path.display()
+            )));
         }
     }
     let dir = path
@@ -67,7 +74,8 @@ mod tests {
     use super::*;
 
     /// A target that is not a regular file is refused and left as it was; a symbolic
-    /// link is followed, so its file gets the bytes and the link stays a link.
+    /// link is followed, so its file gets the bytes and the link stays a link, also when
+    /// the file does not exist yet.
     #[test]
     fn refuses_non_files_and_follows_links() {
         let dir = std::env::temp_dir().join(format!("fdem-atomic-nf-{}", std::process::id()));
@@ -94,6 +102,14 @@ mod tests {
                 .file_type()
                 .is_symlink());
             assert_eq!(std::fs::read(dir.join("real.txt")).unwrap(), b"new");
+            // A relative link to a file that does not exist yet: the file is made.
+            std::os::unix::fs::symlink("later.txt", dir.join("dangling.txt")).unwrap();
+            atomic_write(&dir.join("dangling.txt"), b"made").unwrap();
+            assert_eq!(std::fs::read(dir.join("later.txt")).unwrap(), b"made");
+            assert!(std::fs::symlink_metadata(dir.join("dangling.txt"))
+                .unwrap()
+                .file_type()
+                .is_symlink());
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -54,9 +54,12 @@ pub fn read_ct_image(spec: &CtSource) -> Result<ct::VoxelData> {
     }
 }
 
-/// Largest median radius \[voxels\]: a median of radius r reads (2 r + 1)^3 voxels per
-/// voxel in 3D, 9,261 at 10, which already takes minutes on a 400^3 scan.
-pub const MAX_MEDIAN_RADIUS: usize = 10;
+/// Largest median radius of the 3D median \[voxels\]: it reads (2 r + 1)^3 voxels per
+/// voxel, 9,261 at 10, which already takes minutes on a 400^3 scan.
+pub const MAX_MEDIAN_RADIUS_3D: usize = 10;
+/// Largest median radius of the per-slice median \[voxels\]: (2 r + 1)^2 per voxel,
+/// 10,201 at 50.
+pub const MAX_MEDIAN_RADIUS: usize = 50;
 /// Largest surface blur \[voxels\]: the kernel spans 6 sigma + 1 voxels per axis.
 pub const MAX_SURFACE_BLUR: f64 = 20.0;
 /// Largest surface step \[voxels\]: coarser contours keep little of a grain.
@@ -65,11 +68,16 @@ pub const MAX_SURFACE_STEP: usize = 16;
 /// The filter and surface settings of a `[grain.ct]` table within their ranges; else the
 /// key that is out of range and the message (its value and the range).
 pub fn check_ct_options(spec: &CtSource) -> std::result::Result<(), (&'static str, String)> {
-    if spec.median_radius > MAX_MEDIAN_RADIUS {
+    let (max, kind) = if spec.median_3d {
+        (MAX_MEDIAN_RADIUS_3D, "the 3D median")
+    } else {
+        (MAX_MEDIAN_RADIUS, "the per-slice median")
+    };
+    if spec.median_radius > max {
         return Err((
             "median_radius",
             format!(
-                "median_radius = {}: at most {MAX_MEDIAN_RADIUS} voxels",
+                "median_radius = {}: at most {max} voxels for {kind}",
                 spec.median_radius
             ),
         ));

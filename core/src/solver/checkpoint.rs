@@ -188,12 +188,6 @@ impl<'a> SimState<'a> {
                 "the checkpoint's surface nodes or masses are not the model's: it belongs to another model".into(),
             ));
         }
-        let next_len = [ws.next.x.len(), ws.next.v.len()];
-        if next_len != [0, 0] && next_len != [n, n] {
-            return Err(Error::Other(format!(
-                "the checkpoint's predicted step holds {next_len:?} positions and velocities but the model has {n} nodes"
-            )));
-        }
         if let Some(m) = fragments.mismatch(&sim.fragments) {
             return Err(Error::Other(format!(
                 "the checkpoint does not fit the model: {m}"

@@ -211,7 +211,11 @@ pub fn rotational_plan(
             spec.cap_radius
         )));
     }
-    crate::geometry::report::check_directions(spec.directions, "rotational.directions")?;
+    crate::geometry::report::check_directions(
+        spec.directions,
+        crate::geometry::report::MAX_STUDY_DIRECTIONS,
+        "rotational.directions",
+    )?;
     if spec.directions == 0 && !spec.principal_axes {
         return Err(Error::Other(
             "rotational: directions = 0 and principal_axes = false leave no direction".into(),
