@@ -330,7 +330,7 @@ pub fn paired(
         "identical",
         "state digest"
     );
-    let fastest = |i: usize| quartiles(ms.iter().map(|r| r[i]).collect())[0];
+    let base_fastest = quartiles(ms.iter().map(|r| r[base]).collect())[0];
     for (i, &n) in threads.iter().enumerate() {
         let t = quartiles(ms.iter().map(|r| r[i]).collect());
         let up = quartiles(ms.iter().map(|r| r[base] / r[i]).collect());
@@ -344,7 +344,7 @@ pub fn paired(
             up[3],
             up[4],
             t[0],
-            fastest(base) / t[0],
+            base_fastest / t[0],
             if identical[i] { "yes" } else { "NO" },
             state_digest(&sims[i])
         );

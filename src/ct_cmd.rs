@@ -2,7 +2,7 @@
 
 use fdem_core::mesh::mesher::MesherOptions;
 use fdem_core::model::grain_source::{
-    check_ct_options, fit_ct_grains, process_ct, write_ct_outputs, MAX_MEDIAN_RADIUS,
+    check_ct_options_in, fit_ct_grains, process_ct, write_ct_outputs, MAX_MEDIAN_RADIUS,
 };
 use fdem_core::scene::{CtSource, MesherKind, Pick, ShFit, ThresholdSpec};
 use fdem_core::{Error, Result};
@@ -130,11 +130,8 @@ pub fn ct(input: &Path, out: &Path, args: &CtArgs) -> Result<ExitCode> {
         }
         let scene =
             fdem_core::scene::load_with_plugins(input, fdem_plugins::builtin_registry())?.scene;
-        if let Some(Err((key, m))) = scene.grain.ct.as_ref().map(check_ct_options) {
-            let at = scene
-                .line("[grain.ct]", 0, Some(key))
-                .or_else(|| scene.line("[grain]", 0, Some("ct")));
-            return Err(scene.error_at(at, format!("grain.ct: {m}")));
+        if let Some(spec) = &scene.grain.ct {
+            check_ct_options_in(&scene, spec)?;
         }
         scene.grain.ct.clone().ok_or_else(|| {
             scene.error_at(

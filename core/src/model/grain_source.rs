@@ -103,6 +103,12 @@ pub fn check_ct_options(spec: &CtSource) -> std::result::Result<(), (&'static st
     Ok(())
 }
 
+/// [`check_ct_options`] of the `[grain.ct]` table of `scene`, the error pointing at the
+/// key's line in the config.
+pub fn check_ct_options_in(scene: &Scene, spec: &CtSource) -> Result<()> {
+    check_ct_options(spec).map_err(|(key, m)| in_config(scene, "ct", key, Error::Model(m)))
+}
+
 /// Read, filter, segment and extract the grains of a `[grain.ct]` table.
 pub fn process_ct(spec: &CtSource) -> Result<CtScan> {
     check_ct_options(spec).map_err(|(_, m)| Error::Model(m))?;
@@ -335,9 +341,7 @@ fn in_config(scene: &Scene, table: &str, key: &str, e: Error) -> Error {
 /// The mesh of a `[grain.ct]` grain (every picked component, tagged by label) with notes and
 /// warnings (border cuts, fit errors, mesh quality).
 pub fn ct_grain_mesh(scene: &Scene, spec: &CtSource) -> Result<(TetMesh, Vec<String>)> {
-    if let Err((key, m)) = check_ct_options(spec) {
-        return Err(in_config(scene, "ct", key, Error::Model(m)));
-    }
+    check_ct_options_in(scene, spec)?;
     let scan = process_ct(spec).map_err(|e| in_config(scene, "ct", "pick", e))?;
     let mut notes = scan.warnings.clone();
     let mut parts = Vec::new();

@@ -277,13 +277,11 @@ impl Study {
         // The study's folder made absolute: the cases run from their own folders, so a
         // path fixed against a relative folder (`fdem study sub/s.toml`) would point
         // from there.
-        let parent = file.parent().unwrap_or(Path::new(""));
-        let here = std::path::absolute(if parent.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            parent
-        })
-        .map_err(|e| config_err(file, None, format!("cannot resolve its folder: {e}")))?;
+        let here = std::path::absolute(file)
+            .map_err(|e| config_err(file, None, format!("cannot resolve its folder: {e}")))?
+            .parent()
+            .unwrap_or(Path::new("/"))
+            .to_path_buf();
         let name = spec.study.name.clone().unwrap_or_else(|| {
             file.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
