@@ -169,8 +169,10 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
             t0.elapsed().as_secs_f64()
         ));
     }
+    let mut damaged = 0;
     if !a.no_report {
         let rep = fdem_core::study::write_report(&study.dir)?;
+        damaged = report_damaged(&rep);
         if !quiet {
             say(format_args!(
                 "report of {} finished case(s): {}",
@@ -181,14 +183,40 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
     }
     Ok(if summary.unfinished > 0 {
         ExitCode::from(130)
+    } else if damaged > 0 {
+        ExitCode::from(2)
     } else {
         ExitCode::SUCCESS
     })
 }
 
+/// Name every damaged case of a written report on stderr (also with `--quiet`: the report
+/// lacks their values); returns how many there are.
+fn report_damaged(rep: &fdem_core::study::Report) -> usize {
+    let damaged: Vec<_> = rep
+        .cases
+        .iter()
+        .chain(&rep.elastic_cases)
+        .filter(|c| c.status == CaseStatus::Damaged)
+        .collect();
+    for c in &damaged {
+        crate::commands::say_err(format_args!(
+            "error: case {} is damaged, left out of the statistics: {}",
+            c.id,
+            c.message.as_deref().unwrap_or_default()
+        ));
+    }
+    damaged.len()
+}
+
 /// `fdem report`.
+///
+/// A case whose `summary.json` or `history.csv` is missing or does not parse is listed as
+/// damaged (in the report and on stderr, naming the file): the report is still written,
+/// and the exit code is 2 (bad input).
 pub fn report(dir: &Path, quiet: bool) -> Result<ExitCode> {
     let rep = fdem_core::study::write_report(dir)?;
+    let damaged = report_damaged(&rep);
     if !quiet {
         // Elastic-only twins are cases too: their failures count.
         let failed = rep
@@ -197,8 +225,13 @@ pub fn report(dir: &Path, quiet: bool) -> Result<ExitCode> {
             .chain(&rep.elastic_cases)
             .filter(|c| c.status == CaseStatus::Failed)
             .count();
+        let damaged = if damaged > 0 {
+            format!(", {damaged} damaged")
+        } else {
+            String::new()
+        };
         println!(
-            "{} finished case(s) ({failed} failed){}: {}",
+            "{} finished case(s) ({failed} failed{damaged}){}: {}",
             rep.cases.len() + rep.elastic_cases.len(),
             rep.planned_cases
                 .map(|n| format!(" of {n} planned"))
@@ -206,5 +239,9 @@ pub fn report(dir: &Path, quiet: bool) -> Result<ExitCode> {
             dir.join("report.md").display()
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(if damaged > 0 {
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    })
 }

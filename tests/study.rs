@@ -878,3 +878,89 @@ fn a_study_given_by_a_relative_path_finds_the_base_scenes_mesh() {
         assert!(mesh.is_absolute() && mesh.is_file(), "{}", mesh.display());
     }
 }
+
+/// `fdem report` on a study whose finished cases have damaged outputs: a `summary.json`
+/// cut short (a full disk, a bad copy between shards) or a `history.csv` with a garbage
+/// row. Each such case is listed as `damaged`, naming the file, and left out of the
+/// statistics; the report is still written with the other case, and the exit code is 2.
+/// (Before, a cut summary made the case `ok` with n/a values, "2 finished case(s) (0
+/// failed)", exit 0; a garbage history row stopped the whole report.)
+#[test]
+fn damaged_case_outputs_are_reported_as_damaged_and_the_report_is_still_written() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let text = format!("[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2650.0]\n{BASE}");
+    let file = tmp.path().join("two.toml");
+    std::fs::write(&file, text).expect("write");
+    let out = tmp.path().join("out");
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .args(["--quiet", "study"])
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .args(["--jobs", "2", "--no-report"])
+        .status()
+        .expect("fdem study");
+    assert!(st.success());
+    let mut ids: Vec<String> = std::fs::read_dir(out.join("cases"))
+        .expect("cases")
+        .map(|e| e.expect("entry").file_name().into_string().expect("name"))
+        .collect();
+    ids.sort();
+    assert_eq!(ids.len(), 2);
+    let report = || {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+            .arg("report")
+            .arg(&out)
+            .output()
+            .expect("fdem report");
+        let csv = std::fs::read_to_string(out.join("cases.csv")).expect("cases.csv written");
+        let status: Vec<String> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(3).expect("status column").to_string())
+            .collect();
+        let md = std::fs::read_to_string(out.join("report.md")).expect("report.md written");
+        (o, status, md)
+    };
+    let (o, status, _) = report();
+    assert!(o.status.success());
+    assert_eq!(status, ["ok", "ok"]);
+
+    // Case 1's summary.json cut in half.
+    let summary = out.join("cases").join(&ids[1]).join("summary.json");
+    let whole = std::fs::read(&summary).expect("summary.json");
+    std::fs::write(&summary, &whole[..whole.len() / 2]).expect("cut");
+    let (o, status, md) = report();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(status, ["ok", "damaged"]);
+    let named = format!("{} is damaged: not JSON", summary.display());
+    assert!(
+        stderr.contains(&ids[1]) && stderr.contains(&named),
+        "{stderr}"
+    );
+    assert!(md.contains("(1 ok, 0 failed, 1 damaged)"), "{md}");
+    assert!(md.contains(&named), "{md}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
+            .expect("report.json parses");
+    assert_eq!(json["cases"][1]["status"], "damaged");
+    assert_eq!(json["cases"][0]["status"], "ok");
+
+    // Summary restored; case 0's history.csv gets a row that is not numbers.
+    std::fs::write(&summary, &whole).expect("restore");
+    let history = out.join("cases").join(&ids[0]).join("history.csv");
+    let mut h = std::fs::read_to_string(&history).expect("history.csv");
+    h.push_str("1.0,garbage\n");
+    std::fs::write(&history, h).expect("garble");
+    let (o, status, md) = report();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(status, ["damaged", "ok"]);
+    let named = format!("history.csv is damaged: {}", history.display());
+    assert!(
+        stderr.contains(&ids[0]) && stderr.contains(&named),
+        "{stderr}"
+    );
+    assert!(md.contains(&named), "{md}");
+}

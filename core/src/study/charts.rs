@@ -246,6 +246,10 @@ pub fn classify(
     quasi_static_ratio: Option<f64>,
     energy_tolerance: f64,
 ) -> (StabilityClass, Option<&'static str>) {
+    if status == CaseStatus::Damaged {
+        // Its outputs do not read: nothing is known of its stability.
+        return (StabilityClass::Failed, Some("damaged"));
+    }
     if status == CaseStatus::Failed {
         let cause = stop_cause(message.unwrap_or(""));
         let class = if cause == "energy_balance" {
@@ -922,7 +926,7 @@ pub fn write_speed_accuracy(study_dir: &Path, out: &Path) -> Result<Written> {
 /// Write the stability CSV (one row per case: features, class, cause) and one map per
 /// varied feature (the feature on x, the health index on y, one marker per class).
 /// Health index = max(balance ratio / energy tolerance, quasi-static ratio / 0.1): 1 is the
-/// limit.
+/// limit. Damaged cases (an output does not read) are left out.
 pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
     let cases = load_cases(study_dir)?;
     let mut w = Written::default();
@@ -943,7 +947,8 @@ pub fn write_stability(study_dir: &Path, out: &Path) -> Result<Written> {
         "message",
     ]);
     let mut classified = Vec::new();
-    for c in &cases {
+    // A damaged case (an output does not read) says nothing of stability: left out.
+    for c in cases.iter().filter(|c| c.row.status != CaseStatus::Damaged) {
         let (class, cause) = classify(
             c.row.status,
             c.row.message.as_deref(),

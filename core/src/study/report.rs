@@ -348,10 +348,41 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
         curve: Vec::new(),
         energy_curve: Vec::new(),
     };
+    // A finished case whose outputs are missing or do not parse is listed as damaged,
+    // naming the file, not as ok with its values absent (nor does it stop the report).
+    let damaged = |row: &mut CaseRow, message: String| {
+        if row.ok() {
+            row.status = CaseStatus::Damaged;
+            row.message = Some(message);
+        }
+    };
     let sp = dir.join("summary.json");
-    let summary: Option<Json> = std::fs::read_to_string(&sp)
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
+    let summary: Option<Json> = match std::fs::read_to_string(&sp) {
+        Ok(t) => match serde_json::from_str::<Json>(&t) {
+            Ok(v) if v.is_object() => Some(v),
+            Ok(_) => {
+                damaged(
+                    &mut row,
+                    format!("{} is damaged: not a JSON object", sp.display()),
+                );
+                None
+            }
+            Err(e) => {
+                damaged(
+                    &mut row,
+                    format!("{} is damaged: not JSON ({e})", sp.display()),
+                );
+                None
+            }
+        },
+        Err(e) => {
+            damaged(
+                &mut row,
+                format!("{} is damaged: cannot read it ({e})", sp.display()),
+            );
+            None
+        }
+    };
     if let Some(s) = &summary {
         row.stop_reason = s
             .get("stop_reason")
@@ -416,15 +447,26 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
         row.r_star = Some(1.0 / inv);
     }
     let hp = dir.join("history.csv");
-    if row.ok() && hp.exists() {
-        let (header, rows) = read_history(&hp)?;
+    let history = if row.ok() && hp.exists() {
+        read_history(&hp).and_then(|(header, rows)| {
+            let col = |name: &str| header.iter().position(|h| h == name);
+            match (col("travel [m]"), col("force [N]")) {
+                (Some(ct), Some(cf)) => Ok(Some((header.clone(), rows, ct, cf))),
+                _ => Err(Error::Other(format!(
+                    "{}: no `travel [m]` or `force [N]` column",
+                    hp.display()
+                ))),
+            }
+        })
+    } else {
+        Ok(None)
+    };
+    let history = history.unwrap_or_else(|e| {
+        damaged(&mut row, format!("history.csv is damaged: {e}"));
+        None
+    });
+    if let Some((header, rows, ct, cf)) = history {
         let col = |name: &str| header.iter().position(|h| h == name);
-        let (Some(ct), Some(cf)) = (col("travel [m]"), col("force [N]")) else {
-            return Err(Error::Other(format!(
-                "{}: no `travel [m]` or `force [N]` column",
-                hp.display()
-            )));
-        };
         let ce: Vec<Option<usize>> = ENERGY_COLUMNS.iter().map(|n| col(n)).collect();
         let energies = |r: &[f64]| {
             EnergySet::from([0, 1, 2, 3, 4, 5, 6].map(|k| ce[k].map(|c| r[c]).unwrap_or(0.0)))
@@ -656,6 +698,7 @@ fn csv_row(r: &CaseRow, params: &[String]) -> Vec<String> {
     let status = match r.status {
         CaseStatus::Ok => "ok",
         CaseStatus::Failed => "failed",
+        CaseStatus::Damaged => "damaged",
     };
     let mut v = vec![
         r.index.to_string(),
@@ -1024,7 +1067,17 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
         let _ = writeln!(s, "{}\n", rep.title);
     }
     let ok = rep.cases.iter().filter(|r| r.ok()).count();
-    let failed = rep.cases.len() - ok;
+    let damaged = rep
+        .cases
+        .iter()
+        .filter(|r| r.status == CaseStatus::Damaged)
+        .count();
+    let failed = rep.cases.len() - ok - damaged;
+    let damaged = if damaged > 0 {
+        format!(", {damaged} damaged")
+    } else {
+        String::new()
+    };
     let finished = rep.cases.len() + rep.elastic_cases.len();
     let twins = if rep.elastic_cases.is_empty() {
         String::new()
@@ -1036,7 +1089,7 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
     };
     let _ = writeln!(
         s,
-        "{} finished cases ({ok} ok, {failed} failed){twins}{}. Definitions: see the `fdem-core` `study::report` docs and docs/study.md (\"at breakage\" = the history row of F_max; σ_f = F_max/d²; R* from 1/R* = 2/d + 1/R_tool).\n",
+        "{} finished cases ({ok} ok, {failed} failed{damaged}){twins}{}. Definitions: see the `fdem-core` `study::report` docs and docs/study.md (\"at breakage\" = the history row of F_max; σ_f = F_max/d²; R* from 1/R* = 2/d + 1/R_tool).\n",
         rep.cases.len(),
         match rep.planned_cases {
             Some(n) if n > finished => format!(" of {n} planned: {} still to run", n - finished),
@@ -1075,6 +1128,7 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
             match r.status {
                 CaseStatus::Ok => r.stop_reason.clone().unwrap_or_else(|| "ok".into()),
                 CaseStatus::Failed => "**failed**".into(),
+                CaseStatus::Damaged => "**damaged**".into(),
             },
             opt(r.d, 4),
             opt(r.f_max, 4),
@@ -1103,10 +1157,30 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
             unbroken.iter().map(|r| format!("`{}`", r.id)).collect::<Vec<_>>().join(", ")
         );
     }
-    let failed_rows: Vec<&CaseRow> = rep.cases.iter().filter(|r| !r.ok()).collect();
-    if !failed_rows.is_empty() {
-        let _ = writeln!(s, "\n## Failed cases\n");
-        for r in failed_rows {
+    let failed_rows: Vec<&CaseRow> = rep
+        .cases
+        .iter()
+        .filter(|r| r.status == CaseStatus::Failed)
+        .collect();
+    // Damaged twins too: their outputs are lost as well.
+    let damaged_rows: Vec<&CaseRow> = rep
+        .cases
+        .iter()
+        .chain(&rep.elastic_cases)
+        .filter(|r| r.status == CaseStatus::Damaged)
+        .collect();
+    for (heading, listed) in [
+        ("Failed cases", failed_rows),
+        (
+            "Damaged cases (finished, but an output does not read: left out of everything below)",
+            damaged_rows,
+        ),
+    ] {
+        if listed.is_empty() {
+            continue;
+        }
+        let _ = writeln!(s, "\n## {heading}\n");
+        for r in listed {
             let _ = writeln!(
                 s,
                 "- `{}` ({}): {}",

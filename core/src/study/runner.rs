@@ -29,6 +29,10 @@ pub enum CaseStatus {
     Ok,
     /// The run or its set-up failed; the message says why.
     Failed,
+    /// Only in a report, never in a `done` marker: the case finished, but an output the
+    /// report reads (`summary.json`, `history.csv`) is missing or does not parse; the
+    /// message names the file and why.
+    Damaged,
 }
 
 /// The content of `done`.
