@@ -172,7 +172,7 @@ fn cases() -> Vec<Case> {
             "[output]",
             "[breakage]\npost_breakage_travel = -1e-6\n[output]",
             Some("post_breakage_travel"),
-            &["breakage.post_breakage_travel = -0.000001", "finite length >= 0"],
+            &["breakage.post_breakage_travel = -1e-6", "finite length >= 0"],
         ),
         // --- Sizes: a mistyped count is refused, not allocated --------------------------
         base_case(
@@ -394,7 +394,7 @@ fn cases() -> Vec<Case> {
             "velocity = [0, 0, 0.2], ramp_time = 1e-6",
             "velocity = [0, 0, 0.2], ramp_time = -1e-6",
             Some("ramp_time = -1e-6"),
-            &["tool `bottom`", "ramp_time", "-0.000001"],
+            &["tool `bottom`", "ramp_time = -1e-6"],
         ),
         base_case(
             "velocity_of_two_components",
@@ -474,6 +474,28 @@ fn cases() -> Vec<Case> {
             Some("region = {"),
             &["cohesive.region", "\"crack\"", "not in the mesh"],
         ),
+        // --- Huge and tiny values are written short, not in hundreds of digits -----------
+        base_case(
+            "law_value_1e308",
+            "poisson_ratio = 0.118",
+            "poisson_ratio = 1e308",
+            Some("poisson_ratio"),
+            &["`poisson_ratio` = 1e308:", "(-1, 0.5)"],
+        ),
+        base_case(
+            "density_minus_1e308",
+            "density = 2650.0",
+            "density = -1e308",
+            Some("density"),
+            &["material.density = -1e308:"],
+        ),
+        base_case(
+            "cie_region_radius_1e-300",
+            "region = \"all\"",
+            "region = { sphere = { centre = [0, 0, 0], radius = 1e-300 } }",
+            Some("region = {"),
+            &["cohesive.region = { sphere = { centre = [0.0, 0.0, 0.0], radius = 1e-300 } }", "selects no interior facet"],
+        ),
     ];
 
     // --- Mesh files ---------------------------------------------------------------------
@@ -516,11 +538,7 @@ fn cases() -> Vec<Case> {
         "refinement_size_below_a_quarter_of_h",
         c.clone(),
         Some(line_of(&c, "refinement =")),
-        &[
-            "grain.refinement",
-            "[0].size = 0.000001",
-            "between h/4 and h",
-        ],
+        &["grain.refinement", "[0].size = 1e-6", "between h/4 and h"],
     ));
     let c = mesh_scene("grain.stl");
     let mut g = case(
@@ -640,6 +658,15 @@ fn judge(c: &Case, dir: &Path) -> Option<String> {
         if !stderr.contains(e.as_str()) {
             wrong.push(format!("no `{e}`"));
         }
+    }
+    // A number is written short (1e308), never spelled out in hundreds of digits.
+    let longest_digits = stderr
+        .split(|ch: char| !ch.is_ascii_digit())
+        .map(str::len)
+        .max()
+        .unwrap_or(0);
+    if longest_digits > 24 {
+        wrong.push(format!("a number of {longest_digits} digits"));
     }
     if stderr.lines().count() > 3 {
         wrong.push(format!(

@@ -164,7 +164,7 @@ fn bad_compare_fields_are_config_errors_naming_the_field() {
         ),
         (
             format!("{ROT}[compare]\nelastic_only = true\nelastic_travel = -1e-6\n{SCENE}"),
-            &["compare.elastic_travel = -0.000001", "> 0"],
+            &["compare.elastic_travel = -1e-6", "> 0"],
         ),
         (
             format!("{ROT}[compare]\nelastic_only = false\nhertz = false\n{SCENE}"),

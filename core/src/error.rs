@@ -33,13 +33,41 @@ pub struct ParamError {
 }
 
 impl ParamError {
-    /// Build an error for `field` holding `value`.
+    /// Build an error for `field` holding `value`. A number is written as [`Num`] writes
+    /// it (`1e308`, not its 309 digits).
     pub fn new(field: &str, value: impl std::fmt::Display, expected: &str) -> Self {
         ParamError {
             field: field.to_string(),
-            value: value.to_string(),
+            value: short_number(value.to_string()),
             expected: expected.to_string(),
         }
+    }
+}
+
+/// A number for a message: the shortest text that reads back as the same `f64`, in plain
+/// decimals for magnitudes from 1e-4 to below 1e16 (`0.5`, `-5`, `94400000000`) and in
+/// exponent form outside (`1e308`, `-2.5e-5`), as `{:?}` chooses but without its `.0`.
+/// `{}` alone spells 1e308 out in 309 digits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a.is_finite() && a != 0.0 && !(1e-4..1e16).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
+/// `text` as [`Num`] writes it when it is an `f64` written by `{}` (`"1000...0"`); any
+/// other text (an integer `{}` would not write so, a name) is returned as it is.
+fn short_number(text: String) -> String {
+    match text.parse::<f64>() {
+        Ok(x) if x.to_string() == text => Num(x).to_string(),
+        _ => text,
     }
 }
 
@@ -148,3 +176,46 @@ impl Error {
 
 /// Result with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        for (v, text) in [
+            (1e308, "1e308"),
+            (-1e308, "-1e308"),
+            (-1e-6, "-1e-6"),
+            (2.5e-5, "2.5e-5"),
+            (f64::MIN_POSITIVE / 4.0, "5.562684646268003e-309"),
+            (1e16, "1e16"),
+            (9.9e15, "9900000000000000"),
+            (94.4e9, "94400000000"),
+            (1e-4, "0.0001"),
+            (0.118, "0.118"),
+            (-5.0, "-5"),
+            (0.0, "0"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+        ] {
+            assert_eq!(Num(v).to_string(), text);
+            if !v.is_nan() {
+                assert_eq!(text.parse::<f64>(), Ok(v), "{text} reads back");
+            }
+        }
+        // ParamError takes any Display: a spelled-out f64 is shortened, other text kept.
+        assert_eq!(ParamError::new("k", 1e308, "x").value, "1e308");
+        assert_eq!(ParamError::new("k", -1e-6, "x").value, "-1e-6");
+        assert_eq!(
+            ParamError::new("k", 12345678901234567890u64, "x").value,
+            "12345678901234567890"
+        );
+        assert_eq!(ParamError::new("k", 3, "x").value, "3");
+        assert_eq!(ParamError::new("k", "\"ab\"", "x").value, "\"ab\"");
+        assert_eq!(
+            require_positive("g_nc", -1e308).unwrap_err().to_string(),
+            "`g_nc` = -1e308: must be a finite number > 0"
+        );
+    }
+}

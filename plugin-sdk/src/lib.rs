@@ -63,13 +63,32 @@ pub struct ParamError {
 }
 
 impl ParamError {
-    /// Build an error for `field` holding `value`.
+    /// Build an error for `field` holding `value`. A number is written in its shortest
+    /// form, in exponent notation below 1e-4 and from 1e16 in magnitude (`1e308`, not its
+    /// 309 digits), as fdem writes numbers in messages.
     pub fn new(field: &str, value: impl std::fmt::Display, expected: &str) -> Self {
         ParamError {
             field: field.to_string(),
-            value: value.to_string(),
+            value: short_number(value.to_string()),
             expected: expected.to_string(),
         }
+    }
+}
+
+/// `text` in exponent form when it is an `f64` written by `{}` with a magnitude below
+/// 1e-4 or from 1e16; any other text (a name, an integer `{}` would not write so) is
+/// returned as it is.
+fn short_number(text: String) -> String {
+    match text.parse::<f64>() {
+        Ok(x) if x.to_string() == text => {
+            let a = x.abs();
+            if a.is_finite() && a != 0.0 && !(1e-4..1e16).contains(&a) {
+                format!("{x:e}")
+            } else {
+                text
+            }
+        }
+        _ => text,
     }
 }
 

@@ -5,7 +5,7 @@
 use super::icosphere::icosphere;
 use super::sh::ShSurface;
 use super::synthetic::{synthetic_grain, SyntheticSpectrum};
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::mesh::SurfaceMesh;
 use std::path::Path;
 
@@ -14,7 +14,8 @@ fn check_len(field: &str, v: f64) -> Result<()> {
         Ok(())
     } else {
         Err(Error::Model(format!(
-            "`{field}` = {v}: must be a finite length > 0 [m]"
+            "`{field}` = {}: must be a finite length > 0 [m]",
+            Num(v)
         )))
     }
 }

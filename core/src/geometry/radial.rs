@@ -306,7 +306,7 @@ impl SurfaceShFit {
                 d[1],
                 d[2],
                 100.0 * self.rms_rel(),
-                max_error,
+                crate::error::Num(max_error),
                 100.0 * max_error
             )));
         }

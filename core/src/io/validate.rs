@@ -46,7 +46,8 @@ pub(crate) fn finish(path: &Path, mut raw: RawMesh, scale: f64) -> Result<(TetMe
     let bad = |m: String| Error::mesh(path, None, m);
     if !(scale.is_finite() && scale > 0.0) {
         return Err(bad(format!(
-            "scale = {scale}, expected a finite number > 0"
+            "scale = {}, expected a finite number > 0",
+            crate::error::Num(scale)
         )));
     }
     let m = &mut raw.mesh;
@@ -122,7 +123,8 @@ pub(crate) fn finish_surface(path: &Path, mut s: SurfaceMesh, scale: f64) -> Res
     let bad = |m: String| Error::mesh(path, None, m);
     if !(scale.is_finite() && scale > 0.0) {
         return Err(bad(format!(
-            "scale = {scale}, expected a finite number > 0"
+            "scale = {}, expected a finite number > 0",
+            crate::error::Num(scale)
         )));
     }
     if s.triangles.is_empty() {

@@ -212,7 +212,8 @@ pub fn refine_longest_edge(
             let s = size(&c);
             if s.is_nan() || s <= 0.0 {
                 return Err(Error::Model(format!(
-                    "mesher: the refinement size at {c:?} is {s}: must be > 0 [m]"
+                    "mesher: the refinement size at {c:?} is {}: must be > 0 [m]",
+                    crate::error::Num(s)
                 )));
             }
             let l = r.longest(t);

@@ -120,7 +120,8 @@ static COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize:
 pub fn mesh_with_gmsh(surface: &SurfaceMesh, h: f64, gmsh: &Gmsh) -> Result<TetMesh> {
     if !(h.is_finite() && h > 0.0) {
         return Err(Error::Model(format!(
-            "mesh.h = {h}: must be a finite length > 0 [m]"
+            "mesh.h = {}: must be a finite length > 0 [m]",
+            crate::error::Num(h)
         )));
     }
     let dir = std::env::temp_dir().join(format!(

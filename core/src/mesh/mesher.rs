@@ -77,7 +77,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{cross, dot, norm, sub, tet_volume, Point, SurfaceMesh, TetMesh};
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use crate::geometry::icosphere::{icosphere, normalize};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -340,7 +340,8 @@ fn plan_shells(rbar: f64, opts: &MesherOptions) -> Vec<(f64, usize)> {
 fn direction_warp(radius: &dyn Fn(&Point) -> f64, gamma: f64) -> Result<impl Fn(&Point) -> Point> {
     if !(gamma.is_finite() && (0.0..=1.0).contains(&gamma)) {
         return Err(Error::Model(format!(
-            "mesher: `stretch` = {gamma}: must be in [0, 1]"
+            "mesher: `stretch` = {}: must be in [0, 1]",
+            Num(gamma)
         )));
     }
     let (x, w) = crate::geometry::sh::gauss_legendre(32);
@@ -412,19 +413,21 @@ pub(crate) fn refinement_map(
     if split {
         if !(q.is_finite() && q > 0.0 && q <= 1.0) {
             return Err(format!(
-                ".size = {} m: must be > 0 and at most h = {h} m",
-                rp.size
+                ".size = {} m: must be > 0 and at most h = {} m",
+                Num(rp.size),
+                Num(h)
             ));
         }
     } else if !(q.is_finite() && (0.25..=1.0).contains(&q)) {
         return Err(format!(
-            ".size = {} m: must be between h/4 and h ({} .. {h} m)",
-            rp.size,
-            h / 4.0
+            ".size = {} m: must be between h/4 and h ({} .. {} m)",
+            Num(rp.size),
+            Num(h / 4.0),
+            Num(h)
         ));
     }
     if !(rp.radius.is_finite() && rp.radius > 0.0) {
-        return Err(format!(".radius = {}: must be > 0 [m]", rp.radius));
+        return Err(format!(".radius = {}: must be > 0 [m]", Num(rp.radius)));
     }
     if split {
         return Ok(None);
@@ -547,13 +550,13 @@ fn mesh_impl(
     if !(opts.h.is_finite() && opts.h > 0.0) {
         return Err(Error::Model(format!(
             "mesher: `h` = {}: must be a finite length > 0 [m]",
-            opts.h
+            Num(opts.h)
         )));
     }
     if !(opts.grading.is_finite() && opts.grading >= 1.0) {
         return Err(Error::Model(format!(
             "mesher: `grading` = {}: must be a finite number >= 1",
-            opts.grading
+            Num(opts.grading)
         )));
     }
     // Mean radius from a coarse sampling.
@@ -571,8 +574,8 @@ fn mesh_impl(
     let rbar = (r3 / probe.points.len() as f64).cbrt();
     if surface_level(rbar, opts.h) > MAX_LEVEL {
         return Err(Error::Model(format!(
-            "mesher: `h` = {} m is too small for a body of mean radius {rbar:e} m: it would need more than {} surface triangles",
-            opts.h,
+            "mesher: `h` = {} m is too small for a body of mean radius {rbar:.4e} m: it would need more than {} surface triangles",
+            Num(opts.h),
             20 * 4usize.pow(MAX_LEVEL as u32)
         )));
     }
@@ -719,7 +722,7 @@ fn mesh_impl(
             bad.len(),
             tets.len(),
             bad[0],
-            opts.h
+            Num(opts.h)
         )));
     }
     let o = offset[0];

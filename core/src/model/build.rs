@@ -169,10 +169,53 @@ fn unit(v: [f64; 3]) -> [f64; 3] {
 }
 
 /// A scene value as the user would write it in TOML (inline), else its Debug form.
+/// Floats are written short ([`Num`](crate::error::Num): `1e-300`, not 300 zeros).
 fn as_toml<T: serde::Serialize + std::fmt::Debug>(x: &T) -> String {
     toml::Value::try_from(x)
-        .map(|v| v.to_string())
+        .map(|v| inline_toml(&v))
         .unwrap_or_else(|_| format!("{x:?}"))
+}
+
+fn inline_toml(v: &toml::Value) -> String {
+    use toml::Value as V;
+    match v {
+        V::Float(f) if f.is_nan() => "nan".into(),
+        V::Float(f) if f.is_infinite() => if *f > 0.0 { "inf" } else { "-inf" }.into(),
+        V::Float(f) => {
+            let s = crate::error::Num(*f).to_string();
+            // A TOML float needs a point or an exponent.
+            if s.contains(['.', 'e']) {
+                s
+            } else {
+                s + ".0"
+            }
+        }
+        V::Array(a) => format!(
+            "[{}]",
+            a.iter().map(inline_toml).collect::<Vec<_>>().join(", ")
+        ),
+        V::Table(t) => {
+            if t.is_empty() {
+                return "{}".into();
+            }
+            let items: Vec<String> = t
+                .iter()
+                .map(|(k, v)| {
+                    let key = toml::Value::String(k.clone()).to_string();
+                    let bare = !k.is_empty()
+                        && k.chars()
+                            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+                    format!(
+                        "{} = {}",
+                        if bare { k.as_str() } else { &key },
+                        inline_toml(v)
+                    )
+                })
+                .collect();
+            format!("{{ {} }}", items.join(", "))
+        }
+        other => other.to_string(),
+    }
 }
 
 /// Membership of an element set given by name, or by tag when the name is a number.

@@ -87,7 +87,7 @@ pub fn check_ct_options(spec: &CtSource) -> std::result::Result<(), (&'static st
             "surface_blur",
             format!(
                 "surface_blur = {}: must be a number of voxels from 0 (no blur) to {MAX_SURFACE_BLUR}",
-                spec.surface_blur
+                crate::error::Num(spec.surface_blur)
             ),
         ));
     }
@@ -134,7 +134,7 @@ pub fn fit_about_centre(surface: &SurfaceMesh, fit: &ShFit) -> Result<SurfaceShF
     if !(fit.max_error.is_finite() && fit.max_error > 0.0) {
         return Err(Error::Model(format!(
             "sh_fit.max_error = {}: must be a finite fraction > 0",
-            fit.max_error
+            crate::error::Num(fit.max_error)
         )));
     }
     fit_surface_sh(

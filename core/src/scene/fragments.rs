@@ -83,7 +83,7 @@ impl FragmentSettings {
                 "csv_at_times",
                 format!(
                     "fragments.csv_at_times[{i}] = {}: must be a finite time > 0 [s]",
-                    self.csv_at_times[i]
+                    crate::error::Num(self.csv_at_times[i])
                 ),
             ));
         }

@@ -331,7 +331,10 @@ fn length_value(v: &toml::Value) -> std::result::Result<f64, String> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(format!("{x} m: must be a finite length > 0"))
+        Err(format!(
+            "{} m: must be a finite length > 0",
+            crate::error::Num(x)
+        ))
     }
 }
 
@@ -910,8 +913,10 @@ macro_rules! checked_f64 {
                 Ok(v)
             } else {
                 Err(serde::de::Error::custom(format!(
-                    "{} = {v}: {}",
-                    $field, $expected
+                    "{} = {}: {}",
+                    $field,
+                    crate::error::Num(v),
+                    $expected
                 )))
             }
         }

@@ -3,7 +3,7 @@
 
 use super::load::{line_of_header, line_of_key};
 use super::{Generator, Motion, Scene, ToolShape};
-use crate::error::{Error, Result};
+use crate::error::{Error, Num, Result};
 use std::path::Path;
 
 struct Ctx<'a> {
@@ -46,7 +46,10 @@ fn check_motion(ctx: &Ctx, m: &Motion, what: &str, at: Option<usize>) -> Result<
             if !(ramp_time.is_finite() && *ramp_time >= 0.0) {
                 return Err(ctx.err(
                     ctx.key("motion", at),
-                    format!("{what}: motion ramp_time = {ramp_time} must be finite and >= 0"),
+                    format!(
+                        "{what}: motion ramp_time = {} must be finite and >= 0",
+                        Num(*ramp_time)
+                    ),
                 ));
             }
             Ok(())
@@ -165,7 +168,10 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
         if !(radius.is_finite() && radius > 0.0) {
             return Err(ctx.err(
                 ctx.key("region", None),
-                format!("cohesive.region sphere radius = {radius} must be > 0"),
+                format!(
+                    "cohesive.region sphere radius = {} must be > 0",
+                    Num(radius)
+                ),
             ));
         }
     }
@@ -249,7 +255,10 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
             let at = line_of_header(text, "[contact]", 0);
             return Err(ctx.err(
                 ctx.key("search_margin", at),
-                format!("contact.search_margin = {m} must be a finite length > 0 [m]"),
+                format!(
+                    "contact.search_margin = {} must be a finite length > 0 [m]",
+                    Num(m)
+                ),
             ));
         }
     }
@@ -304,7 +313,7 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(ctx.err(
                 ctx.key("time_step", solver_line),
-                format!("solver.time_step = {dt} must be a finite number > 0"),
+                format!("solver.time_step = {} must be a finite number > 0", Num(dt)),
             ));
         }
     }
@@ -312,14 +321,18 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
         if !(f.is_finite() && f > 0.0) {
             return Err(ctx.err(
                 ctx.key("time_step_factor", solver_line),
-                format!("solver.time_step_factor = {f} must be a finite number > 0"),
+                format!(
+                    "solver.time_step_factor = {} must be a finite number > 0",
+                    Num(f)
+                ),
             ));
         }
         if s.solver.time_step.is_some() || s.solver.mass_scaling.is_some() {
             return Err(ctx.err(
                 ctx.key("time_step_factor", solver_line),
                 format!(
-                    "solver.time_step_factor = {f} cannot be combined with {}",
+                    "solver.time_step_factor = {} cannot be combined with {}",
+                    Num(f),
                     if s.solver.time_step.is_some() {
                         "solver.time_step (give one of them)"
                     } else {
@@ -334,7 +347,10 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ctx.err(
                     ctx.key(key, solver_line),
-                    format!("solver.bulk_viscosity.{key} = {v} must be a finite number >= 0"),
+                    format!(
+                        "solver.bulk_viscosity.{key} = {} must be a finite number >= 0",
+                        Num(v)
+                    ),
                 ));
             }
         }
@@ -348,14 +364,18 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
                 return Err(ctx.err(
                     ctx.key("target_time_step", at),
                     format!(
-                    "solver.mass_scaling.target_time_step = {dt} must be a finite number > 0 [s]"
-                ),
+                        "solver.mass_scaling.target_time_step = {} must be a finite number > 0 [s]",
+                        Num(dt)
+                    ),
                 ))
             }
             (None, Some(f)) => {
                 return Err(ctx.err(
                     ctx.key("factor", at),
-                    format!("solver.mass_scaling.factor = {f} must be a finite number > 1"),
+                    format!(
+                        "solver.mass_scaling.factor = {} must be a finite number > 1",
+                        Num(f)
+                    ),
                 ))
             }
             _ => {
@@ -371,7 +391,7 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
     if !(mp.is_finite() && mp > 0.0) {
         return Err(ctx.err(
             ctx.key("max_penetration", solver_line),
-            format!("solver.max_penetration = {mp} must be a finite number > 0 (a fraction of the element height)"),
+            format!("solver.max_penetration = {} must be a finite number > 0 (a fraction of the element height)", Num(mp)),
         ));
     }
     if !finite3(&s.solver.gravity) {
@@ -384,7 +404,10 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
         if !(d.is_finite() && d > 0.0) {
             return Err(ctx.err(
                 ctx.key("loading_distance", None),
-                format!("breakage.loading_distance = {d} must be a finite number > 0"),
+                format!(
+                    "breakage.loading_distance = {} must be a finite number > 0",
+                    Num(d)
+                ),
             ));
         }
     }
@@ -417,7 +440,7 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
         if !(m.is_finite() && m > 0.0) {
             return Err(ctx.err(
                 ctx.key("checkpoint_minutes", out_line),
-                format!("output.checkpoint_minutes = {m} must be a finite number > 0 (omit it for no timed checkpoints)"),
+                format!("output.checkpoint_minutes = {} must be a finite number > 0 (omit it for no timed checkpoints)", Num(m)),
             ));
         }
     }

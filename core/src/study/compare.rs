@@ -108,12 +108,14 @@ impl CompareSpec {
         if let Some(t) = self.elastic_travel {
             if !(t.is_finite() && t > 0.0) {
                 return Err(format!(
-                    "compare.elastic_travel = {t}: must be a finite number > 0 [m]"
+                    "compare.elastic_travel = {}: must be a finite number > 0 [m]",
+                    crate::error::Num(t)
                 ));
             }
             if !self.elastic_only {
                 return Err(format!(
-                    "compare.elastic_travel = {t} is set but elastic_only = false: no elastic case would use it"
+                    "compare.elastic_travel = {} is set but elastic_only = false: no elastic case would use it",
+                    crate::error::Num(t)
                 ));
             }
         }

@@ -208,7 +208,7 @@ pub fn rotational_plan(
     if !(spec.cap_radius.is_finite() && spec.cap_radius > 0.0) {
         return Err(Error::Other(format!(
             "rotational.cap_radius = {}: must be a finite number > 0 [m]",
-            spec.cap_radius
+            crate::error::Num(spec.cap_radius)
         )));
     }
     crate::geometry::report::check_directions(

@@ -101,6 +101,11 @@ fn plugin_rejects_its_parameters() {
         build_err("{ type = \"example/exp_softening\", k = -1.0 }"),
         format!("{head}`k` = -1: must be a finite number > 0")
     );
+    // A huge value is written short, not in 309 digits.
+    assert_eq!(
+        build_err("{ type = \"example/exp_softening\", k = -1e308 }"),
+        format!("{head}`k` = -1e308: must be a finite number > 0")
+    );
     let m = build_err("{ type = \"example/exp_softening\", kk = 1.0 }");
     assert!(
         m.starts_with(&head) && m.contains("unknown field `kk`"),
