@@ -141,9 +141,37 @@ pub trait Law: Default + Serialize + DeserializeOwned + Send + Sync + 'static {
 pub fn parse_law<L: Law>(text: &str) -> Result<L, String> {
     let table: toml::Table =
         toml::from_str(text).map_err(|e| format!("parameters are not a TOML table: {e}"))?;
-    let law = L::deserialize(toml::Value::Table(table)).map_err(|e| e.to_string())?;
+    let law = L::deserialize(toml::Value::Table(table.clone()))
+        .map_err(|e| name_the_key::<L>(&table, first_line(e.message())))?;
     law.validate().map_err(|e| e.to_string())?;
     Ok(law)
+}
+
+/// The first line of a toml error message, without any key context after it.
+fn first_line(message: &str) -> &str {
+    message.lines().next().unwrap_or("").trim()
+}
+
+/// serde's type errors ("invalid type: string \"x\", expected f64") name no key: find the
+/// key whose value alone (the others at their defaults) reproduces `message` and prefix
+/// it as "`key` = value: ", as fdem's built-in laws do. Other messages are returned as
+/// they are.
+fn name_the_key<L: Law>(table: &toml::Table, message: &str) -> String {
+    if ["invalid type", "invalid value", "invalid length"]
+        .iter()
+        .any(|p| message.starts_with(p))
+    {
+        for (key, v) in table {
+            let mut one = toml::Table::new();
+            one.insert(key.clone(), v.clone());
+            if let Err(e) = L::deserialize(toml::Value::Table(one)) {
+                if first_line(e.message()) == message {
+                    return format!("`{key}` = {v}: {message}");
+                }
+            }
+        }
+    }
+    message.to_string()
 }
 
 /// Traction-separation law of a zero-thickness cohesive interface (the plugin side of

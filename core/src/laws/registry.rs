@@ -224,7 +224,8 @@ impl Registry {
             origin: "built-in".into(),
         };
         let build: Builder<T> = Arc::new(|v: toml::Value| {
-            Box::<T>::deserialize(v.clone()).map_err(|e| name_the_key::<T>(&v, e.to_string()))
+            Box::<T>::deserialize(v.clone())
+                .map_err(|e| name_the_key::<T>(&v, first_line(e.message()).to_string()))
         });
         self.add::<T>(info, build)
             .expect("built-in law names are unique");
@@ -290,16 +291,27 @@ impl Registry {
     }
 }
 
-/// Errors from deserializing a `toml::Value` name no key ("invalid type: string \"x\",
-/// expected f64"): find the key whose value alone reproduces `message` and prefix it as
-/// "`key` = value: ". Messages that already name something in backquotes (unknown or
-/// missing fields, nested laws) are returned as they are. Runs on the error path only.
+/// The first line of a toml error message, without the key context toml appends to
+/// some ("\n\nin `key`"), which a table read in a different order does not get.
+fn first_line(message: &str) -> &str {
+    message.lines().next().unwrap_or("").trim()
+}
+
+/// serde's type errors from deserializing a `toml::Value` name no key ("invalid type:
+/// string \"x\", expected f64", "invalid type: boolean `true`, ..."): find the key whose
+/// value alone reproduces `message` and prefix it as "`key` = value: ". Other messages
+/// that name something in backquotes (unknown or missing fields, nested laws) are
+/// returned as they are. Runs on the error path only.
 fn name_the_key<T>(value: &toml::Value, message: String) -> String
 where
     T: ?Sized + 'static,
     Box<T>: DeserializeOwned,
 {
-    let (Some(table), false) = (value.as_table(), message.contains('`')) else {
+    let keyless = !message.contains('`')
+        || ["invalid type", "invalid value", "invalid length"]
+            .iter()
+            .any(|p| message.starts_with(p));
+    let (Some(table), true) = (value.as_table(), keyless) else {
         return message;
     };
     let Some(ty) = table.get("type") else {
@@ -310,7 +322,7 @@ where
         one.insert("type".into(), ty.clone());
         one.insert(key.clone(), v.clone());
         if let Err(e) = Box::<T>::deserialize(toml::Value::Table(one)) {
-            if e.to_string() == message {
+            if first_line(e.message()) == message {
                 return format!("`{key}` = {v}: {message}");
             }
         }

@@ -130,16 +130,25 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
             .count()
             + 1
     };
+    // An entry of a list of laws (`[[breakage.criteria]]`): toml's span is that of the
+    // list (its first header), the entry's index is in the message.
+    let (entry, raw) = split_entry(e.message().trim());
     // The root table (empty span at 0, or the whole file: a missing top-level table or
     // key) names no line.
     let whole =
         |s: &std::ops::Range<usize>| s.start == 0 && (s.end == 0 || s.end >= text.trim_end().len());
     let line = e.span().filter(|s| !whole(s)).map(|s| {
-        let first = line_at(s.start);
-        let last = table_end(text, first).max(line_at(s.end.saturating_sub(1)));
+        let mut first = line_at(s.start);
+        let mut end = line_at(s.end.saturating_sub(1));
+        if let Some(i) = entry {
+            if let Some(l) = nth_entry_header(text, first, i) {
+                (first, end) = (l, l);
+            }
+        }
+        let last = table_end(text, first).max(end);
         // A whole table (a law) was rejected: point at the line the message is about.
         if last > first {
-            line_named_in(e.message(), text, first, last).unwrap_or(first)
+            line_named_in(raw, text, first, last).unwrap_or(first)
         } else {
             first
         }
@@ -148,7 +157,7 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
         .and_then(|l| text.lines().nth(l - 1))
         .map(str::trim)
         .filter(|s| !s.is_empty());
-    let mut message = plain_types(e.message().trim());
+    let mut message = plain_types(raw);
     // serde's type errors name no key: name the one on the line, with its table.
     if ["invalid type", "invalid value", "invalid length"]
         .iter()
@@ -157,6 +166,9 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
         if let Some(key) = line.and_then(|l| dotted_key(text, l)) {
             message = format!("{key}: {message}");
         }
+    } else if let Some(l) = line {
+        // A law names its own key (`` `g_nc` = -5: ``): give its whole path.
+        message = with_key_path(&message, text, l, entry);
     }
     if let Some(s) = snippet {
         message.push_str(&format!(" (at `{s}`)"));
@@ -165,6 +177,293 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
         file: path.to_path_buf(),
         line,
         message,
+    }
+}
+
+/// The message of entry `i` (0-based) of a list of laws, for [`toml_error`] to find the
+/// entry's own line (toml's span is that of the whole list).
+pub(super) fn entry_error(i: usize, message: &str) -> String {
+    format!("entry #{i}: {}", message.trim())
+}
+
+/// The entry index [`entry_error`] put in front of `message`, and the message without it.
+fn split_entry(message: &str) -> (Option<usize>, &str) {
+    message
+        .strip_prefix("entry #")
+        .and_then(|rest| rest.split_once(": "))
+        .and_then(|(i, rest)| Some((Some(i.parse().ok()?), rest)))
+        .unwrap_or((None, message))
+}
+
+/// When line `first` is the header `[[name]]` of an array of tables, the line of the
+/// header of its entry `i` (0-based, counted from the first `[[name]]` in the file).
+fn nth_entry_header(text: &str, first: usize, i: usize) -> Option<usize> {
+    let lines: Vec<&str> = text.lines().collect();
+    let (name, true) = header_name(lines.get(first.checked_sub(1)?)?)? else {
+        return None;
+    };
+    lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| header_name(l) == Some((name, true)))
+        .nth(i)
+        .map(|(n, _)| n + 1)
+}
+
+/// The name in a table header line, `[name]` or `[[name]]` (then `true`), with any
+/// comment after it; `None` for other lines.
+fn header_name(line: &str) -> Option<(&str, bool)> {
+    let t = line.trim();
+    if let Some(rest) = t.strip_prefix("[[") {
+        return Some((rest.split_once("]]")?.0.trim(), true));
+    }
+    let rest = t.strip_prefix('[')?;
+    Some((rest.split_once(']')?.0.trim(), false))
+}
+
+/// The table a line belongs to, as a dotted path: the nearest header above it, with the
+/// entry index of an array of tables (`tools[1]` for the second `[[tools]]`); `None`
+/// above the first header (the root table).
+fn table_path(lines: &[&str], line: usize) -> Option<String> {
+    let (at, (name, array)) = lines[..line.saturating_sub(1).min(lines.len())]
+        .iter()
+        .enumerate()
+        .rev()
+        .find_map(|(n, l)| Some((n, header_name(l)?)))?;
+    if !array {
+        return Some(name.to_string());
+    }
+    let i = lines[..at]
+        .iter()
+        .filter(|l| header_name(l) == Some((name, true)))
+        .count();
+    Some(format!("{name}[{i}]"))
+}
+
+/// Every key assignment of a TOML text as (1-based line of its `=`, dotted path): the
+/// table of its header (`[[tools]]` entries as `tools[0]`, `tools[1]`, ...), the keys of
+/// the inline tables and arrays around it (an entry of an inline array as `refinement[0]`)
+/// and the key as written (a dotted key as it is), e.g. `cohesive.law.initiation.n_max`
+/// for `initiation = { type = "max_nominal_stress", n_max = 0 }` under `[cohesive.law]`.
+/// Values may span lines (arrays, inline tables); strings and comments are skipped. A
+/// quoted key gives no path. Only for locating lines in messages: text the parser refused
+/// may give a partial list.
+pub(crate) fn assignments(text: &str) -> Vec<(usize, String)> {
+    enum Level {
+        Table(Option<String>),
+        Array(Option<String>, usize),
+    }
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let mut line = 1;
+    let mut table: Option<String> = None;
+    let mut arrays: std::collections::HashMap<String, usize> = Default::default();
+    let mut stack: Vec<Level> = Vec::new();
+    let mut key = String::new(); // text since the last `{`, `,` or line start
+    let mut quoted = false; // the key has a quoted part
+    let mut assigned: Option<Option<String>> = None; // the key whose value is being read
+    let mut at_line_start = true;
+    let mut i = 0;
+    while i < b.len() {
+        let c = b[i];
+        if c == b'\n' {
+            line += 1;
+            if stack.is_empty() {
+                assigned = None;
+            }
+            key.clear();
+            quoted = false;
+            at_line_start = true;
+            i += 1;
+            continue;
+        }
+        if at_line_start && stack.is_empty() && assigned.is_none() && c == b'[' {
+            // A table header: the rest of the line.
+            let end = b[i..]
+                .iter()
+                .position(|&x| x == b'\n')
+                .map_or(b.len(), |n| i + n);
+            let h = &text[i..end];
+            table = header_name(h).map(|(name, array)| {
+                if array {
+                    let n = arrays.entry(name.to_string()).or_insert(0);
+                    *n += 1;
+                    format!("{name}[{}]", *n - 1)
+                } else {
+                    name.to_string()
+                }
+            });
+            i = end;
+            continue;
+        }
+        if !c.is_ascii_whitespace() {
+            at_line_start = false;
+        }
+        match c {
+            b'"' | b'\'' => {
+                let triple = b[i..].starts_with(&[c, c, c]);
+                let mut j = i + if triple { 3 } else { 1 };
+                while j < b.len() {
+                    if c == b'"' && b[j] == b'\\' {
+                        j += 2;
+                        continue;
+                    }
+                    if b[j] == b'\n' {
+                        if !triple {
+                            break; // an unterminated string: stop at its line's end
+                        }
+                        line += 1;
+                    }
+                    if triple && b[j..].starts_with(&[c, c, c]) {
+                        j += 3;
+                        break;
+                    }
+                    if !triple && b[j] == c {
+                        j += 1;
+                        break;
+                    }
+                    j += 1;
+                }
+                if assigned.is_none() {
+                    quoted = true;
+                }
+                i = j;
+                continue;
+            }
+            b'#' => {
+                i = b[i..]
+                    .iter()
+                    .position(|&x| x == b'\n')
+                    .map_or(b.len(), |n| i + n);
+                continue;
+            }
+            b'=' if assigned.is_none() => {
+                let k = key.trim();
+                let path = (!quoted && !k.is_empty()).then(|| {
+                    let mut parts: Vec<String> = table.iter().cloned().collect();
+                    parts.extend(stack.iter().filter_map(|lv| match lv {
+                        Level::Table(t) => t.clone(),
+                        Level::Array(a, n) => a.as_ref().map(|a| format!("{a}[{n}]")),
+                    }));
+                    parts.push(k.split('.').map(str::trim).collect::<Vec<_>>().join("."));
+                    parts.join(".")
+                });
+                if let Some(p) = &path {
+                    out.push((line, p.clone()));
+                }
+                assigned = Some(path.map(|_| k.to_string()));
+                key.clear();
+                quoted = false;
+            }
+            b'{' => {
+                // An entry of an inline array is a path of its own (`refinement[1]`).
+                if let (None, Some(Level::Array(Some(_), _))) = (&assigned, stack.last()) {
+                    let mut parts: Vec<String> = table.iter().cloned().collect();
+                    parts.extend(stack.iter().filter_map(|lv| match lv {
+                        Level::Table(t) => t.clone(),
+                        Level::Array(a, n) => a.as_ref().map(|a| format!("{a}[{n}]")),
+                    }));
+                    out.push((line, parts.join(".")));
+                }
+                stack.push(Level::Table(assigned.take().flatten()));
+                key.clear();
+                quoted = false;
+            }
+            b'[' => stack.push(Level::Array(assigned.take().flatten(), 0)),
+            b'}' | b']' => {
+                stack.pop();
+                if let Some(Level::Array(..)) = stack.last() {
+                    assigned = None;
+                }
+            }
+            b',' => {
+                match stack.last_mut() {
+                    Some(Level::Array(_, n)) => *n += 1,
+                    _ => assigned = None,
+                }
+                key.clear();
+                quoted = false;
+            }
+            _ if assigned.is_none() => key.push(c as char),
+            _ => {}
+        }
+        i += 1;
+    }
+    out
+}
+
+/// The dotted paths of the assignments of `key` on line `line` ([`assignments`]); a
+/// dotted key matches by its last part.
+fn key_paths(text: &str, line: usize, key: &str) -> Vec<String> {
+    assignments(text)
+        .into_iter()
+        .filter(|(l, p)| *l == line && p.rsplit('.').next() == Some(key))
+        .map(|(_, p)| p)
+        .collect()
+}
+
+/// 1-based line of the dotted `path` (as [`assignments`] spells it, e.g.
+/// `grain.generator.mesh.refinement[1].size` or `tools[0]`): of its assignment or table
+/// header, else of the nearest enclosing path that the text spells (`...refinement[1]`,
+/// then `...refinement`, ...); `None` when not even the first part is found.
+pub(crate) fn line_of_path(text: &str, path: &str) -> Option<usize> {
+    let all = assignments(text);
+    let lines: Vec<&str> = text.lines().collect();
+    let header_line = |p: &str| {
+        let mut seen: std::collections::HashMap<&str, usize> = Default::default();
+        lines.iter().enumerate().find_map(|(n, l)| {
+            let (name, array) = header_name(l)?;
+            let own = if array {
+                let k = seen.entry(name).or_insert(0);
+                *k += 1;
+                format!("{name}[{}]", *k - 1)
+            } else {
+                name.to_string()
+            };
+            (own == p).then_some(n + 1)
+        })
+    };
+    let mut p = path;
+    loop {
+        if let Some(l) = all.iter().find(|(_, q)| q == p).map(|(l, _)| *l) {
+            return Some(l);
+        }
+        if let Some(l) = header_line(p) {
+            return Some(l);
+        }
+        // The enclosing path: drop a trailing `[i]`, else the last `.part`.
+        p = match p.strip_suffix(']').and_then(|q| q.rsplit_once('[')) {
+            Some((q, _)) => q,
+            None => p.rsplit_once('.')?.0,
+        };
+    }
+}
+
+/// Where in `message` the last key named as `` `key` = `` sits: the byte range of the
+/// key between its backquotes.
+pub(crate) fn last_named_key(message: &str) -> Option<std::ops::Range<usize>> {
+    let end = message.rfind("` = ")?;
+    let start = message[..end].rfind('`')? + 1;
+    Some(start..end)
+}
+
+/// `message` with the last law key it names as `` `key` = `` given its whole path on
+/// line `line` ([`key_paths`]; `` `cohesive.law.g_nc` = -5 `` for `` `g_nc` = -5 ``). For
+/// entry `entry` of a list of laws, only a path through that entry is taken. Unchanged
+/// when the key is not assigned on that line.
+fn with_key_path(message: &str, text: &str, line: usize, entry: Option<usize>) -> String {
+    let Some(k) = last_named_key(message) else {
+        return message.to_string();
+    };
+    let key = &message[k.clone()];
+    let last = key.rsplit('.').next().unwrap_or(key);
+    let paths = key_paths(text, line, last);
+    let path = paths
+        .iter()
+        .find(|p| p.ends_with(key) && entry.is_none_or(|i| p.contains(&format!("[{i}]"))));
+    match path {
+        Some(p) => format!("{}{p}{}", &message[..k.start], &message[k.end..]),
+        None => message.to_string(),
     }
 }
 
@@ -184,7 +483,8 @@ fn plain_types(message: &str) -> String {
 }
 
 /// `table.key` for a `key = value` line `line` (1-based), the table taken from the
-/// nearest header above it (`[[tools]]` gives `tools`); `None` for other lines.
+/// nearest header above it (the second `[[tools]]` gives `tools[1]`); `None` for other
+/// lines.
 fn dotted_key(text: &str, line: usize) -> Option<String> {
     let lines: Vec<&str> = text.lines().collect();
     let (key, _) = lines.get(line.checked_sub(1)?)?.split_once('=')?;
@@ -197,13 +497,7 @@ fn dotted_key(text: &str, line: usize) -> Option<String> {
     if !bare(key) {
         return None;
     }
-    let table = lines[..line - 1]
-        .iter()
-        .rev()
-        .map(|l| l.trim())
-        .find(|l| l.starts_with('['))
-        .map(|h| h.trim_matches(|c| c == '[' || c == ']').trim());
-    Some(match table {
+    Some(match table_path(&lines, line) {
         Some(t) if !t.is_empty() => format!("{t}.{key}"),
         _ => key.to_string(),
     })
@@ -289,4 +583,75 @@ pub(crate) fn line_of_header(text: &str, header: &str, n: usize) -> Option<usize
         .filter(|(_, l)| l.trim() == header)
         .nth(n)
         .map(|(i, _)| i + 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = r#"title = "a = [b] { c }" # x = 1
+[grain]
+generator = { type = "sphere", diameter = 1e-3, mesh = { h = 75e-6, refinement = [
+  { point = [0, 0, 0.5e-3], size = 25e-6 },
+  { point = [0, 0, -0.5e-3], size = 2e-5 }, # size = 3
+] } }
+[cohesive.law]
+initiation = { type = "max_nominal_stress", n_max = 0 }
+doc = """
+fake = 1
+"""
+[[breakage.criteria]]
+type = "stress"
+[[breakage.criteria]]
+residual_fraction = 2.0
+"#;
+
+    #[test]
+    fn assignments_carry_their_whole_path_and_line() {
+        let a = assignments(TEXT);
+        let at = |p: &str| a.iter().find(|(_, q)| q == p).map(|(l, _)| *l);
+        assert_eq!(at("title"), Some(1));
+        assert_eq!(at("grain.generator.diameter"), Some(3));
+        assert_eq!(at("grain.generator.mesh.h"), Some(3));
+        assert_eq!(at("grain.generator.mesh.refinement[0].size"), Some(4));
+        assert_eq!(at("grain.generator.mesh.refinement[1].size"), Some(5));
+        assert_eq!(at("cohesive.law.initiation.n_max"), Some(8));
+        assert_eq!(at("breakage.criteria[0].type"), Some(13));
+        assert_eq!(at("breakage.criteria[1].residual_fraction"), Some(15));
+        // Nothing inside strings or comments.
+        assert_eq!(at("x"), None);
+        assert_eq!(at("cohesive.law.fake"), None);
+        assert!(a.iter().all(|(_, p)| !p.ends_with(".c")), "{a:?}");
+        assert_eq!(at("grain.generator.mesh.refinement[1]"), Some(5));
+        assert_eq!(a.len(), 19, "{a:?}");
+    }
+
+    #[test]
+    fn line_of_path_falls_back_to_the_enclosing_path() {
+        assert_eq!(
+            line_of_path(TEXT, "grain.generator.mesh.refinement[1].size"),
+            Some(5)
+        );
+        assert_eq!(
+            line_of_path(TEXT, "grain.generator.mesh.refinement[1].radius"),
+            Some(5)
+        );
+        assert_eq!(line_of_path(TEXT, "grain.generator.mesh.grading"), Some(3));
+        assert_eq!(line_of_path(TEXT, "breakage.criteria[1]"), Some(14));
+        assert_eq!(
+            line_of_path(TEXT, "breakage.criteria[1].min_force"),
+            Some(14)
+        );
+        assert_eq!(line_of_path(TEXT, "cohesive.law.g_nc"), Some(7));
+        assert_eq!(line_of_path(TEXT, "solver.threads"), None);
+    }
+
+    #[test]
+    fn entry_marker_round_trips() {
+        assert_eq!(
+            split_entry(&entry_error(3, "breakage criterion `stress`: x")),
+            (Some(3), "breakage criterion `stress`: x")
+        );
+        assert_eq!(split_entry("entry #x: y"), (None, "entry #x: y"));
+    }
 }

@@ -970,6 +970,10 @@ where
     let values = Vec::<toml::Value>::deserialize(d)?;
     values
         .into_iter()
-        .map(|v| deserialize_law::<_, T>(v).map_err(serde::de::Error::custom))
+        .enumerate()
+        .map(|(i, v)| {
+            deserialize_law::<_, T>(v)
+                .map_err(|e| serde::de::Error::custom(load::entry_error(i, e.message())))
+        })
         .collect()
 }

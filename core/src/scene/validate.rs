@@ -22,6 +22,10 @@ impl Ctx<'_> {
     fn key(&self, key: &str, from: Option<usize>) -> Option<usize> {
         line_of_key(self.text, key, from.unwrap_or(1)).or(from)
     }
+    /// Line of a dotted path, else of the nearest enclosing table the text spells.
+    fn path(&self, path: &str) -> Option<usize> {
+        super::load::line_of_path(self.text, path)
+    }
 }
 
 fn finite3(v: &[f64; 3]) -> bool {
@@ -287,25 +291,26 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
             "solver.end needs at least one of travel, time, steps or breakage = true".into(),
         ));
     }
+    // `end = { travel = ... }` is one line, `[solver.end]` a table of its own.
     for (key, v) in [("travel", e.travel), ("time", e.time)] {
         if let Some(v) = v {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ctx.err(
-                    ctx.key(key, solver_line),
-                    format!("solver.end.{key} = {v} must be a finite number > 0"),
+                    ctx.path(&format!("solver.end.{key}")).or(solver_line),
+                    format!("solver.end.{key} = {} must be a finite number > 0", Num(v)),
                 ));
             }
         }
     }
     if e.steps == Some(0) {
         return Err(ctx.err(
-            ctx.key("steps", solver_line),
+            ctx.path("solver.end.steps").or(solver_line),
             "solver.end.steps = 0 must be >= 1".into(),
         ));
     }
     if e.breakage && s.breakage.criteria.is_empty() {
         return Err(ctx.err(
-            ctx.key("breakage", solver_line),
+            ctx.path("solver.end.breakage").or(solver_line),
             "solver.end.breakage = true needs at least one [[breakage.criteria]]".into(),
         ));
     }

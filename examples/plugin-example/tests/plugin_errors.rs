@@ -111,9 +111,17 @@ fn plugin_rejects_its_parameters() {
         m.starts_with(&head) && m.contains("unknown field `kk`"),
         "{m}"
     );
+    // A type error names the key and the value too (serde's message names neither).
     let m = build_err("{ type = \"example/exp_softening\", sigma_max = \"strong\" }");
     assert!(
-        m.starts_with(&head) && m.contains("invalid type: string \"strong\""),
+        m.starts_with(&format!(
+            "{head}`sigma_max` = \"strong\": invalid type: string \"strong\""
+        )),
+        "{m}"
+    );
+    let m = build_err("{ type = \"example/exp_softening\", k = true }");
+    assert!(
+        m.starts_with(&format!("{head}`k` = true: invalid type: boolean")),
         "{m}"
     );
     // g_c below sigma_max^2 / (2 k) = (25.3e6)^2 / (2 * 9.44e13) = 3.39 J/m^2.
