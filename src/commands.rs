@@ -58,7 +58,7 @@ pub fn check(config: &Path) -> Result<ExitCode> {
         );
     }
     let t0 = Instant::now();
-    let sim = Simulation::new(&scene, model, report)?;
+    let sim = Simulation::new(&scene, model, report).map_err(|e| scene.setup_error(e))?;
     let setup = t0.elapsed().as_secs_f64();
     let r = &sim.build;
     let dt = &sim.dt_report;
@@ -225,7 +225,7 @@ pub fn run(
         log::warn!("{w}");
     }
     let (model, report) = build_model(&scene, &mesh)?;
-    let mut sim = Simulation::new(&scene, model, report)?;
+    let mut sim = Simulation::new(&scene, model, report).map_err(|e| scene.setup_error(e))?;
     sim.plugins = plugins;
     let writer = if restart {
         let path = checkpoint::latest_in(&dir)?;

@@ -570,6 +570,21 @@ fn cases() -> Vec<Case> {
             Some("region = {"),
             &["cohesive.region = { sphere = { centre = [0.0, 0.0, 0.0], radius = 1e-300 } }", "selects no interior facet"],
         ),
+        // --- The model refuses a value: the file, the line and the fields ---------------
+        base_case(
+            "box_cells_of_zero_volume",
+            "min = [-1e-4, -1e-4, -1e-4], max = [1e-4, 1e-4, 1e-4]",
+            "min = [0, 0, 0], max = [1e-200, 1e-200, 1e-200]",
+            Some("generator ="),
+            &["grain.generator box", "max = [1e-200, 1e-200, 1e-200]", "cells of volume 0 m^3"],
+        ),
+        base_case(
+            "density_too_small_for_a_stable_step",
+            "density = 2650.0",
+            "density = 1e-300",
+            Some("[material]"),
+            &["the stable time step is inf s", "material.density = 1e-300"],
+        ),
     ];
 
     // --- Mesh files ---------------------------------------------------------------------
@@ -651,6 +666,66 @@ fn cases() -> Vec<Case> {
         msh22(&NODES, &[(7, [1, 3, 2, 4]), (9, [1, 2, 3, 6])]),
     ));
     v.push(g);
+
+    // --- Grain generators and the mesher refuse a value: the file, the line, the field ----
+    // (these were "model: `dims[1]` = ...", without file or line).
+    for (name, generator, at, expect) in [
+        (
+            "ellipsoid_negative_dimension",
+            "generator = { type = \"ellipsoid\", dimensions = [2e-4, -1e-4, 1e-4], mesh = { h = 5e-5 } }",
+            "generator =",
+            &["`grain.generator.dimensions[1]` = -0.0001", "finite length > 0"][..],
+        ),
+        (
+            "sphere_zero_diameter",
+            "generator = { type = \"sphere\", diameter = 0.0, mesh = { h = 5e-5 } }",
+            "generator =",
+            &["`grain.generator.diameter` = 0", "finite length > 0"][..],
+        ),
+        (
+            "sphere_too_many_subdivisions",
+            "generator = { type = \"sphere\", diameter = 2e-4, surface_subdivisions = 40, mesh = { h = 5e-5 } }",
+            "generator =",
+            &["`grain.generator.surface_subdivisions` = 40", "at most 8"][..],
+        ),
+        (
+            "mesher_negative_h",
+            "generator = { type = \"sphere\", diameter = 2e-4, mesh = { h = -5e-5 } }",
+            "generator =",
+            &["`grain.generator.mesh.h` = -5e-5", "finite length > 0"][..],
+        ),
+        (
+            "mesher_grading_below_one",
+            "generator = { type = \"sphere\", diameter = 2e-4, mesh = { h = 5e-5, grading = 0.5 } }",
+            "generator =",
+            &["`grain.generator.mesh.grading` = 0.5", ">= 1"][..],
+        ),
+        (
+            "mesher_h_too_small",
+            "generator = { type = \"sphere\", diameter = 2e-4, mesh = { h = 1e-12 } }",
+            "generator =",
+            &["`grain.generator.mesh.h` = 1e-12 m is too small"][..],
+        ),
+        (
+            "mesher_refinement_size_negative",
+            "generator = { type = \"sphere\", diameter = 2e-4, mesh = { h = 5e-5, refinement = [\n  { point = [0, 0, 1e-4], size = 2e-5, radius = 4e-5 },\n  { point = [0, 0, -1e-4], size = -2e-5, radius = 4e-5 },\n] } }",
+            "size = -2e-5",
+            &["`grain.generator.mesh.refinement[1].size` = -2e-5 m", "between h/4 and h"][..],
+        ),
+        (
+            "synthetic_spectrum_degree",
+            "generator = { type = \"synthetic\", seed = 7, spectrum = { degree = 1000 }, mesh = { h = 1e-4 } }",
+            "generator =",
+            &["`grain.generator.spectrum.degree` = 1000", "2..=40"][..],
+        ),
+    ] {
+        let c = edit(
+            BASE,
+            "generator = { type = \"box\", min = [-1e-4, -1e-4, -1e-4], max = [1e-4, 1e-4, 1e-4], cells = [2, 2, 2] }",
+            generator,
+        );
+        v.push(case(name, c.clone(), Some(line_of(&c, at)), expect));
+    }
 
     // --- `fdem run` stops before the first step -----------------------------------------
     let mut r = base_case(

@@ -28,7 +28,7 @@ fn check_level(subdivisions: u32) -> Result<()> {
         Ok(())
     } else {
         Err(Error::Model(format!(
-            "`subdivisions` = {subdivisions}: at most {MAX_SUBDIVISIONS} (20*4^k triangles)"
+            "`surface_subdivisions` = {subdivisions}: at most {MAX_SUBDIVISIONS} (20*4^k triangles)"
         )))
     }
 }
@@ -51,7 +51,10 @@ pub fn sphere_surface(diameter: f64, subdivisions: u32) -> Result<SurfaceMesh> {
 /// origin: the icosphere under the linear map `diag(dims/2)`, so every vertex lies exactly on
 /// the ellipsoid and antipodal vertices stay antipodal.
 pub fn ellipsoid_surface(dims: [f64; 3], subdivisions: u32) -> Result<SurfaceMesh> {
-    for (f, v) in ["dims[0]", "dims[1]", "dims[2]"].iter().zip(dims) {
+    for (f, v) in ["dimensions[0]", "dimensions[1]", "dimensions[2]"]
+        .iter()
+        .zip(dims)
+    {
         check_len(f, v)?;
     }
     check_level(subdivisions)?;

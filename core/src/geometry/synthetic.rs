@@ -77,7 +77,10 @@ impl Default for SyntheticSpectrum {
 impl SyntheticSpectrum {
     fn check(&self) -> Result<()> {
         let bad = |f: &str, v: f64, e: &str| {
-            Err(Error::Model(format!("synthetic grain: `{f}` = {v}: {e}")))
+            Err(Error::Model(format!(
+                "synthetic grain: `spectrum.{f}` = {}: {e}",
+                crate::error::Num(v)
+            )))
         };
         if !(self.equivalent_diameter.is_finite() && self.equivalent_diameter > 0.0) {
             return bad(

@@ -590,13 +590,18 @@ fn mesh_impl(
     if split && !(opts.refinement_growth.is_finite() && opts.refinement_growth > 0.0) {
         return Err(Error::Model(format!(
             "mesher: `refinement_growth` = {}: must be a finite number > 0",
-            opts.refinement_growth
+            Num(opts.refinement_growth)
         )));
     }
     for (i, rp) in opts.refinement.iter().enumerate() {
         refs.extend(
-            refinement_map(rp, &centre, opts.h, split, radius)
-                .map_err(|m| Error::Model(format!("mesher: refinement[{i}]{m}")))?,
+            refinement_map(rp, &centre, opts.h, split, radius).map_err(|m| {
+                // `.size = ...: must ...`: name the key in backquotes, as above.
+                Error::Model(match m.split_once(" = ") {
+                    Some((field, rest)) => format!("mesher: `refinement[{i}]{field}` = {rest}"),
+                    None => format!("mesher: refinement[{i}]{m}"),
+                })
+            })?,
         );
     }
     // Node ids: centre 0, then shells from the innermost outwards.

@@ -98,48 +98,62 @@ pub fn grain_mesh(scene: &Scene) -> Result<(TetMesh, Vec<String>)> {
                 Vec::new(),
             ))
         }
-        Some(g) => generated_mesh(g),
+        Some(g) => generated_mesh(scene, g),
         None => Err(Error::Model(
             "the grain has no mesh, generator, ct or surface".into(),
         )),
     }
 }
 
-/// Surface from a curved generator, meshed by the star-shaped mesher.
-fn generated_mesh(g: &Generator) -> Result<(TetMesh, Vec<String>)> {
+/// Surface from a curved generator, meshed by the star-shaped mesher. A value the
+/// generator or the mesher refuses is an error of the config at its key's line
+/// ([`Scene::error_in`]); an SH file that cannot be read names the file and the config line.
+fn generated_mesh(scene: &Scene, g: &Generator) -> Result<(TetMesh, Vec<String>)> {
     use crate::geometry as geo;
+    let in_generator = |e: Error| match e {
+        Error::Mesh { .. } | Error::Io { .. } => super::grain_source::mesh_error_in_config(
+            scene,
+            e,
+            scene.line_of_path("grain.generator.path"),
+            "grain.generator.path",
+            "grain.generator.path",
+        ),
+        other => scene.error_in("grain.generator", other),
+    };
     let (surface, opts) = match g {
         Generator::Sphere {
             diameter,
             surface_subdivisions,
             mesh,
-        } => (geo::sphere_surface(*diameter, *surface_subdivisions)?, mesh),
+        } => (geo::sphere_surface(*diameter, *surface_subdivisions), mesh),
         Generator::Ellipsoid {
             dimensions,
             surface_subdivisions,
             mesh,
         } => (
-            geo::ellipsoid_surface(*dimensions, *surface_subdivisions)?,
+            geo::ellipsoid_surface(*dimensions, *surface_subdivisions),
             mesh,
         ),
         Generator::ShFile {
             path,
             surface_subdivisions,
             mesh,
-        } => (geo::sh_file_surface(path, *surface_subdivisions)?, mesh),
+        } => (geo::sh_file_surface(path, *surface_subdivisions), mesh),
         Generator::Synthetic {
             seed,
             spectrum,
             surface_subdivisions,
             mesh,
         } => (
-            geo::synthetic_surface(*seed, &spectrum.unwrap_or_default(), *surface_subdivisions)?,
+            geo::synthetic_surface(*seed, &spectrum.unwrap_or_default(), *surface_subdivisions),
             mesh,
         ),
         Generator::Box { .. } => unreachable!("boxes are structured meshes"),
     };
+    let surface = surface.map_err(in_generator)?;
     let centre = geo::surface_mass_properties(&surface).centre;
-    let (mesh, q) = crate::mesh::mesher::mesh_star_surface(&surface, centre, opts)?;
+    let (mesh, q) = crate::mesh::mesher::mesh_star_surface(&surface, centre, opts)
+        .map_err(|e| scene.error_in("grain.generator.mesh", e))?;
     let note = format!(
         "generated mesh: {} tets, min dihedral {:.1} deg, volume error {:.2} %",
         q.tets,
@@ -301,13 +315,23 @@ fn cracked_facets(
 /// Build the model. Rejects inverted or degenerate tets (naming them), regions and node
 /// sets that select nothing, and tools that start inside the grain.
 pub fn build_model(scene: &Scene, mesh: &TetMesh) -> Result<(Model, BuildReport)> {
-    mesh.check_indices().map_err(Error::Model)?;
+    // The grain's mesh is unusable: an error of the config's grain source at its line.
+    let grain_error = |m: String| {
+        let (path, what) = match (&scene.grain.mesh, &scene.grain.generator) {
+            (Some(p), _) => ("grain.mesh", format!(" (mesh {})", p.display())),
+            (None, Some(_)) => ("grain.generator", String::new()),
+            _ if scene.grain.ct.is_some() => ("grain.ct", String::new()),
+            _ => ("grain.surface", String::new()),
+        };
+        scene.error_in(path, Error::Model(format!("{m}{what}")))
+    };
+    mesh.check_indices().map_err(grain_error)?;
     if mesh.tets.is_empty() {
-        return Err(Error::Model("the mesh has no tetrahedra".into()));
+        return Err(grain_error("the mesh has no tetrahedra".into()));
     }
     let (inverted, degenerate) = mesh.bad_tets(1e-10);
     if !degenerate.is_empty() {
-        return Err(Error::Model(format!(
+        return Err(grain_error(format!(
             "{} zero-volume tet(s), ids (0-based) {:?}{}",
             degenerate.len(),
             &degenerate[..degenerate.len().min(20)],
@@ -315,7 +339,7 @@ pub fn build_model(scene: &Scene, mesh: &TetMesh) -> Result<(Model, BuildReport)
         )));
     }
     if !inverted.is_empty() {
-        return Err(Error::Model(format!(
+        return Err(grain_error(format!(
             "{} inverted tet(s) (negative volume), ids (0-based) {:?}{}",
             inverted.len(),
             &inverted[..inverted.len().min(20)],
@@ -334,7 +358,7 @@ pub fn build_model(scene: &Scene, mesh: &TetMesh) -> Result<(Model, BuildReport)
     } else {
         (mesh, (0..mesh.tets.len()).collect())
     };
-    let facets = Facets::of(mesh).map_err(Error::Model)?;
+    let facets = Facets::of(mesh).map_err(grain_error)?;
     let cracked = cracked_facets(mesh, &facets, &scene.cohesive.region)
         .map_err(|m| scene.error_at(scene.line("[cohesive]", 0, Some("region")), m))?;
     let split = split_nodes(mesh, &facets, &cracked);
@@ -365,7 +389,7 @@ pub fn build_model(scene: &Scene, mesh: &TetMesh) -> Result<(Model, BuildReport)
         );
         let vol = dm.determinant() / 6.0;
         let inv = dm.try_inverse().ok_or_else(|| {
-            Error::Model(format!(
+            grain_error(format!(
                 "tet {} (0-based, input order) is singular",
                 input_id[t]
             ))

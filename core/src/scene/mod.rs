@@ -104,6 +104,65 @@ impl Scene {
         }
     }
 
+    /// An error that a grain generator or mesher returned about the values of the table
+    /// at the dotted path `table` (e.g. `grain.generator.mesh`), as an error of the config
+    /// file: the last key the message names as `` `key` = `` gets its whole path
+    /// (`` `grain.generator.mesh.h` = ``), else the message is prefixed with `table`; the
+    /// line is that of the key, else of the nearest enclosing table the config spells
+    /// (the `generator = {...}` line). Errors of other kinds, and every error of a scene
+    /// not read from a file, are returned as they are.
+    pub fn error_in(&self, table: &str, e: crate::error::Error) -> crate::error::Error {
+        let (Some(src), crate::error::Error::Model(m) | crate::error::Error::Other(m)) =
+            (&self.source, &e)
+        else {
+            return e;
+        };
+        let (message, path) = match load::last_named_key(m) {
+            Some(k) => {
+                let path = format!("{table}.{}", &m[k.clone()]);
+                (format!("{}{path}{}", &m[..k.start], &m[k.end..]), path)
+            }
+            None => (format!("{table}: {m}"), table.to_string()),
+        };
+        crate::error::Error::Config {
+            file: src.path.clone(),
+            line: load::line_of_path(&src.text, &path),
+            message,
+        }
+    }
+
+    /// An error of setting up the run of a built model (`solver::Simulation::new`: a
+    /// stable time step that is not finite, mass scaling that cannot reach its target) as
+    /// an error of the config: at the `[solver.mass_scaling]` line for the latter, else at
+    /// the `[material]` line with the material's values named. Other errors, and every
+    /// error of a scene not read from a file, are returned as they are.
+    pub fn setup_error(&self, e: crate::error::Error) -> crate::error::Error {
+        use crate::error::Num;
+        let (Some(_), crate::error::Error::Model(m)) = (&self.source, &e) else {
+            return e;
+        };
+        if m.starts_with("solver.mass_scaling") {
+            return self.error_at(self.line_of_path("solver.mass_scaling"), m.clone());
+        }
+        self.error_at(
+            self.line_of_path("material"),
+            format!(
+                "{m} (material.density = {} kg/m^3; material.solid `{}` has wave modulus {} Pa)",
+                Num(self.material.density),
+                self.material.solid.typetag_name(),
+                Num(self.material.solid.wave_modulus())
+            ),
+        )
+    }
+
+    /// Line of the dotted `path` (e.g. `grain.generator.path`) in the config, else of the
+    /// nearest enclosing table it spells; `None` without a config file.
+    pub fn line_of_path(&self, path: &str) -> Option<usize> {
+        self.source
+            .as_ref()
+            .and_then(|s| load::line_of_path(&s.text, path))
+    }
+
     /// Line of `key` in the `n`-th `header` table of the config, if known (see [`Source::line`]).
     pub fn line(&self, header: &str, n: usize, key: Option<&str>) -> Option<usize> {
         self.source.as_ref().and_then(|s| s.line(header, n, key))

@@ -141,6 +141,20 @@ pub(super) fn check(s: &Scene, text: &str, path: &Path) -> Result<()> {
                 format!("grain.generator box: cells = {cells:?} must all be >= 1"),
             ));
         }
+        // A cell's volume [m^3] in f64 (its six tets share it).
+        let f = s.grain.units.to_metres();
+        let cell_volume: f64 = (0..3)
+            .map(|k| (max[k] * f - min[k] * f) / cells[k] as f64)
+            .product();
+        if !(cell_volume.is_normal() && cell_volume.is_finite()) {
+            return Err(ctx.err(
+                ctx.key("generator", grain_line),
+                format!(
+                    "grain.generator box: min = {min:?}, max = {max:?} and cells = {cells:?} give cells of volume {} m^3, not a finite number > 0 in floating point",
+                    Num(cell_volume)
+                ),
+            ));
+        }
         // Six tets per cell: ten million cells are 60 million tets, beyond any machine
         // this code runs on; a mistyped count is refused before it is allocated.
         const MAX_BOX_CELLS: usize = 10_000_000;
