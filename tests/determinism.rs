@@ -707,3 +707,107 @@ fn avx_and_widest_loops_give_the_same_bytes_under_valgrind() {
         eprintln!("{} (native) and {} (valgrind) loops agree", native.2, avx.2);
     }
 }
+
+/// The node forces from the last force evaluation's buffers, summed straight from the
+/// model's lists in the solver's order (gravity, tets, CIEs, tool contact slots,
+/// fragment contact): the reference for the gather records (`solver::gather`), which
+/// the node sum reads in place of the lists.
+fn forces_from_the_lists(sim: &fdem_core::solver::Simulation) -> Vec<[f64; 3]> {
+    let (m, ws) = (&sim.model, &sim.ws);
+    let g = sim.scene.solver.gravity;
+    let cie = sim.cie_forces();
+    let nt = m.tools.len();
+    let fragment = ws
+        .fragment_contact
+        .as_ref()
+        .filter(|f| f.has_forces())
+        .map(|f| &f.force);
+    (0..m.x.len())
+        .map(|v| {
+            let mut s = if g == [0.0; 3] {
+                [0.0; 3]
+            } else {
+                g.map(|gk| m.mass[v] * gk)
+            };
+            let mut add = |f: &[f64; 3]| (0..3).for_each(|k| s[k] += f[k]);
+            for &e in m.node_tets.of(v) {
+                let t = fdem_core::solver::solid::lane_force(&ws.tet_force, e as usize / 4);
+                add(&t[e as usize % 4]);
+            }
+            for &e in m.node_cies.of(v) {
+                add(&cie[e as usize / 6][e as usize % 6]);
+            }
+            let si = ws.surface_index[v];
+            if si != u32::MAX {
+                for slot in &ws.contact_slots[si as usize * nt..(si as usize + 1) * nt] {
+                    add(&slot.force);
+                }
+            }
+            if let Some(f) = fragment {
+                add(&f[v]);
+            }
+            s
+        })
+        .collect()
+}
+
+/// The node sum reads each node's forces through fixed gather records (one tet, up to
+/// three CIEs padded with -0.0, tet entries at their lane offsets) or, for other nodes,
+/// the general lists. Every 50 steps of the breaking crush with gravity and a pinned cap
+/// (2 threads, 1,000 steps: intact and failing CIEs, tool contact, fragment contact
+/// acting), and of the same with CIEs only in the upper half (nodes shared by several
+/// tets take the general path), the forces must equal the sums straight over the
+/// model's lists ([`forces_from_the_lists`]) bit for bit (tolerance zero: the same
+/// entries in the same order). A record pointing at a wrong entry fails it.
+#[test]
+fn node_forces_equal_the_sums_over_the_lists() {
+    let pinned = "\n[[constraints]]\nname = \"cap\"\n\
+        nodes = { box = { min = [0.4e-3, -1, -1], max = [1, 1, 1] } }\n\
+        motion = { type = \"ramp\", velocity = [0.05, 0, 0], ramp_time = 1e-7 }\n";
+    let upper_half = "region = { box = { min = [-1, -1, 0], max = [1, 1, 1] } }";
+    let full = breaking_text(2) + pinned;
+    let half = full.replace("region = \"all\"", upper_half);
+    assert!(half.contains(upper_half));
+    for (what, text) in [
+        ("CIEs everywhere", &full),
+        ("CIEs in the upper half", &half),
+    ] {
+        let mut scene = load(text);
+        scene.solver.gravity = [0.0, 0.0, -9.81];
+        scene.solver.end.travel = None;
+        let mut sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+        let mut contact_acted = false;
+        for _ in 0..20 {
+            sim.advance(50);
+            contact_acted |= sim
+                .ws
+                .fragment_contact
+                .as_ref()
+                .is_some_and(|f| f.has_forces());
+            let lists = forces_from_the_lists(&sim);
+            let differ: Vec<usize> = (0..lists.len())
+                .filter(|&v| field_bits(&sim.model.f[v..=v]) != field_bits(&lists[v..=v]))
+                .collect();
+            assert!(
+                differ.is_empty(),
+                "{what}: the forces of {} nodes (the first {:?}) differ from the lists at step {}",
+                differ.len(),
+                &differ[..differ.len().min(5)],
+                sim.step
+            );
+        }
+        let general = sim
+            .model
+            .node_tets
+            .ptr
+            .windows(2)
+            .filter(|w| w[1] - w[0] > 1)
+            .count();
+        if what == "CIEs everywhere" {
+            assert!(contact_acted, "{what}: fragment contact never acted");
+            assert_eq!(general, 0, "{what}");
+        } else {
+            assert!(general > 100, "{what}: {general} nodes of several tets");
+        }
+    }
+}
