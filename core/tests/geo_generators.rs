@@ -33,7 +33,7 @@ fn bad_input_errors_name_the_problem() {
     assert!(ellipsoid_surface([1.0, f64::NAN, 1.0], 2)
         .unwrap_err()
         .to_string()
-        .contains("dims[1]"));
+        .contains("dimensions[1]"));
     let spec = SyntheticSpectrum {
         elongation: 0.0,
         ..Default::default()
