@@ -545,21 +545,32 @@ fn rotational_cases_put_each_diameter_on_z_with_touching_caps() {
     assert_eq!(c, [0.0, 0.0, 2e-4]);
 }
 
-#[test]
-fn the_report_of_a_two_case_study_holds_the_cases_values() {
-    let tmp = tempfile::tempdir().expect("tempdir");
+/// `fdem study` of the base scene at densities 2,000 and 2,650 kg/m^3 in `dir` (2 jobs,
+/// `extra` arguments): its output folder and exit status.
+fn two_density_study(
+    dir: &std::path::Path,
+    extra: &[&str],
+) -> (std::path::PathBuf, std::process::ExitStatus) {
     let text = format!("[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2650.0]\n{BASE}");
-    let file = tmp.path().join("two.toml");
+    let file = dir.join("two.toml");
     std::fs::write(&file, text).expect("write");
-    let out = tmp.path().join("out");
+    let out = dir.join("out");
     let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
         .args(["--quiet", "study"])
         .arg(&file)
         .arg("--out")
         .arg(&out)
         .args(["--jobs", "2"])
+        .args(extra)
         .status()
         .expect("fdem study");
+    (out, st)
+}
+
+#[test]
+fn the_report_of_a_two_case_study_holds_the_cases_values() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (out, st) = two_density_study(tmp.path(), &[]);
     assert!(st.success());
     let csv = std::fs::read_to_string(out.join("cases.csv")).expect("cases.csv");
     let mut lines = csv.lines();
@@ -619,7 +630,7 @@ fn the_report_of_a_two_case_study_holds_the_cases_values() {
         .unwrap();
     let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
         .args(["--quiet", "study"])
-        .arg(&file)
+        .arg(tmp.path().join("two.toml"))
         .arg("--out")
         .arg(&out)
         .status()
@@ -910,18 +921,7 @@ fn a_study_given_by_a_relative_path_finds_the_base_scenes_mesh() {
 #[test]
 fn damaged_case_outputs_are_reported_as_damaged_and_the_report_is_still_written() {
     let tmp = tempfile::tempdir().expect("tempdir");
-    let text = format!("[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2650.0]\n{BASE}");
-    let file = tmp.path().join("two.toml");
-    std::fs::write(&file, text).expect("write");
-    let out = tmp.path().join("out");
-    let st = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
-        .args(["--quiet", "study"])
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .args(["--jobs", "2", "--no-report"])
-        .status()
-        .expect("fdem study");
+    let (out, st) = two_density_study(tmp.path(), &["--no-report"]);
     assert!(st.success());
     let mut ids: Vec<String> = std::fs::read_dir(out.join("cases"))
         .expect("cases")
