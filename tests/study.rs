@@ -913,8 +913,8 @@ fn a_study_given_by_a_relative_path_finds_the_base_scenes_mesh() {
 }
 
 /// `fdem report` on a study whose finished cases have damaged outputs: a `summary.json`
-/// cut short (a full disk, a bad copy between shards) or a `history.csv` with a garbage
-/// row. Each such case is listed as `damaged`, naming the file, and left out of the
+/// cut short (a full disk, a bad copy between shards), a `history.csv` with a garbage
+/// row, or none. Each such case is listed as `damaged`, naming the file, and left out of the
 /// statistics; the report is still written with the other case, and the exit code is 2.
 /// (Before, a cut summary made the case `ok` with n/a values, "2 finished case(s) (0
 /// failed)", exit 0; a garbage history row stopped the whole report.)
@@ -985,4 +985,13 @@ fn damaged_case_outputs_are_reported_as_damaged_and_the_report_is_still_written(
         "{stderr}"
     );
     assert!(md.contains(&named), "{md}");
+
+    // A finished case without history.csv (a run always writes one) is damaged too.
+    std::fs::remove_file(&history).expect("remove history.csv");
+    let (o, status, _) = report();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(status, ["damaged", "ok"]);
+    let named = format!("history.csv is damaged: {}: missing", history.display());
+    assert!(stderr.contains(&named), "{stderr}");
 }

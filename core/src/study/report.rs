@@ -447,7 +447,10 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
         row.r_star = Some(1.0 / inv);
     }
     let hp = dir.join("history.csv");
-    let history = if row.ok() && hp.exists() {
+    // A run always writes history.csv: a finished case without one is damaged.
+    let history = if row.ok() && !hp.exists() {
+        Err(Error::Other(format!("{}: missing", hp.display())))
+    } else if row.ok() {
         read_history(&hp).and_then(|(header, rows)| {
             let col = |name: &str| header.iter().position(|h| h == name);
             match (col("travel [m]"), col("force [N]")) {
