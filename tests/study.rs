@@ -154,28 +154,6 @@ fn bad_parameter_paths_name_the_study_file_the_case_and_the_path() {
     assert!(msg.contains("empty"), "{msg}");
 }
 
-/// A varied value of 1e308 is named short in the case label and in the message, not in
-/// its 309 digits (the label was `density=-1000...0.0`).
-#[test]
-fn a_huge_varied_value_is_named_short() {
-    let tmp = tempfile::tempdir().expect("tempdir");
-    let text = format!("[[vary]]\npath = \"material.density\"\nvalues = [-1e308]\n{BASE}");
-    let msg = load(&text, tmp.path())
-        .expect_err("negative density")
-        .to_string();
-    assert!(
-        msg.contains("case [density=-1e308]") && msg.contains("material.density = -1e308:"),
-        "{msg}"
-    );
-    // The labels of ordinary values keep TOML's form (case ids of existing studies).
-    let s = study(
-        &format!("[[vary]]\npath = \"material.density\"\nvalues = [2650.0, 2.5e3]\n{BASE}"),
-        tmp.path(),
-    );
-    let labels: Vec<&str> = s.cases.iter().map(|c| c.label.as_str()).collect();
-    assert_eq!(labels, ["density=2650.0", "density=2500.0"]);
-}
-
 fn three_cases(dir: &Path) -> Study {
     let text =
         format!("[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2300.0, 2650.0]\n{BASE}");

@@ -234,19 +234,7 @@ fn value_text(v: &Value) -> String {
             .and_then(|v| v.as_str())
             .map(str::to_string)
             .unwrap_or_else(|| v.to_string()),
-        other => param_text(other),
-    }
-}
-
-/// Text of a varied value for labels and the report: as TOML writes it, except a float
-/// that TOML would spell out in more than 24 characters (1e308 in 309 digits), which is
-/// written in exponent form. Shorter floats keep TOML's form, so the case ids of existing
-/// study directories do not change.
-fn param_text(v: &Value) -> String {
-    let s = v.to_string();
-    match v {
-        Value::Float(f) if s.len() > 24 => format!("{f:e}"),
-        _ => s,
+        other => other.to_string(),
     }
 }
 
@@ -346,7 +334,7 @@ impl Study {
                     path::set(&mut table, p, v.clone()).map_err(|m| {
                         config_err(file, None, format!("case [{}]: {m}", labels.join(", ")))
                     })?;
-                    params.push((p.clone(), param_text(v)));
+                    params.push((p.clone(), v.to_string()));
                     varied.push(p.as_str());
                 }
             }
