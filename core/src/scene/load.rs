@@ -221,6 +221,21 @@ fn header_name(line: &str) -> Option<(&str, bool)> {
     Some((rest.split_once(']')?.0.trim(), false))
 }
 
+/// The path of the table header `name` (`array`: `[[name]]`) met in a scan from the top
+/// of a text: `name`, or `name[i]` for the i-th `[[name]]` so far (`seen` counts them).
+fn header_path<'a>(
+    name: &'a str,
+    array: bool,
+    seen: &mut std::collections::HashMap<&'a str, usize>,
+) -> String {
+    if !array {
+        return name.to_string();
+    }
+    let n = seen.entry(name).or_insert(0);
+    *n += 1;
+    format!("{name}[{}]", *n - 1)
+}
+
 /// The table a line belongs to, as a dotted path: the nearest header above it, with the
 /// entry index of an array of tables (`tools[1]` for the second `[[tools]]`); `None`
 /// above the first header (the root table).
@@ -253,11 +268,21 @@ pub(crate) fn assignments(text: &str) -> Vec<(usize, String)> {
         Table(Option<String>),
         Array(Option<String>, usize),
     }
+    // The parts of the path of the tables and arrays around a key: the header's table,
+    // then each open inline table's key and each open array's key with its entry.
+    fn enclosing(table: &Option<String>, stack: &[Level]) -> Vec<String> {
+        let mut parts: Vec<String> = table.iter().cloned().collect();
+        parts.extend(stack.iter().filter_map(|lv| match lv {
+            Level::Table(t) => t.clone(),
+            Level::Array(a, n) => a.as_ref().map(|a| format!("{a}[{n}]")),
+        }));
+        parts
+    }
     let b = text.as_bytes();
     let mut out = Vec::new();
     let mut line = 1;
     let mut table: Option<String> = None;
-    let mut arrays: std::collections::HashMap<String, usize> = Default::default();
+    let mut arrays = Default::default();
     let mut stack: Vec<Level> = Vec::new();
     let mut key = String::new(); // text since the last `{`, `,` or line start
     let mut quoted = false; // the key has a quoted part
@@ -284,15 +309,7 @@ pub(crate) fn assignments(text: &str) -> Vec<(usize, String)> {
                 .position(|&x| x == b'\n')
                 .map_or(b.len(), |n| i + n);
             let h = &text[i..end];
-            table = header_name(h).map(|(name, array)| {
-                if array {
-                    let n = arrays.entry(name.to_string()).or_insert(0);
-                    *n += 1;
-                    format!("{name}[{}]", *n - 1)
-                } else {
-                    name.to_string()
-                }
-            });
+            table = header_name(h).map(|(name, array)| header_path(name, array, &mut arrays));
             i = end;
             continue;
         }
@@ -340,11 +357,7 @@ pub(crate) fn assignments(text: &str) -> Vec<(usize, String)> {
             b'=' if assigned.is_none() => {
                 let k = key.trim();
                 let path = (!quoted && !k.is_empty()).then(|| {
-                    let mut parts: Vec<String> = table.iter().cloned().collect();
-                    parts.extend(stack.iter().filter_map(|lv| match lv {
-                        Level::Table(t) => t.clone(),
-                        Level::Array(a, n) => a.as_ref().map(|a| format!("{a}[{n}]")),
-                    }));
+                    let mut parts = enclosing(&table, &stack);
                     parts.push(k.split('.').map(str::trim).collect::<Vec<_>>().join("."));
                     parts.join(".")
                 });
@@ -358,12 +371,7 @@ pub(crate) fn assignments(text: &str) -> Vec<(usize, String)> {
             b'{' => {
                 // An entry of an inline array is a path of its own (`refinement[1]`).
                 if let (None, Some(Level::Array(Some(_), _))) = (&assigned, stack.last()) {
-                    let mut parts: Vec<String> = table.iter().cloned().collect();
-                    parts.extend(stack.iter().filter_map(|lv| match lv {
-                        Level::Table(t) => t.clone(),
-                        Level::Array(a, n) => a.as_ref().map(|a| format!("{a}[{n}]")),
-                    }));
-                    out.push((line, parts.join(".")));
+                    out.push((line, enclosing(&table, &stack).join(".")));
                 }
                 stack.push(Level::Table(assigned.take().flatten()));
                 key.clear();
@@ -410,17 +418,10 @@ pub(crate) fn line_of_path(text: &str, path: &str) -> Option<usize> {
     let all = assignments(text);
     let lines: Vec<&str> = text.lines().collect();
     let header_line = |p: &str| {
-        let mut seen: std::collections::HashMap<&str, usize> = Default::default();
+        let mut seen = Default::default();
         lines.iter().enumerate().find_map(|(n, l)| {
             let (name, array) = header_name(l)?;
-            let own = if array {
-                let k = seen.entry(name).or_insert(0);
-                *k += 1;
-                format!("{name}[{}]", *k - 1)
-            } else {
-                name.to_string()
-            };
-            (own == p).then_some(n + 1)
+            (header_path(name, array, &mut seen) == p).then_some(n + 1)
         })
     };
     let mut p = path;
