@@ -112,7 +112,7 @@ impl Scene {
     /// (the `generator = {...}` line). Errors of other kinds, and every error of a scene
     /// not read from a file, are returned as they are.
     pub fn error_in(&self, table: &str, e: crate::error::Error) -> crate::error::Error {
-        let (Some(src), crate::error::Error::Model(m) | crate::error::Error::Other(m)) =
+        let (Some(_), crate::error::Error::Model(m) | crate::error::Error::Other(m)) =
             (&self.source, &e)
         else {
             return e;
@@ -124,11 +124,7 @@ impl Scene {
             }
             None => (format!("{table}: {m}"), table.to_string()),
         };
-        crate::error::Error::Config {
-            file: src.path.clone(),
-            line: load::line_of_path(&src.text, &path),
-            message,
-        }
+        self.error_at(self.line_of_path(&path), message)
     }
 
     /// An error of setting up the run of a built model (`solver::Simulation::new`: a
