@@ -211,9 +211,9 @@ fn report_damaged(rep: &fdem_core::study::Report) -> usize {
 
 /// `fdem report`.
 ///
-/// A case whose `summary.json` or `history.csv` is missing or does not parse is listed as
-/// damaged (in the report and on stderr, naming the file): the report is still written,
-/// and the exit code is 2 (bad input).
+/// A case whose `case.json`, `summary.json` or `history.csv` is missing or does not parse
+/// is listed as damaged (in the report and on stderr, naming the file): the report is
+/// still written, and the exit code is 2 (bad input).
 pub fn report(dir: &Path, quiet: bool) -> Result<ExitCode> {
     let rep = fdem_core::study::write_report(dir)?;
     let damaged = report_damaged(&rep);

@@ -973,3 +973,228 @@ fn damaged_case_outputs_are_reported_as_damaged_and_the_report_is_still_written(
     let named = format!("history.csv is damaged: {}: missing", history.display());
     assert!(stderr.contains(&named), "{stderr}");
 }
+
+/// The fields of one `cases.csv` line (a field in double quotes may hold commas).
+fn csv_fields(line: &str) -> Vec<String> {
+    let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                field.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => fields.push(std::mem::take(&mut field)),
+            c => field.push(c),
+        }
+    }
+    fields.push(field);
+    fields
+}
+
+/// `fdem report` of `out`: its output, the rows of `cases.csv` as (column, value) maps,
+/// and `report.md`.
+fn report_of(
+    out: &Path,
+) -> (
+    std::process::Output,
+    Vec<std::collections::BTreeMap<String, String>>,
+    String,
+) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+        .arg("report")
+        .arg(out)
+        .output()
+        .expect("fdem report");
+    let csv = std::fs::read_to_string(out.join("cases.csv")).unwrap_or_else(|e| {
+        panic!(
+            "cases.csv not written ({e}): {}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    let mut lines = csv.lines();
+    let header = csv_fields(lines.next().expect("header"));
+    let rows = lines
+        .map(|l| header.iter().cloned().zip(csv_fields(l)).collect())
+        .collect();
+    let md = std::fs::read_to_string(out.join("report.md")).expect("report.md written");
+    (o, rows, md)
+}
+
+/// The ids of the case directories under `out/cases`, sorted (so by index).
+fn case_ids(out: &Path) -> Vec<String> {
+    let mut ids: Vec<String> = std::fs::read_dir(out.join("cases"))
+        .expect("cases")
+        .map(|e| e.expect("entry").file_name().into_string().expect("name"))
+        .collect();
+    ids.sort();
+    ids
+}
+
+/// `fdem report` on a study in which a finished case's `case.json` is missing or does not
+/// parse (a bad copy between shards): the case is listed as `damaged`, naming the file
+/// and why, at the index `study.json` gives it, and left out of the statistics; the
+/// report is still written and the exit code is 2. (Before, the whole report stopped:
+/// "not a case.json", exit 2, no cases.csv.)
+#[test]
+fn a_damaged_case_json_makes_its_case_damaged_and_the_report_is_still_written() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (out, st) = two_density_study(tmp.path(), &["--no-report"]);
+    assert!(st.success());
+    let ids = case_ids(&out);
+    assert_eq!(ids.len(), 2);
+    let info = out.join("cases").join(&ids[0]).join("case.json");
+    let whole = std::fs::read(&info).expect("case.json");
+
+    // Case 0's case.json cut in half.
+    std::fs::write(&info, &whole[..whole.len() / 2]).expect("cut");
+    let (o, rows, md) = report_of(&out);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    let col = |k: usize, c: &str| rows[k][c].clone();
+    assert_eq!(
+        [col(0, "status"), col(1, "status")],
+        ["damaged", "ok"],
+        "{rows:?}"
+    );
+    assert_eq!(
+        [col(0, "index"), col(0, "id")],
+        ["0".to_string(), ids[0].clone()]
+    );
+    let named = format!("{} is damaged: not a case.json", info.display());
+    assert!(
+        stderr.contains(&format!("case {} is damaged", ids[0])) && stderr.contains(&named),
+        "{stderr}"
+    );
+    assert!(md.contains("(1 ok, 0 failed, 1 damaged)"), "{md}");
+    assert!(md.contains(&named), "{md}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
+            .expect("report.json parses");
+    assert_eq!(json["cases"][0]["status"], "damaged");
+    assert_eq!(json["cases"][1]["status"], "ok");
+    // Left out of the statistics: the pattern count (over the ok cases) holds case 1 only.
+    assert_eq!(
+        json["stats"]["patterns"]["intact"].as_u64(),
+        Some(1),
+        "{json}"
+    );
+
+    // Missing altogether.
+    std::fs::remove_file(&info).expect("remove case.json");
+    let (o, rows, md) = report_of(&out);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(rows[0]["status"], "damaged");
+    let named = format!("{} is damaged: cannot read it", info.display());
+    assert!(stderr.contains(&named), "{stderr}");
+    assert!(md.contains(&named), "{md}");
+
+    // A finished case directory that study.json does not list and whose name gives no
+    // index (copied in by hand) is listed after the others.
+    let stray = out.join("cases").join("stray");
+    std::fs::create_dir(&stray).expect("mkdir");
+    for f in ["done", "summary.json", "history.csv"] {
+        std::fs::copy(out.join("cases").join(&ids[1]).join(f), stray.join(f)).expect("copy");
+    }
+    let (o, rows, _) = report_of(&out);
+    assert_eq!(o.status.code(), Some(2));
+    let listed: Vec<[&str; 3]> = rows
+        .iter()
+        .map(|r| [&r["index"], &r["id"], &r["status"]].map(String::as_str))
+        .collect();
+    assert_eq!(
+        listed,
+        [
+            ["0", ids[0].as_str(), "damaged"],
+            ["1", ids[1].as_str(), "ok"],
+            ["2", "stray", "damaged"]
+        ]
+    );
+}
+
+/// The two-density study made into one FDEM case and its elastic-only twin: case 1's plan
+/// (`case.json`, its directory name, `study.json`) rewritten as `[compare] elastic_only`
+/// writes a twin of case 0 (a real twin needs a rotational study of minutes). Returns the
+/// output folder and the ids of the FDEM case and the twin.
+fn fdem_case_and_twin(dir: &Path) -> (std::path::PathBuf, String, String) {
+    let (out, st) = two_density_study(dir, &["--no-report"]);
+    assert!(st.success());
+    let ids = case_ids(&out);
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).expect("read")).expect("json")
+    };
+    let fdem = read(&out.join("cases").join(&ids[0]).join("case.json"));
+    let twin_id = "001-density-2000.0_elastic-only".to_string();
+    let twin_dir = out.join("cases").join(&twin_id);
+    std::fs::rename(out.join("cases").join(&ids[1]), &twin_dir).expect("rename");
+    let mut twin = read(&twin_dir.join("case.json"));
+    twin["id"] = twin_id.clone().into();
+    twin["label"] = "density=2000.0, elastic-only".into();
+    twin["params"] = fdem["params"].clone();
+    twin["model"] = "elastic_only".into();
+    twin["twin_of"] = ids[0].clone().into();
+    std::fs::write(twin_dir.join("case.json"), twin.to_string()).expect("write");
+    let mut marker = read(&out.join("study.json"));
+    marker["cases"][1] = twin_id.clone().into();
+    std::fs::write(out.join("study.json"), marker.to_string()).expect("write");
+    (out, ids[0].clone(), twin_id)
+}
+
+/// A lost `case.json` is recovered from the case's partner: a twin's label, model and
+/// FDEM case from its FDEM case (the twin's id is that of "<FDEM label>, elastic-only"),
+/// an FDEM case's label from its twin (`twin_of`). The case is damaged all the same.
+#[test]
+fn the_plan_of_a_case_whose_case_json_is_lost_is_recovered_from_its_twin() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (out, fdem, twin) = fdem_case_and_twin(tmp.path());
+    let info = |id: &str| out.join("cases").join(id).join("case.json");
+    let twin_info = std::fs::read(info(&twin)).expect("case.json");
+
+    std::fs::remove_file(info(&twin)).expect("remove");
+    let (o, rows, _) = report_of(&out);
+    assert_eq!(o.status.code(), Some(2));
+    let r = &rows[1];
+    assert_eq!(
+        [
+            &r["index"],
+            &r["id"],
+            &r["status"],
+            &r["model"],
+            &r["label"]
+        ],
+        [
+            "1",
+            twin.as_str(),
+            "damaged",
+            "elastic_only",
+            "density=2000.0, elastic-only"
+        ],
+        "{rows:?}"
+    );
+    assert_eq!(r["material.density"], "2000.0");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
+            .expect("report.json parses");
+    assert_eq!(json["elastic_cases"][0]["twin_of"], fdem.as_str());
+    assert_eq!(json["cases"].as_array().map(|a| a.len()), Some(1));
+
+    std::fs::write(info(&twin), twin_info).expect("restore");
+    std::fs::remove_file(info(&fdem)).expect("remove");
+    let (o, rows, _) = report_of(&out);
+    assert_eq!(o.status.code(), Some(2));
+    let r = &rows[0];
+    assert_eq!(
+        [
+            &r["index"],
+            &r["id"],
+            &r["status"],
+            &r["model"],
+            &r["label"]
+        ],
+        ["0", fdem.as_str(), "damaged", "fdem", "density=2000.0"],
+        "{rows:?}"
+    );
+    assert_eq!(rows[1]["status"], "ok");
+}

@@ -239,7 +239,7 @@ fn value_text(v: &Value) -> String {
 }
 
 /// Directory-safe slug of a label, at most 48 characters.
-fn slug(label: &str) -> String {
+pub(crate) fn slug(label: &str) -> String {
     let s: String = label
         .chars()
         .map(|c| {
@@ -504,6 +504,9 @@ impl Case {
     }
 }
 
+/// What the label of an elastic-only twin adds to its FDEM case's label.
+pub(crate) const ELASTIC_LABEL: &str = ", elastic-only";
+
 /// The elastic-only twin of the FDEM case `c`, as case `index` (see [`super::compare`]).
 fn elastic_twin(c: &Case, index: usize, cmp: &CompareSpec) -> std::result::Result<Case, String> {
     let mut t: Table = toml::from_str(&c.scene_text)
@@ -512,7 +515,7 @@ fn elastic_twin(c: &Case, index: usize, cmp: &CompareSpec) -> std::result::Resul
     elastic_only_scene(&mut t, travel);
     let scene_text =
         toml::to_string(&t).map_err(|e| format!("cannot write the elastic-only scene: {e}"))?;
-    let label = format!("{}, elastic-only", c.label);
+    let label = format!("{}{ELASTIC_LABEL}", c.label);
     Ok(Case {
         index,
         id: case_id(index, &label),
@@ -526,7 +529,8 @@ fn elastic_twin(c: &Case, index: usize, cmp: &CompareSpec) -> std::result::Resul
     })
 }
 
-fn case_id(index: usize, label: &str) -> String {
+/// The id (directory name) of case `index` labelled `label`: `NNN-<label slug>`.
+pub(crate) fn case_id(index: usize, label: &str) -> String {
     let s = slug(label);
     if s.is_empty() {
         format!("{index:03}")

@@ -20,7 +20,7 @@
 
 use super::cheaper::{cheaper_models, CheaperModels};
 use super::compare::{CaseModel, CompareSpec};
-use super::config::CaseInfo;
+use super::config::{case_id, slug, CaseInfo, ELASTIC_LABEL};
 use super::runner::{read_done, CaseStatus};
 use crate::analysis::chart::{Chart, Style};
 use crate::analysis::criteria::{compare_criteria, CriterionReport, CriterionValues};
@@ -173,6 +173,10 @@ pub struct CaseRow {
     /// Energy histories (travel \[m\], energies \[J\]).
     #[serde(skip)]
     pub energy_curve: Vec<(f64, EnergySet)>,
+    /// `case.json` is missing or does not parse: the index, label and model were
+    /// recovered (see [`collect`]) or are unknown.
+    #[serde(skip)]
+    pub info_damaged: bool,
 }
 
 impl CaseRow {
@@ -307,20 +311,60 @@ pub fn read_case(dir: &Path) -> Result<Option<CaseRow>> {
         return Ok(None);
     };
     let info_path = dir.join("case.json");
-    let info: CaseInfo = std::fs::read_to_string(&info_path)
-        .map_err(|e| Error::io(&info_path, e))
-        .and_then(|t| {
-            serde_json::from_str(&t)
-                .map_err(|e| Error::Other(format!("{}: not a case.json: {e}", info_path.display())))
-        })?;
+    // A case.json that is missing or does not parse makes the case damaged, like its
+    // other outputs (it does not stop the report). Its plan is lost: the row gets the id
+    // from the directory name, and [`collect`] recovers the index from `study.json` and
+    // the label and model from the case's elastic-only twin or FDEM case, when it can.
+    let info: std::result::Result<CaseInfo, String> = match std::fs::read_to_string(&info_path) {
+        Ok(t) => serde_json::from_str(&t)
+            .map_err(|e| format!("{} is damaged: not a case.json ({e})", info_path.display())),
+        Err(e) => Err(format!(
+            "{} is damaged: cannot read it ({e})",
+            info_path.display()
+        )),
+    };
+    let (info, info_damaged) = match info {
+        Ok(info) => (info, None),
+        Err(why) => {
+            let id = dir
+                .file_name()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let info = CaseInfo {
+                study: String::new(),
+                fingerprint: String::new(),
+                // Case ids start with the index (`NNN-label`); collect() prefers study.json.
+                index: leading_index(&id).unwrap_or(usize::MAX),
+                label: "n/a".into(),
+                id,
+                params: Vec::new(),
+                rotational: None,
+                model: CaseModel::Fdem,
+                twin_of: None,
+                compare: None,
+            };
+            // The run's own failure is kept in the message.
+            let why = match (done.status, &done.message) {
+                (CaseStatus::Failed, Some(m)) => format!("{why}; the run had failed: {m}"),
+                (CaseStatus::Failed, None) => format!("{why}; the run had failed"),
+                _ => why,
+            };
+            (info, Some(why))
+        }
+    };
     let mut row = CaseRow {
         index: info.index,
         id: info.id.clone(),
         label: info.label.clone(),
-        status: done.status,
+        status: if info_damaged.is_some() {
+            CaseStatus::Damaged
+        } else {
+            done.status
+        },
         model: info.model,
         twin_of: info.twin_of.clone(),
-        message: done.message.clone(),
+        message: info_damaged.clone().or_else(|| done.message.clone()),
+        info_damaged: info_damaged.is_some(),
         params: info.params.clone(),
         stop_reason: None,
         steps: None,
@@ -512,6 +556,7 @@ pub fn collect(dir: &Path) -> Result<Vec<CaseRow>> {
             }
         }
     }
+    recover_plans(dir, &mut rows);
     rows.sort_by_key(|r| r.index);
     if let Some(w) = rows.windows(2).find(|w| w[0].index == w[1].index) {
         return Err(Error::Other(format!(
@@ -523,6 +568,84 @@ pub fn collect(dir: &Path) -> Result<Vec<CaseRow>> {
         )));
     }
     Ok(rows)
+}
+
+/// The index a case id starts with (ids are `NNN-label`, see [`super::config`]).
+fn leading_index(id: &str) -> Option<usize> {
+    let digits: String = id.chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().ok()
+}
+
+/// Fill in the plan of each case whose `case.json` is damaged, as far as the study
+/// directory still tells it: the index is the case's position in `study.json` (else the
+/// digits its id starts with, else after every other case); the label, model and varied
+/// parameters come from its partner: an elastic-only twin names its FDEM case
+/// (`twin_of`), and the id of a twin is that of the label "<FDEM label>, elastic-only" at
+/// its index. A case with no partner keeps the label `n/a` and counts as an FDEM case
+/// (unless its id ends as a twin's does).
+fn recover_plans(dir: &Path, rows: &mut [CaseRow]) {
+    let marker: Option<super::runner::StudyMarker> =
+        std::fs::read_to_string(dir.join("study.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+    for k in 0..rows.len() {
+        if !rows[k].info_damaged {
+            continue;
+        }
+        let id = rows[k].id.clone();
+        if let Some(i) = marker
+            .as_ref()
+            .and_then(|m| m.cases.iter().position(|c| *c == id))
+        {
+            rows[k].index = i;
+        }
+        let index = rows[k].index;
+        let known = || rows.iter().filter(|r| !r.info_damaged);
+        let partner = if let Some(t) = known().find(|t| t.twin_of.as_deref() == Some(&id)) {
+            let label = t.label.strip_suffix(ELASTIC_LABEL).unwrap_or(&t.label);
+            Some((label.to_string(), CaseModel::Fdem, None, t))
+        } else {
+            known()
+                .filter(|r| r.model == CaseModel::Fdem)
+                .find(|r| case_id(index, &format!("{}{ELASTIC_LABEL}", r.label)) == id)
+                .map(|r| {
+                    let label = format!("{}{ELASTIC_LABEL}", r.label);
+                    (label, CaseModel::ElasticOnly, Some(r.id.clone()), r)
+                })
+        };
+        match partner {
+            Some((label, model, twin_of, p)) => {
+                let (params, curvedness, k_com, compare) =
+                    (p.params.clone(), p.curvedness, p.k_com, p.compare.clone());
+                let r = &mut rows[k];
+                r.label = label;
+                r.model = model;
+                r.twin_of = twin_of;
+                r.params = params;
+                r.curvedness = curvedness;
+                r.k_com = k_com;
+                r.compare = compare;
+            }
+            None if id.ends_with(&slug(ELASTIC_LABEL)) => {
+                rows[k].model = CaseModel::ElasticOnly;
+            }
+            None => {}
+        }
+    }
+    // An index still unknown: after every other case, in id order.
+    let next = rows
+        .iter()
+        .map(|r| r.index)
+        .filter(|i| *i != usize::MAX)
+        .max()
+        .map_or(0, |i| i + 1);
+    let mut unknown: Vec<usize> = (0..rows.len())
+        .filter(|&k| rows[k].index == usize::MAX)
+        .collect();
+    unknown.sort_by(|&a, &b| rows[a].id.cmp(&rows[b].id));
+    for (i, k) in (next..).zip(unknown) {
+        rows[k].index = i;
+    }
 }
 
 fn distribution(name: &str, unit: &str, values: &[f64]) -> Distribution {

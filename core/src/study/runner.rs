@@ -30,8 +30,8 @@ pub enum CaseStatus {
     /// The run or its set-up failed; the message says why.
     Failed,
     /// Only in a report, never in a `done` marker: the case finished, but an output the
-    /// report reads (`summary.json`, `history.csv`) is missing or does not parse; the
-    /// message names the file and why.
+    /// report reads (`case.json`, `summary.json`, `history.csv`) is missing or does not
+    /// parse; the message names the file and why.
     Damaged,
 }
 
