@@ -1142,6 +1142,46 @@ fn fdem_case_and_twin(dir: &Path) -> (std::path::PathBuf, String, String) {
     (out, ids[0].clone(), twin_id)
 }
 
+/// report.md's headline counts a damaged elastic-only twin (in the twins' clause), as its
+/// "Damaged cases" section lists it. (Before, the headline said "(1 ok, 0 failed)" and
+/// no damaged case while the section listed the twin.)
+#[test]
+fn a_damaged_twin_is_counted_in_the_headline_as_the_damaged_section_lists_it() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (out, _, twin) = fdem_case_and_twin(tmp.path());
+    let (o, rows, md) = report_of(&out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(rows[1]["model"], "elastic_only");
+    assert!(
+        md.contains("1 finished cases (1 ok, 0 failed), plus 1 elastic-only twin(s) (section"),
+        "{md}"
+    );
+    assert!(!md.contains("## Damaged cases"), "{md}");
+
+    let summary = out.join("cases").join(&twin).join("summary.json");
+    std::fs::write(&summary, "{").expect("cut");
+    let (o, rows, md) = report_of(&out);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(rows[1]["status"], "damaged");
+    assert!(
+        md.contains(
+            "1 finished cases (1 ok, 0 failed), plus 1 elastic-only twin(s) (1 damaged; section"
+        ),
+        "{md}"
+    );
+    let section = md
+        .split("## Damaged cases")
+        .nth(1)
+        .expect("a Damaged cases section")
+        .split("\n## ")
+        .next()
+        .unwrap_or_default();
+    let listed: Vec<&str> = section.lines().filter(|l| l.starts_with("- ")).collect();
+    assert_eq!(listed.len(), 1, "{section}");
+    assert!(listed[0].starts_with(&format!("- `{twin}`")), "{section}");
+}
+
 /// A lost `case.json` is recovered from the case's partner: a twin's label, model and
 /// FDEM case from its FDEM case (the twin's id is that of "<FDEM label>, elastic-only"),
 /// an FDEM case's label from its twin (`twin_of`). The case is damaged all the same.

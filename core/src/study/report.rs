@@ -1205,13 +1205,19 @@ fn markdown(rep: &Report, charts: &[ChartResult]) -> String {
         String::new()
     };
     let finished = rep.cases.len() + rep.elastic_cases.len();
-    let twins = if rep.elastic_cases.is_empty() {
-        String::new()
-    } else {
-        format!(
-            ", plus {} elastic-only twin(s) (section \"Cheaper models\")",
-            rep.elastic_cases.len()
-        )
+    // Damaged twins are listed in the "Damaged cases" section with the FDEM cases, so the
+    // headline counts them too (in the twins' clause): the two counts add up to the list.
+    let damaged_twins = rep
+        .elastic_cases
+        .iter()
+        .filter(|r| r.status == CaseStatus::Damaged)
+        .count();
+    let twins = match (rep.elastic_cases.len(), damaged_twins) {
+        (0, _) => String::new(),
+        (n, 0) => format!(", plus {n} elastic-only twin(s) (section \"Cheaper models\")"),
+        (n, d) => {
+            format!(", plus {n} elastic-only twin(s) ({d} damaged; section \"Cheaper models\")")
+        }
     };
     let _ = writeln!(
         s,
