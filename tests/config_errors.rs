@@ -707,6 +707,19 @@ fn cases() -> Vec<Case> {
             &["`grain.generator.mesh.h` = 1e-12 m is too small"][..],
         ),
         (
+            // Was accepted: a 20-tet icosahedron, 39 % short of the volume.
+            "mesher_h_too_large",
+            "generator = { type = \"sphere\", diameter = 2e-4, mesh = { h = 1e308 } }",
+            "generator =",
+            &["`grain.generator.mesh.h` = 1e308 m is too large", "icosahedron of 20 tets", "at most 7.7782e-5 m"][..],
+        ),
+        (
+            "mesher_h_above_the_thickness",
+            "generator = { type = \"ellipsoid\", dimensions = [2e-4, 2e-4, 2e-5], mesh = { h = 3e-5 } }",
+            "generator =",
+            &["`grain.generator.mesh.h` = 3e-5 m is larger than the body's thinnest extent", "2.0000e-5 m", "at most 2.0000e-5 m"][..],
+        ),
+        (
             "mesher_refinement_size_negative",
             "generator = { type = \"sphere\", diameter = 2e-4, mesh = { h = 5e-5, refinement = [\n  { point = [0, 0, 1e-4], size = 2e-5, radius = 4e-5 },\n  { point = [0, 0, -1e-4], size = -2e-5, radius = 4e-5 },\n] } }",
             "size = -2e-5",

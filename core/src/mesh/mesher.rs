@@ -98,7 +98,9 @@ pub struct RefinementPoint {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MesherOptions {
-    /// Target element size at the surface \[m\].
+    /// Target element size at the surface \[m\]: at most 0.78 of the body's mean radius
+    /// (above it the surface would be the 20-triangle icosahedron) and at most its
+    /// thinnest extent through the centre.
     pub h: f64,
     /// Element size at the centre divided by `h` (>= 1; 1 = uniform). The default 1.5 gives
     /// 7,760 tets for a 1 mm sphere at h = 0.075 mm (gmsh: 6,041); 1.0 gives 12,560.
@@ -296,6 +298,15 @@ fn edge_angle(k: usize) -> f64 {
 /// `≈ 1.1 rbar / 2^k ≈ h`).
 fn surface_level(rbar: f64, h: f64) -> usize {
     (1.1 * rbar / h).log2().round().max(0.0) as usize
+}
+
+/// The largest `h` \[m\] for mean radius `rbar` at which [`surface_level`] is 1 (80
+/// surface triangles), not the icosahedron of level 0: `1.1 rbar / h` rounds its log2
+/// down to 0 below √2.
+fn max_h(rbar: f64) -> f64 {
+    // A hair inside the bound, so that the h named in the message is accepted whichever
+    // way the rounding of log2 at exactly √2 goes.
+    1.1 * rbar / std::f64::consts::SQRT_2 * (1.0 - 1e-9)
 }
 
 /// Largest surface level (327,680 surface triangles).
@@ -562,6 +573,7 @@ fn mesh_impl(
     // Mean radius from a coarse sampling.
     let probe = icosphere(2);
     let mut r3 = 0.0;
+    let mut radii = Vec::with_capacity(probe.points.len());
     for u in &probe.points {
         let r = radius(u);
         if !(r.is_finite() && r > 0.0) {
@@ -570,8 +582,52 @@ fn mesh_impl(
             )));
         }
         r3 += r * r * r;
+        radii.push(r);
     }
     let rbar = (r3 / probe.points.len() as f64).cbrt();
+    // The thinnest extent through the centre, r(u) + r(-u) over the probe directions
+    // (an icosphere holds every direction's antipode).
+    let (thinnest, thin_dir) = probe
+        .points
+        .iter()
+        .enumerate()
+        .filter_map(|(i, u)| {
+            let j = probe.points.iter().position(|v| dot(u, v) < -1.0 + 1e-9)?;
+            Some((radii[i] + radii[j], *u))
+        })
+        .fold(
+            (f64::INFINITY, [0.0; 3]),
+            |a, b| if b.0 < a.0 { b } else { a },
+        );
+    // The coarsest surface is level 0, the icosahedron: 20 triangles and 20 cone tets,
+    // which lose about 40 % of a sphere's volume (39.5 % inscribed; the mesher gives
+    // -38.9 % on a sphere and -39.8 % on the 1.2 x 0.9 x 0.6 mm ellipsoid). That does not
+    // resolve the grain, so an `h` that would give it (surface edge 1.1 rbar / 2^k ≈ h
+    // rounds to k = 0 above h = 1.1 rbar / √2 ≈ 0.78 rbar, e.g. 0.39 d for a sphere of
+    // diameter d) is refused. Level 1 (80 triangles, 160 tets, -12 % on a sphere) is
+    // the coarsest kept: the coarse shipped studies use it (h = 0.3 mm on the 1 mm sphere).
+    if surface_level(rbar, opts.h) == 0 {
+        return Err(Error::Model(format!(
+            "mesher: `h` = {} m is too large for a body of mean radius {rbar:.4e} m: the mesh would be an icosahedron of 20 tets, about 40 % short of the volume; h must be at most {:.4e} m (0.78 of the mean radius: 80 surface triangles)",
+            Num(opts.h),
+            max_h(rbar)
+        )));
+    }
+    // An element larger than the grain's thinnest extent cannot resolve that extent:
+    // the surface nodes on both sides are joined across it with no layer between, and
+    // the flat side is cut off. Measured on a 2 x 2 x 0.1 mm ellipsoid: h = 0.05 and
+    // 0.09 mm (below the 0.1 mm thickness) lose 2.2 % of the volume, h = 0.12 mm loses
+    // 8.3 % and h = 0.25 mm 26 %. (For a sphere this bound is h <= d, never reached
+    // before the one above.)
+    if opts.h > thinnest {
+        return Err(Error::Model(format!(
+            "mesher: `h` = {} m is larger than the body's thinnest extent through its centre, {thinnest:.4e} m (along direction [{:.3}, {:.3}, {:.3}]): elements larger than that do not resolve it and cut off its flat sides; h must be at most {thinnest:.4e} m",
+            Num(opts.h),
+            thin_dir[0],
+            thin_dir[1],
+            thin_dir[2]
+        )));
+    }
     if surface_level(rbar, opts.h) > MAX_LEVEL {
         return Err(Error::Model(format!(
             "mesher: `h` = {} m is too small for a body of mean radius {rbar:.4e} m: it would need more than {} surface triangles",
