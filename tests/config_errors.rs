@@ -731,6 +731,19 @@ fn cases() -> Vec<Case> {
             "generator =",
             &["`grain.generator.spectrum.degree` = 1000", "2..=40"][..],
         ),
+        (
+            // Was "synthetic grain (seed 7): volume NaN m^3 is not positive".
+            "synthetic_spectrum_beta_too_large",
+            "generator = { type = \"synthetic\", seed = 7, spectrum = { beta_roundness = 1e308 }, mesh = { h = 1e-4 } }",
+            "generator =",
+            &["`grain.generator.spectrum.beta_roundness` = 1e308", "in [0, 100]", "decay exponent of D_n"][..],
+        ),
+        (
+            "synthetic_spectrum_roughness_beta_too_large",
+            "generator = { type = \"synthetic\", seed = 7, spectrum = { beta_roughness = 600.0 }, mesh = { h = 1e-4 } }",
+            "generator =",
+            &["`grain.generator.spectrum.beta_roughness` = 600", "in [0, 100]", "a larger value gives the same grain"][..],
+        ),
     ] {
         let c = edit(
             BASE,

@@ -46,9 +46,9 @@ pub struct SyntheticSpectrum {
     pub elongation: f64,
     /// Flatness S/I of the base, in (0, 1].
     pub flatness: f64,
-    /// Decay exponent of `D_n` over degrees 3..=8 (lower = more angular).
+    /// Decay exponent of `D_n` over degrees 3..=8 (lower = more angular), in [0, 100].
     pub beta_roundness: f64,
-    /// Decay exponent of `D_n` over degrees 9..=degree (lower = rougher).
+    /// Decay exponent of `D_n` over degrees 9..=degree (lower = rougher), in [0, 100].
     pub beta_roughness: f64,
     /// Lower bound of the reference level `D_ref / D_0`.
     pub min_d2_ratio: f64,
@@ -94,14 +94,44 @@ impl SyntheticSpectrum {
                 return bad(f, v, "must be in (0, 1]");
             }
         }
-        for (f, v) in [
-            ("beta_roundness", self.beta_roundness),
-            ("beta_roughness", self.beta_roughness),
-            ("min_d2_ratio", self.min_d2_ratio),
+        // The betas are the slopes of the log-log spectrum. Below 0, D_n would grow with
+        // the degree (no grain's spectrum does, and the surface folds over). At 100 the
+        // decayed degrees are negligible: the first of them is (3/2)^-100 ≈ 2.5e-18 of
+        // D_ref (roundness) or (9/8)^-100 ≈ 7.7e-6 of D_8 <= D_ref (roughness), and D_ref is
+        // at most of the order of D_0, so they move the surface by less than 1e-5 of the
+        // radius, far below the finest mesh (surface edge ≈ 1 % of the radius at the
+        // largest level): a larger beta gives the same grain, and above about 500 the
+        // terms underflow to 0 (which gave a volume of NaN). The default spectrum has 2
+        // and 2.5.
+        for (f, v, what) in [
+            (
+                "beta_roundness",
+                self.beta_roundness,
+                "D_n = D_ref (n/2)^-beta_roundness for n = 3..8",
+            ),
+            (
+                "beta_roughness",
+                self.beta_roughness,
+                "D_n = D_8 (n/8)^-beta_roughness for n > 8",
+            ),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return bad(f, v, "must be a finite number >= 0");
+            if !(v.is_finite() && (0.0..=MAX_BETA).contains(&v)) {
+                return bad(
+                    f,
+                    v,
+                    &format!(
+                        "must be a finite number in [0, {MAX_BETA}]: the decay exponent of {what}; below 0 D_n would grow with the degree, and from {MAX_BETA} on the decayed degrees move the surface by less than 1e-5 of the radius (far below any mesh), so a larger value gives the same grain (default {})",
+                        if f == "beta_roundness" { 2.0 } else { 2.5 }
+                    ),
+                );
             }
+        }
+        if !(self.min_d2_ratio.is_finite() && self.min_d2_ratio >= 0.0) {
+            return bad(
+                "min_d2_ratio",
+                self.min_d2_ratio,
+                "must be a finite number >= 0",
+            );
         }
         if !(2..=40).contains(&self.degree) {
             return bad("degree", self.degree as f64, "must be an integer in 2..=40");
@@ -203,11 +233,14 @@ pub fn synthetic_grain(seed: u64, spec: &SyntheticSpectrum) -> Result<ShSurface>
     let rmin = grain.min_radius(5);
     if rmin <= 0.0 {
         return Err(Error::Model(format!(
-            "synthetic grain (seed {seed}) is not star-shaped: radius {rmin:e} m <= 0 in some direction; lower the amplitudes (min_d2_ratio, betas)"
+            "synthetic grain (seed {seed}) is not star-shaped: radius {rmin:e} m <= 0 in some direction; lower the amplitudes (a smaller spectrum.min_d2_ratio, larger betas)"
         )));
     }
     Ok(grain)
 }
+
+/// Largest `beta_roundness` and `beta_roughness` (see [`SyntheticSpectrum::check`]).
+pub const MAX_BETA: f64 = 100.0;
 
 /// Rounds of the elongation/flatness calibration.
 const CALIBRATION_ROUNDS: usize = 10;
@@ -252,7 +285,8 @@ fn perturbed_ellipsoid(seed: u64, spec: &SyntheticSpectrum, axes: [f64; 3]) -> R
             en = 0.0;
         }
         let t = target[n];
-        let block: Vec<f64> = if en >= t {
+        // (`en > 0`: a zero target of a zero base block is zero, not 0/0.)
+        let block: Vec<f64> = if en >= t && en > 0.0 {
             e.iter().map(|v| v * t / en).collect()
         } else {
             if en > 0.0 {
