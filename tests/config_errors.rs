@@ -605,6 +605,37 @@ fn cases() -> Vec<Case> {
     g.files
         .push(("garbage.msh", "this is not a mesh\n\u{1}\u{2}\n".into()));
     v.push(g);
+    // An SH coefficient file (`grain.generator.path`) that cannot be read is bad input,
+    // like a mesh file (exit code 2 at the path's line; it was 4 before session 15).
+    let sh_scene = |path: &str| {
+        edit(
+            BASE,
+            "generator = { type = \"box\", min = [-1e-4, -1e-4, -1e-4], max = [1e-4, 1e-4, 1e-4], cells = [2, 2, 2] }",
+            &format!("generator = {{ type = \"sh_file\", path = \"{path}\", mesh = {{ h = 5e-5 }} }}"),
+        )
+    };
+    let c = sh_scene("no_such_grain.sh");
+    v.push(case(
+        "missing_sh_file",
+        c.clone(),
+        Some(line_of(&c, "generator =")),
+        &["grain.generator.path", "cannot read", "no_such_grain.sh"],
+    ));
+    let c = sh_scene("garbage.sh");
+    let mut g = case(
+        "garbage_sh_file",
+        c.clone(),
+        Some(line_of(&c, "generator =")),
+        &[
+            "garbage.sh",
+            "(line 1)",
+            "n m re im",
+            "grain.generator.path of",
+        ],
+    );
+    g.files
+        .push(("garbage.sh", "this is not an SH file\n".into()));
+    v.push(g);
     // grain.refinement: only for a mesh file, and its values checked against the mesh.
     let c = edit(
         BASE,
