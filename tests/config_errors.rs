@@ -784,6 +784,24 @@ fn cases() -> Vec<Case> {
         v.push(case(name, c.clone(), Some(line_of(&c, at)), expect));
     }
 
+    // Below a `"""` title continued by line-ending backslashes the line is still right
+    // (each escaped newline was not counted: the mesher's error came 2 lines early).
+    let c = edit(
+        &edit(
+            BASE,
+            "title = \"malformed-config test base: Quarzkörner, 0.2 mm → ≈ 48 tets\"",
+            "title = \"\"\"malformed-config test base, \\\n  continued \\\n  twice\"\"\"",
+        ),
+        "generator = { type = \"box\", min = [-1e-4, -1e-4, -1e-4], max = [1e-4, 1e-4, 1e-4], cells = [2, 2, 2] }",
+        "generator = { type = \"sphere\", diameter = 2e-4, mesh = { h = -5e-5 } }",
+    );
+    v.push(case(
+        "line_below_a_continued_multiline_string",
+        c.clone(),
+        Some(line_of(&c, "generator =")),
+        &["`grain.generator.mesh.h` = -5e-5", "finite length > 0"],
+    ));
+
     // --- `fdem run` stops before the first step -----------------------------------------
     let mut r = base_case(
         "run_unknown_law",

@@ -322,6 +322,15 @@ pub(crate) fn assignments(text: &str) -> Vec<(usize, String)> {
                 let mut j = i + if triple { 3 } else { 1 };
                 while j < b.len() {
                     if c == b'"' && b[j] == b'\\' {
+                        // An escape; a backslash at a line's end (line-ending backslash of
+                        // a `"""` string) escapes the newline, which is still a line.
+                        if b.get(j + 1) == Some(&b'\n') {
+                            if !triple {
+                                j += 1;
+                                break; // not valid TOML: stop at the line's end, as above
+                            }
+                            line += 1;
+                        }
                         j += 2;
                         continue;
                     }
@@ -605,6 +614,11 @@ fake = 1
 type = "stress"
 [[breakage.criteria]]
 residual_fraction = 2.0
+note = """one \
+  two \\
+  three \
+"""
+after = 1
 "#;
 
     #[test]
@@ -619,12 +633,16 @@ residual_fraction = 2.0
         assert_eq!(at("cohesive.law.initiation.n_max"), Some(8));
         assert_eq!(at("breakage.criteria[0].type"), Some(13));
         assert_eq!(at("breakage.criteria[1].residual_fraction"), Some(15));
+        // Below a `"""` string with line-ending backslashes (an escaped backslash `\\`
+        // at a line's end is not one): each escaped newline is still a line.
+        assert_eq!(at("breakage.criteria[1].note"), Some(16));
+        assert_eq!(at("breakage.criteria[1].after"), Some(20));
         // Nothing inside strings or comments.
         assert_eq!(at("x"), None);
         assert_eq!(at("cohesive.law.fake"), None);
         assert!(a.iter().all(|(_, p)| !p.ends_with(".c")), "{a:?}");
         assert_eq!(at("grain.generator.mesh.refinement[1]"), Some(5));
-        assert_eq!(a.len(), 19, "{a:?}");
+        assert_eq!(a.len(), 21, "{a:?}");
     }
 
     #[test]
