@@ -280,7 +280,9 @@ fn baseline_and_avx_loops_give_the_same_bits() {
 /// Fragment contact cannot act before a CIE fails or a node comes within the search
 /// margin of a face, so the run starts on the longer stable step without its springs
 /// (`Simulation::dt_before_contact`) and switches to the full one at the next
-/// integration. In the breaking scene: the two steps are 3.07e-9 and 1.71e-9 s, and the
+/// integration. In the breaking scene: the two steps are 3.07e-9 and 2.86e-9 s (1.71e-9 s
+/// before session 16, when the bound took E / h over the crack faces of outer nodes;
+/// `fragment_contact::mixed_penalty`), and the
 /// switch must come no later than the first history row with a failed CIE (measured:
 /// the same row, step 490). Up to the switch the force-travel curve must match a run on
 /// the full step throughout to 0.5 % of the peak force (measured 0.07 %: the two steps
@@ -298,8 +300,12 @@ fn time_step_switches_when_fragment_contact_can_act() {
         .dt_before_contact
         .clone()
         .expect("a longer step before contact");
+    eprintln!(
+        "steps: {:.3e} s before contact can act, {:.3e} s after",
+        before.used, sim.dt_report.used
+    );
     assert!(
-        before.used > 1.5 * sim.dt_report.used,
+        before.used > sim.dt_report.used,
         "{before:?} vs {:?}",
         sim.dt_report
     );

@@ -639,3 +639,178 @@ fn precut_box_pressed_and_sheared() {
     );
     assert!(e_max_err < 0.01, "balance error {e_max_err:.3e} of E_W");
 }
+
+/// The fragment-contact springs of the stable step on two tets joined by one CIE,
+/// against areas computed here from the coordinates. Each node has the tributary area
+/// A_o of its outer faces and A_c of its CIE facet (a third of each face's area); on an
+/// outer face it presses with E / h over A_o and with the crack penalty k_n / 2 over
+/// A_c (`fragment_contact::mixed_penalty`), on a crack face with k_n / 2 over both, so
+/// its own spring is k_v = max(E / h A_o + k_n / 2 A_c, k_n / 2 (A_o + A_c)), and the
+/// bound is 2 k_v + 2 max_u k_u (Gershgorin, see `potential_springs`). The relative
+/// tolerance 1e-12 covers the different summation order of the areas. The bound before
+/// session 16 took E / h over A_o + A_c: here that is 24 times the crack part, so the
+/// shared corners' springs would be about 3.6 times larger and fail the comparison.
+#[test]
+fn stable_step_springs_take_the_crack_penalty_over_crack_faces() {
+    let a = 1e-4;
+    let text = format!(
+        r#"
+[grain]
+generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1] }}
+{QUARTZ}
+[cohesive]
+region = "all"
+[cohesive.law]
+type = "bilinear"
+[contact]
+fragments = true
+[contact.law]
+type = "penalty_coulomb"
+friction = 0.5
+[solver]
+end = {{ steps = 1 }}
+"#
+    );
+    let sc = scene(&text);
+    let sim = simulation(&sc, &two_tets(a));
+    let m = &sim.model;
+    assert_eq!(m.cie_nodes.len(), 1);
+    let law = sc.contact.as_ref().unwrap().law.as_ref();
+    let youngs = sc.material.solid.youngs_modulus();
+    let k_n = sc.cohesive.law.as_ref().unwrap().max_stiffness()[0];
+    let springs = fdem_core::solver::fragment_contact::potential_springs(m, law, youngs, Some(k_n));
+    let tri_area = |t: [usize; 3]| {
+        let p = t.map(|v| m.x0[v]);
+        let (u, w) = (
+            [p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]],
+            [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]],
+        );
+        let c = [
+            u[1] * w[2] - u[2] * w[1],
+            u[2] * w[0] - u[0] * w[2],
+            u[0] * w[1] - u[1] * w[0],
+        ];
+        0.5 * (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt()
+    };
+    let crack: Vec<usize> = m.cie_nodes[0].iter().map(|&v| v as usize).collect();
+    let stiff = |p: f64, area: f64| {
+        let (kn, kt) = law.stiffness(p);
+        kn.max(kt) * area
+    };
+    let mut own = vec![0.0; m.n_nodes()];
+    let mut crack_part_ratio: f64 = 0.0;
+    for (t, tet) in m.tets.iter().enumerate() {
+        let tet = tet.map(|v| v as usize);
+        let e_over_h = youngs / m.tet_height[t];
+        for v in tet {
+            let (mut a_o, mut a_c) = (0.0, 0.0);
+            for skip in 0..4 {
+                let face: Vec<usize> = (0..4).filter(|&k| k != skip).map(|k| tet[k]).collect();
+                if !face.contains(&v) {
+                    continue;
+                }
+                let area = tri_area([face[0], face[1], face[2]]) / 3.0;
+                if face.iter().all(|u| crack.contains(u)) {
+                    a_c += area;
+                } else {
+                    a_o += area;
+                }
+            }
+            own[v] =
+                (stiff(e_over_h, a_o) + stiff(0.5 * k_n, a_c)).max(stiff(0.5 * k_n, a_o + a_c));
+            if a_c > 0.0 {
+                crack_part_ratio =
+                    crack_part_ratio.max(stiff(e_over_h, a_c) / stiff(0.5 * k_n, a_c));
+            }
+        }
+    }
+    let k_max = own.iter().cloned().fold(0.0, f64::max);
+    eprintln!("E/h over the crack penalty: {crack_part_ratio:.1}");
+    assert!(crack_part_ratio > 10.0, "the test needs E / h >> k_n / 2");
+    assert_eq!(springs.len(), m.n_nodes(), "every node can touch");
+    for &(v, k) in &springs {
+        let expect = 2.0 * own[v as usize] + 2.0 * k_max;
+        assert!(
+            (k - expect).abs() <= 1e-12 * expect,
+            "node {v}: spring {k:e} N/m, expected {expect:e}"
+        );
+    }
+}
+
+/// The penalty of a node at a crack mouth is the area-weighted mean of its two parts,
+/// and exactly one of them when the other has no area (so contacts of nodes without
+/// crack faces keep their bits).
+#[test]
+fn mixed_penalty_weights_outer_and_crack_areas() {
+    use fdem_core::solver::fragment_contact::mixed_penalty;
+    let (e_h, k_c) = (2e15, 5e13);
+    // 1/4 of the area outer: (2e15 + 3 x 5e13) / 4, exact in binary up to rounding.
+    let p = mixed_penalty(e_h, k_c, 4e-10, 1e-10);
+    let expect = (e_h + 3.0 * k_c) / 4.0;
+    assert!((p - expect).abs() <= 1e-15 * expect, "{p:e} vs {expect:e}");
+    assert_eq!(
+        mixed_penalty(e_h, k_c, 3e-10, 3e-10).to_bits(),
+        e_h.to_bits()
+    );
+    assert_eq!(mixed_penalty(e_h, k_c, 3e-10, 0.0).to_bits(), k_c.to_bits());
+    assert_eq!(mixed_penalty(e_h, k_c, 0.0, 0.0).to_bits(), e_h.to_bits());
+}
+
+/// CIEs that fail in shear while pressed shut: the pre-cut box of
+/// `precut_box_pressed_and_sheared`, its crack plane intact and weak in shear (s_max =
+/// t_max = 2 MPa, G_sc = 0.5 J/m^2), pressed and dragged. Half the CIEs fail first, so
+/// the twins of a failed CIE stay bonded through its intact neighbours around the same
+/// mesh node; the facets of a failed CIE must still press on each other (the exclusion
+/// rule's exception), and their contact takes over the CIE's compression energy (a
+/// node already in contact widens its area to its new crack faces). When the rule
+/// barred that contact, the energy booked as handed over was lost: the error reached
+/// 37 % of E_W a few steps after the first failures, and E_D turned negative.
+///
+/// Tolerances. E_D >= 0 at every 10th step. The balance error (every 100th step, as for
+/// the pre-cut crack): within 6 % of E_W throughout and 1 % at the end. The hand-over is
+/// exact only when each node presses on its own twin facet at the CIE point's opening;
+/// a node of several failed CIEs carries them through one contact, on one face at one
+/// gap, so the energy its contact takes differs from theirs by the spread of their
+/// openings: measured 5.1 % of E_W just after the second group of failures, decaying to
+/// 0.4 % as E_W grows (the error itself stays at 0.9-1.5e-8 J).
+#[test]
+fn cies_failing_closed_keep_the_energy_balance() {
+    let extra = "[cohesive]\nregion = { between = { a = \"top\", b = \"bottom\" } }\n[cohesive.law]\ntype = \"bilinear\"\ng_sc = 0.5\ninitiation = { type = \"max_nominal_stress\", n_max = 25.3e6, s_max = 2e6, t_max = 2e6 }\n";
+    let text = press_and_shear_scene(extra, 0.5 * L, -0.5 * L, 2e-5, V_DRAG)
+        .replace("[contact]\n", "[contact]\nfragments = true\n");
+    let sc = scene(&text);
+    let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
+    let mut sim = simulation(&sc, &mesh);
+    let n_cies = sim.ws.cie_slots.len();
+    let (mut worst, mut min_dissipated) = (0.0f64, 0.0f64);
+    let (mut failed, mut first_batch) = (0, 0);
+    for _ in 0..6000 {
+        sim.step();
+        if sim.step % 10 == 0 {
+            let e = sim.energies();
+            min_dissipated = min_dissipated.min(e.cie_dissipated);
+            if sim.step % 100 == 0 {
+                worst = worst.max(e.balance_error.abs() / e.external_work.abs().max(1e-300));
+            }
+            failed = (0..n_cies).filter(|&c| sim.cie_slot(c).failed()).count();
+            if first_batch == 0 {
+                first_batch = failed;
+            }
+        }
+    }
+    let e = sim.energies();
+    let end = e.balance_error.abs() / e.external_work.abs();
+    let fc = sim.ws.fragment_contact.as_ref().unwrap();
+    eprintln!(
+        "{failed} of {n_cies} CIEs failed ({first_batch} first); handed over {:.3e} J; balance error up to {worst:.2e} of E_W, {end:.2e} at the end; E_D >= {min_dissipated:.3e} J",
+        fc.handed_over
+    );
+    assert!(
+        first_batch > 0 && first_batch < n_cies,
+        "first failures: {first_batch} of {n_cies}"
+    );
+    assert!(fc.handed_over > 0.0, "no CIE failed closed");
+    assert!(min_dissipated >= 0.0, "E_D = {min_dissipated:e} J");
+    assert!(worst < 0.06, "balance error {worst:.3e} of E_W");
+    assert!(end < 0.01, "balance error {end:.3e} of E_W at the end");
+}

@@ -35,7 +35,7 @@ pub const MAGIC: &[u8; 8] = b"FDEMCKPT";
 
 /// Version of the file layout and of [`Checkpoint`]'s encoding; bump it whenever a
 /// field is added to, removed from or reordered in any type stored in a checkpoint.
-pub const FORMAT_VERSION: u32 = 10; // 3: extrinsic insertion state; 4: no per-node area in fragment contact; 5: fragment contact keeps the nodes its forces touched; 6: intact CIE flags; 7: CIE forces on all six nodes; 8: the time-step switch; 9: the fragment-contact drift bound; 10: tet forces in lanes
+pub const FORMAT_VERSION: u32 = 11; // 3: extrinsic insertion state; 4: no per-node area in fragment contact; 5: fragment contact keeps the nodes its forces touched; 6: intact CIE flags; 7: CIE forces on all six nodes; 8: the time-step switch; 9: the fragment-contact drift bound; 10: tet forces in lanes; 11: the outer part of a fragment contact's area
 
 /// Name of the latest checkpoint in a run directory.
 pub const FILE_NAME: &str = "checkpoint.bin";

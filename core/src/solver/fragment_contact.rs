@@ -19,7 +19,11 @@
 //! CIE's elastic opening and the projection sits on a corner: a penalty there would
 //! fight the solid and the CIEs instead of modelling contact. Twins whose CIEs have all
 //! failed are in different clusters: the two faces of a crack press on each other
-//! from the moment it opens. A node can also touch any other face, including faces of
+//! from the moment it opens. The one exception to the rule: the two facets of a failed
+//! CIE may always touch each other, also while other CIEs around the same mesh nodes
+//! still bond its twins into one cluster (a CIE failing in shear under compression
+//! among intact neighbours): they are crack faces, and their contact takes over the
+//! CIE's compression. A node can also touch any other face, including faces of
 //! its own fragment (a crack that closes) a few elements away; a face that does not
 //! touch `v` is about an element size away from it in a valid mesh, beyond the depth
 //! limit. Clusters are recomputed when CIEs fail.
@@ -51,6 +55,9 @@
 //! CIE law's compression stiffness, and a removed CIE's compression energy is handed
 //! over to their contact ([`FragmentContact::handed_over`], see [`FragmentContact::new`]).
 //! The contact area is the node's tributary area projected on the face it touches.
+//! The outer surface presses on itself with the default penalty E / h; a node at the
+//! mouth of a crack presses on an outer face with E / h over the area of its outer
+//! faces and with the crack penalty over that of its crack faces ([`mixed_penalty`]).
 //!
 //! **Slip and history.** The slip increment is the node's motion minus the closest
 //! point's motion over the step (x - x_prev), projected on the face's tangent plane.
@@ -135,6 +142,11 @@ pub struct FaceContactSlot {
     /// face, fixed when the contact starts (see [`FragmentContact::update`]); 0 when not
     /// in contact.
     pub area: f64,
+    /// The part of `area` from the node's outer surface faces [m^2] (the rest is from
+    /// its crack faces): pressing on an outer face, the node's outer area takes the
+    /// default penalty E / h and its crack area the crack penalty
+    /// ([`mixed_penalty`]).
+    pub outer_area: f64,
 }
 
 impl Default for FaceContactSlot {
@@ -147,6 +159,7 @@ impl Default for FaceContactSlot {
             dissipated: 0.0,
             stored: 0.0,
             area: 0.0,
+            outer_area: 0.0,
         }
     }
 }
@@ -180,6 +193,8 @@ pub struct FragmentContact {
     pub face_depth: Vec<f64>,
     /// Reference area of each face [m^2].
     pub face_area: Vec<f64>,
+    /// The failed CIE each face is a facet of, or [`NO_CIE`] (outer faces).
+    face_cie: Vec<u32>,
     /// Faces that come from the outer surface (the first ones).
     pub n_surface_faces: usize,
     /// CIEs whose facets have joined the contact surface.
@@ -450,6 +465,63 @@ fn cie_facets(m: &Model, c: usize) -> [[u32; 3]; 2] {
     [[n[0], n[1], n[2]], [n[3], n[4], n[5]]]
 }
 
+/// Penalty per unit area [Pa/m] of a node with contact area `area`, `outer_area` of it
+/// from outer surface faces, pressing on an outer face: the area-weighted mean of the
+/// default penalty `outer` (E / h) over its outer part and the crack penalty `crack`
+/// over the rest, so that a law linear in the penalty gives the stiffness
+/// `outer` x outer area + `crack` x crack area. A node at the mouth of a crack thus
+/// presses with its crack faces as the nodes inside the crack do, not with E / h
+/// over them (before session 16 it did: up to 40 times the crack penalty there, and
+/// the stiffest spring of the stable-step bound).
+pub fn mixed_penalty(outer: f64, crack: f64, area: f64, outer_area: f64) -> f64 {
+    if outer_area >= area {
+        // No crack face (or no area): the default penalty, bit for bit.
+        outer
+    } else if outer_area <= 0.0 {
+        crack
+    } else {
+        (outer * outer_area + crack * (area - outer_area)) / area
+    }
+}
+
+/// Does `law`'s stiffness depend affinely on the default penalty (k(p) = a + b p, as for
+/// every built-in law)? Checked at three penalties: then the stiffness of a node pressing
+/// with the [`mixed_penalty`] is at most the sum of its outer and crack parts, which
+/// [`potential_springs`] bounds separately.
+fn stiffness_is_affine(law: &dyn ContactLaw) -> bool {
+    let (p0, p1) = (1e10, 1e16);
+    let (a, b, c) = (
+        law.stiffness(p0),
+        law.stiffness(p1),
+        law.stiffness(0.5 * (p0 + p1)),
+    );
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
+    close(c.0, 0.5 * (a.0 + b.0)) && close(c.1, 0.5 * (a.1 + b.1))
+}
+
+/// `face_cie` of an outer face.
+pub const NO_CIE: u32 = u32::MAX;
+
+/// Is node `v` on the other facet of the failed CIE `cie` that face `tri` is a facet of?
+/// The two facets of a failed CIE are crack faces that press on each other, also while
+/// other CIEs around the same mesh nodes still bond its twins into one cluster (so the
+/// exclusion rule exempts them): without that, a CIE failing under compression among
+/// intact neighbours left its faces free to overlap, and its compression energy, booked
+/// as handed over to their contact, was lost from the balance.
+fn facing_twin(m: &Model, tri: [u32; 3], cie: u32, v: usize) -> bool {
+    if cie == NO_CIE {
+        return false;
+    }
+    let nd = m.cie_nodes[cie as usize];
+    let (own, other) = if nd[..3].contains(&tri[0]) {
+        (&nd[..3], &nd[3..])
+    } else {
+        (&nd[3..], &nd[..3])
+    };
+    debug_assert!(tri.iter().all(|u| own.contains(u)));
+    other.contains(&(v as u32))
+}
+
 /// Is node i a corner of an outer surface face?
 fn outer_nodes(m: &Model) -> Vec<bool> {
     let mut outer = vec![false; m.n_nodes()];
@@ -471,9 +543,12 @@ fn outer_nodes(m: &Model) -> Vec<bool> {
 /// for non-matching meshes (a large node pressing on a small corner node), which a
 /// purely local bound does not; it is conservative when element sizes vary a lot.
 /// The penalties follow [`FragmentContact::update`]: E / h only between the outer
-/// surface and its own nodes, the crack penalty k_n / 2 (`cie_compression` = k_n)
-/// everywhere else. So a node inside the body (on crack faces only) has k_v and k_max
-/// from the crack penalty, and only outer-surface nodes carry the E / h springs.
+/// surface and the outer faces of its own nodes, the crack penalty k_n / 2
+/// (`cie_compression` = k_n) everywhere else ([`mixed_penalty`]). So a node inside the
+/// body (on crack faces only) has k_v and k_max from the crack penalty, and an
+/// outer-surface node carries E / h on its outer area only: on the reference sphere
+/// that lengthens the critical step with fragment contact from 1.54e-9 to 1.93e-9 s
+/// (1.98e-9 s without fragment contact).
 pub fn potential_springs(
     m: &Model,
     law: &dyn ContactLaw,
@@ -481,35 +556,41 @@ pub fn potential_springs(
     cie_compression: Option<f64>,
 ) -> Vec<(u32, f64)> {
     let n = m.n_nodes();
-    let mut area = vec![0.0; n];
-    let mut add = |tri: &[u32; 3], a: f64| {
-        for &v in tri {
-            area[v as usize] += a / 3.0;
-        }
-    };
+    // Tributary areas from the outer faces and from the CIE facets.
+    let (mut outer_area, mut crack_area) = (vec![0.0; n], vec![0.0; n]);
     for f in &m.surface_faces {
-        add(f, reference_area(m, f));
+        let a = reference_area(m, f);
+        for &v in f {
+            outer_area[v as usize] += a / 3.0;
+        }
     }
     for c in 0..m.cie_nodes.len() {
         for f in cie_facets(m, c) {
-            add(&f, m.cie_area[c]);
+            for &v in &f {
+                crack_area[v as usize] += m.cie_area[c] / 3.0;
+            }
         }
     }
     let pen = node_penalty(m, youngs_modulus);
     let outer = outer_nodes(m);
+    let affine = stiffness_is_affine(law);
     let stiff = |p: f64, a: f64| {
         let (kn, kt) = law.stiffness(p);
         kn.max(kt) * a
     };
     // Own spring with the stiffest penalty the node can see, and the crack-penalty spring.
     let own: Vec<(u32, f64, f64)> = (0..n)
-        .filter(|&v| area[v] > 0.0)
+        .filter(|&v| outer_area[v] + crack_area[v] > 0.0)
         .map(|v| {
-            let k_crack = cie_compression.map_or(0.0, |k| stiff(0.5 * k, area[v]));
-            let k_outer = if outer[v] {
-                stiff(pen[v], area[v])
-            } else {
-                0.0
+            let area = outer_area[v] + crack_area[v];
+            let k_crack = cie_compression.map_or(0.0, |k| stiff(0.5 * k, area));
+            // On an outer face: E / h over the outer area, the crack penalty over the
+            // crack area (`mixed_penalty`); a law not affine in the penalty is bounded
+            // with E / h over all of it.
+            let k_outer = match cie_compression {
+                _ if !outer[v] => 0.0,
+                Some(k) if affine => stiff(pen[v], outer_area[v]) + stiff(0.5 * k, crack_area[v]),
+                _ => stiff(pen[v], area),
             };
             (v as u32, k_outer.max(k_crack), k_crack)
         })
@@ -648,15 +729,16 @@ impl FragmentContact {
             ..Default::default()
         };
         for f in &m.surface_faces {
-            fc.add_face(m, *f);
+            fc.add_face(m, *f, NO_CIE);
         }
         fc.n_surface_faces = fc.faces.len();
         fc.collect_nodes();
         fc
     }
 
-    /// Add one face, oriented outward from its own tet.
-    fn add_face(&mut self, m: &Model, tri: [u32; 3]) {
+    /// Add one face, oriented outward from its own tet: an outer face (`cie` =
+    /// [`NO_CIE`]) or a facet of the failed CIE `cie`.
+    fn add_face(&mut self, m: &Model, tri: [u32; 3], cie: u32) {
         let Some((t, opp)) = face_tet(m, &tri) else {
             return;
         };
@@ -675,6 +757,7 @@ impl FragmentContact {
         self.face_origin
             .push(tri.map(|v| m.node_origin[v as usize]));
         self.face_depth.push(DEPTH_FRACTION * m.tet_height[t]);
+        self.face_cie.push(cie);
         self.faces.push(tri);
         self.dirty = true;
     }
@@ -692,7 +775,9 @@ impl FragmentContact {
             if !self.cie_added[c] && slot.failed() {
                 self.cie_added[c] = true;
                 // Its compression energy now (the step it reached D = 1): the contact
-                // of its faces takes it over (with the matching penalty).
+                // of its faces takes it over (with the matching penalty), also where
+                // other CIEs around the same mesh nodes still bond its twins (the
+                // exclusion rule lets a failed CIE's facets touch each other).
                 self.handed_over += slot.recoverable.iter().sum::<f64>();
                 let nd = m.cie_nodes[c];
                 for k in 0..3 {
@@ -708,7 +793,7 @@ impl FragmentContact {
                     }
                 }
                 for f in cie_facets(m, c) {
-                    self.add_face(m, f);
+                    self.add_face(m, f, c as u32);
                 }
             }
         }
@@ -755,8 +840,10 @@ impl FragmentContact {
             .map(|f| f.map(|v| cl[v as usize]))
             .collect();
         let turn = TurnBounds::at(x, &self.faces, &self.node_faces, 0.5 * margin);
+        let (faces, face_cie) = (&self.faces, &self.face_cie);
         self.cand = candidates(x, &self.is_node, &boxes, |v, f| {
-            !fcl[f].contains(&cl[v]) && !turn.never_facing(v, f)
+            (!fcl[f].contains(&cl[v]) || facing_twin(m, faces[f], face_cie[f], v))
+                && !turn.never_facing(v, f)
         });
         self.x_build.copy_from_slice(x);
         self.drift.built(coordinate_scale(x) + margin);
@@ -903,12 +990,16 @@ impl FragmentContact {
         let (n_surface, face_area) = (self.n_surface_faces, &self.face_area);
         let node_faces = &self.node_faces;
         let handover = &self.handover_depth;
-        // Penalty per unit area of node v on face f [Pa/m]: E / h between the outer
-        // surface and a node of it; on a crack face, and for a node inside the body, the
-        // CIE's compression penalty continues (see `new`).
-        let contact_penalty = |v: usize, f: u32| match crack_penalty {
-            Some(k) if !((f as usize) < n_surface && outer_node[v]) => k,
-            _ => penalty[v],
+        // Penalty per unit area of node v on face f [Pa/m], given the node's contact
+        // area and its outer part: E / h between the outer surface and the outer faces
+        // of a node of it; on a crack face, from a node's crack faces and for a node
+        // inside the body, the CIE's compression penalty continues (see `new`).
+        let contact_penalty = |v: usize, f: u32, area: f64, outer_area: f64| match crack_penalty {
+            Some(k) if (f as usize) < n_surface && outer_node[v] => {
+                mixed_penalty(penalty[v], k, area, outer_area)
+            }
+            Some(k) => k,
+            None => penalty[v],
         };
         // May node v switch its contact to face `tri` (at gap `gap` < 0 now)? Only if the
         // switch keeps the contact energy continuous: the penalty energy it would have
@@ -1017,7 +1108,9 @@ impl FragmentContact {
                     } else {
                         (
                             s.stored,
-                            law.stiffness(contact_penalty(v, s.face)).0 * s.area,
+                            law.stiffness(contact_penalty(v, s.face, s.area, s.outer_area))
+                                .0
+                                * s.area,
                         )
                     };
                     !admissible(v, &tri, gap, handover[v], e_cur, kn_area)
@@ -1032,6 +1125,7 @@ impl FragmentContact {
             let release = |s: &mut FaceContactSlot, hist: &mut [f64]| {
                 s.stored = 0.0;
                 s.area = 0.0;
+                s.outer_area = 0.0;
                 s.force = [0.0; 3];
                 s.normal_force = 0.0;
                 s.face = NO_FACE;
@@ -1049,21 +1143,28 @@ impl FragmentContact {
                     release(s, hist);
                 }
             }
-            if s.face == NO_FACE {
-                // A new contact: its area is node v's tributary area projected on
+            if s.face == NO_FACE || handover[v] > 0.0 {
+                // A new contact, or one whose node has just gained crack faces from a
+                // removed CIE (its compression passes to this contact, as it would to
+                // a new one): its area is node v's tributary area projected on
                 // the face it touches, sum over v's faces of A_f / 3 max(0, -n_f . n)
                 // (a node at an edge presses with the faces that face the other
                 // surface only), fixed for the contact's life so the penalty
-                // stays a potential.
-                let mut a = 0.0;
+                // stays a potential; its outer part likewise.
+                let (mut a, mut a_outer) = (0.0, 0.0);
                 for &g in node_faces.of(v) {
                     let [n0, n1, n2, _, _] = planes[g as usize];
                     let c = -dot(&[n0, n1, n2], &n);
-                    a += face_area[g as usize] / 3.0 * c.max(0.0);
+                    let share = face_area[g as usize] / 3.0 * c.max(0.0);
+                    a += share;
+                    if (g as usize) < n_surface {
+                        a_outer += share;
+                    }
                 }
                 s.area = a;
+                s.outer_area = a_outer;
             }
-            let pen = contact_penalty(v, f);
+            let pen = contact_penalty(v, f, s.area, s.outer_area);
             let tri = faces[f as usize];
             let t = tri.map(|i| x[i as usize]);
             let w = closest_point_weights(&p, &t[0], &t[1], &t[2]);

@@ -167,11 +167,18 @@ pub(super) fn energies(sim: &Simulation) -> Energies {
     let strain: f64 = ws.tet_energy.iter().sum();
     let mut recoverable = 0.0;
     let mut cie_work = 0.0;
+    // A CIE that failed at this step still holds its compression energy until the next
+    // one removes it, and fragment contact has already taken that energy over
+    // (`FragmentContact::handed_over`): counted once, by the contact.
+    let handed = ws.fragment_contact.is_some();
     for c in 0..ws.cie_slots.len() {
         // An intact CIE's slot is not kept up to date: its history is its elastic state.
         let s = sim.cie_slot(c);
+        let held = !(handed && s.failed());
         for k in 0..3 {
-            recoverable += s.recoverable[k];
+            if held {
+                recoverable += s.recoverable[k];
+            }
             cie_work += s.work[k];
         }
     }
