@@ -541,6 +541,23 @@ fn cases() -> Vec<Case> {
             Some("weibull"),
             &["unknown breakage criterion `weibull`", "max_elastic_energy"],
         ),
+        // The inline form `criteria = [{ .. }, { .. }]`, entries on lines of their own: an
+        // error in entry 1 is at entry 1's line (it was at entry 0's, the first line with
+        // the same key, or the list's first line).
+        base_case(
+            "inline_second_breakage_criterion_out_of_range",
+            "[output]",
+            "[breakage]\ncriteria = [\n  { type = \"stress\", residual_fraction = 0.5 },\n  { type = \"stress\", residual_fraction = 2.0 },\n]\n\n[output]",
+            Some("residual_fraction = 2.0"),
+            &["`breakage.criteria[1].residual_fraction` = 2", "(0, 1)"],
+        ),
+        base_case(
+            "inline_second_breakage_criterion_without_type",
+            "[output]",
+            "[breakage]\ncriteria = [{ type = \"stress\" },\n  # the second one\n  { residual_fraction = 0.5 }]\n\n[output]",
+            Some("{ residual_fraction = 0.5 }"),
+            &["missing `type`", "breakage criterion"],
+        ),
         // --- Huge and tiny values are written short, not in hundreds of digits -----------
         base_case(
             "law_value_1e308",

@@ -141,7 +141,10 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
         let mut first = line_at(s.start);
         let mut end = line_at(s.end.saturating_sub(1));
         if let Some(i) = entry {
-            if let Some(l) = nth_entry_header(text, first, i) {
+            // `[[name]]` entries, or the entries of an inline array on lines of their own.
+            if let Some(l) =
+                nth_entry_header(text, first, i).or_else(|| inline_entry_line(text, s.start, i))
+            {
                 (first, end) = (l, l);
             }
         }
@@ -255,6 +258,91 @@ fn table_path(lines: &[&str], line: usize) -> Option<String> {
     Some(format!("{name}[{i}]"))
 }
 
+/// The end (exclusive) of the TOML string whose opening quote is `b[i]`: after its closing
+/// quote(s), or at the end of its line when a one-line string is not closed there.
+fn string_end(b: &[u8], i: usize) -> usize {
+    let c = b[i];
+    let triple = b[i..].starts_with(&[c, c, c]);
+    let mut j = i + if triple { 3 } else { 1 };
+    while j < b.len() {
+        if c == b'"' && b[j] == b'\\' {
+            // An escape. A backslash at a line's end escapes the newline (the line-ending
+            // backslash of a `"""` string); in a one-line string it is not valid TOML: stop
+            // at the line's end, as below.
+            if !triple && b.get(j + 1) == Some(&b'\n') {
+                return j + 1;
+            }
+            j += 2;
+            continue;
+        }
+        if b[j] == b'\n' && !triple {
+            return j; // an unterminated string: stop at its line's end
+        }
+        if triple && b[j..].starts_with(&[c, c, c]) {
+            return j + 3;
+        }
+        if !triple && b[j] == c {
+            return j + 1;
+        }
+        j += 1;
+    }
+    b.len()
+}
+
+/// When byte `start` of `text` opens an inline array (`criteria = [{ .. }, { .. }]`, the
+/// span toml gives for an error in one of its entries), the 1-based line where its entry
+/// `i` (0-based) starts; strings and comments are skipped.
+fn inline_entry_line(text: &str, start: usize, i: usize) -> Option<usize> {
+    let b = text.as_bytes();
+    if b.get(start) != Some(&b'[') {
+        return None;
+    }
+    let line_of = |k: usize| b[..k].iter().filter(|&&c| c == b'\n').count() + 1;
+    let (mut depth, mut entry, mut k) = (0usize, 0usize, start);
+    let mut awaiting = false; // after the `[` or a `,` of the outer array: an entry is next
+    while k < b.len() {
+        let c = b[k];
+        if depth == 1 && awaiting && !c.is_ascii_whitespace() && c != b'#' && c != b']' {
+            if entry == i {
+                return Some(line_of(k));
+            }
+            awaiting = false;
+        }
+        match c {
+            b'"' | b'\'' => {
+                k = string_end(b, k);
+                continue;
+            }
+            b'#' => {
+                k = b[k..]
+                    .iter()
+                    .position(|&x| x == b'\n')
+                    .map_or(b.len(), |n| k + n);
+                continue;
+            }
+            b'[' | b'{' => {
+                depth += 1;
+                if depth == 1 {
+                    awaiting = true;
+                }
+            }
+            b']' | b'}' => {
+                depth -= 1;
+                if depth == 0 {
+                    return None;
+                }
+            }
+            b',' if depth == 1 => {
+                entry += 1;
+                awaiting = true;
+            }
+            _ => {}
+        }
+        k += 1;
+    }
+    None
+}
+
 /// Every key assignment of a TOML text as (1-based line of its `=`, dotted path): the
 /// table of its header (`[[tools]]` entries as `tools[0]`, `tools[1]`, ...), the keys of
 /// the inline tables and arrays around it (an entry of an inline array as `refinement[0]`)
@@ -318,38 +406,10 @@ pub(crate) fn assignments(text: &str) -> Vec<(usize, String)> {
         }
         match c {
             b'"' | b'\'' => {
-                let triple = b[i..].starts_with(&[c, c, c]);
-                let mut j = i + if triple { 3 } else { 1 };
-                while j < b.len() {
-                    if c == b'"' && b[j] == b'\\' {
-                        // An escape; a backslash at a line's end (line-ending backslash of
-                        // a `"""` string) escapes the newline, which is still a line.
-                        if b.get(j + 1) == Some(&b'\n') {
-                            if !triple {
-                                j += 1;
-                                break; // not valid TOML: stop at the line's end, as above
-                            }
-                            line += 1;
-                        }
-                        j += 2;
-                        continue;
-                    }
-                    if b[j] == b'\n' {
-                        if !triple {
-                            break; // an unterminated string: stop at its line's end
-                        }
-                        line += 1;
-                    }
-                    if triple && b[j..].starts_with(&[c, c, c]) {
-                        j += 3;
-                        break;
-                    }
-                    if !triple && b[j] == c {
-                        j += 1;
-                        break;
-                    }
-                    j += 1;
-                }
+                let j = string_end(b, i);
+                // Every newline inside a multi-line string is a line, also one escaped by
+                // a line-ending backslash.
+                line += b[i..j].iter().filter(|&&x| x == b'\n').count();
                 if assigned.is_none() {
                     quoted = true;
                 }
@@ -663,6 +723,19 @@ after = 1
         );
         assert_eq!(line_of_path(TEXT, "cohesive.law.g_nc"), Some(7));
         assert_eq!(line_of_path(TEXT, "solver.threads"), None);
+    }
+
+    #[test]
+    fn inline_entries_are_found_at_their_own_lines() {
+        let text = "x = 1\ncriteria = [ # { not = 1 },\n  { a = \"],{\" },\n  [1, 2], \"s\",\n  { b = [{}] }, ]\n";
+        let start = text.find('[').unwrap();
+        let at = |i| inline_entry_line(text, start, i);
+        assert_eq!(
+            (at(0), at(1), at(2), at(3), at(4)),
+            (Some(3), Some(4), Some(4), Some(5), None)
+        );
+        // Not an inline array: no line.
+        assert_eq!(inline_entry_line(text, 0, 0), None);
     }
 
     #[test]
