@@ -817,3 +817,31 @@ fn node_forces_equal_the_sums_over_the_lists() {
         }
     }
 }
+
+/// An interrupt polled on the history row where the run ends anyway (here the step
+/// limit) does not override the final reason: the run stops with `Steps` and its last
+/// row is the uninterrupted run's. When the interrupt won, the checkpoint of that row
+/// made a restart take one step more than the uninterrupted run (a review finding).
+/// Without an end on that row the same observer stops the run as `Interrupted` at the
+/// first row.
+#[test]
+fn an_interrupt_on_the_last_row_keeps_the_final_reason() {
+    struct Always;
+    impl fdem_core::solver::Observer for Always {
+        fn interrupted(&self) -> bool {
+            true
+        }
+    }
+    use fdem_core::solver::StopReason;
+    let mut scene = breaking_scene(1);
+    scene.solver.end.travel = None;
+    scene.solver.end.steps = Some(20);
+    scene.output.history_every = Some(20);
+    let mut sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(sim.run(&mut Always).unwrap(), StopReason::Steps);
+    assert_eq!(sim.step, 20);
+    scene.solver.end.steps = Some(100);
+    let mut sim = bench::simulation(&scene).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(sim.run(&mut Always).unwrap(), StopReason::Interrupted);
+    assert_eq!(sim.step, 20);
+}

@@ -1514,7 +1514,10 @@ impl<'s> Simulation<'s> {
                         reason = reason.or(Some(StopReason::Breakage));
                     }
                 }
-                if obs.interrupted() {
+                // An interrupt polled on the row where the run ends anyway does not
+                // override the final reason (a restart from its checkpoint would take
+                // one step more than the uninterrupted run).
+                if reason.is_none() && obs.interrupted() {
                     reason = Some(StopReason::Interrupted);
                 }
             }
