@@ -148,8 +148,7 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
         let s = std::fs::read_to_string(dir.join("summary.json")).map_err(|e| Error::io(dir, e))?;
         let v: serde_json::Value = serde_json::from_str(&s)
             .map_err(|e| Error::Other(format!("{}: bad summary.json: {e}", dir.display())))?;
-        let interrupted = v.get("stop_reason").and_then(|r| r.as_str()) == Some("Interrupted");
-        Ok(if interrupted {
+        Ok(if says_interrupted(&v) {
             Outcome::Interrupted
         } else {
             Outcome::Finished
@@ -244,4 +243,28 @@ pub fn report(dir: &Path, quiet: bool) -> Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// Does a run's `summary.json` (parsed) say it was interrupted? Compared with the stop
+/// reason as the run serialises it (`"interrupted"`; the check once looked for
+/// `"Interrupted"` and would have marked an interrupted case finished).
+fn says_interrupted(summary: &serde_json::Value) -> bool {
+    serde_json::to_value(fdem_core::solver::StopReason::Interrupted)
+        .is_ok_and(|i| summary.get("stop_reason") == Some(&i))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The summary of an interrupted run is recognised, one of a finished run is not.
+    #[test]
+    fn an_interrupted_summary_is_recognised() {
+        let v: serde_json::Value =
+            serde_json::from_str(r#"{"stop_reason": "interrupted"}"#).unwrap();
+        assert!(says_interrupted(&v));
+        let v: serde_json::Value = serde_json::from_str(r#"{"stop_reason": "travel"}"#).unwrap();
+        assert!(!says_interrupted(&v));
+        assert!(!says_interrupted(&serde_json::json!({})));
+    }
 }

@@ -66,7 +66,14 @@ pub fn atomic_write_with(
         let _ = std::fs::remove_file(&tmp);
         return Err(Error::io(path, e));
     }
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
+    // The rename lives in the folder: flush it too, so that a power loss cannot undo it
+    // (the old file would survive, so nothing is corrupted, only repeated). Not every
+    // file system lets a folder be opened or synced; the write itself has succeeded.
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
 }
 
 #[cfg(test)]
