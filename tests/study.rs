@@ -277,6 +277,56 @@ fn a_directory_of_another_study_is_refused_unless_forced() {
     run_study(&other, &forced, &counting(&n), &|_| {}, &stop).expect("forced");
 }
 
+/// Forced onto a directory of another config with the same case ids, every case runs
+/// again: the finished cases there hold the other config's results (a review finding:
+/// they were kept, and `fdem report` reported them under the new config). Run once more
+/// unforced, nothing runs.
+#[test]
+fn a_forced_directory_runs_the_cases_of_the_other_config_again() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let s = three_cases(tmp.path());
+    let n = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    run_study(&s, &RunOptions::default(), &counting(&n), &|_| {}, &stop).expect("run");
+    assert_eq!(n.load(Ordering::SeqCst), 3);
+    let other = {
+        let text = format!(
+            "[[vary]]\npath = \"material.density\"\nvalues = [2000.0, 2300.0, 2650.0]\n{}",
+            BASE.replace("title = \"tiny box\"", "title = \"tiny box, other config\"")
+        );
+        study(&text, tmp.path())
+    };
+    assert_ne!(other.fingerprint, s.fingerprint);
+    assert_eq!(
+        other.cases.iter().map(|c| &c.id).collect::<Vec<_>>(),
+        s.cases.iter().map(|c| &c.id).collect::<Vec<_>>(),
+        "the same case ids"
+    );
+    let forced = RunOptions {
+        force: true,
+        ..Default::default()
+    };
+    let r = run_study(&other, &forced, &counting(&n), &|_| {}, &stop).expect("forced");
+    assert_eq!(
+        (r.ok, n.load(Ordering::SeqCst)),
+        (3, 6),
+        "every case ran again"
+    );
+    let r = run_study(
+        &other,
+        &RunOptions::default(),
+        &counting(&n),
+        &|_| {},
+        &stop,
+    )
+    .expect("resume");
+    assert_eq!(
+        (r.ok, n.load(Ordering::SeqCst)),
+        (0, 6),
+        "nothing left to run"
+    );
+}
+
 #[test]
 fn shards_partition_the_cases_exactly() {
     for n_cases in [1usize, 5, 10, 33] {

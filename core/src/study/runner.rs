@@ -10,7 +10,9 @@
 //! | `cases/<id>/done` | last, atomically | status (`ok` or `failed` with the message) |
 //!
 //! A case directory without `done` was left by a killed run: it is emptied and run again.
-//! A directory whose `study.json` has another fingerprint is refused unless forced.
+//! A directory whose `study.json` has another fingerprint is refused unless forced; forced,
+//! every case whose `done` marker names another fingerprint runs again (its old results
+//! belong to the other config).
 
 use super::config::{Case, Study};
 use crate::error::{Error, Result};
@@ -227,7 +229,13 @@ pub fn run_study(
     for &i in &indices {
         let c = &study.cases[i];
         match read_done(&study.case_dir(c)) {
-            Some(m) if m.status == CaseStatus::Ok || !opts.retry_failed => skipped += 1,
+            // A case finished under another config (a forced directory) runs again.
+            Some(m)
+                if m.fingerprint == study.fingerprint
+                    && (m.status == CaseStatus::Ok || !opts.retry_failed) =>
+            {
+                skipped += 1
+            }
             _ => todo.push(c),
         }
     }
