@@ -471,7 +471,7 @@ fn cie_facets(m: &Model, c: usize) -> [[u32; 3]; 2] {
 /// over the rest, so that a law linear in the penalty gives the stiffness
 /// `outer` x outer area + `crack` x crack area. A node at the mouth of a crack thus
 /// presses with its crack faces as the nodes inside the crack do, not with E / h
-/// over them (before session 16 it did: up to 40 times the crack penalty there, and
+/// over them (before session 16 it did: up to 106 times the crack penalty on the reference mesh, and
 /// the stiffest spring of the stable-step bound).
 pub fn mixed_penalty(outer: f64, crack: f64, area: f64, outer_area: f64) -> f64 {
     if outer_area >= area {
