@@ -470,15 +470,10 @@ fn precut_box_faces_stay_apart() {
     );
 }
 
-/// The exclusion rule: two tets joined by one CIE, squeezed apex to apex. While the CIE
-/// is intact its copies of the shared corners touch the other tet's faces at their
-/// corners; they are bonded, so no contact may act (a penalty there would be spurious).
-/// Once the CIE has failed the twins are no longer bonded: the crack faces must carry
-/// the load by contact and stay apart within 0.01 h (as above).
-#[test]
-fn bonded_twins_are_excluded_failed_twins_touch() {
-    let a = 1e-4;
-    let text = format!(
+/// The scene of two tets (`common::two_tets` of edge 1e-4 m) joined by one CIE with
+/// fragment contact, their apexes squeezed together.
+fn two_tets_squeezed() -> String {
+    format!(
         r#"
 [grain]
 generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1] }}
@@ -503,8 +498,18 @@ nodes = {{ box = {{ min = [-1, -1, -1], max = [1, 1, -0.99e-4] }} }}
 bulk_viscosity = {{ linear = 0.5, quadratic = 1.2 }}
 end = {{ steps = 1 }}
 "#
-    );
-    let sc = scene(&text);
+    )
+}
+
+/// The exclusion rule: two tets joined by one CIE, squeezed apex to apex. While the CIE
+/// is intact its copies of the shared corners touch the other tet's faces at their
+/// corners; they are bonded, so no contact may act (a penalty there would be spurious).
+/// Once the CIE has failed the twins are no longer bonded: the crack faces must carry
+/// the load by contact and stay apart within 0.01 h (as above).
+#[test]
+fn bonded_twins_are_excluded_failed_twins_touch() {
+    let a = 1e-4;
+    let sc = scene(&two_tets_squeezed());
     for failed in [false, true] {
         let mut sim = simulation(&sc, &two_tets(a));
         if failed {
@@ -652,27 +657,8 @@ fn precut_box_pressed_and_sheared() {
 /// shared corners' springs would be about 3.6 times larger and fail the comparison.
 #[test]
 fn stable_step_springs_take_the_crack_penalty_over_crack_faces() {
-    let a = 1e-4;
-    let text = format!(
-        r#"
-[grain]
-generator = {{ type = "box", min = [0, 0, 0], max = [1, 1, 1], cells = [1, 1, 1] }}
-{QUARTZ}
-[cohesive]
-region = "all"
-[cohesive.law]
-type = "bilinear"
-[contact]
-fragments = true
-[contact.law]
-type = "penalty_coulomb"
-friction = 0.5
-[solver]
-end = {{ steps = 1 }}
-"#
-    );
-    let sc = scene(&text);
-    let sim = simulation(&sc, &two_tets(a));
+    let sc = scene(&two_tets_squeezed());
+    let sim = simulation(&sc, &two_tets(1e-4));
     let m = &sim.model;
     assert_eq!(m.cie_nodes.len(), 1);
     let law = sc.contact.as_ref().unwrap().law.as_ref();
