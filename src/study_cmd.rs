@@ -143,7 +143,10 @@ pub fn study(a: StudyArgs, quiet: bool) -> Result<ExitCode> {
         }
     };
     let run_case = |_case: &fdem_core::study::Case, toml: &Path, dir: &Path| -> Result<Outcome> {
-        crate::commands::run(toml, Some(dir.to_path_buf()), Some(threads), false, true)?;
+        // A case directory the runner kept holds the checkpoint of a killed run of this
+        // very case.toml (`study::runner::resumable`): continue from it.
+        let restart = dir.join(fdem_core::solver::checkpoint::FILE_NAME).is_file();
+        crate::commands::run(toml, Some(dir.to_path_buf()), Some(threads), restart, true)?;
         // `fdem run` ends interrupted runs with a summary too: read its stop reason.
         let s = std::fs::read_to_string(dir.join("summary.json")).map_err(|e| Error::io(dir, e))?;
         let v: serde_json::Value = serde_json::from_str(&s)

@@ -1288,3 +1288,83 @@ fn the_plan_of_a_case_whose_case_json_is_lost_is_recovered_from_its_twin() {
     );
     assert_eq!(rows[1]["status"], "ok");
 }
+
+/// A study case killed after a checkpoint continues from it on the next `fdem study`
+/// instead of starting afresh (a review finding: the runner emptied its directory, and a
+/// long case lost what it had computed). The kill is simulated: a finished case whose
+/// `done` marker is removed, with a file of ours beside its checkpoint (an emptied
+/// directory would lose it), and the rows after the checkpoint cut from its history. The
+/// resumed case must end with the uninterrupted run's `history.csv`, byte for byte (a
+/// restart is bit-identical, tests/checkpoint_restart.rs), and be marked ok. A case whose
+/// `case.toml` differs from the study's is started afresh.
+#[test]
+fn a_killed_case_with_a_checkpoint_continues_from_it() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let base = BASE
+        .replace("end = { steps = 40 }", "end = { steps = 200 }")
+        .replace(
+            "[base.output]\nsnapshots = false",
+            "[base.output]\nsnapshots = false\ncheckpoint_every = 100\nhistory_every = 10",
+        );
+    let text = format!("[[vary]]\npath = \"material.density\"\nvalues = [2650.0]\n{base}");
+    let file = tmp.path().join("k.toml");
+    std::fs::write(&file, text).expect("write");
+    let out = tmp.path().join("out");
+    let run = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_fdem"))
+            .args(["--quiet", "study"])
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .status()
+            .expect("fdem study")
+    };
+    assert!(run().success());
+    let case_dir = std::fs::read_dir(out.join("cases"))
+        .expect("cases")
+        .next()
+        .expect("one case")
+        .expect("entry")
+        .path();
+    let done_history = std::fs::read(case_dir.join("history.csv")).expect("history");
+    let ck = fdem_core::solver::checkpoint::Checkpoint::read(
+        &case_dir.join(fdem_core::solver::checkpoint::FILE_NAME),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        ck.state.step, 100,
+        "the checkpoint of step 100 (none at the end)"
+    );
+    // As if killed at step 150: no marker, the history cut after the row of step 150
+    // (rows every 10 steps; the restart drops the rows after its checkpoint).
+    std::fs::remove_file(case_dir.join("done")).expect("rm done");
+    let text = String::from_utf8(done_history.clone()).expect("utf8");
+    let cut: String = text
+        .lines()
+        .take(1 + 16)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(case_dir.join("history.csv"), cut).expect("cut");
+    std::fs::write(case_dir.join("ours.txt"), "kept").expect("sentinel");
+    assert!(run().success());
+    assert!(
+        case_dir.join("ours.txt").exists(),
+        "the case directory was emptied"
+    );
+    assert_eq!(
+        std::fs::read(case_dir.join("history.csv")).expect("history"),
+        done_history,
+        "resumed history"
+    );
+    let done = std::fs::read_to_string(case_dir.join("done")).expect("done");
+    assert!(done.contains("\"ok\""), "{done}");
+    // The same directory with another case.toml: started afresh.
+    std::fs::remove_file(case_dir.join("done")).expect("rm done");
+    let toml = std::fs::read_to_string(case_dir.join("case.toml")).expect("case.toml");
+    std::fs::write(case_dir.join("case.toml"), format!("{toml}\n# edited\n")).expect("edit");
+    assert!(run().success());
+    assert!(
+        !case_dir.join("ours.txt").exists(),
+        "a different case.toml must start afresh"
+    );
+}

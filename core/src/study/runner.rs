@@ -335,7 +335,17 @@ pub fn run_study(
     })
 }
 
-/// Run one case into a fresh directory and mark it; `None` when interrupted. An error
+/// Can the case in `dir` continue from its checkpoint? A killed case (no `done` marker)
+/// that wrote `checkpoint.bin` (`output.checkpoint_every` or `checkpoint_minutes`) from
+/// the same `case.toml`: the run command then restarts from it (the checkpoint's own
+/// fingerprint refuses a different model), so a long case keeps what it computed.
+pub fn resumable(dir: &Path, case: &Case) -> bool {
+    read_done(dir).is_none()
+        && dir.join(crate::solver::checkpoint::FILE_NAME).is_file()
+        && std::fs::read_to_string(dir.join("case.toml")).is_ok_and(|t| t == case.scene_text)
+}
+
+/// Run one case into a fresh directory (or its resumable one, [`resumable`]) and mark it; `None` when interrupted. An error
 /// here is one of recording (the directory cannot be written), not of the case.
 fn run_one(
     study: &Study,
@@ -343,8 +353,9 @@ fn run_one(
     run_case: &(dyn Fn(&Case, &Path, &Path) -> Result<Outcome> + Sync),
 ) -> Result<Option<DoneMarker>> {
     let dir = study.case_dir(case);
-    if dir.exists() {
-        // Left half-written by a killed run (or failed, when retrying): start afresh.
+    if dir.exists() && !resumable(&dir, case) {
+        // Left half-written by a killed run without a checkpoint (or failed, when
+        // retrying): start afresh.
         std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     }
     let t0 = std::time::Instant::now();
