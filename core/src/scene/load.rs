@@ -121,15 +121,7 @@ pub fn parse_with_registry<T: DeserializeOwned>(
 }
 
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
-    // Bytes, not str: a span inside a multi-byte character must not panic.
-    let line_at = |byte: usize| {
-        let b = text.as_bytes();
-        b[..byte.min(b.len())]
-            .iter()
-            .filter(|&&c| c == b'\n')
-            .count()
-            + 1
-    };
+    let line_at = |byte: usize| line_at(text.as_bytes(), byte);
     // An entry of a list of laws (`[[breakage.criteria]]`): toml's span is that of the
     // list (its first header), the entry's index is in the message.
     let (entry, raw) = split_entry(e.message().trim());
@@ -258,6 +250,24 @@ fn table_path(lines: &[&str], line: usize) -> Option<String> {
     Some(format!("{name}[{i}]"))
 }
 
+/// The 1-based line of byte `byte` of `b` (bytes, not str: a span inside a multi-byte
+/// character must not panic).
+fn line_at(b: &[u8], byte: usize) -> usize {
+    b[..byte.min(b.len())]
+        .iter()
+        .filter(|&&c| c == b'\n')
+        .count()
+        + 1
+}
+
+/// Where the line holding byte `i` of `b` ends: its newline, or the end of `b`.
+fn line_end(b: &[u8], i: usize) -> usize {
+    b[i..]
+        .iter()
+        .position(|&x| x == b'\n')
+        .map_or(b.len(), |n| i + n)
+}
+
 /// The end (exclusive) of the TOML string whose opening quote is `b[i]`: after its closing
 /// quote(s), or at the end of its line when a one-line string is not closed there.
 fn string_end(b: &[u8], i: usize) -> usize {
@@ -297,14 +307,13 @@ fn inline_entry_line(text: &str, start: usize, i: usize) -> Option<usize> {
     if b.get(start) != Some(&b'[') {
         return None;
     }
-    let line_of = |k: usize| b[..k].iter().filter(|&&c| c == b'\n').count() + 1;
     let (mut depth, mut entry, mut k) = (0usize, 0usize, start);
     let mut awaiting = false; // after the `[` or a `,` of the outer array: an entry is next
     while k < b.len() {
         let c = b[k];
         if depth == 1 && awaiting && !c.is_ascii_whitespace() && c != b'#' && c != b']' {
             if entry == i {
-                return Some(line_of(k));
+                return Some(line_at(b, k));
             }
             awaiting = false;
         }
@@ -314,10 +323,7 @@ fn inline_entry_line(text: &str, start: usize, i: usize) -> Option<usize> {
                 continue;
             }
             b'#' => {
-                k = b[k..]
-                    .iter()
-                    .position(|&x| x == b'\n')
-                    .map_or(b.len(), |n| k + n);
+                k = line_end(b, k);
                 continue;
             }
             b'[' | b'{' => {
@@ -392,10 +398,7 @@ pub(crate) fn assignments(text: &str) -> Vec<(usize, String)> {
         }
         if at_line_start && stack.is_empty() && assigned.is_none() && c == b'[' {
             // A table header: the rest of the line.
-            let end = b[i..]
-                .iter()
-                .position(|&x| x == b'\n')
-                .map_or(b.len(), |n| i + n);
+            let end = line_end(b, i);
             let h = &text[i..end];
             table = header_name(h).map(|(name, array)| header_path(name, array, &mut arrays));
             i = end;
@@ -417,10 +420,7 @@ pub(crate) fn assignments(text: &str) -> Vec<(usize, String)> {
                 continue;
             }
             b'#' => {
-                i = b[i..]
-                    .iter()
-                    .position(|&x| x == b'\n')
-                    .map_or(b.len(), |n| i + n);
+                i = line_end(b, i);
                 continue;
             }
             b'=' if assigned.is_none() => {
