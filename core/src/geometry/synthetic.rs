@@ -103,16 +103,19 @@ impl SyntheticSpectrum {
         // largest level): a larger beta gives the same grain, and above about 500 the
         // terms underflow to 0 (which gave a volume of NaN). The default spectrum has 2
         // and 2.5.
-        for (f, v, what) in [
+        let default = SyntheticSpectrum::default();
+        for (f, v, what, default) in [
             (
                 "beta_roundness",
                 self.beta_roundness,
                 "D_n = D_ref (n/2)^-beta_roundness for n = 3..8",
+                default.beta_roundness,
             ),
             (
                 "beta_roughness",
                 self.beta_roughness,
                 "D_n = D_8 (n/8)^-beta_roughness for n > 8",
+                default.beta_roughness,
             ),
         ] {
             if !(v.is_finite() && (0.0..=MAX_BETA).contains(&v)) {
@@ -121,7 +124,7 @@ impl SyntheticSpectrum {
                     v,
                     &format!(
                         "must be a finite number in [0, {MAX_BETA}]: the decay exponent of {what}; below 0 D_n would grow with the degree, and from {MAX_BETA} on the decayed degrees move the surface by less than 1e-5 of the radius (far below any mesh), so a larger value gives the same grain (default {})",
-                        if f == "beta_roundness" { 2.0 } else { 2.5 }
+                        default
                     ),
                 );
             }
