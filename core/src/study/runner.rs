@@ -9,7 +9,9 @@
 //! | `cases/<id>/...` | by the run | `scene.toml`, `history.csv`, `summary.json`, snapshots (see [`crate::output`]) |
 //! | `cases/<id>/done` | last, atomically | status (`ok` or `failed` with the message) |
 //!
-//! A case directory without `done` was left by a killed run: it is emptied and run again.
+//! A case directory without `done` was left by a killed run: it continues from its
+//! `checkpoint.bin` when it has one written from the same `case.toml` ([`resumable`]),
+//! else it is emptied and run again.
 //! A directory whose `study.json` has another fingerprint is refused unless forced; forced,
 //! every case whose `done` marker names another fingerprint runs again (its old results
 //! belong to the other config).
@@ -345,8 +347,9 @@ pub fn resumable(dir: &Path, case: &Case) -> bool {
         && std::fs::read_to_string(dir.join("case.toml")).is_ok_and(|t| t == case.scene_text)
 }
 
-/// Run one case into a fresh directory (or its resumable one, [`resumable`]) and mark it; `None` when interrupted. An error
-/// here is one of recording (the directory cannot be written), not of the case.
+/// Run one case into a fresh directory (or its resumable one, [`resumable`]) and mark
+/// it; `None` when interrupted. An error here is one of recording (the directory cannot
+/// be written), not of the case.
 fn run_one(
     study: &Study,
     case: &Case,
