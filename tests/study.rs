@@ -1241,19 +1241,16 @@ fn the_plan_of_a_case_whose_case_json_is_lost_is_recovered_from_its_twin() {
     let (out, fdem, twin) = fdem_case_and_twin(tmp.path());
     let info = |id: &str| out.join("cases").join(id).join("case.json");
     let twin_info = std::fs::read(info(&twin)).expect("case.json");
+    // The plan of a row as cases.csv gives it: index, id, status, model, label.
+    let plan = |r: &std::collections::BTreeMap<String, String>| {
+        ["index", "id", "status", "model", "label"].map(|k| r[k].clone())
+    };
 
     std::fs::remove_file(info(&twin)).expect("remove");
     let (o, rows, _) = report_of(&out);
     assert_eq!(o.status.code(), Some(2));
-    let r = &rows[1];
     assert_eq!(
-        [
-            &r["index"],
-            &r["id"],
-            &r["status"],
-            &r["model"],
-            &r["label"]
-        ],
+        plan(&rows[1]),
         [
             "1",
             twin.as_str(),
@@ -1263,7 +1260,7 @@ fn the_plan_of_a_case_whose_case_json_is_lost_is_recovered_from_its_twin() {
         ],
         "{rows:?}"
     );
-    assert_eq!(r["material.density"], "2000.0");
+    assert_eq!(rows[1]["material.density"], "2000.0");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
             .expect("report.json parses");
@@ -1274,15 +1271,8 @@ fn the_plan_of_a_case_whose_case_json_is_lost_is_recovered_from_its_twin() {
     std::fs::remove_file(info(&fdem)).expect("remove");
     let (o, rows, _) = report_of(&out);
     assert_eq!(o.status.code(), Some(2));
-    let r = &rows[0];
     assert_eq!(
-        [
-            &r["index"],
-            &r["id"],
-            &r["status"],
-            &r["model"],
-            &r["label"]
-        ],
+        plan(&rows[0]),
         ["0", fdem.as_str(), "damaged", "fdem", "density=2000.0"],
         "{rows:?}"
     );
