@@ -176,6 +176,20 @@ end = {{ time = {t_end:.6e} }}
     )
 }
 
+/// The box of the pre-cut tests: two blocks split at z = 0 (`common::split_box`, 3 x 3 x 4
+/// cells) joined by a plane of bilinear CIEs (`law` adds lines to its `[cohesive.law]`),
+/// pressed and dragged at `drag` as in [`press_and_shear_scene`], fragment contact on or
+/// off.
+fn precut_box(law: &str, drag: f64, fragments: bool) -> (fdem_core::scene::Scene, TetMesh) {
+    let extra = format!("[cohesive]\nregion = {{ between = {{ a = \"top\", b = \"bottom\" }} }}\n[cohesive.law]\ntype = \"bilinear\"\n{law}");
+    let text = press_and_shear_scene(&extra, 0.5 * L, -0.5 * L, 2e-5, drag).replace(
+        "[contact]\n",
+        &format!("[contact]\nfragments = {fragments}\n"),
+    );
+    let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
+    (scene(&text), mesh)
+}
+
 /// Two separate bodies pressed together and sheared for 1e4 steps.
 ///
 /// * No interpenetration: the penalty k_n = E / h per unit area lets a contact sink by
@@ -397,13 +411,7 @@ end = {{ steps = 10000 }}
 #[test]
 fn precut_box_faces_stay_apart() {
     let run = |fragments: bool, steps: u64| {
-        let extra = "[cohesive]\nregion = { between = { a = \"top\", b = \"bottom\" } }\n[cohesive.law]\ntype = \"bilinear\"\nk_n = 1e16\n";
-        let text = press_and_shear_scene(extra, 0.5 * L, -0.5 * L, 2e-5, 0.0).replace(
-            "[contact]\n",
-            &format!("[contact]\nfragments = {fragments}\n"),
-        );
-        let sc = scene(&text);
-        let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
+        let (sc, mesh) = precut_box("k_n = 1e16\n", 0.0, fragments);
         let mut sim = simulation(&sc, &mesh);
         assert_eq!(sim.ws.fragment_contact.is_some(), fragments);
         for c in 0..sim.ws.cie_slots.len() {
@@ -558,11 +566,7 @@ fn bonded_twins_are_excluded_failed_twins_touch() {
 #[test]
 fn precut_box_pressed_and_sheared() {
     let steps = 17_000u64;
-    let extra = "[cohesive]\nregion = { between = { a = \"top\", b = \"bottom\" } }\n[cohesive.law]\ntype = \"bilinear\"\n";
-    let text = press_and_shear_scene(extra, 0.5 * L, -0.5 * L, 2e-5, V_DRAG)
-        .replace("[contact]\n", "[contact]\nfragments = true\n");
-    let sc = scene(&text);
-    let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
+    let (sc, mesh) = precut_box("", V_DRAG, true);
     let mut sim = simulation(&sc, &mesh);
     for c in 0..sim.ws.cie_slots.len() {
         sim.fail_cie(c);
@@ -761,11 +765,11 @@ fn mixed_penalty_weights_outer_and_crack_areas() {
 /// 0.4 % as E_W grows (the error itself stays at 0.9-1.5e-8 J).
 #[test]
 fn cies_failing_closed_keep_the_energy_balance() {
-    let extra = "[cohesive]\nregion = { between = { a = \"top\", b = \"bottom\" } }\n[cohesive.law]\ntype = \"bilinear\"\ng_sc = 0.5\ninitiation = { type = \"max_nominal_stress\", n_max = 25.3e6, s_max = 2e6, t_max = 2e6 }\n";
-    let text = press_and_shear_scene(extra, 0.5 * L, -0.5 * L, 2e-5, V_DRAG)
-        .replace("[contact]\n", "[contact]\nfragments = true\n");
-    let sc = scene(&text);
-    let mesh = split_box([0.0, 0.0, -0.5 * L], [L, L, 0.5 * L], [3, 3, 4]);
+    let (sc, mesh) = precut_box(
+        "g_sc = 0.5\ninitiation = { type = \"max_nominal_stress\", n_max = 25.3e6, s_max = 2e6, t_max = 2e6 }\n",
+        V_DRAG,
+        true,
+    );
     let mut sim = simulation(&sc, &mesh);
     let n_cies = sim.ws.cie_slots.len();
     let (mut worst, mut min_dissipated) = (0.0f64, 0.0f64);
