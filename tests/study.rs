@@ -646,9 +646,7 @@ fn the_report_of_a_two_case_study_holds_the_cases_values() {
     );
     let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
     assert!(md.contains("## Breakage criteria compared") && md.contains("2 finished cases"));
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
-            .expect("json");
+    let json = report_json(&out);
     assert_eq!(json["cases"].as_array().map(|a| a.len()), Some(2));
     assert!(out.join("charts/force_travel.svg").exists());
     // Running again skips both cases (their `done` markers are unchanged).
@@ -991,9 +989,7 @@ fn damaged_case_outputs_are_reported_as_damaged_and_the_report_is_still_written(
     );
     assert!(md.contains("(1 ok, 0 failed, 1 damaged)"), "{md}");
     assert!(md.contains(&named), "{md}");
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
-            .expect("report.json parses");
+    let json = report_json(&out);
     assert_eq!(json["cases"][1]["status"], "damaged");
     assert_eq!(json["cases"][0]["status"], "ok");
 
@@ -1045,6 +1041,12 @@ fn csv_fields(line: &str) -> Vec<String> {
 
 /// `fdem report` of `out`: its output, the rows of `cases.csv` as (column, value) maps,
 /// and `report.md`.
+/// The `report.json` of the study folder `out`, parsed.
+fn report_json(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
+        .expect("report.json parses")
+}
+
 fn report_of(
     out: &Path,
 ) -> (
@@ -1119,9 +1121,7 @@ fn a_damaged_case_json_makes_its_case_damaged_and_the_report_is_still_written() 
     );
     assert!(md.contains("(1 ok, 0 failed, 1 damaged)"), "{md}");
     assert!(md.contains(&named), "{md}");
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
-            .expect("report.json parses");
+    let json = report_json(&out);
     assert_eq!(json["cases"][0]["status"], "damaged");
     assert_eq!(json["cases"][1]["status"], "ok");
     // Left out of the statistics: the pattern count (over the ok cases) holds case 1 only.
@@ -1261,9 +1261,7 @@ fn the_plan_of_a_case_whose_case_json_is_lost_is_recovered_from_its_twin() {
         "{rows:?}"
     );
     assert_eq!(rows[1]["material.density"], "2000.0");
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("json"))
-            .expect("report.json parses");
+    let json = report_json(&out);
     assert_eq!(json["elastic_cases"][0]["twin_of"], fdem.as_str());
     assert_eq!(json["cases"].as_array().map(|a| a.len()), Some(1));
 
